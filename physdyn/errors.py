@@ -1,0 +1,77 @@
+"""Exceptions that carry their context.
+
+Every error that bad input can cause is an :class:`InputError`: it names the
+source (a file or an argument), the field, what was expected and what was
+found, so the command line can print it as one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["InputError", "check_finite", "check_shape"]
+
+
+class InputError(ValueError):
+    """Bad user input: wrong shape, NaN, missing field, unknown name.
+
+    Args:
+        source: Where the value came from: a file path or an argument name.
+        field: The field inside ``source`` ("poses", "fps", a joint name...).
+        expected: What a valid value looks like.
+        found: What was found instead.
+        hint: Optional advice on how to fix it.
+    """
+
+    def __init__(
+        self, source: str, field: str, expected: str, found: str, hint: str | None = None
+    ) -> None:
+        self.source = str(source)
+        self.field = field
+        self.expected = expected
+        self.found = found
+        self.hint = hint
+        msg = f"{self.source}: field '{field}': expected {expected}, found {found}"
+        if hint:
+            msg += f" ({hint})"
+        super().__init__(msg)
+
+
+def _shape_str(shape: tuple[int | None, ...]) -> str:
+    return "(" + ", ".join("T" if s is None else str(s) for s in shape) + ")"
+
+
+def check_shape(
+    value: Any, shape: tuple[int | None, ...], field: str, source: str = "argument"
+) -> Any:
+    """Check that an array has ``shape`` (``None`` matches any size) and is finite.
+
+    Returns:
+        The value as a float64 numpy array.
+
+    Raises:
+        InputError: On a wrong number of dimensions, a wrong size or a NaN/inf.
+    """
+    import numpy as np
+
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(source, field, f"a numeric array {_shape_str(shape)}", repr(exc)) from exc
+    ok = arr.ndim == len(shape) and all(s is None or s == n for s, n in zip(shape, arr.shape))
+    if not ok:
+        raise InputError(source, field, f"an array of shape {_shape_str(shape)}", f"{arr.shape}")
+    check_finite(arr, field, source)
+    return arr
+
+
+def check_finite(arr: Any, field: str, source: str = "argument") -> None:
+    """Raise :class:`InputError` naming the first non-finite entry of ``arr``."""
+    import numpy as np
+
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputError(
+            source, field, "finite values", f"{int(bad.sum())} NaN/inf entries, first at {idx}"
+        )

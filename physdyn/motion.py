@@ -1,0 +1,163 @@
+"""The world-frame reference motion that every reader returns and ``refine`` consumes."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from physdyn.errors import InputError, check_shape
+from physdyn.io import atomic_savez
+
+__all__ = ["Motion"]
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """A human motion in the physdyn world frame (y up, metres, seconds).
+
+    Attributes:
+        poses: (T, 24, 3) axis-angle [rad], SMPL joint order; joint 0 is the
+            global (world) orientation of the pelvis, the others are local to
+            their parent.
+        pelvis: (T, 3) world position of the pelvis joint [m] (not SMPL ``transl``).
+        fps: Frame rate [1/s]; the time step is ``1 / fps``.
+        contacts: Optional (T, 4) contact probabilities in [0, 1], order
+            left_heel, left_toe, right_heel, right_toe.
+        joints: Optional (T, 24, 3) world joint positions [m] as the source gave them.
+        betas: Optional SMPL shape coefficients (B,).
+        height: Optional subject height [m].
+        mass: Optional subject mass [kg].
+        confidence: Optional (T,) per-frame confidence of the estimator in [0, 1].
+        source: Where the motion came from (file path or description), for messages.
+    """
+
+    poses: np.ndarray
+    pelvis: np.ndarray
+    fps: float
+    contacts: np.ndarray | None = None
+    joints: np.ndarray | None = None
+    betas: np.ndarray | None = None
+    height: float | None = None
+    mass: float | None = None
+    confidence: np.ndarray | None = None
+    source: str = field(default="motion")
+
+    def __post_init__(self) -> None:
+        src = self.source
+        poses = np.asarray(self.poses, dtype=np.float64)
+        if poses.ndim == 4 and poses.shape[-2:] == (3, 3):
+            from scipy.spatial.transform import Rotation
+
+            poses = Rotation.from_matrix(poses.reshape(-1, 3, 3)).as_rotvec().reshape(
+                poses.shape[0], poses.shape[1], 3
+            )
+        if poses.ndim == 2 and poses.shape[1] == 72:
+            poses = poses.reshape(-1, 24, 3)
+        poses = check_shape(poses, (None, 24, 3), "poses", src)
+        T = poses.shape[0]
+        if T < 1:
+            raise InputError(src, "poses", "at least 1 frame", "0 frames")
+        pelvis = check_shape(self.pelvis, (T, 3), "pelvis", src)
+        fps = float(self.fps)
+        if not np.isfinite(fps) or fps <= 0:
+            raise InputError(src, "fps", "a positive frame rate", f"{self.fps!r}")
+        object.__setattr__(self, "poses", poses)
+        object.__setattr__(self, "pelvis", pelvis)
+        object.__setattr__(self, "fps", fps)
+        if self.contacts is not None:
+            c = np.asarray(self.contacts, dtype=np.float64)
+            if c.shape != (T, 4):
+                raise InputError(
+                    src,
+                    "contacts",
+                    f"an array of shape ({T}, 4) (one row per pose frame; order left_heel, "
+                    "left_toe, right_heel, right_toe)",
+                    f"{c.shape}",
+                )
+            if not np.all(np.isfinite(c)) or c.min() < 0 or c.max() > 1:
+                raise InputError(src, "contacts", "values in [0, 1]", f"range [{c.min()}, {c.max()}]")
+            object.__setattr__(self, "contacts", c)
+        if self.joints is not None:
+            object.__setattr__(self, "joints", check_shape(self.joints, (T, 24, 3), "joints", src))
+        if self.confidence is not None:
+            object.__setattr__(
+                self, "confidence", check_shape(self.confidence, (T,), "confidence", src)
+            )
+        for name in ("height", "mass"):
+            val = getattr(self, name)
+            if val is not None:
+                val = float(val)
+                if not np.isfinite(val) or val <= 0:
+                    raise InputError(src, name, "a positive number", f"{val!r}")
+                object.__setattr__(self, name, val)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames T."""
+        return int(self.poses.shape[0])
+
+    @property
+    def dt(self) -> float:
+        """Time step [s]."""
+        return 1.0 / self.fps
+
+    def slice(self, start: int, stop: int | None = None) -> Motion:
+        """Frames ``start:stop`` as a new motion."""
+        s = np.s_[start:stop]
+        cut = {
+            k: (None if getattr(self, k) is None else getattr(self, k)[s])
+            for k in ("contacts", "joints", "confidence")
+        }
+        return replace(self, poses=self.poses[s], pelvis=self.pelvis[s], **cut)
+
+    def with_contacts(self, contacts: np.ndarray | None) -> Motion:
+        """The same motion with other contact labels (validated)."""
+        return replace(self, contacts=contacts)
+
+    def to_dict(self) -> dict[str, np.ndarray]:
+        """The motion-file keys of DESIGN.md §9 (optional keys only when set)."""
+        out: dict[str, np.ndarray] = {
+            "fps": np.asarray(self.fps),
+            "poses": self.poses,
+            "pelvis": self.pelvis,
+        }
+        for k in ("contacts", "joints", "betas", "height", "mass", "confidence"):
+            v = getattr(self, k)
+            if v is not None:
+                out[k] = np.asarray(v)
+        return out
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the motion file (``.npz``) atomically."""
+        return atomic_savez(path, **self.to_dict())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Motion:
+        """Read a physdyn motion (or result) file.
+
+        Raises:
+            InputError: If the file is missing or lacks ``poses``, ``pelvis`` or ``fps``.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "(file)", "an existing .npz motion file", "no such file")
+        try:
+            data = np.load(path, allow_pickle=False)
+        except Exception as exc:
+            raise InputError(str(path), "(file)", "a readable .npz file", repr(exc)) from exc
+        with data:
+            for key in ("poses", "pelvis", "fps"):
+                if key not in data.files:
+                    raise InputError(
+                        str(path), key, "a physdyn motion file with poses, pelvis, fps",
+                        f"keys {sorted(data.files)}",
+                    )
+            opt = {k: data[k] for k in ("contacts", "joints", "betas", "confidence") if k in data}
+            scal = {k: float(data[k]) for k in ("height", "mass") if k in data}
+            return cls(
+                poses=data["poses"], pelvis=data["pelvis"], fps=float(data["fps"]),
+                source=str(path), **opt, **scal,
+            )
