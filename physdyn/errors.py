@@ -58,7 +58,9 @@ def check_shape(
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise InputError(source, field, f"a numeric array {_shape_str(shape)}", repr(exc)) from exc
-    ok = arr.ndim == len(shape) and all(s is None or s == n for s, n in zip(shape, arr.shape))
+    ok = arr.ndim == len(shape) and all(
+        s is None or s == n for s, n in zip(shape, arr.shape, strict=False)
+    )
     if not ok:
         raise InputError(source, field, f"an array of shape {_shape_str(shape)}", f"{arr.shape}")
     check_finite(arr, field, source)

@@ -51,8 +51,10 @@ class Motion:
         if poses.ndim == 4 and poses.shape[-2:] == (3, 3):
             from scipy.spatial.transform import Rotation
 
-            poses = Rotation.from_matrix(poses.reshape(-1, 3, 3)).as_rotvec().reshape(
-                poses.shape[0], poses.shape[1], 3
+            poses = (
+                Rotation.from_matrix(poses.reshape(-1, 3, 3))
+                .as_rotvec()
+                .reshape(poses.shape[0], poses.shape[1], 3)
             )
         if poses.ndim == 2 and poses.shape[1] == 72:
             poses = poses.reshape(-1, 24, 3)
@@ -78,7 +80,9 @@ class Motion:
                     f"{c.shape}",
                 )
             if not np.all(np.isfinite(c)) or c.min() < 0 or c.max() > 1:
-                raise InputError(src, "contacts", "values in [0, 1]", f"range [{c.min()}, {c.max()}]")
+                raise InputError(
+                    src, "contacts", "values in [0, 1]", f"range [{c.min()}, {c.max()}]"
+                )
             object.__setattr__(self, "contacts", c)
         if self.joints is not None:
             object.__setattr__(self, "joints", check_shape(self.joints, (T, 24, 3), "joints", src))
@@ -152,12 +156,18 @@ class Motion:
             for key in ("poses", "pelvis", "fps"):
                 if key not in data.files:
                     raise InputError(
-                        str(path), key, "a physdyn motion file with poses, pelvis, fps",
+                        str(path),
+                        key,
+                        "a physdyn motion file with poses, pelvis, fps",
                         f"keys {sorted(data.files)}",
                     )
             opt = {k: data[k] for k in ("contacts", "joints", "betas", "confidence") if k in data}
             scal = {k: float(data[k]) for k in ("height", "mass") if k in data}
             return cls(
-                poses=data["poses"], pelvis=data["pelvis"], fps=float(data["fps"]),
-                source=str(path), **opt, **scal,
+                poses=data["poses"],
+                pelvis=data["pelvis"],
+                fps=float(data["fps"]),
+                source=str(path),
+                **opt,
+                **scal,
             )

@@ -60,8 +60,9 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Simila
     src = np.asarray(src, dtype=np.float64).reshape(-1, 3)
     dst = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
     if src.shape != dst.shape or src.shape[0] < 1:
-        raise InputError("umeyama", "points", "two (N, 3) arrays of equal N >= 1",
-                         f"{src.shape} and {dst.shape}")
+        raise InputError(
+            "umeyama", "points", "two (N, 3) arrays of equal N >= 1", f"{src.shape} and {dst.shape}"
+        )
     mu_s, mu_d = src.mean(0), dst.mean(0)
     xs, xd = src - mu_s, dst - mu_d
     cov = xd.T @ xs / src.shape[0]
@@ -77,7 +78,7 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Simila
 
 
 def apply_similarity(sim: Similarity, x: np.ndarray) -> np.ndarray:
-    """s R x + t for points x (..., 3)."""
+    """S R x + t for points x (..., 3)."""
     x = np.asarray(x, dtype=np.float64)
     return sim.s * x @ sim.R.T + sim.t
 
@@ -89,6 +90,7 @@ def as_rotvec(rot: np.ndarray) -> np.ndarray:
         lead = rot.shape[:-2]
         return Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_rotvec().reshape(*lead, 3)
     if rot.shape[-1] != 3:
-        raise InputError("rotation", "rot", "axis-angle (..., 3) or matrices (..., 3, 3)",
-                         f"shape {rot.shape}")
+        raise InputError(
+            "rotation", "rot", "axis-angle (..., 3) or matrices (..., 3, 3)", f"shape {rot.shape}"
+        )
     return rot

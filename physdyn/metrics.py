@@ -1,0 +1,813 @@
+"""The benchmark metrics of DESIGN.md §8 (``physdyn eval``).
+
+Conventions: joints are the 24 SMPL joints in the physdyn world frame (y up),
+in **metres**; distances are reported in **millimetres**. Every metric is a
+mean of per-frame (or per-sample) values, so that several sequences can be
+pooled frame-weighted with :func:`evaluate_many`.
+
+Definitions (pinned by ``tests/test_metrics.py`` on hand-computed cases):
+
+==================  =================================================================
+``MPJPE``           mean joint error after centring each frame on the hip midpoint
+``PA-MPJPE``        per-frame similarity Procrustes (scale, no reflection)
+``W-MPJPE``         similarity fitted on the first 2 frames of each 100-frame window
+``WA-MPJPE``        similarity fitted on all frames of each 100-frame window
+``RTE``             rigid fit of the whole root trajectory; error / gt path length, %
+``jitter``          third finite difference * fps^3, in 10 m/s^3 (WHAM)
+``smoothness``      mean |pred joint speed - gt joint speed|, mm/s (PhysCap)
+``foot_sliding``    toe displacement per frame while in contact, mm
+``penetration_*``   foot clearance c = y - h(x, z) below the scene, % of frames / mm
+``above_mm``        foot clearance above the scene, mm
+==================  =================================================================
+
+Undefined values are ``nan`` (never an exception): jitter with fewer than
+4 frames, smoothness with fewer than 2, RTE when the ground-truth root does not
+move, foot sliding when no toe is in contact. Bad input (wrong shape, NaN,
+mismatched lengths) raises :class:`physdyn.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from physdyn.errors import InputError, check_finite, check_shape
+from physdyn.transforms import apply_similarity, umeyama
+
+__all__ = [
+    "COLUMNS",
+    "METRIC_KEYS",
+    "above_mm",
+    "evaluate",
+    "evaluate_many",
+    "foot_clearance",
+    "foot_sliding",
+    "format_table",
+    "jitter",
+    "mpjpe",
+    "pa_mpjpe",
+    "penetration_mm",
+    "penetration_pct",
+    "physics_diagnostics",
+    "rte",
+    "scene_metrics",
+    "smoothness_error",
+    "w_mpjpe",
+    "wa_mpjpe",
+]
+
+#: Keys of the dict returned by :func:`evaluate`, in order.
+METRIC_KEYS: tuple[str, ...] = (
+    "MPJPE",
+    "PA-MPJPE",
+    "W-MPJPE",
+    "WA-MPJPE",
+    "RTE",
+    "jitter",
+    "smoothness",
+    "foot_sliding",
+    "penetration_pct",
+    "penetration_mm",
+    "above_mm",
+)
+
+#: Columns of :func:`format_table` (header, metric key, decimals), as in the
+#: paper's Tables 1 and 2.
+COLUMNS: tuple[tuple[str, str, int], ...] = (
+    ("MPJPE", "MPJPE", 1),
+    ("PA-MPJPE", "PA-MPJPE", 1),
+    ("W-MPJPE", "W-MPJPE", 1),
+    ("WA-MPJPE", "WA-MPJPE", 1),
+    ("RTE", "RTE", 2),
+    ("Jitter", "jitter", 2),
+    ("Foot sliding", "foot_sliding", 1),
+    ("Penetration %", "penetration_pct", 1),
+    ("Penetration mm", "penetration_mm", 1),
+    ("Above mm", "above_mm", 1),
+)
+
+_MM = 1000.0
+_G = 9.81
+_HIPS = (1, 2)
+# (joint, downward offset [m]) per foot point: left_heel, left_toe, right_heel, right_toe.
+_FOOT_JOINTS = (7, 10, 8, 11)
+_FOOT_DROP = (0.076, 0.02, 0.076, 0.02)
+_TOES = (1, 3)
+_CONTACT_THRESHOLD = 0.5
+_STATIC_TOE_STEP = 0.01  # [m per frame]: gt toe slower than this = in contact
+
+
+# ------------------------------------------------------------------- validation
+def _joints(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
+    """(T, 24, 3) finite float array with T >= 1 (and T == n_frames when given)."""
+    arr = check_shape(value, (n_frames, 24, 3), "joints", field)
+    if arr.shape[0] < 1:
+        raise InputError(field, "joints", "at least 1 frame", "0 frames")
+    return arr
+
+
+def _pair(pred: Any, gt: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a (pred, gt) pair of joint sequences of equal length."""
+    p = _joints(pred, "pred")
+    g = check_shape(gt, (None, 24, 3), "joints", "gt")
+    if g.shape[0] != p.shape[0]:
+        raise InputError(
+            "gt", "joints", f"({p.shape[0]}, 24, 3) (as many frames as pred)", f"{g.shape}"
+        )
+    return p, g
+
+
+def _fps(fps: Any) -> float:
+    try:
+        val = float(fps)
+    except (TypeError, ValueError) as exc:
+        raise InputError("fps", "fps", "a positive frame rate [1/s]", repr(fps)) from exc
+    if not np.isfinite(val) or val <= 0:
+        raise InputError("fps", "fps", "a positive frame rate [1/s]", repr(fps))
+    return val
+
+
+def _positive_int(value: Any, name: str) -> int:
+    try:
+        ok = not isinstance(value, bool) and float(value).is_integer() and int(value) >= 1
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError(name, name, "a positive integer", repr(value))
+    return int(value)
+
+
+def _mean(x: np.ndarray) -> float:
+    """Mean of a 1-D array; nan (without a warning) when it is empty."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return float(x.mean()) if x.size else float("nan")
+
+
+def _frame_errors(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """(T,) mean over joints of ||pred - gt|| [mm]."""
+    return np.linalg.norm(pred - gt, axis=-1).mean(axis=-1) * _MM
+
+
+# ------------------------------------------------------------------- pose error
+def _mpjpe_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    hp = pred[:, _HIPS, :].mean(axis=1, keepdims=True)
+    hg = gt[:, _HIPS, :].mean(axis=1, keepdims=True)
+    return _frame_errors(pred - hp, gt - hg)
+
+
+def mpjpe(pred: Any, gt: Any) -> float:
+    """Mean per-joint position error after hip-midpoint centring.
+
+    MPJPE = mean_t mean_j || (p_tj - h^p_t) - (g_tj - h^g_t) ||, with
+    h_t = (x_t,left_hip + x_t,right_hip) / 2 (joints 1 and 2) in each sequence.
+
+    Args:
+        pred: (T, 24, 3) predicted joints in world [m].
+        gt: (T, 24, 3) ground-truth joints in world [m].
+
+    Returns:
+        MPJPE [mm].
+
+    Raises:
+        InputError: Wrong shapes, different lengths or non-finite values.
+    """
+    return _mean(_mpjpe_frames(*_pair(pred, gt)))
+
+
+def _pa_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    aligned = np.empty_like(pred)
+    for t in range(pred.shape[0]):
+        aligned[t] = apply_similarity(umeyama(pred[t], gt[t], with_scale=True), pred[t])
+    return _frame_errors(aligned, gt)
+
+
+def pa_mpjpe(pred: Any, gt: Any) -> float:
+    """Procrustes-aligned MPJPE: a similarity fitted per frame.
+
+    PA-MPJPE = mean_t mean_j || s_t R_t p_tj + t_t - g_tj ||, where (s_t, R_t, t_t)
+    is the least-squares similarity (Umeyama, scale s_t > 0, R_t in SO(3): no
+    reflection) from the 24 predicted joints of frame t onto the ground truth.
+
+    Args:
+        pred: (T, 24, 3) predicted joints [m].
+        gt: (T, 24, 3) ground-truth joints [m].
+
+    Returns:
+        PA-MPJPE [mm].
+
+    Raises:
+        InputError: Wrong shapes, different lengths or non-finite values.
+    """
+    return _mean(_pa_frames(*_pair(pred, gt)))
+
+
+def _windowed_frames(
+    pred: np.ndarray, gt: np.ndarray, window: int, n_fit: int | None
+) -> np.ndarray:
+    T = pred.shape[0]
+    out = np.empty(T)
+    for start in range(0, T, window):
+        stop = min(start + window, T)
+        fit_stop = stop if n_fit is None else min(start + n_fit, stop)
+        sim = umeyama(
+            pred[start:fit_stop].reshape(-1, 3), gt[start:fit_stop].reshape(-1, 3), with_scale=True
+        )
+        out[start:stop] = _frame_errors(apply_similarity(sim, pred[start:stop]), gt[start:stop])
+    return out
+
+
+def w_mpjpe(pred: Any, gt: Any, window: int = 100, n_fit: int = 2) -> float:
+    """World MPJPE: a similarity fitted on the first frames of each window.
+
+    The sequence is cut into windows of ``window`` frames ([0, w), [w, 2w), ...,
+    the last one possibly shorter; a sequence shorter than one window is one
+    window). In each window the similarity (s, R, t) (Umeyama with scale) is
+    fitted on the joints of its first ``n_fit`` frames (all its frames if it has
+    fewer) and applied to every frame of the window:
+    W-MPJPE = mean_t mean_j || s R p_tj + t - g_tj ||. No hip centring.
+
+    Args:
+        pred: (T, 24, 3) predicted joints in world [m].
+        gt: (T, 24, 3) ground-truth joints in world [m].
+        window: Window length [frames] (paper: 100).
+        n_fit: Frames at the start of each window used for the fit (paper: 2).
+
+    Returns:
+        W-MPJPE [mm].
+
+    Raises:
+        InputError: Wrong shapes, lengths, window or n_fit, or non-finite values.
+    """
+    p, g = _pair(pred, gt)
+    return _mean(
+        _windowed_frames(p, g, _positive_int(window, "window"), _positive_int(n_fit, "n_fit"))
+    )
+
+
+def wa_mpjpe(pred: Any, gt: Any, window: int = 100) -> float:
+    """World-aligned MPJPE: a similarity fitted on all frames of each window.
+
+    Like :func:`w_mpjpe`, but the similarity of each window is fitted on the
+    joints of all its frames: WA-MPJPE = mean_t mean_j || s R p_tj + t - g_tj ||.
+
+    Args:
+        pred: (T, 24, 3) predicted joints in world [m].
+        gt: (T, 24, 3) ground-truth joints in world [m].
+        window: Window length [frames] (paper: 100).
+
+    Returns:
+        WA-MPJPE [mm].
+
+    Raises:
+        InputError: Wrong shapes, lengths or window, or non-finite values.
+    """
+    p, g = _pair(pred, gt)
+    return _mean(_windowed_frames(p, g, _positive_int(window, "window"), None))
+
+
+# ------------------------------------------------------------------- trajectory
+def _root(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 3 and arr.shape[1:] == (24, 3):
+        arr = arr[:, 0, :]
+    arr = check_shape(arr, (n_frames, 3), "root", field)
+    if arr.shape[0] < 1:
+        raise InputError(field, "root", "at least 1 frame", "0 frames")
+    return arr
+
+
+def _rte_frames(pred_root: np.ndarray, gt_root: np.ndarray) -> np.ndarray:
+    length = float(np.linalg.norm(np.diff(gt_root, axis=0), axis=-1).sum())
+    if not length > 0:
+        return np.full(gt_root.shape[0], np.nan)
+    sim = umeyama(pred_root, gt_root, with_scale=False)
+    err = np.linalg.norm(apply_similarity(sim, pred_root) - gt_root, axis=-1)
+    return err / length * 100.0
+
+
+def rte(pred_root: Any, gt_root: Any) -> float:
+    """Root translation error, % of the ground-truth path length (WHAM).
+
+    A rigid transform (R, t) (Umeyama, no scale) is fitted from the whole
+    predicted root trajectory onto the ground truth, then
+    RTE = mean_t || R r^p_t + t - r^g_t || / L * 100, with the path length
+    L = sum_t || r^g_{t+1} - r^g_t ||.
+
+    Args:
+        pred_root: (T, 3) predicted root (pelvis) positions [m], or (T, 24, 3)
+            joints (joint 0, the pelvis, is used).
+        gt_root: (T, 3) ground-truth root positions [m], or (T, 24, 3) joints.
+
+    Returns:
+        RTE [%]; ``nan`` when the ground-truth root does not move (L = 0, which
+        includes T = 1), since the error cannot be normalised.
+
+    Raises:
+        InputError: Wrong shapes, different lengths or non-finite values.
+    """
+    p = _root(pred_root, "pred")
+    g = _root(gt_root, "gt", p.shape[0])
+    return _mean(_rte_frames(p, g))
+
+
+# ------------------------------------------------------------------- smoothness
+def _jitter_frames(pred: np.ndarray, fps: float) -> np.ndarray:
+    if pred.shape[0] < 4:
+        return np.empty(0)
+    d3 = pred[3:] - 3.0 * pred[2:-1] + 3.0 * pred[1:-2] - pred[:-3]
+    return np.linalg.norm(d3, axis=-1).mean(axis=-1) * fps**3 / 10.0
+
+
+def jitter(pred: Any, fps: float = 60.0) -> float:
+    """Jitter: mean norm of the third finite difference (WHAM convention).
+
+    jitter = mean_t mean_j || p_{t+3,j} - 3 p_{t+2,j} + 3 p_{t+1,j} - p_{t,j} || fps^3 / 10,
+    over t = 0 .. T-4, i.e. the jerk [m/s^3] expressed in units of 10 m/s^3.
+    Joints are taken in world as given (no centring).
+
+    Args:
+        pred: (T, 24, 3) predicted joints [m].
+        fps: Frame rate [1/s].
+
+    Returns:
+        Jitter [10 m/s^3]; ``nan`` when T < 4 (no third difference exists).
+
+    Raises:
+        InputError: Wrong shape, non-finite values or a bad fps.
+    """
+    return _mean(_jitter_frames(_joints(pred, "pred"), _fps(fps)))
+
+
+def _speeds(x: np.ndarray, fps: float) -> np.ndarray:
+    return np.linalg.norm(np.diff(x, axis=0), axis=-1) * fps
+
+
+def _smooth_frames(pred: np.ndarray, gt: np.ndarray, fps: float) -> np.ndarray:
+    if pred.shape[0] < 2:
+        return np.empty(0)
+    return np.abs(_speeds(pred, fps) - _speeds(gt, fps)).mean(axis=-1) * _MM
+
+
+def smoothness_error(pred: Any, gt: Any, fps: float = 60.0) -> float:
+    """PhysCap-style smoothness error: difference of joint speeds.
+
+    e_smooth = mean_t mean_j | ||p_{t+1,j} - p_{t,j}|| - ||g_{t+1,j} - g_{t,j}|| | fps,
+    over t = 0 .. T-2 (world joints, no centring).
+
+    Args:
+        pred: (T, 24, 3) predicted joints [m].
+        gt: (T, 24, 3) ground-truth joints [m].
+        fps: Frame rate [1/s].
+
+    Returns:
+        Smoothness error [mm/s]; ``nan`` when T < 2.
+
+    Raises:
+        InputError: Wrong shapes, different lengths, non-finite values or a bad fps.
+    """
+    p, g = _pair(pred, gt)
+    return _mean(_smooth_frames(p, g, _fps(fps)))
+
+
+# ------------------------------------------------------------------------- feet
+def _foot_points(joints: np.ndarray) -> np.ndarray:
+    """(T, 4, 3) sole points left_heel, left_toe, right_heel, right_toe [m].
+
+    Heel = ankle joint (7 left, 8 right) moved down in world y by 0.076 m;
+    toe = foot joint (10 left, 11 right) moved down by 0.02 m.
+    """
+    pts = joints[:, _FOOT_JOINTS, :].copy()
+    pts[..., 1] -= np.asarray(_FOOT_DROP)
+    return pts
+
+
+def _shared_foot_points(joints: np.ndarray) -> np.ndarray:
+    """Foot points from ``physdyn.contacts.foot_points_from_joints`` when it exists.
+
+    Imported lazily (no import cycle, no cost when unused); falls back to
+    :func:`_foot_points` (the same definition) when the module or the function is
+    missing or returns another shape.
+    """
+    try:
+        from physdyn.contacts import foot_points_from_joints
+    except ImportError:
+        return _foot_points(joints)
+    pts = np.asarray(foot_points_from_joints(joints), dtype=np.float64)
+    return pts if pts.shape == (joints.shape[0], 4, 3) else _foot_points(joints)
+
+
+def _feet(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
+    """Foot points (T, 4, 3) from joints (T, 24, 3) or given foot points (T, 4, 3)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 3 and arr.shape[1:] == (24, 3):
+        return _shared_foot_points(_joints(arr, field, n_frames))
+    arr = check_shape(arr, (n_frames, 4, 3), "joints", field)
+    if arr.shape[0] < 1:
+        raise InputError(field, "joints", "at least 1 frame", "0 frames")
+    return arr
+
+
+def _toes(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
+    """Toe points (T, 2, 3) [left, right] from joints, foot points or toe points."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 3 and arr.shape[1:] == (2, 3):
+        arr = check_shape(arr, (n_frames, 2, 3), "toes", field)
+        if arr.shape[0] < 1:
+            raise InputError(field, "toes", "at least 1 frame", "0 frames")
+        return arr
+    if not (arr.ndim == 3 and arr.shape[1:] in ((24, 3), (4, 3))):
+        raise InputError(
+            field,
+            "joints",
+            "joints (T, 24, 3), foot points (T, 4, 3) or toe points (T, 2, 3)",
+            f"{arr.shape}",
+        )
+    return _feet(arr, field, n_frames)[:, _TOES, :]
+
+
+def _contacts(value: Any, n_frames: int) -> np.ndarray:
+    c = check_shape(
+        value, (n_frames, 4), "contacts", "contacts"
+    )  # order left_heel, left_toe, right_heel, right_toe
+    return c
+
+
+def _sliding_samples(
+    toes: np.ndarray, contacts: np.ndarray | None, gt_toes: np.ndarray | None
+) -> np.ndarray:
+    step = np.linalg.norm(np.diff(toes, axis=0), axis=-1)  # (T-1, 2) [m]
+    if contacts is not None:
+        on = contacts[:, _TOES] >= _CONTACT_THRESHOLD
+        mask = on[:-1] & on[1:]
+    else:
+        assert gt_toes is not None
+        mask = np.linalg.norm(np.diff(gt_toes, axis=0), axis=-1) < _STATIC_TOE_STEP
+    return step[mask] * _MM
+
+
+def foot_sliding(pred: Any, contacts: Any = None, gt: Any = None) -> float:
+    """Foot sliding: displacement per frame of the toe points while in contact.
+
+    sliding = mean over {(t, k) : toe k in contact over t -> t+1} of
+    || toe_k(t+1) - toe_k(t) ||, with k in {left toe, right toe}.
+    Contact over a step t -> t+1 comes from the ground-truth labels when
+    ``contacts`` is given (toe columns 1 and 3 >= 0.5 at both t and t+1), else
+    from the ground-truth toe moving less than 1 cm over that step.
+
+    Args:
+        pred: Predicted joints (T, 24, 3) [m] (toe = foot joint 10/11 lowered
+            by 2 cm), foot points (T, 4, 3) in the order left_heel, left_toe,
+            right_heel, right_toe, or toe points (T, 2, 3) [left, right].
+        contacts: Optional (T, 4) ground-truth labels in [0, 1], order
+            left_heel, left_toe, right_heel, right_toe.
+        gt: Ground-truth joints / foot points / toe points (same forms as
+            ``pred``); required when ``contacts`` is None.
+
+    Returns:
+        Foot sliding [mm per frame]; ``nan`` when no toe is ever in contact
+        (or T < 2).
+
+    Raises:
+        InputError: Wrong shapes, non-finite values, or neither contacts nor gt.
+    """
+    toes = _toes(pred, "pred")
+    T = toes.shape[0]
+    c = None if contacts is None else _contacts(contacts, T)
+    g = None if gt is None else _toes(gt, "gt", T)
+    if c is None and g is None:
+        raise InputError(
+            "foot_sliding", "contacts", "ground-truth contact labels or gt joints", "neither"
+        )
+    return _mean(_sliding_samples(toes, c, g))
+
+
+def _heights(scene: Any, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    if scene is None:
+        return np.zeros_like(x)
+    h = scene.height(x, z)
+    if isinstance(h, tuple):  # (heights, outside-grid flag)
+        h = h[0]
+    h = np.asarray(h, dtype=np.float64)
+    if h.shape != x.shape:
+        h = np.broadcast_to(h, x.shape)
+    check_finite(h, "height", "scene")
+    return h
+
+
+def foot_clearance(pred: Any, scene: Any = None) -> np.ndarray:
+    """Per-frame signed clearance of the lowest foot point above the scene.
+
+    c_t = min_k ( y_tk - h(x_tk, z_tk) ) over the 4 sole points (heels and toes).
+
+    Args:
+        pred: Joints (T, 24, 3) [m] or foot points (T, 4, 3).
+        scene: An object with a vectorised ``height(x, z)`` (e.g.
+            :class:`physdyn.scene.Scene`); ``None`` = flat floor at y = 0.
+
+    Returns:
+        (T,) clearance [m]; negative = penetrating.
+    """
+    feet = _feet(pred, "pred")
+    h = _heights(scene, feet[..., 0], feet[..., 2])
+    return (feet[..., 1] - h).min(axis=-1)
+
+
+def _scene_frames(pred: Any, scene: Any) -> dict[str, np.ndarray]:
+    c = foot_clearance(pred, scene)
+    return {
+        "penetration_pct": (c < 0).astype(np.float64) * 100.0,
+        "penetration_mm": np.maximum(0.0, -c) * _MM,
+        "above_mm": np.maximum(0.0, c) * _MM,
+    }
+
+
+def scene_metrics(pred: Any, scene: Any = None) -> dict[str, float]:
+    """Penetration and floating of the feet against the scene.
+
+    With the per-frame clearance c_t of :func:`foot_clearance`:
+    penetration_pct = 100 * mean_t [c_t < 0];
+    penetration_mm = 1000 * mean_t max(0, -c_t);
+    above_mm = 1000 * mean_t max(0, c_t).
+
+    Args:
+        pred: Joints (T, 24, 3) [m] or foot points (T, 4, 3).
+        scene: Object with ``height(x, z)``; ``None`` = flat floor at y = 0.
+
+    Returns:
+        ``{"penetration_pct": %, "penetration_mm": mm, "above_mm": mm}``.
+    """
+    return {k: _mean(v) for k, v in _scene_frames(pred, scene).items()}
+
+
+def penetration_pct(pred: Any, scene: Any = None) -> float:
+    """Percentage of frames whose lowest foot point is below the scene (c_t < 0), [%]."""
+    return scene_metrics(pred, scene)["penetration_pct"]
+
+
+def penetration_mm(pred: Any, scene: Any = None) -> float:
+    """Mean over all frames of max(0, -c_t), the depth of the lowest foot point [mm]."""
+    return scene_metrics(pred, scene)["penetration_mm"]
+
+
+def above_mm(pred: Any, scene: Any = None) -> float:
+    """Mean over all frames of max(0, c_t), the height of the lowest foot point [mm]."""
+    return scene_metrics(pred, scene)["above_mm"]
+
+
+# --------------------------------------------------------------------- evaluate
+def _samples(
+    pred: Any,
+    gt: Any,
+    fps: float,
+    scene: Any,
+    contacts: Any,
+    window: int,
+    n_fit: int = 2,
+) -> dict[str, np.ndarray]:
+    """Per-frame (per-sample) values of every metric, keyed as in METRIC_KEYS."""
+    p, g = _pair(pred, gt)
+    fps = _fps(fps)
+    window = _positive_int(window, "window")
+    T = p.shape[0]
+    c = None if contacts is None else _contacts(contacts, T)
+    out = {
+        "MPJPE": _mpjpe_frames(p, g),
+        "PA-MPJPE": _pa_frames(p, g),
+        "W-MPJPE": _windowed_frames(p, g, window, n_fit),
+        "WA-MPJPE": _windowed_frames(p, g, window, None),
+        "RTE": _rte_frames(p[:, 0], g[:, 0]),
+        "jitter": _jitter_frames(p, fps),
+        "smoothness": _smooth_frames(p, g, fps),
+        "foot_sliding": _sliding_samples(_toes(p, "pred"), c, _toes(g, "gt")),
+    }
+    out.update(_scene_frames(p, scene))
+    return out
+
+
+def evaluate(
+    pred_joints: Any,
+    gt_joints: Any,
+    fps: float = 60.0,
+    scene: Any = None,
+    contacts: Any = None,
+    window: int = 100,
+) -> dict[str, float]:
+    """All benchmark metrics of one sequence.
+
+    Args:
+        pred_joints: (T, 24, 3) predicted joints in world [m].
+        gt_joints: (T, 24, 3) ground-truth joints in world [m].
+        fps: Frame rate [1/s] of both.
+        scene: Object with ``height(x, z)`` (:class:`physdyn.scene.Scene`);
+            ``None`` = flat floor at y = 0.
+        contacts: Optional (T, 4) ground-truth contact labels (left_heel,
+            left_toe, right_heel, right_toe) for foot sliding; without them,
+            contact = ground-truth toe moving < 1 cm per frame.
+        window: Window length [frames] of W-MPJPE / WA-MPJPE.
+
+    Returns:
+        Floats keyed ``MPJPE``, ``PA-MPJPE``, ``W-MPJPE``, ``WA-MPJPE`` [mm],
+        ``RTE`` [%], ``jitter`` [10 m/s^3], ``smoothness`` [mm/s],
+        ``foot_sliding`` [mm], ``penetration_pct`` [%], ``penetration_mm``,
+        ``above_mm`` [mm]; ``nan`` where undefined (see the module docstring).
+
+    Raises:
+        InputError: Wrong shapes, different lengths, NaN, bad fps or window.
+    """
+    return {
+        k: _mean(v)
+        for k, v in _samples(pred_joints, gt_joints, fps, scene, contacts, window).items()
+    }
+
+
+def evaluate_many(
+    sequences: Iterable[Sequence[Any] | Mapping[str, Any]],
+    fps: float = 60.0,
+    scene: Any = None,
+    window: int = 100,
+) -> dict[str, float]:
+    """The metrics pooled over several sequences, weighted by frames.
+
+    Each metric is the mean of its per-frame values over all frames of all
+    sequences (not the mean of per-sequence means), so long sequences weigh more.
+    Foot sliding pools its (step, toe) contact samples the same way.
+
+    Args:
+        sequences: Items ``(pred, gt)``, ``(pred, gt, contacts)``, or mappings
+            with keys ``pred``, ``gt`` and optionally ``fps``, ``scene``,
+            ``contacts`` overriding the shared arguments. Shapes as in
+            :func:`evaluate`.
+        fps: Frame rate [1/s] shared by the sequences (unless overridden).
+        scene: Scene shared by the sequences (unless overridden).
+        window: Window length [frames] of W-MPJPE / WA-MPJPE.
+
+    Returns:
+        The dict of :func:`evaluate`.
+
+    Raises:
+        InputError: On any bad sequence (the message names its index) or none.
+    """
+    pooled: dict[str, list[np.ndarray]] = {k: [] for k in METRIC_KEYS}
+    n = 0
+    for i, item in enumerate(sequences):
+        if isinstance(item, Mapping):
+            if "pred" not in item or "gt" not in item:
+                raise InputError(
+                    f"sequences[{i}]", "pred/gt", "keys 'pred' and 'gt'", f"keys {sorted(item)}"
+                )
+            kw = {
+                "fps": item.get("fps", fps),
+                "scene": item.get("scene", scene),
+                "contacts": item.get("contacts"),
+            }
+            pred, gt = item["pred"], item["gt"]
+        else:
+            item = tuple(item)
+            if len(item) not in (2, 3):
+                raise InputError(
+                    f"sequences[{i}]",
+                    "(item)",
+                    "(pred, gt) or (pred, gt, contacts)",
+                    f"a sequence of {len(item)} items",
+                )
+            pred, gt = item[0], item[1]
+            kw = {"fps": fps, "scene": scene, "contacts": item[2] if len(item) == 3 else None}
+        try:
+            s = _samples(pred, gt, window=window, **kw)
+        except InputError as exc:
+            raise InputError(
+                f"sequences[{i}] {exc.source}", exc.field, exc.expected, exc.found, exc.hint
+            ) from exc
+        for k in METRIC_KEYS:
+            pooled[k].append(s[k])
+        n += 1
+    if n == 0:
+        raise InputError("sequences", "(list)", "at least one (pred, gt) sequence", "none")
+    return {k: _mean(np.concatenate(v)) for k, v in pooled.items()}
+
+
+# ------------------------------------------------------------------ diagnostics
+def physics_diagnostics(
+    contact_forces: Any,
+    tau: Any,
+    normals: Any = None,
+    mass: float = 70.0,
+    mu: float = 0.6,
+) -> dict[str, float]:
+    """Physical plausibility of a refined motion (a :class:`RefinedMotion`'s forces).
+
+    With f_tk the contact force of point k at frame t, n_tk its unit surface
+    normal, f_n = f . n, f_t = f - f_n n:
+
+    - root residual force  F_t = || tau_t[0:3] || [N], torque M_t = || tau_t[3:6] || [N m]
+      (the unactuated "virtual" root wrench; 0 for a perfectly physical motion);
+    - friction-cone violation: fraction of (t, k) with ||f_t|| > mu f_n + 1e-6
+      or f_n < -1e-6 (pulling);
+    - weight share W_t = sum_k f_tk,y / (m g), g = 9.81 m/s^2 (1 = the feet carry
+      the body weight, as in quiet standing).
+
+    Args:
+        contact_forces: (T, 4, 3) contact forces in world [N].
+        tau: (T, 75) generalised forces; tau[:, :6] is the root residual
+            (linear [N], angular [N m]).
+        normals: (T, 4, 3) surface normals under the points, or None for +y.
+        mass: Body mass m [kg].
+        mu: Friction coefficient.
+
+    Returns:
+        ``root_force_mean``, ``root_force_max`` [N], ``root_torque_mean``,
+        ``root_torque_max`` [N m], ``friction_violation`` [fraction in 0..1],
+        ``weight_share_mean``, ``weight_share_max`` [body weights].
+
+    Raises:
+        InputError: Wrong shapes, NaN, zero normals, mass <= 0 or mu < 0.
+    """
+    f = check_shape(contact_forces, (None, 4, 3), "contact_forces", "physics_diagnostics")
+    T = f.shape[0]
+    if T < 1:
+        raise InputError("physics_diagnostics", "contact_forces", "at least 1 frame", "0 frames")
+    tau = check_shape(tau, (T, None), "tau", "physics_diagnostics")
+    if tau.shape[1] < 6:
+        raise InputError("physics_diagnostics", "tau", f"({T}, 75)", f"{tau.shape}")
+    if normals is None:
+        n = np.zeros_like(f)
+        n[..., 1] = 1.0
+    else:
+        n = check_shape(normals, (T, 4, 3), "normals", "physics_diagnostics")
+        norm = np.linalg.norm(n, axis=-1, keepdims=True)
+        if np.any(norm < 1e-12):
+            raise InputError("physics_diagnostics", "normals", "non-zero vectors", "a zero normal")
+        n = n / norm
+    mass = float(mass)
+    if not np.isfinite(mass) or mass <= 0:
+        raise InputError("physics_diagnostics", "mass", "a positive mass [kg]", repr(mass))
+    mu = float(mu)
+    if not np.isfinite(mu) or mu < 0:
+        raise InputError("physics_diagnostics", "mu", "a friction coefficient >= 0", repr(mu))
+    fn = (f * n).sum(axis=-1)
+    ft = np.linalg.norm(f - fn[..., None] * n, axis=-1)
+    bad = (ft > mu * fn + 1e-6) | (fn < -1e-6)
+    rf = np.linalg.norm(tau[:, 0:3], axis=-1)
+    rm = np.linalg.norm(tau[:, 3:6], axis=-1)
+    share = f[..., 1].sum(axis=-1) / (mass * _G)
+    return {
+        "root_force_mean": float(rf.mean()),
+        "root_force_max": float(rf.max()),
+        "root_torque_mean": float(rm.mean()),
+        "root_torque_max": float(rm.max()),
+        "friction_violation": float(bad.mean()),
+        "weight_share_mean": float(share.mean()),
+        "weight_share_max": float(share.max()),
+    }
+
+
+# ------------------------------------------------------------------------ table
+def _cell(value: Any, decimals: int) -> str:
+    if value is None:
+        return "-"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    return "n/a" if not np.isfinite(v) else f"{v:.{decimals}f}"
+
+
+def format_table(rows: Mapping[str, Mapping[str, Any]], markdown: bool = False) -> str:
+    """A table shaped like the paper's Tables 1 and 2.
+
+    Rows are methods (in the order of ``rows``), columns MPJPE, PA-MPJPE,
+    W-MPJPE, WA-MPJPE [mm], RTE [%], Jitter [10 m/s^3], Foot sliding [mm],
+    Penetration % [%], Penetration mm, Above mm [mm] (see :data:`COLUMNS`).
+    A missing metric prints as ``-``, an undefined (nan) one as ``n/a``.
+
+    Args:
+        rows: Method name -> metrics dict (as returned by :func:`evaluate`).
+        markdown: A Markdown (GitHub) table instead of aligned plain text.
+
+    Returns:
+        The table, lines joined by newlines (no trailing newline).
+    """
+    header = ["Method", *(h for h, _, _ in COLUMNS)]
+    body = [
+        [str(name), *(_cell(m.get(key), d) for _, key, d in COLUMNS)] for name, m in rows.items()
+    ]
+    if markdown:
+        lines = [
+            "| " + " | ".join(header) + " |",
+            "|" + "|".join([":---", *["---:"] * len(COLUMNS)]) + "|",
+        ]
+        lines += ["| " + " | ".join(r) + " |" for r in body]
+        return "\n".join(lines)
+    widths = [max(len(r[i]) for r in [header, *body]) for i in range(len(header))]
+
+    def fmt(r: list[str]) -> str:
+        return "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        ).rstrip()
+
+    lines = [fmt(header), "  ".join("-" * w for w in widths)]
+    lines += [fmt(r) for r in body]
+    return "\n".join(lines)
