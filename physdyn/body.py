@@ -446,7 +446,7 @@ class Humanoid:
 
     @cached_property
     def v_slices(self) -> np.ndarray:
-        """(24, 4) indices into q of each SMPL joint's quaternion (xyzw); row 0: the root."""
+        """(24, 3) indices into v of each SMPL joint's local angular velocity; row 0: root."""
         model = self.model
         idx = [model.joints[model.getJointId(n)].idx_v for n in JOINT_NAMES]
         return np.array(

@@ -39,9 +39,201 @@ def _run_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- eval
+def _add_eval(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "eval",
+        help="benchmark metrics of predicted motions against ground truth (DESIGN.md §8)",
+        description="Compare one or more predicted motion/result files (.npz with 'joints' "
+        "(T,24,3) and 'fps') with a ground-truth file; one table row per PRED.",
+    )
+    p.add_argument("pred", nargs="+", metavar="PRED", help="predicted .npz (motion or result file)")
+    p.add_argument("gt", metavar="GT", help="ground-truth .npz with 'joints' and 'fps'")
+    p.add_argument(
+        "--scene",
+        default=None,
+        help="flat | stairs | MESH file for the penetration metrics (default: floor at y = 0)",
+    )
+    p.add_argument(
+        "--contacts",
+        default=None,
+        help="ground-truth contact labels .npy (T,4) for foot sliding (default: GT's 'contacts' "
+        "if present, else GT toe displacement < 1 cm/frame)",
+    )
+    p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
+    p.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+
+
+def _run_eval(args: argparse.Namespace) -> int:
+    import json
+    import math
+    from pathlib import Path
+
+    import numpy as np
+
+    from physdyn import metrics
+
+    def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None]:
+        if not Path(path).is_file():
+            raise InputError(path, "(file)", "an existing .npz file", "no such file")
+        try:
+            data = np.load(path, allow_pickle=False)
+        except Exception as exc:
+            raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
+        with data:
+            if not hasattr(data, "files"):
+                raise InputError(path, "(file)", "an .npz archive", "a single array")
+            if "joints" not in data.files:
+                raise InputError(
+                    path,
+                    "joints",
+                    "an array (T, 24, 3) [m]",
+                    f"no such key (keys {sorted(data.files)})",
+                )
+            joints = np.asarray(data["joints"], dtype=np.float64)
+            fps = float(data["fps"]) if "fps" in data.files else None
+            contacts = np.asarray(data["contacts"]) if "contacts" in data.files else None
+        if joints.ndim != 3 or joints.shape[1:] != (24, 3) or joints.shape[0] < 1:
+            raise InputError(path, "joints", "an array (T, 24, 3) [m]", f"{joints.shape}")
+        if not np.all(np.isfinite(joints)):
+            raise InputError(path, "joints", "finite values", "NaN/inf entries")
+        return joints, fps, contacts
+
+    gt, fps, gt_contacts = load(args.gt)
+    if fps is None or not math.isfinite(fps) or fps <= 0:
+        raise InputError(
+            args.gt, "fps", "a positive frame rate", "missing" if fps is None else str(fps)
+        )
+    T = gt.shape[0]
+    contacts = gt_contacts
+    if args.contacts is not None:
+        if not Path(args.contacts).is_file():
+            raise InputError(args.contacts, "(file)", "an existing .npy file", "no such file")
+        try:
+            contacts = np.load(args.contacts, allow_pickle=False)
+        except Exception as exc:
+            raise InputError(args.contacts, "(file)", "a readable .npy file", repr(exc)) from exc
+        if hasattr(contacts, "files"):
+            with contacts:
+                if "contacts" not in contacts.files:
+                    raise InputError(
+                        args.contacts,
+                        "contacts",
+                        "an array (T, 4)",
+                        f"no such key (keys {sorted(contacts.files)})",
+                    )
+                contacts = contacts["contacts"]
+        src = args.contacts
+    else:
+        src = args.gt
+    if contacts is not None:
+        contacts = np.asarray(contacts, dtype=np.float64)
+        if contacts.shape != (T, 4):
+            raise InputError(
+                src,
+                "contacts",
+                f"an array ({T}, 4) (left_heel, left_toe, "
+                "right_heel, right_toe; one row per GT frame)",
+                f"{contacts.shape}",
+            )
+
+    scene = None
+    if args.scene is not None:
+        try:
+            from physdyn.scene import Scene
+        except ImportError as exc:
+            if args.scene != "flat":
+                raise InputError(
+                    "--scene", "scene", "physdyn.scene (Scene) to be available", repr(exc)
+                ) from exc
+            Scene = None
+        if Scene is not None:
+            if args.scene == "flat":
+                scene = Scene.flat()
+            elif args.scene == "stairs":
+                scene = Scene.stairs()
+            else:
+                if not Path(args.scene).is_file():
+                    raise InputError(
+                        args.scene,
+                        "(file)",
+                        "flat, stairs or an existing mesh file",
+                        "no such file",
+                    )
+                scene = Scene.from_mesh(args.scene)
+
+    rows: dict[str, dict[str, float]] = {}
+    for path in args.pred:
+        joints, pfps, _ = load(path)
+        if joints.shape[0] != T:
+            raise InputError(
+                path, "joints", f"({T}, 24, 3) (as many frames as {args.gt})", f"{joints.shape}"
+            )
+        if pfps is not None and abs(pfps - fps) > 1e-6 * fps:
+            raise InputError(path, "fps", f"{fps:g} (the frame rate of {args.gt})", f"{pfps:g}")
+        name = Path(path).stem
+        if name in rows:
+            name = str(path)
+        rows[name] = metrics.evaluate(
+            joints, gt, fps=fps, scene=scene, contacts=contacts, window=args.window
+        )
+
+    if args.json:
+        clean = {
+            n: {k: (v if math.isfinite(v) else None) for k, v in m.items()} for n, m in rows.items()
+        }
+        print(json.dumps(clean, indent=2))
+    else:
+        print(metrics.format_table(rows, markdown=args.markdown))
+    return 0
+
+
+# -------------------------------------------------------------------------- scene
+def _add_scene(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scene", help="build the height map of a scene mesh (or 'flat', 'stairs')")
+    p.add_argument("mesh", metavar="MESH", help="mesh file (obj, ply, stl, glb) or 'flat' / 'stairs'")
+    p.add_argument("--heightmap", required=True, metavar="OUT.npz", help="output height map (.npz)")
+    p.add_argument("--resolution", type=int, default=1024, help="grid nodes per axis (default 1024)")
+    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file (default y)")
+    p.add_argument("--scale", type=float, default=1.0, help="factor to metres (0.001 for mm)")
+    p.add_argument("--margin", type=float, default=0.5, help="margin around the mesh [m] (default 0.5)")
+    p.add_argument("--png", default=None, metavar="FILE", help="also draw the height map to a PNG")
+
+
+def _run_scene(args: argparse.Namespace) -> int:
+    import time
+
+    from physdyn.scene import Scene, plot_heightmap
+
+    if args.resolution < 2:
+        raise InputError("--resolution", "resolution", "an integer >= 2", f"{args.resolution}")
+    kw = {"resolution": args.resolution, "margin": args.margin}
+    if args.mesh == "flat":
+        scene = Scene.flat(**kw)
+    elif args.mesh == "stairs":
+        scene = Scene.stairs(**kw)
+    else:
+        scene = Scene.from_mesh(args.mesh, up=args.up, scale=args.scale, **kw)
+    t0 = time.perf_counter()
+    hm = scene.heightmap()
+    elapsed = time.perf_counter() - t0
+    hm.save(args.heightmap)
+    if args.png:
+        plot_heightmap(hm, args.png, title=scene.name)
+    x0, z0, x1, z1 = hm.bounds
+    print(f"scene {scene.name}: bounds x [{x0:.3f}, {x1:.3f}] m, z [{z0:.3f}, {z1:.3f}] m")
+    print(f"resolution {hm.resolution[0]} x {hm.resolution[1]} (cell {hm.spacing[0]*1000:.1f} x "
+          f"{hm.spacing[1]*1000:.1f} mm), height range [{hm.grid.min():.3f}, {hm.grid.max():.3f}] m")
+    print(f"built in {elapsed:.2f} s; wrote {args.heightmap}" + (f" and {args.png}" if args.png else ""))
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]] = [
     (_add_urdf, "urdf", _run_urdf),
+    (_add_scene, "scene", _run_scene),
+    (_add_eval, "eval", _run_eval),
 ]
 
 
