@@ -1,0 +1,165 @@
+"""Readers and writers: one module per format, and :func:`read` that picks one.
+
+Formats (``format=`` names): ``"phalp"`` (4D-Humans ``out_list.pkl`` / PHALP
+joblib tracks), ``"physdyn"`` (motion ``.npz``), ``"amass"`` (AMASS ``.npz``, z
+up), ``"aistpp"`` (AIST++ SMPL ``.pkl``), ``"bvh"`` (CMU or SMPL skeleton),
+``"movicam"`` (sequence folder). Camera trajectories are read by
+:mod:`physdyn.formats.trajectory`.
+
+Detection (by content first, then extension): a folder with ``cam_ext.npy`` ->
+movicam; text starting with ``HIERARCHY`` -> bvh; ``.npz`` with ``poses`` and
+``pelvis`` -> physdyn, with ``poses`` and ``trans`` -> amass; a pickle/joblib of
+records with ``smpl`` -> phalp, a dict with ``smpl_poses`` -> aistpp.
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from physdyn.errors import InputError
+from physdyn.motion import Motion
+
+__all__ = ["FORMATS", "detect_format", "read", "write"]
+
+FORMATS = ("phalp", "physdyn", "amass", "aistpp", "bvh", "movicam")
+
+
+def _pickle_kind(path: Path) -> str | None:
+    from physdyn.formats.phalp import _load, is_phalp
+
+    obj = _load(path)
+    if is_phalp(obj):
+        return "phalp"
+    if isinstance(obj, dict) and "smpl_poses" in obj:
+        return "aistpp"
+    if isinstance(obj, dict | list):
+        recs = list(obj.values()) if isinstance(obj, dict) else obj
+        if recs and isinstance(recs[0], dict) and "camera" in recs[0]:
+            return "phalp"  # records without smpl: read_phalp names the problem
+    return None
+
+
+def detect_format(path: str | os.PathLike[str]) -> str:
+    """The format name of ``path`` from its content (see the module docstring).
+
+    Raises:
+        InputError: Missing path or unknown content.
+    """
+    path = Path(path)
+    if path.is_dir():
+        if (path / "cam_ext.npy").is_file():
+            return "movicam"
+        raise InputError(
+            str(path), "(folder)", "a MoviCam folder with cam_ext.npy", "a folder without it"
+        )
+    if not path.is_file():
+        raise InputError(str(path), "(file)", "an existing motion file", "no such file")
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if head.lstrip().upper().startswith(b"HIERARCHY"):
+        return "bvh"
+    if zipfile.is_zipfile(path) and path.suffix != ".pkl":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                keys = list(z.files)
+        except Exception as exc:
+            raise InputError(str(path), "(file)", "a readable .npz", repr(exc)) from exc
+        if "poses" in keys and "pelvis" in keys:
+            return "physdyn"
+        if "poses" in keys and "trans" in keys:
+            return "amass"
+        raise InputError(
+            str(path),
+            "(keys)",
+            "poses+pelvis (physdyn) or poses+trans (AMASS)",
+            f"keys {sorted(keys)}",
+        )
+    if head[:1] == b"\x80" or path.suffix in (".pkl", ".pickle", ".joblib"):
+        kind = _pickle_kind(path)
+        if kind:
+            return kind
+        raise InputError(
+            str(path),
+            "(content)",
+            "PHALP/4D-Humans records or AIST++ smpl_poses",
+            "an unknown pickle",
+        )
+    if path.suffix == ".bvh":
+        return "bvh"
+    raise InputError(
+        str(path), "(format)", f"one of {', '.join(FORMATS)}", f"unrecognised content {head[:16]!r}"
+    )
+
+
+def read(
+    path: str | os.PathLike[str],
+    format: str | None = None,
+    camera: str | os.PathLike[str] | np.ndarray | None = None,
+    **options: Any,
+) -> Motion:
+    """Read any supported motion file into a world-frame :class:`Motion`.
+
+    Args:
+        path: File or folder.
+        format: Force a format (one of :data:`FORMATS`); default detected.
+        camera: Camera trajectory for camera-frame estimates (phalp): world-to-camera
+            (N, 4, 4) array or ``.npy``, or a TUM/DROID camera-to-world file.
+        **options: Passed to the format's reader (``track``, ``focal``, ``fps``, ``scale`` ...).
+
+    Raises:
+        InputError: Unknown format or bad content.
+    """
+    fmt = detect_format(path) if format is None else format
+    if fmt not in FORMATS:
+        raise InputError("format", "format", f"one of {', '.join(FORMATS)}", repr(fmt))
+    if camera is not None and fmt != "phalp":
+        raise InputError(
+            "camera", "camera", "a camera only with camera-frame input (phalp)", f"format {fmt}"
+        )
+    if fmt == "phalp":
+        from physdyn.formats.phalp import read_phalp
+
+        return read_phalp(path, camera=camera, **options)
+    if fmt == "physdyn":
+        return Motion.load(path)
+    if fmt == "amass":
+        from physdyn.formats.amass import read_amass
+
+        return read_amass(path, **options)
+    if fmt == "aistpp":
+        from physdyn.formats.amass import read_aistpp
+
+        return read_aistpp(path, **options)
+    if fmt == "bvh":
+        from physdyn.formats.bvh import read_bvh
+
+        return read_bvh(path, **options)
+    from physdyn.formats.movicam import read_movicam
+
+    return read_movicam(path, **options)
+
+
+def write(
+    path: str | os.PathLike[str], motion: Motion, format: str | None = None, **options: Any
+) -> Path:
+    """Write a motion atomically as ``physdyn`` (.npz), ``amass`` (.npz) or ``bvh``.
+
+    The format defaults from the extension: ``.bvh`` -> bvh, otherwise physdyn.
+    """
+    fmt = format or ("bvh" if Path(path).suffix.lower() == ".bvh" else "physdyn")
+    if fmt == "physdyn":
+        return motion.save(path)
+    if fmt == "amass":
+        from physdyn.formats.amass import write_amass
+
+        return write_amass(path, motion, **options)
+    if fmt == "bvh":
+        from physdyn.formats.bvh import write_bvh
+
+        return write_bvh(path, motion, **options)
+    raise InputError("format", "format", "physdyn, amass or bvh", repr(fmt))

@@ -1,0 +1,130 @@
+"""MoviCam sequence folders.
+
+A folder holds ``cam_ext.npy`` (N, 4, 4) world-to-camera extrinsics of the
+moving camera, ``pred_con_gt.npy`` (N, 4) contact labels (physdyn order
+left_heel, left_toe, right_heel, right_toe assumed; pass ``label_order`` to
+permute) and ``3d_joints.npy`` (N, 24, 3) world SMPL joints [m].
+
+The motion comes from, in this order: a physdyn motion ``*.npz`` in the
+folder (kept as is), a PHALP / 4D-Humans ``*.pkl`` (lifted to the world with
+``cam_ext``; the extrinsics' world is taken as y up, ``world="y_up"``), or the
+joints alone (poses from bone directions via
+:func:`physdyn.formats._smpl.rotations_from_positions`, twist = parent's).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from physdyn.errors import InputError
+from physdyn.formats._smpl import local_from_global, rotations_from_positions
+from physdyn.formats.trajectory import read_extrinsics
+from physdyn.motion import Motion
+
+__all__ = ["MoviCamSequence", "is_movicam", "read_movicam", "read_movicam_sequence"]
+
+
+@dataclass(frozen=True, eq=False)
+class MoviCamSequence:
+    """The raw arrays of a MoviCam folder.
+
+    Attributes:
+        cam_ext: (N, 4, 4) world-to-camera extrinsics.
+        labels: (N, 4) contact labels or None.
+        joints: (N, 24, 3) world joints [m] or None.
+    """
+
+    cam_ext: np.ndarray
+    labels: np.ndarray | None
+    joints: np.ndarray | None
+
+
+def is_movicam(path: str | os.PathLike[str]) -> bool:
+    """True for a folder with ``cam_ext.npy``."""
+    return Path(path).is_dir() and (Path(path) / "cam_ext.npy").is_file()
+
+
+def read_movicam_sequence(
+    folder: str | os.PathLike[str], label_order: tuple[int, int, int, int] = (0, 1, 2, 3)
+) -> MoviCamSequence:
+    """Read the arrays of a MoviCam folder, checking that their lengths agree."""
+    folder = Path(folder)
+    if not is_movicam(folder):
+        raise InputError(
+            str(folder), "cam_ext.npy", "a MoviCam folder with cam_ext.npy", "no such file"
+        )
+    E = read_extrinsics(folder / "cam_ext.npy")
+    N = len(E)
+    labels = joints = None
+    if (folder / "pred_con_gt.npy").is_file():
+        labels = np.asarray(np.load(folder / "pred_con_gt.npy"), dtype=np.float64)
+        if labels.shape != (N, 4):
+            raise InputError(
+                str(folder / "pred_con_gt.npy"),
+                "labels",
+                f"({N}, 4) (one row per camera pose in cam_ext.npy)",
+                f"{labels.shape}",
+            )
+        labels = np.clip(labels[:, list(label_order)], 0.0, 1.0)
+    if (folder / "3d_joints.npy").is_file():
+        joints = np.asarray(np.load(folder / "3d_joints.npy"), dtype=np.float64)
+        if joints.ndim != 3 or joints.shape[0] != N or joints.shape[2] != 3 or joints.shape[1] < 24:
+            raise InputError(
+                str(folder / "3d_joints.npy"),
+                "joints",
+                f"({N}, 24, 3) (one frame per camera pose)",
+                f"{joints.shape}",
+            )
+        joints = joints[:, :24]
+    return MoviCamSequence(cam_ext=E, labels=labels, joints=joints)
+
+
+def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: Any) -> Motion:
+    """Read a MoviCam folder as a Motion (source of the motion: see the module docstring).
+
+    Args:
+        folder: The sequence folder.
+        fps: Frame rate [1/s] when the source does not store it.
+        **options: ``label_order``, or options of :func:`physdyn.formats.phalp.read_phalp`.
+    """
+    folder = Path(folder)
+    seq = read_movicam_sequence(folder, options.pop("label_order", (0, 1, 2, 3)))
+    npz = sorted(folder.glob("*.npz"))
+    pkl = sorted(folder.glob("*.pkl"))
+    if npz:
+        m = Motion.load(npz[0])
+    elif pkl:
+        from physdyn.formats.phalp import read_phalp
+
+        options.setdefault("world", "y_up")
+        m = read_phalp(pkl[0], camera=seq.cam_ext, fps=fps, **options)
+    elif seq.joints is not None:
+        G = rotations_from_positions(seq.joints)
+        m = Motion(
+            poses=local_from_global(G),
+            pelvis=seq.joints[:, 0],
+            fps=fps,
+            joints=seq.joints,
+            source=str(folder),
+        )
+    else:
+        raise InputError(
+            str(folder), "(motion)", "a motion .npz, a PHALP .pkl or 3d_joints.npy", "none of them"
+        )
+    if seq.labels is not None:
+        if len(seq.labels) != m.n_frames:
+            raise InputError(
+                str(folder / "pred_con_gt.npy"),
+                "labels",
+                f"{m.n_frames} rows (one per motion frame)",
+                f"{len(seq.labels)}",
+            )
+        m = replace(m, contacts=seq.labels)
+    if seq.joints is not None and m.joints is None and len(seq.joints) == m.n_frames:
+        m = replace(m, joints=seq.joints)
+    return m

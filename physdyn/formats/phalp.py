@@ -1,0 +1,341 @@
+"""4D-Humans / PHALP tracking output (``out_list.pkl`` / PHALP ``.pkl`` joblib dicts).
+
+File layout: a dict ``frame path -> record``; each record holds per-person
+lists: ``smpl`` (dicts with ``global_orient`` (1, 3, 3), ``body_pose`` (23, 3, 3)
+rotation matrices in the **camera frame**, ``betas`` (10,)), ``camera`` (3,) the
+SMPL translation in the camera frame, ``3d_joints`` (45, 3) body keypoints
+relative to that translation, ``2d_joints`` (90,), ``conf``, ``tid`` (track
+ids), ``size`` ([H, W] of the video) and ``time`` (a frame counter).
+
+Focal-length convention (checked on the bundled clip by re-projecting
+``3d_joints + camera`` onto ``2d_joints``): the stored translation was computed
+with ``f_stored = 5000 / 256 * max(H, W)`` pixels on the full image, principal
+point at the image centre — the same number for PHALP (focal 5000 on its
+256-pixel render) and for the 4D-Humans demo (``scaled_focal_length``). That
+lens is a strong telephoto (37500 px for 1080p), so people sit ~100 m away.
+``focal="phalp"`` or ``"4dhumans"`` keeps the stored depths. A float ``f`` (the
+real camera's focal length in pixels of the full image) rescales the depth
+``tz -> tz * f / f_stored``; ``tx, ty`` are kept, which preserves the image
+projection of the root (``x / z * f`` is unchanged) and the body's metric size.
+
+3D keypoints: the 45 keypoints are **not** SMPL's 24 joints: the first 25 are
+OpenPose BODY_25 (nose, neck, right shoulder ... right heel), the other 20 the
+HMR2 extra joints. They are returned in world coordinates on
+:class:`PhalpTrack`; ``Motion.joints`` stays None.
+
+World frame: the OpenCV camera frame (or the given camera trajectory) turned y
+up by :func:`physdyn.frontend.camera_to_world_pose`; gravity is not known from
+a single camera, so level with :func:`physdyn.frontend.fit_floor` (``--scene auto``).
+
+Frame rate: ``time`` is a frame counter, not seconds, so the rate cannot be
+read from the file: ``fps`` defaults to 30 and should be given.
+
+Gaps: records before the track's first and after its last appearance are
+skipped (the track starts/ends there). A frame inside that range without the
+track is a gap: ``gaps="error"`` (default) raises, ``gaps="interpolate"`` fills
+it (positions linearly, rotations by normalised matrix blending) with
+confidence 0, ``gaps="skip"`` drops it (the time base is then uneven; a warning
+says so).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from physdyn.errors import InputError
+from physdyn.formats._smpl import rest_pelvis
+from physdyn.formats.trajectory import load_camera
+from physdyn.frontend import WorldFrame, camera_to_world_points, camera_to_world_pose
+from physdyn.motion import Motion
+
+__all__ = [
+    "OPENPOSE25",
+    "PhalpTrack",
+    "is_phalp",
+    "load_records",
+    "read_phalp",
+    "read_phalp_track",
+    "stored_focal",
+]
+
+#: Names of the first 25 of the 45 keypoints (OpenPose BODY_25 order).
+OPENPOSE25: tuple[str, ...] = (
+    "nose", "neck", "right_shoulder", "right_elbow", "right_wrist", "left_shoulder",
+    "left_elbow", "left_wrist", "mid_hip", "right_hip", "right_knee", "right_ankle",
+    "left_hip", "left_knee", "left_ankle", "right_eye", "left_eye", "right_ear", "left_ear",
+    "left_big_toe", "left_small_toe", "left_heel", "right_big_toe", "right_small_toe",
+    "right_heel",
+)  # fmt: skip
+
+#: Keypoint indices of the sole points: left heel, left big toe, right heel, right big toe.
+SOLE_KEYPOINTS = (21, 19, 24, 22)
+
+Focal = Literal["phalp", "4dhumans"] | float
+
+
+def stored_focal(size: tuple[int, int] | np.ndarray) -> float:
+    """Focal length [px] the stored ``camera`` translation assumes: 5000 / 256 * max(H, W)."""
+    return 5000.0 / 256.0 * float(max(size))
+
+
+@dataclass(frozen=True, eq=False)
+class PhalpTrack:
+    """One tracked person read from a PHALP / 4D-Humans file.
+
+    Attributes:
+        motion: World-frame :class:`~physdyn.motion.Motion` (joints None).
+        frames: (T,) index of each motion frame among the file's records (sorted by time).
+        frame_paths: The records' keys (frame image paths), one per motion frame.
+        keypoints: (T, 45, 3) world keypoints [m] (OpenPose BODY_25 + 20 extras).
+        image_size: (H, W) of the video [px].
+        focal: Focal length used for the depth [px].
+        track: The track id read.
+        filled: (T,) bool, True where a gap was interpolated.
+    """
+
+    motion: Motion
+    frames: np.ndarray
+    frame_paths: tuple[str, ...]
+    keypoints: np.ndarray
+    image_size: tuple[int, int]
+    focal: float
+    track: int
+    filled: np.ndarray
+
+    @property
+    def sole_points(self) -> np.ndarray:
+        """(T, 4, 3) world heel and big-toe keypoints [m]: l-heel, l-toe, r-heel, r-toe."""
+        return self.keypoints[:, list(SOLE_KEYPOINTS)]
+
+
+def _load(path: Path) -> Any:
+    if not path.is_file():
+        raise InputError(
+            str(path), "(file)", "an existing PHALP / 4D-Humans .pkl file", "no such file"
+        )
+    try:
+        import joblib
+
+        return joblib.load(path)
+    except (EOFError, pickle.UnpicklingError, ValueError, KeyError, IndexError) as exc:
+        raise InputError(
+            str(path),
+            "(file)",
+            "a complete joblib/pickle file",
+            f"a truncated or corrupt file ({type(exc).__name__}: {exc})",
+        ) from exc
+
+
+def is_phalp(obj: Any) -> bool:
+    """True for a loaded object shaped like PHALP output (records with ``smpl``)."""
+    recs = list(obj.values()) if isinstance(obj, dict) else obj if isinstance(obj, list) else []
+    return bool(recs) and all(isinstance(r, dict) for r in recs[:3]) and "smpl" in recs[0]
+
+
+def load_records(path: str | os.PathLike[str]) -> list[tuple[str, dict]]:
+    """The records of a PHALP file as ``(frame key, record)`` sorted by ``time``."""
+    path = Path(path)
+    obj = _load(path)
+    if not is_phalp(obj):
+        raise InputError(
+            str(path),
+            "(records)",
+            "a dict frame -> record with 'smpl', 'camera'",
+            f"{type(obj).__name__}",
+        )
+    items = list(obj.items()) if isinstance(obj, dict) else [(str(i), r) for i, r in enumerate(obj)]
+    order = sorted(range(len(items)), key=lambda i: (items[i][1].get("time", i), i))
+    return [items[i] for i in order]
+
+
+def _tids(rec: dict) -> list[int]:
+    tid = rec.get("tid", [])
+    return [int(np.asarray(t).ravel()[0]) for t in tid] if len(tid) else []
+
+
+def _field(path: Path, key: str, rec: dict, name: str, i: int) -> Any:
+    try:
+        return rec[name][i]
+    except (KeyError, IndexError, TypeError) as exc:
+        raise InputError(
+            str(path), f"{key}: {name}", f"an entry for person {i}", "missing"
+        ) from exc
+
+
+def _blend(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    M = (1 - w) * a + w * b
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    U[..., :, 2] *= d[..., None]
+    return U @ Vt
+
+
+def read_phalp_track(
+    path: str | os.PathLike[str],
+    track: int | None = None,
+    camera: str | os.PathLike[str] | np.ndarray | None = None,
+    focal: Focal = "phalp",
+    fps: float = 30.0,
+    gaps: Literal["error", "interpolate", "skip"] = "error",
+    world: WorldFrame | np.ndarray = "opencv",
+) -> PhalpTrack:
+    """Read one person's track from a PHALP / 4D-Humans pickle.
+
+    Args:
+        path: The ``.pkl`` (joblib or plain pickle).
+        track: Track id (``tid``); default the first person of the first record
+            that has one.
+        camera: None (static camera = world), world-to-camera extrinsics
+            (N, 4, 4) array or ``.npy``, or a TUM/DROID camera-to-world text
+            file; N must equal the number of records in the file.
+        focal: ``"phalp"`` / ``"4dhumans"`` (keep the stored depths) or the real
+            focal length [px] (rescale depth, see the module docstring).
+        fps: Frame rate of the video [1/s] (not stored in the file).
+        gaps: Policy for frames inside the track where the person is missing.
+        world: Frame of the camera trajectory's world, see
+            :func:`physdyn.frontend.world_rotation`.
+
+    Returns:
+        The :class:`PhalpTrack`.
+
+    Raises:
+        InputError: Truncated file, no person in any record, unknown track, a
+            gap with ``gaps="error"``, camera length mismatch.
+    """
+    path = Path(path)
+    recs = load_records(path)
+    if track is None:
+        first = next((t for _, r in recs for t in _tids(r)[:1]), None)
+        if first is None:
+            raise InputError(
+                str(path),
+                "smpl",
+                "at least one record with a person",
+                f"{len(recs)} records, none with a person",
+            )
+        track = first
+    where = [(_tids(r).index(track) if track in _tids(r) else -1) for _, r in recs]
+    present = [i for i, w in enumerate(where) if w >= 0]
+    if not present:
+        found = sorted({t for _, r in recs for t in _tids(r)})
+        raise InputError(str(path), "tid", f"track {track}", f"tracks {found}")
+    span = list(range(present[0], present[-1] + 1))
+    missing = [i for i in span if where[i] < 0]
+    if missing and gaps == "error":
+        raise InputError(
+            str(path),
+            "smpl",
+            f"track {track} in every frame of its span",
+            f"missing in {len(missing)} frames, first {recs[missing[0]][0]!r}",
+            hint="pass gaps='interpolate' or gaps='skip'",
+        )
+    E = load_camera(camera)
+    if E is not None and len(E) != len(recs):
+        raise InputError(
+            str(camera) if not isinstance(camera, np.ndarray) else "camera",
+            "extrinsics",
+            f"{len(recs)} camera poses (one per record of {path.name})",
+            f"{len(E)}",
+        )
+    use = present if gaps == "skip" else span
+    if missing and gaps == "skip":
+        warnings.warn(
+            f"{path}: skipped {len(missing)} frames where track {track} is missing; "
+            "the time base of the motion is uneven",
+            stacklevel=2,
+        )
+
+    # Gather the present frames.
+    n = len(recs)
+    Rg = np.zeros((n, 24, 3, 3))
+    tr = np.zeros((n, 3))
+    kp = np.zeros((n, 45, 3))
+    conf = np.zeros(n)
+    betas = []
+    size = None
+    for i in present:
+        key, rec = recs[i]
+        w = where[i]
+        smpl = _field(path, key, rec, "smpl", w)
+        go = np.asarray(smpl["global_orient"], dtype=np.float64).reshape(3, 3)
+        bp = np.asarray(smpl["body_pose"], dtype=np.float64)
+        if bp.shape != (23, 3, 3):
+            raise InputError(
+                str(path), f"{key}: smpl.body_pose", "(23, 3, 3) rotation matrices", f"{bp.shape}"
+            )
+        Rg[i, 0], Rg[i, 1:] = go, bp
+        betas.append(np.asarray(smpl.get("betas", np.zeros(10)), dtype=np.float64).ravel())
+        cam = np.asarray(_field(path, key, rec, "camera", w), dtype=np.float64).ravel()
+        if cam.shape != (3,):
+            raise InputError(str(path), f"{key}: camera", "a (3,) translation", f"{cam.shape}")
+        tr[i] = cam
+        if "3d_joints" in rec:
+            kp[i] = np.asarray(rec["3d_joints"][w], dtype=np.float64).reshape(45, 3)
+        conf[i] = float(np.asarray(rec["conf"][w]).ravel()[0]) if "conf" in rec else 1.0
+        if size is None and "size" in rec:
+            size = tuple(int(v) for v in np.asarray(rec["size"][w]).ravel()[:2])
+    if size is None:
+        raise InputError(str(path), "size", "the video size [H, W] in some record", "missing")
+    f_s = stored_focal(size)
+    if isinstance(focal, str):
+        if focal not in ("phalp", "4dhumans"):
+            raise InputError(
+                "focal", "focal", "'phalp', '4dhumans' or a focal length [px]", repr(focal)
+            )
+        f = f_s
+    else:
+        f = float(focal)
+        if not np.isfinite(f) or f <= 0:
+            raise InputError("focal", "focal", "a positive focal length [px]", repr(focal))
+    tr[:, 2] *= f / f_s
+
+    filled = np.zeros(n, dtype=bool)
+    for i in missing if gaps == "interpolate" else []:
+        a = max(p for p in present if p < i)
+        b = min(p for p in present if p > i)
+        w = (i - a) / (b - a)
+        Rg[i] = _blend(Rg[a], Rg[b], w)
+        tr[i] = (1 - w) * tr[a] + w * tr[b]
+        kp[i] = (1 - w) * kp[a] + w * kp[b]
+        filled[i] = True
+    idx = np.asarray(use)
+    Rg, tr, kp, conf, filled = Rg[idx], tr[idx], kp[idx], conf[idx], filled[idx]
+
+    # Pelvis in the camera: SMPL rotates the root about J0, so pelvis = transl + J0.
+    p_c = tr + rest_pelvis()
+    R_wc = None if E is None else E[idx, :3, :3]
+    T_wc = None if E is None else E[idx, :3, 3]
+    R_w, p_w = camera_to_world_pose(Rg[:, 0], p_c, R_wc, T_wc, world=world)
+    Rall = Rg.copy()
+    Rall[:, 0] = R_w
+    kp_w = camera_to_world_points(kp + tr[:, None, :], R_wc, T_wc, world=world)
+    motion = Motion(
+        poses=Rall,
+        pelvis=p_w,
+        fps=fps,
+        confidence=np.clip(conf, 0.0, 1.0),
+        betas=np.mean(betas, axis=0) if betas else None,
+        source=str(path),
+    )
+    return PhalpTrack(
+        motion=motion,
+        frames=idx,
+        frame_paths=tuple(recs[i][0] for i in idx),
+        keypoints=kp_w,
+        image_size=size,
+        focal=f,
+        track=int(track),
+        filled=filled,
+    )
+
+
+def read_phalp(path: str | os.PathLike[str], **options: Any) -> Motion:
+    """Read a PHALP / 4D-Humans track as a world-frame Motion (see :func:`read_phalp_track`)."""
+    return read_phalp_track(path, **options).motion

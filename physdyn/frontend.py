@@ -1,0 +1,523 @@
+"""Kinematic front-end: camera frame -> world, SLAM alignment, floor, smoothing.
+
+Conventions (DESIGN.md §2, §7):
+
+* physdyn world: y up, metres. Cameras are OpenCV cameras: x right, y down,
+  z forward. Extrinsics ``[R | T]`` map world to camera: ``x_c = R x_w + T``.
+* The OpenCV -> y-up conversion happens in exactly one place,
+  :func:`world_rotation`: a monocular SLAM world (DROID-SLAM, ORB-SLAM) is the
+  first camera's frame, so its "up" is -y; :data:`CV_TO_WORLD` (a 180° turn
+  about x: (x, y, z) -> (x, -y, -z)) makes it y up. With no camera trajectory at
+  all the camera frame itself is the SLAM world. Gravity is still unknown then
+  (the camera may be tilted): :func:`fit_floor` + :func:`level_to_floor` fix it.
+* A camera-to-world trajectory (TUM / DROID ``tx ty tz qx qy qz qw``) is
+  inverted first with :func:`invert_poses`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from physdyn.errors import InputError, check_shape
+from physdyn.transforms import Similarity, umeyama
+
+if TYPE_CHECKING:
+    from physdyn.motion import Motion
+
+__all__ = [
+    "CV_TO_WORLD",
+    "FloorFit",
+    "OneEuroFilter",
+    "align_trajectory",
+    "associate",
+    "ate_rmse",
+    "camera_to_world_points",
+    "camera_to_world_pose",
+    "fit_floor",
+    "foot_points",
+    "handeye",
+    "invert_poses",
+    "level_to_floor",
+    "reject_outliers",
+    "smooth_motion",
+    "world_rotation",
+]
+
+#: (3, 3) rotation from an OpenCV frame (y down, z forward) to a y-up frame:
+#: 180° about x. Its own inverse.
+CV_TO_WORLD = np.diag([1.0, -1.0, -1.0])
+
+WorldFrame = Literal["opencv", "y_up"]
+
+
+# ----------------------------------------------------------------- camera -> world
+def world_rotation(world: WorldFrame | np.ndarray) -> np.ndarray:
+    """(3, 3) rotation from the extrinsics' world frame to the physdyn world.
+
+    Args:
+        world: ``"opencv"`` when the extrinsics' world is a camera-like frame
+            with y down (monocular SLAM, or no trajectory at all): returns
+            :data:`CV_TO_WORLD`. ``"y_up"`` when that world is already y up
+            (identity). Or an explicit (3, 3) rotation.
+    """
+    if isinstance(world, str):
+        if world == "opencv":
+            return CV_TO_WORLD.copy()
+        if world == "y_up":
+            return np.eye(3)
+        raise InputError("world", "world", "'opencv', 'y_up' or a (3, 3) rotation", repr(world))
+    return check_shape(world, (3, 3), "world")
+
+
+def invert_poses(poses: np.ndarray) -> np.ndarray:
+    """Invert rigid transforms: (N, 4, 4) or (4, 4) -> the same shape.
+
+    Camera-to-world <-> world-to-camera: ``[R | t]^-1 = [R^T | -R^T t]``.
+    """
+    P = np.asarray(poses, dtype=np.float64)
+    if P.shape[-2:] != (4, 4):
+        raise InputError("poses", "poses", "rigid transforms (N, 4, 4)", f"shape {P.shape}")
+    R = P[..., :3, :3]
+    t = P[..., :3, 3]
+    out = np.zeros_like(P)
+    Rt = np.swapaxes(R, -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ab,...b->...a", Rt, t)
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def camera_to_world_pose(
+    R_c: np.ndarray,
+    p_c: np.ndarray,
+    R_wc: np.ndarray | None = None,
+    T_wc: np.ndarray | None = None,
+    world: WorldFrame | np.ndarray = "opencv",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Root orientation and position from the camera frame to the physdyn world.
+
+    ``R_w = W R^T R_c`` and ``p_w = W R^T (p_c - T)``, with ``[R | T]`` the
+    world-to-camera extrinsics of each frame and ``W = world_rotation(world)``
+    (DESIGN.md §7 is the case ``W = I``).
+
+    Args:
+        R_c: (T, 3, 3) root orientation in the camera frame.
+        p_c: (T, 3) root (pelvis) position in the camera frame [m].
+        R_wc: (T, 3, 3) world-to-camera rotations; None = identity (camera = world).
+        T_wc: (T, 3) world-to-camera translations [m]; None = zero.
+        world: Frame of the extrinsics' world (see :func:`world_rotation`).
+
+    Returns:
+        ``(R_w (T, 3, 3), p_w (T, 3) [m])`` in the physdyn world.
+    """
+    R_c = np.asarray(R_c, dtype=np.float64)
+    p_c = np.asarray(p_c, dtype=np.float64)
+    n = R_c.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)) if R_wc is None else np.asarray(R_wc, float)
+    T = np.zeros((n, 3)) if T_wc is None else np.asarray(T_wc, dtype=np.float64)
+    if R.shape != (n, 3, 3) or T.shape != (n, 3) or p_c.shape != (n, 3):
+        raise InputError(
+            "camera",
+            "extrinsics",
+            f"{n} rotations (3, 3) and translations (3,) (one per frame)",
+            f"R {R.shape}, T {T.shape}, p_c {p_c.shape}",
+        )
+    W = world_rotation(world)
+    Rt = np.swapaxes(R, -1, -2)
+    R_w = W @ Rt @ R_c
+    p_w = np.einsum("ab,tbc,tc->ta", W, Rt, p_c - T)
+    return R_w, p_w
+
+
+def camera_to_world_points(
+    x_c: np.ndarray,
+    R_wc: np.ndarray | None = None,
+    T_wc: np.ndarray | None = None,
+    world: WorldFrame | np.ndarray = "opencv",
+) -> np.ndarray:
+    """Points (T, k, 3) [m] from the camera frame to the physdyn world: ``W R^T (x_c - T)``.
+
+    Same conventions as :func:`camera_to_world_pose`; ``R_wc`` (T, 3, 3), ``T_wc`` (T, 3).
+    """
+    x_c = np.asarray(x_c, dtype=np.float64)
+    W = world_rotation(world)
+    if R_wc is not None:
+        T = np.zeros((len(x_c), 3)) if T_wc is None else np.asarray(T_wc, dtype=np.float64)
+        x_c = np.einsum("tba,tkb->tka", np.asarray(R_wc, dtype=np.float64), x_c - T[:, None, :])
+    return x_c @ W.T
+
+
+# ------------------------------------------------------------------ SLAM alignment
+def associate(
+    t_a: np.ndarray, t_b: np.ndarray, max_dt: float = 0.02
+) -> tuple[np.ndarray, np.ndarray]:
+    """Match timestamps: for each ``t_a`` the nearest ``t_b`` within ``max_dt`` seconds.
+
+    Returns:
+        ``(ia, ib)`` integer index arrays of the matched pairs (each b used once at most).
+    """
+    t_a = np.asarray(t_a, dtype=np.float64)
+    t_b = np.asarray(t_b, dtype=np.float64)
+    order = np.argsort(t_b)
+    tb = t_b[order]
+    pos = (
+        np.clip(np.searchsorted(tb, t_a), 1, len(tb) - 1)
+        if len(tb) > 1
+        else np.zeros(len(t_a), int)
+    )
+    left, right = tb[pos - 1] if len(tb) > 1 else tb[pos], tb[pos]
+    pick = np.where(np.abs(t_a - left) <= np.abs(t_a - right), pos - 1, pos) if len(tb) > 1 else pos
+    dt = np.abs(tb[pick] - t_a)
+    ok = dt <= max_dt
+    ia, ib = np.nonzero(ok)[0], order[pick[ok]]
+    _, first = np.unique(ib, return_index=True)
+    return ia[np.sort(first)], ib[np.sort(first)]
+
+
+def ate_rmse(aligned: np.ndarray, ref: np.ndarray) -> float:
+    """Absolute trajectory error: RMS distance [m] between camera centres (N, 4, 4)."""
+    d = np.asarray(aligned)[:, :3, 3] - np.asarray(ref)[:, :3, 3]
+    return float(np.sqrt(np.mean(np.sum(d**2, axis=1))))
+
+
+def _chordal_mean(Rs: np.ndarray) -> np.ndarray:
+    U, _, Vt = np.linalg.svd(Rs.sum(0))
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt
+
+
+def align_trajectory(
+    est: np.ndarray,
+    ref: np.ndarray,
+    n_frames: int | None = 2,
+    with_scale: bool = True,
+) -> tuple[Similarity, np.ndarray]:
+    """Similarity that maps an estimated camera trajectory onto a reference one.
+
+    Method:
+
+    * ``n_frames=None`` (all frames) or ``n_frames >= 3`` with non-collinear
+      centres: Umeyama on the first ``n_frames`` camera centres.
+    * Otherwise (the paper's first-two-frames alignment, where Umeyama on 2
+      points leaves the rotation about their line free): the rotation is the
+      chordal mean of ``R_ref_i R_est_i^T`` over the first ``n_frames`` frames
+      (orientations fix all three axes), the scale is the ratio of the distances
+      between the first two camera centres, and the translation makes the mean
+      of the fitted centres coincide.
+
+    The residual over all frames is :func:`ate_rmse` ``(aligned, ref)``.
+
+    Args:
+        est: (N, 4, 4) estimated camera-to-world poses (any scale).
+        ref: (N, 4, 4) reference camera-to-world poses [m], same frames.
+        n_frames: Number of leading frames used for the fit, or None for all.
+        with_scale: Fit a scale (monocular SLAM); else a rigid fit.
+
+    Returns:
+        ``(sim, aligned)``: ``ref_centre ≈ sim(est_centre)``; aligned (N, 4, 4)
+        camera-to-world poses with rotation ``sim.R @ R_est`` and centre ``sim(c_est)``.
+    """
+    est = np.asarray(est, dtype=np.float64)
+    ref = np.asarray(ref, dtype=np.float64)
+    if est.shape != ref.shape or est.ndim != 3 or est.shape[1:] != (4, 4):
+        raise InputError(
+            "trajectory", "poses", "two (N, 4, 4) arrays of equal N", f"{est.shape} and {ref.shape}"
+        )
+    n = est.shape[0] if n_frames is None else int(n_frames)
+    if n < 1 or n > est.shape[0]:
+        raise InputError("trajectory", "n_frames", f"1..{est.shape[0]} or None", str(n_frames))
+    ce, cr = est[:n, :3, 3], ref[:n, :3, 3]
+    spread = np.linalg.svd(ce - ce.mean(0), compute_uv=False) if n >= 3 else np.zeros(3)
+    if n >= 3 and spread[1] > 1e-6 * max(spread[0], 1e-12):
+        sim = umeyama(ce, cr, with_scale=with_scale)
+    else:
+        R = _chordal_mean(ref[:n, :3, :3] @ np.swapaxes(est[:n, :3, :3], -1, -2))
+        s = 1.0
+        if with_scale and n >= 2:
+            de = np.linalg.norm(ce[1] - ce[0])
+            if de > 1e-12:
+                s = float(np.linalg.norm(cr[1] - cr[0]) / de)
+        t = (cr - s * ce @ R.T).mean(0)
+        sim = Similarity(s, R, t)
+    aligned = est.copy()
+    aligned[:, :3, :3] = sim.R @ est[:, :3, :3]
+    aligned[:, :3, 3] = sim(est[:, :3, 3])
+    return sim, aligned
+
+
+# ----------------------------------------------------------------------- the floor
+@dataclass(frozen=True)
+class FloorFit:
+    """A floor plane ``normal · x = offset`` fitted to foot points.
+
+    Attributes:
+        normal: (3,) unit normal pointing up (towards the body).
+        offset: Signed distance of the plane from the origin along ``normal`` [m].
+        residual_rms: RMS point-to-plane distance of the inliers [m].
+        inliers: (T, k) bool, the foot points used in the final fit.
+    """
+
+    normal: np.ndarray
+    offset: float
+    residual_rms: float
+    inliers: np.ndarray
+
+
+def foot_points(motion: Motion) -> np.ndarray:
+    """(T, 4, 3) world ankle and foot joints [m] (left ankle, left foot, right ankle, right foot).
+
+    From ``motion.joints`` when present, else forward kinematics of the neutral
+    SMPL skeleton.
+    """
+    from physdyn.formats._smpl import fk
+
+    J = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
+    return J[:, [7, 10, 8, 11]]
+
+
+def _plane(pts: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
+    c = pts.mean(0)
+    _, _, Vt = np.linalg.svd(pts - c, full_matrices=False)
+    n = Vt[-1]
+    if n @ up < 0:
+        n = -n
+    return n, float(n @ c)
+
+
+def fit_floor(
+    foot_points: np.ndarray,
+    fps: float,
+    up_hint: np.ndarray | tuple[float, float, float] = (0.0, 1.0, 0.0),
+    max_speed: float = 0.5,
+    low_quantile: float = 0.1,
+    low_margin: float = 0.10,
+    min_tol: float = 0.01,
+    n_iter: int = 5,
+    ransac_tol: float = 0.02,
+    ransac_trials: int = 300,
+    max_tilt_deg: float = 45.0,
+    seed: int = 0,
+) -> FloorFit:
+    """Fit the floor to foot points where the feet are slow and low.
+
+    Method ("RANSAC-lite"): candidates are points whose speed is below
+    ``max_speed`` and whose height along ``up_hint`` is within ``low_margin`` of
+    the ``low_quantile`` height of all points. A seeded RANSAC over triplets of
+    candidates (normal within ``max_tilt_deg`` of ``up_hint``) picks the plane
+    with most candidates within ``ransac_tol``: on stairs this is one tread,
+    not the incline through all of them. A least-squares plane (SVD) is then
+    refit ``n_iter`` times to the inliers, i.e. candidates closer than
+    ``max(3 * 1.4826 * MAD, min_tol)`` to the current plane. Slow-but-high
+    points (a foot resting on a chair) and jitter outliers drop out.
+
+    Args:
+        foot_points: (T, k, 3) world foot points [m], roughly y up.
+        fps: Frame rate [1/s] (for speeds).
+        up_hint: (3,) approximate up; the normal is oriented along it.
+        max_speed: Speed threshold [m/s] for "planted".
+        low_quantile: Quantile of heights taken as the floor guess.
+        low_margin: Height above that guess still counted as low [m].
+        min_tol: Smallest inlier band [m].
+        n_iter: Refit iterations.
+        ransac_tol: RANSAC inlier band [m].
+        ransac_trials: Number of RANSAC triplets.
+        max_tilt_deg: Largest accepted angle between the normal and ``up_hint``.
+        seed: Seed of the RANSAC sampler (the fit is deterministic).
+
+    Returns:
+        The :class:`FloorFit`.
+
+    Raises:
+        InputError: With fewer than 3 usable points.
+    """
+    P = check_shape(foot_points, (None, None, 3), "foot_points")
+    T, k, _ = P.shape
+    up = np.asarray(up_hint, dtype=np.float64)
+    up = up / np.linalg.norm(up)
+    v = np.zeros((T, k))
+    if T > 1:
+        d = np.linalg.norm(np.diff(P, axis=0), axis=-1) * fps
+        v[1:] = d
+        v[0] = d[0]
+        v[1:-1] = np.minimum(d[:-1], d[1:])  # a planted foot is slow on at least one side
+    h = P @ up
+    low = h <= np.quantile(h, low_quantile) + low_margin
+    cand = low & (v <= max_speed)
+    if cand.sum() < 3:
+        cand = h <= np.quantile(h, 0.2)
+    if cand.sum() < 3:
+        raise InputError(
+            "fit_floor", "foot_points", "at least 3 low, slow foot points", f"{int(cand.sum())}"
+        )
+    inl = cand
+    n, off = _plane(P[inl], up)
+    pts = P[cand]
+    rng = np.random.default_rng(seed)
+    best = -1
+    cos_max = np.cos(np.radians(max_tilt_deg))
+    for _ in range(ransac_trials if len(pts) > 3 else 0):
+        a, b, c = pts[rng.choice(len(pts), 3, replace=False)]
+        nn = np.cross(b - a, c - a)
+        if np.linalg.norm(nn) < 1e-9:
+            continue
+        nn = nn / np.linalg.norm(nn) * np.sign(nn @ up or 1.0)
+        if nn @ up < cos_max:
+            continue
+        count = int(np.sum(np.abs(pts @ nn - nn @ a) <= ransac_tol))
+        if count > best:
+            best, n, off = count, nn, float(nn @ a)
+    if best >= 3:
+        inl = cand & (np.abs(P @ n - off) <= ransac_tol)
+        n, off = _plane(P[inl], up)
+    for _ in range(n_iter):
+        r = P @ n - off
+        rc = r[inl]
+        mad = np.median(np.abs(rc - np.median(rc)))
+        new = cand & (np.abs(r) <= max(3.0 * 1.4826 * mad, min_tol))
+        if new.sum() < 3 or np.array_equal(new, inl):
+            break
+        inl = new
+        n, off = _plane(P[inl], up)
+    res = P[inl] @ n - off
+    return FloorFit(normal=n, offset=off, residual_rms=float(np.sqrt(np.mean(res**2))), inliers=inl)
+
+
+def _rot_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a = a / np.linalg.norm(a)
+    b = b / np.linalg.norm(b)
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    return Rotation.from_rotvec(axis / s * np.arctan2(s, c)).as_matrix()
+
+
+def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
+    """Rotate the world so the floor normal is +y and shift the floor to y = 0.
+
+    The rotation is the minimal one taking ``fit.normal`` to +y (the heading is
+    kept). Joint 0's orientation, the pelvis and ``joints`` are all transformed.
+    """
+    Q = _rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
+    shift = np.array([0.0, fit.offset, 0.0])  # Q maps the plane to y = offset
+    poses = motion.poses.copy()
+    poses[:, 0] = Rotation.from_matrix(
+        Q @ Rotation.from_rotvec(poses[:, 0]).as_matrix()
+    ).as_rotvec()
+    pelvis = motion.pelvis @ Q.T - shift
+    joints = None if motion.joints is None else motion.joints @ Q.T - shift
+    return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+
+
+# ------------------------------------------------------------------ One-Euro filter
+class OneEuroFilter:
+    """Causal One-Euro filter (Casiez, Roussel, Vogel, CHI 2012), per channel.
+
+    A first-order low-pass whose cutoff rises with the (filtered) speed:
+    ``fc = min_cutoff + beta * |dx/dt|``; slow motion is smoothed hard, fast
+    motion follows with little lag. Works on arrays of any shape, each entry a
+    channel.
+
+    Args:
+        min_cutoff: Minimum cutoff frequency [Hz] (paper value 0.004).
+        beta: Speed coefficient [s / unit] (paper value 0.7).
+        d_cutoff: Cutoff for the derivative [Hz] (1.0).
+    """
+
+    def __init__(self, min_cutoff: float = 0.004, beta: float = 0.7, d_cutoff: float = 1.0) -> None:
+        self.min_cutoff = float(min_cutoff)
+        self.beta = float(beta)
+        self.d_cutoff = float(d_cutoff)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state."""
+        self._x: np.ndarray | None = None
+        self._dx: np.ndarray | None = None
+
+    @staticmethod
+    def _alpha(dt: float, cutoff: np.ndarray | float) -> np.ndarray | float:
+        tau = 1.0 / (2.0 * np.pi * cutoff)
+        return 1.0 / (1.0 + tau / dt)
+
+    def __call__(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Filter one sample ``x`` (any shape) arriving ``dt`` seconds after the last."""
+        x = np.asarray(x, dtype=np.float64)
+        if self._x is None:
+            self._x, self._dx = x.copy(), np.zeros_like(x)
+            return x.copy()
+        dx = (x - self._x) / dt
+        a_d = self._alpha(dt, self.d_cutoff)
+        self._dx = a_d * dx + (1.0 - a_d) * self._dx
+        a = self._alpha(dt, self.min_cutoff + self.beta * np.abs(self._dx))
+        self._x = a * x + (1.0 - a) * self._x
+        return self._x.copy()
+
+    def filter(self, signal: np.ndarray, fps: float) -> np.ndarray:
+        """Filter a whole signal (T, ...) sampled at ``fps`` [1/s] (state is reset first)."""
+        self.reset()
+        sig = np.asarray(signal, dtype=np.float64)
+        return np.stack([self(s, 1.0 / fps) for s in sig]) if len(sig) else sig.copy()
+
+
+def _project_so3(M: np.ndarray) -> np.ndarray:
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    U[..., :, 2] *= d[..., None]
+    return U @ Vt
+
+
+def smooth_motion(
+    motion: Motion, min_cutoff: float = 0.004, beta: float = 0.7, d_cutoff: float = 1.0
+) -> Motion:
+    """One-Euro smoothing of a world-frame motion (DESIGN.md §7).
+
+    Rotations (every joint's local rotation, joint 0's world rotation) are
+    filtered as rotation-matrix entries — continuous, so no axis-angle wrap
+    jumps — and projected back onto SO(3) by SVD. The pelvis and ``joints`` are
+    filtered per coordinate. Contacts and confidence are kept.
+    """
+    R = Rotation.from_rotvec(motion.poses.reshape(-1, 3)).as_matrix().reshape(-1, 24, 3, 3)
+    f = OneEuroFilter(min_cutoff, beta, d_cutoff)
+    Rf = _project_so3(f.filter(R, motion.fps))
+    poses = Rotation.from_matrix(Rf.reshape(-1, 3, 3)).as_rotvec().reshape(-1, 24, 3)
+    pelvis = f.filter(motion.pelvis, motion.fps)
+    joints = None if motion.joints is None else f.filter(motion.joints, motion.fps)
+    return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+
+
+# ------------------------------------------------------------------------ hand-eye
+def handeye(T_EH: np.ndarray, T_EF: np.ndarray, T_MF: np.ndarray) -> np.ndarray:
+    """Hand-eye transform ``T_EH^-1 T_EF T_MF^-1`` (each (4, 4) or (N, 4, 4)).
+
+    Frame names follow the MoviCam rig: E = mocap (external) world, H = the
+    rigid body the mocap tracks on the camera rig, F = the checkerboard
+    (fiducial) tracked by the mocap, M = the camera seeing it; ``T_AB`` maps B
+    coordinates to A. The result maps camera coordinates to the tracked body.
+    """
+    A, B, C = (np.asarray(x, dtype=np.float64) for x in (T_EH, T_EF, T_MF))
+    return invert_poses(A) @ B @ invert_poses(C)
+
+
+def reject_outliers(poses: np.ndarray, k: float = 3.0) -> np.ndarray:
+    """Median-based outlier mask for per-frame estimates of one constant pose.
+
+    A pose is kept when, on every axis, its translation is within ``k`` robust
+    standard deviations (1.4826 * MAD) of the median translation.
+
+    Args:
+        poses: (N, 4, 4) rigid transforms.
+        k: Threshold in robust standard deviations.
+
+    Returns:
+        (N,) bool, True = inlier.
+    """
+    t = np.asarray(poses, dtype=np.float64)[:, :3, 3]
+    dev = np.abs(t - np.median(t, axis=0))
+    sigma = 1.4826 * np.median(dev, axis=0)
+    sigma = np.maximum(sigma, 1e-9 * max(1.0, float(np.abs(t).max())))
+    return np.all(dev <= k * sigma, axis=1)

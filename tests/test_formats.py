@@ -1,0 +1,377 @@
+from __future__ import annotations
+
+import pickle
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from physdyn import formats, frontend
+from physdyn.errors import InputError
+from physdyn.formats import amass, bvh, csv, phalp, trajectory
+from physdyn.formats._smpl import PARENTS, fk, rest_offsets
+from physdyn.motion import Motion
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+RNG = np.random.default_rng(0)
+#: Focal length assumed for the PHALP clips (1080p phone video, ~65° horizontal FOV);
+#: the stored convention (37500 px) is not metric in depth.
+PHONE_FOCAL = 1500.0
+
+
+def need(rel: str) -> Path:
+    p = DATA / rel
+    if not p.exists():
+        pytest.skip(f"shared test data not found: {p} (needs ../shared/data next to the repo)")
+    return p
+
+
+def _rot_err(a, b):
+    return (
+        Rotation.from_rotvec(a.reshape(-1, 3)).inv() * Rotation.from_rotvec(b.reshape(-1, 3))
+    ).magnitude()
+
+
+def _motion(T=20, fps=30.0):
+    poses = RNG.normal(scale=0.4, size=(T, 24, 3))
+    pelvis = RNG.normal(size=(T, 3)) + [0, 0.9, 0]
+    return Motion(poses=poses, pelvis=pelvis, fps=fps, betas=np.arange(10) * 0.1)
+
+
+# ---------------------------------------------------------------------- real files
+@pytest.mark.parametrize("clip", ["walk", "stair_up"])
+def test_phalp_real_clip_levelled(clip):
+    path = need(f"estimator/phalp_{clip}.pkl")
+    assert formats.detect_format(path) == "phalp"
+    tr = phalp.read_phalp_track(path, focal=PHONE_FOCAL)
+    m = tr.motion
+    assert m.n_frames == {"walk": 67, "stair_up": 116}[clip]
+    assert tr.focal == PHONE_FOCAL and tr.image_size == (1080, 1920)
+    assert m.confidence is not None and m.confidence.min() > 0.5
+    fit = frontend.fit_floor(tr.sole_points, m.fps)
+    lv = frontend.level_to_floor(m, fit)
+    Q = frontend._rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
+    kp = tr.keypoints @ Q.T - [0.0, fit.offset, 0.0]
+    sole = kp[:, list(phalp.SOLE_KEYPOINTS)]
+    J = fk(lv.poses, lv.pelvis)
+    up = J[:, 12] - J[:, 0]
+    up_y = up[:, 1] / np.linalg.norm(up, axis=1)
+    low = sole[..., 1].min(1)
+    d = lv.pelvis[-1] - lv.pelvis[0]
+    speed = np.linalg.norm(d[[0, 2]]) / (m.n_frames - 1) * m.fps
+    bones = np.linalg.norm(kp[:, [13, 10]] - kp[:, [14, 11]], axis=-1)  # knee-ankle (shank)
+    print(
+        f"\n{clip}: floor normal {fit.normal.round(3)} rms {fit.residual_rms * 100:.1f} cm, "
+        f"low-foot std {low.std() * 100:.1f} cm, torso up_y {up_y.mean():.3f}, "
+        f"pelvis above low foot {np.mean(lv.pelvis[:, 1] - low):.2f} m, speed {speed:.2f} m/s, "
+        f"shank {bones.mean():.3f} +- {bones.std() * 1000:.1f} mm"
+    )
+    assert np.all(lv.pelvis[:, 1] > sole[..., 1].max(1))  # pelvis above the feet
+    assert np.all(kp[:, 0, 1] > kp[:, 8, 1])  # nose above mid-hip
+    assert up_y.mean() > (0.95 if clip == "walk" else 0.8)
+    assert bones.std() < 0.01  # bone lengths steady over time
+    if clip == "walk":
+        assert low.std() < 0.05
+        assert 0.5 < speed < 2.0
+
+
+def test_phalp_stored_focal_is_default():
+    path = need("estimator/phalp_walk.pkl")
+    tr = phalp.read_phalp_track(path)
+    assert tr.focal == pytest.approx(5000 / 256 * 1920)
+    assert 100 < -tr.motion.pelvis[:, 2].mean() < 120  # depth ~111 "m" in that convention
+    near = phalp.read_phalp_track(path, focal=PHONE_FOCAL)
+    np.testing.assert_allclose(near.motion.pelvis[:, 0], tr.motion.pelvis[:, 0])
+    np.testing.assert_allclose(near.motion.poses, tr.motion.poses)
+
+
+@pytest.mark.parametrize("clip,T", [("walk", 67), ("stair_up", 116)])
+def test_labels_csv(clip, T):
+    L = csv.read_contact_labels(need(f"estimator/phalp_{clip}_labels.csv"))
+    assert L.shape == (T, 4)
+    assert set(np.unique(L)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(L[:, 0], L[:, 1])
+    assert L.mean() > 0.3  # feet touch most of the time while walking
+
+
+def test_tum_orb_alignment():
+    ts_gt, gt = trajectory.read_tum(need("camera/tum_fr1_xyz_groundtruth.txt"))
+    ts_orb, orb = trajectory.read_tum(need("camera/tum_fr1_xyz_orb_mono.txt"))
+    ia, ib = frontend.associate(ts_orb, ts_gt, max_dt=0.02)
+    assert len(ia) >= 25
+    est, ref = orb[ia], gt[ib]
+    sim, aligned = frontend.align_trajectory(est, ref, n_frames=None)
+    ate = frontend.ate_rmse(aligned, ref)
+    sim2, aligned2 = frontend.align_trajectory(est, ref, n_frames=2)
+    ate2 = frontend.ate_rmse(aligned2, ref)
+    halves = [
+        frontend.align_trajectory(est[s], ref[s], n_frames=None)[0].s
+        for s in (slice(0, len(ia) // 2), slice(len(ia) // 2, None))
+    ]
+    print(
+        f"\nTUM ORB: {len(ia)} pairs, scale {sim.s:.4f} (halves {halves[0]:.4f}, "
+        f"{halves[1]:.4f}), ATE all-frames {ate * 100:.2f} cm, first-2 scale {sim2.s:.4f} "
+        f"ATE {ate2 * 100:.1f} cm"
+    )
+    assert ate < 0.05
+    assert abs(halves[0] - halves[1]) / sim.s < 0.15
+    assert ate2 < 0.5
+
+
+def test_cmu_bvh():
+    path = need("motion/cmu_131_01_walk.bvh")
+    assert formats.detect_format(path) == "bvh"
+    m = formats.read(path)
+    assert m.n_frames == 994 and m.fps == pytest.approx(120.0, rel=1e-5)
+    J = m.joints
+    bl = np.linalg.norm(J[:, 1:] - J[:, list(PARENTS[1:])], axis=-1)
+    assert bl.std(0).max() < 0.01
+    low = J[:, [7, 8, 10, 11], 1].min(1)
+    assert low.std() < 0.03
+    # Walking speed over 1 s windows: start, walk, stop.
+    w = int(m.fps)
+    v = np.linalg.norm(J[w:, 0, [0, 2]] - J[:-w, 0, [0, 2]], axis=1)
+    assert 0.5 < v.max() < 2.0
+    # SMPL rest offsets scaled to the BVH bone lengths + the retargeted poses
+    # reproduce the BVH bone directions.
+    off = rest_offsets().copy()
+    off[1:] *= (np.median(bl, 0) / np.linalg.norm(off[1:], axis=1))[:, None]
+    F = fk(m.poses, m.pelvis, off)
+    d1 = F[:, 1:] - F[:, list(PARENTS[1:])]
+    d2 = J[:, 1:] - J[:, list(PARENTS[1:])]
+    cos = np.sum(d1 * d2, -1) / np.linalg.norm(d1, axis=-1) / np.linalg.norm(d2, axis=-1)
+    ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    single = [j - 1 for j in range(1, 24) if PARENTS[j] not in (0, 9)]
+    multi = [j - 1 for j in range(1, 24) if PARENTS[j] in (0, 9)]
+    print(
+        f"\nCMU: peak speed {v.max():.2f} m/s, low-foot std {low.std() * 100:.1f} cm, "
+        f"bone dir error single-child max {ang[:, single].max():.2e} deg, "
+        f"pelvis/spine3 children mean {ang[:, multi].mean():.1f} max {ang[:, multi].max():.1f} deg"
+    )
+    assert ang[:, single].max() < 1e-4
+    assert ang[:, multi].mean() < 5.0
+
+
+def test_aistpp():
+    path = need("motion/aistpp_gWA_dance_smpl.pkl")
+    assert formats.detect_format(path) == "aistpp"
+    m = formats.read(path)
+    assert m.n_frames == 720 and m.fps == 60.0
+    J = fk(m.poses, m.pelvis)
+    low = J[:, [7, 8, 10, 11], 1].min(1)
+    assert 0.65 < np.median(low) < 0.8  # the floor near y = 0.71
+    assert low.std() < 0.05
+
+
+# ------------------------------------------------------------------ round trips
+def test_bvh_round_trip(tmp_path):
+    m = _motion()
+    for upm, order in ((1.0, "ZYX"), (100.0, "XYZ")):
+        p = bvh.write_bvh(tmp_path / f"m{upm:g}.bvh", m, units_per_metre=upm, order=order)
+        back = formats.read(p)
+        assert _rot_err(back.poses, m.poses).max() < 1e-6
+        np.testing.assert_allclose(back.pelvis, m.pelvis, atol=1e-6)
+        np.testing.assert_allclose(back.joints, fk(m.poses, m.pelvis), atol=1e-6)
+        assert back.fps == pytest.approx(m.fps, rel=1e-8)
+
+
+def test_amass_round_trip_and_axes(tmp_path):
+    m = _motion()
+    m = Motion(
+        poses=np.concatenate([m.poses[:, :22], np.zeros((20, 2, 3))], 1),
+        pelvis=m.pelvis,
+        fps=m.fps,
+        betas=m.betas,
+    )
+    p = amass.write_amass(tmp_path / "a.npz", m, gender="female")
+    z = np.load(p)
+    assert z["poses"].shape == (20, 156) and float(z["mocap_framerate"]) == 30.0
+    # z up in the file: the file's z is physdyn's y.
+    np.testing.assert_allclose(z["trans"][:, 2] + amass.rest_pelvis()[2], m.pelvis[:, 1])
+    assert formats.detect_format(p) == "amass"
+    with pytest.warns(UserWarning, match="left_index1"):
+        back = formats.read(p)
+    assert _rot_err(back.poses, m.poses).max() < 1e-9
+    np.testing.assert_allclose(back.pelvis, m.pelvis, atol=1e-12)
+    np.testing.assert_allclose(back.betas[:10], m.betas)
+
+
+def test_amass_z_up_known_case(tmp_path):
+    # A standing person in a z-up file: root rotated +90° about x (SMPL y -> z).
+    T = 3
+    poses = np.zeros((T, 72))
+    poses[:, :3] = [np.pi / 2, 0, 0]
+    trans = np.tile([0.5, 1.0, 0.9], (T, 1))
+    np.savez(
+        tmp_path / "z.npz", poses=poses, trans=trans, mocap_frame_rate=120.0, betas=np.zeros(10)
+    )
+    m = formats.read(tmp_path / "z.npz")
+    np.testing.assert_allclose(
+        Rotation.from_rotvec(m.poses[:, 0]).as_matrix(), np.tile(np.eye(3), (T, 1, 1)), atol=1e-12
+    )
+    np.testing.assert_allclose(m.pelvis[0], amass.R_UP @ (trans[0] + amass.rest_pelvis()))
+    assert m.pelvis[0, 1] == pytest.approx(0.9 + amass.rest_pelvis()[2])
+    assert m.fps == 120.0
+
+
+def test_npz_round_trip_and_write(tmp_path):
+    m = _motion()
+    p = formats.write(tmp_path / "m.npz", m)
+    assert formats.detect_format(p) == "physdyn"
+    back = formats.read(p)
+    np.testing.assert_allclose(back.poses, m.poses)
+    np.testing.assert_allclose(back.pelvis, m.pelvis)
+
+
+def test_contacts_csv_round_trip(tmp_path):
+    F = RNG.normal(size=(5, 4, 3))
+    L = (RNG.random((5, 4)) > 0.5).astype(float)
+    p = csv.write_contacts_csv(tmp_path / "c.csv", F, L, fps=60.0)
+    head = p.read_text().splitlines()[0].split(",")
+    assert head[:5] == ["frame", "time", "left_heel_fx", "left_heel_fy", "left_heel_fz"]
+    np.testing.assert_array_equal(csv.read_contact_labels(p), L)
+
+
+def test_tum_write_read_and_camera(tmp_path):
+    c2w = np.tile(np.eye(4), (4, 1, 1))
+    c2w[:, :3, :3] = Rotation.random(4, random_state=5).as_matrix()
+    c2w[:, :3, 3] = RNG.normal(size=(4, 3))
+    p = trajectory.write_tum(tmp_path / "t.txt", np.arange(4.0), c2w)
+    _ts, back = trajectory.read_tum(p)
+    np.testing.assert_allclose(back, c2w, atol=1e-8)
+    w2c = trajectory.load_camera(p)
+    np.testing.assert_allclose(w2c @ c2w, np.tile(np.eye(4), (4, 1, 1)), atol=1e-8)
+    np.save(tmp_path / "e.npy", w2c)
+    np.testing.assert_allclose(trajectory.load_camera(tmp_path / "e.npy"), w2c)
+
+
+# --------------------------------------------------------------- PHALP synthetic
+def _phalp_records(T=6, gap=None):
+    recs = {}
+    for t in range(T):
+        present = t != gap
+        # Upright in OpenCV (180° about x), turning about the body's vertical.
+        R = (
+            Rotation.from_rotvec([np.pi, 0, 0]).as_matrix()
+            @ Rotation.from_rotvec([0, 0.1 * t, 0]).as_matrix()
+        )
+        recs[f"img/{t:06d}.jpg"] = {
+            "time": t,
+            "tid": [1] if present else [],
+            "conf": [0.9] if present else [],
+            "size": [[1080, 1920]] if present else [],
+            "camera": [np.array([0.1 * t, 0.2, 100.0])] if present else [],
+            "3d_joints": [np.zeros((45, 3))] if present else [],
+            "smpl": [
+                {
+                    "global_orient": R[None],
+                    "body_pose": np.tile(np.eye(3), (23, 1, 1)),
+                    "betas": np.zeros(10),
+                }
+            ]
+            if present
+            else [],
+        }
+    return recs
+
+
+def test_phalp_synthetic_camera_and_focal(tmp_path):
+    import joblib
+
+    p = tmp_path / "track.pkl"
+    joblib.dump(_phalp_records(), p)
+    f_s = phalp.stored_focal((1080, 1920))
+    tr = phalp.read_phalp_track(p, focal=f_s / 25.0, fps=25.0)
+    m = tr.motion
+    np.testing.assert_allclose(m.pelvis[:, 2], -(4.0 + amass.rest_pelvis()[2]))  # depth 100/25
+    R0 = Rotation.from_rotvec(m.poses[:, 0]).as_matrix()
+    assert np.all(R0[:, 1, 1] > 0.99)  # upright: the camera frame was turned y up
+    assert m.fps == 25.0 and np.allclose(m.confidence, 0.9)
+    # A moving camera: world-to-camera extrinsics translate the world.
+    E = np.tile(np.eye(4), (6, 1, 1))
+    E[:, :3, 3] = [0.0, 0.0, -1.0]
+    m2 = formats.read(p, camera=E, world="y_up")
+    np.testing.assert_allclose(m2.pelvis[:, 2], 101.0 + amass.rest_pelvis()[2])
+    with pytest.raises(InputError, match="extrinsics"):
+        formats.read(p, camera=E[:4])
+
+
+def test_phalp_gaps_and_errors(tmp_path):
+    import joblib
+
+    p = tmp_path / "gap.pkl"
+    joblib.dump(_phalp_records(gap=3), p)
+    with pytest.raises(InputError, match="missing in 1 frames"):
+        formats.read(p)
+    tr = phalp.read_phalp_track(p, gaps="interpolate")
+    assert tr.motion.n_frames == 6 and tr.filled.tolist() == [0, 0, 0, 1, 0, 0]
+    np.testing.assert_allclose(tr.motion.pelvis[3, 0], 0.3 + amass.rest_pelvis()[0])
+    with pytest.warns(UserWarning, match="uneven"):
+        assert phalp.read_phalp(p, gaps="skip").n_frames == 5
+    # No person anywhere.
+    empty = {k: {**r, "tid": [], "smpl": [], "camera": []} for k, r in _phalp_records().items()}
+    joblib.dump(empty, tmp_path / "empty.pkl")
+    with pytest.raises(InputError, match="none with a person"):
+        formats.read(tmp_path / "empty.pkl")
+    # Truncated file.
+    data = p.read_bytes()
+    (tmp_path / "cut.pkl").write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="truncated"):
+        formats.read(tmp_path / "cut.pkl", format="phalp")
+    with pytest.raises(InputError, match="track 7"):
+        phalp.read_phalp(p, track=7, gaps="interpolate")
+
+
+def test_read_unknown_and_bad(tmp_path):
+    (tmp_path / "x.txt").write_text("hello")
+    with pytest.raises(InputError):
+        formats.read(tmp_path / "x.txt")
+    with pytest.raises(InputError):
+        formats.read(tmp_path / "missing.npz")
+    np.savez(tmp_path / "k.npz", foo=np.zeros(3))
+    with pytest.raises(InputError, match="keys"):
+        formats.read(tmp_path / "k.npz")
+    with open(tmp_path / "o.pkl", "wb") as fh:
+        pickle.dump({"a": 1}, fh)
+    with pytest.raises(InputError):
+        formats.read(tmp_path / "o.pkl")
+    with pytest.raises(InputError):
+        formats.read(tmp_path / "x.txt", format="nope")
+    np.savez(
+        tmp_path / "len.npz", poses=np.zeros((5, 72)), trans=np.zeros((4, 3)), mocap_framerate=30.0
+    )
+    with pytest.raises(InputError, match="trans"):
+        formats.read(tmp_path / "len.npz")
+
+
+def test_movicam_folder(tmp_path):
+    m = _motion(T=8)
+    m = Motion(poses=m.poses, pelvis=m.pelvis, fps=30.0)
+    J = fk(m.poses, m.pelvis)
+    d = tmp_path / "seq"
+    d.mkdir()
+    np.save(d / "cam_ext.npy", np.tile(np.eye(4), (8, 1, 1)))
+    np.save(d / "pred_con_gt.npy", (RNG.random((8, 4)) > 0.5).astype(float))
+    np.save(d / "3d_joints.npy", J)
+    assert formats.detect_format(d) == "movicam"
+    got = formats.read(d)
+    assert got.contacts.shape == (8, 4)
+    # Poses from joints alone reproduce the joint positions (bone directions exact
+    # except at the pelvis / spine3 Kabsch fits, which are exact on SMPL geometry).
+    np.testing.assert_allclose(fk(got.poses, got.pelvis), J, atol=1e-9)
+    np.save(d / "pred_con_gt.npy", np.zeros((7, 4)))
+    with pytest.raises(InputError, match="pred_con_gt"):
+        formats.read(d)
+
+
+def test_writers_are_atomic(tmp_path):
+    m = _motion()
+    target = tmp_path / "keep.bvh"
+    target.write_text("old")
+    bad = Motion(poses=m.poses, pelvis=m.pelvis, fps=m.fps)
+    with pytest.raises(InputError), warnings.catch_warnings():
+        bvh.write_bvh(target, bad, order="QQQ")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.bvh"]

@@ -1,0 +1,171 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from physdyn import frontend as fe
+from physdyn.errors import InputError
+from physdyn.motion import Motion
+from physdyn.transforms import Similarity
+
+RNG = np.random.default_rng(0)
+
+
+def _rigid(R, t):
+    T = np.tile(np.eye(4), (len(R), 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = t
+    return T
+
+
+def test_camera_to_world_pose_known_rig():
+    n = 5
+    R_w = Rotation.random(n, random_state=1).as_matrix()
+    p_w = RNG.normal(size=(n, 3))
+    R = Rotation.random(n, random_state=2).as_matrix()
+    T = RNG.normal(size=(n, 3))
+    R_c = R @ R_w
+    p_c = np.einsum("tab,tb->ta", R, p_w) + T
+    R2, p2 = fe.camera_to_world_pose(R_c, p_c, R, T, world="y_up")
+    np.testing.assert_allclose(R2, R_w, atol=1e-12)
+    np.testing.assert_allclose(p2, p_w, atol=1e-12)
+    # No trajectory: the OpenCV camera is turned y up (180° about x).
+    R3, p3 = fe.camera_to_world_pose(R_c, p_c)
+    np.testing.assert_allclose(p3, p_c * [1, -1, -1])
+    np.testing.assert_allclose(R3, fe.CV_TO_WORLD @ R_c)
+    pts = fe.camera_to_world_points(p_c[:, None], R, T, world="y_up")
+    np.testing.assert_allclose(pts[:, 0], p_w, atol=1e-12)
+    with pytest.raises(InputError):
+        fe.camera_to_world_pose(R_c, p_c, R[:3], T[:3])
+
+
+def test_invert_poses():
+    P = _rigid(Rotation.random(4, random_state=3).as_matrix(), RNG.normal(size=(4, 3)))
+    np.testing.assert_allclose(fe.invert_poses(P) @ P, np.tile(np.eye(4), (4, 1, 1)), atol=1e-12)
+
+
+def _ref_traj(n=40):
+    t = np.linspace(0, 1, n)
+    c = np.stack([np.sin(3 * t), 0.3 * t, np.cos(2 * t)], 1)
+    R = Rotation.from_rotvec(np.stack([0.2 * t, t, 0.1 * np.ones(n)], 1)).as_matrix()
+    return _rigid(R, c)
+
+
+@pytest.mark.parametrize("n_frames", [None, 2, 1, 10])
+def test_align_trajectory_recovers_similarity(n_frames):
+    ref = _ref_traj()
+    S = Similarity(0.37, Rotation.from_rotvec([0.3, -1.0, 0.5]).as_matrix(), [1.0, 2.0, -0.5])
+    # est = S^-1 ref
+    est = ref.copy()
+    est[:, :3, :3] = S.R.T @ ref[:, :3, :3]
+    est[:, :3, 3] = (ref[:, :3, 3] - S.t) @ S.R / S.s
+    sim, aligned = fe.align_trajectory(est, ref, n_frames=n_frames, with_scale=n_frames != 1)
+    if n_frames != 1:
+        assert sim.s == pytest.approx(S.s, rel=1e-9)
+    np.testing.assert_allclose(sim.R, S.R, atol=1e-9)
+    if n_frames != 1:
+        assert fe.ate_rmse(aligned, ref) < 1e-9
+        np.testing.assert_allclose(aligned, ref, atol=1e-9)
+
+
+def test_align_trajectory_two_frames_with_noise_is_bounded():
+    ref = _ref_traj()
+    est = ref.copy()
+    est[:, :3, 3] = est[:, :3, 3] * 2.0 + RNG.normal(scale=0.002, size=(len(est), 3))
+    sim, aligned = fe.align_trajectory(est, ref, n_frames=2)
+    assert abs(sim.s - 0.5) < 0.05
+    assert fe.ate_rmse(aligned, ref) < 0.05
+
+
+def test_associate():
+    a = np.array([0.0, 0.1, 0.2, 0.5])
+    b = np.array([0.205, 0.095, 0.31, 0.0])
+    ia, ib = fe.associate(a, b, max_dt=0.02)
+    assert ia.tolist() == [0, 1, 2]
+    assert ib.tolist() == [3, 1, 0]
+
+
+def test_fit_floor_and_level_known_plane():
+    T = 120
+    Q = Rotation.from_rotvec([0.15, 0.0, -0.1]).as_matrix()  # world tilted by ~10°
+    # Two feet: planted phases on the floor y = -0.4 (in the level frame), swings above it.
+    t = np.arange(T) / 30.0
+    pts = np.zeros((T, 2, 3))
+    for k, phase in enumerate((0.0, np.pi)):
+        swing = np.maximum(np.sin(2 * np.pi * t + phase), 0)
+        pts[:, k, 0] = 0.6 * t + 0.2 * k
+        pts[:, k, 1] = -0.4 + 0.12 * swing
+        pts[:, k, 2] = 0.1 * k + 0.05 * np.cos(t)
+    pts += RNG.normal(scale=0.002, size=pts.shape)
+    tilted = pts @ Q.T
+    fit = fe.fit_floor(tilted, fps=30.0)
+    n_true = Q @ [0, 1, 0]
+    assert np.degrees(np.arccos(fit.normal @ n_true)) < 1.0
+    assert fit.residual_rms < 0.005
+    assert fit.inliers.shape == (T, 2)
+    # Level a motion living in the tilted world.
+    poses = np.zeros((T, 24, 3))
+    poses[:, 0] = Rotation.from_matrix(np.tile(Q, (T, 1, 1))).as_rotvec()
+    m = Motion(
+        poses=poses,
+        pelvis=tilted[:, 0] + Q @ [0, 0.9, 0],
+        fps=30.0,
+        joints=np.repeat(tilted[:, :1], 24, axis=1),
+    )
+    lv = fe.level_to_floor(m, fit)
+    R0 = Rotation.from_rotvec(lv.poses[:, 0]).as_matrix()
+    assert np.all(R0[:, 1, 1] > np.cos(np.radians(1.0)))  # the body is upright again
+    low = lv.joints[:, 0, 1]
+    assert abs(np.median(low[fit.inliers[:, 0]])) < 0.005
+    assert np.allclose(lv.pelvis[:, 1] - lv.joints[:, 0, 1], 0.9, atol=0.02)
+
+
+def test_one_euro_filter():
+    f = fe.OneEuroFilter(min_cutoff=1.0, beta=0.0)
+    const = np.full((50, 3), 2.5)
+    np.testing.assert_allclose(f.filter(const, 30.0), const)
+    x = np.sin(np.linspace(0, 4, 200))[:, None] + RNG.normal(scale=0.05, size=(200, 1))
+    y = f.filter(x, 60.0)
+    assert np.std(np.diff(y[:, 0])) < 0.3 * np.std(np.diff(x[:, 0]))
+    # Causal: the first 100 outputs do not depend on later samples.
+    y2 = f.filter(np.concatenate([x[:100], 100 + x[100:]]), 60.0)
+    np.testing.assert_allclose(y[:100], y2[:100])
+    # Paper values follow a fast step with beta > 0.
+    g = fe.OneEuroFilter()
+    step = np.concatenate([np.zeros(30), np.ones(60)])
+    assert g.filter(step, 30.0)[-1] > 0.9
+
+
+def test_smooth_motion_no_wrap_jump():
+    T = 60
+    # Root spinning about y through angle pi: axis-angle jumps from +pi to -pi.
+    ang = np.linspace(np.pi - 0.3, np.pi + 0.3, T)
+    poses = np.zeros((T, 24, 3))
+    poses[:, 0] = Rotation.from_rotvec(np.outer(ang, [0, 1, 0])).as_rotvec()
+    assert np.abs(np.diff(poses[:, 0], axis=0)).max() > 3.0  # the wrap is there
+    m = Motion(poses=poses, pelvis=np.zeros((T, 3)), fps=30.0)
+    s = fe.smooth_motion(m)
+    err = (
+        Rotation.from_rotvec(s.poses[:, 0]).inv() * Rotation.from_rotvec(poses[:, 0])
+    ).magnitude()
+    assert err.max() < 0.1  # only filter lag; a wrap jump would give ~pi
+    assert s.poses.shape == m.poses.shape
+
+
+def test_handeye_known_answer():
+    def T_(rv, t):
+        return _rigid(Rotation.from_rotvec([rv]).as_matrix(), [t])[0]
+
+    X = T_([0.1, 0.2, 0.3], [0.05, 0.0, 0.1])  # true hand-eye
+    T_EH = T_([0.0, 1.0, 0.0], [1.0, 2.0, 3.0])
+    T_MF = T_([0.3, 0.0, 0.2], [0.0, 0.1, 1.2])
+    T_EF = T_EH @ X @ T_MF
+    np.testing.assert_allclose(fe.handeye(T_EH, T_EF, T_MF), X, atol=1e-12)
+
+
+def test_reject_outliers():
+    P = _rigid(np.tile(np.eye(3), (20, 1, 1)), RNG.normal(scale=0.001, size=(20, 3)) + [1, 2, 3])
+    P[[3, 11], :3, 3] += [0.2, 0.0, 0.0]
+    mask = fe.reject_outliers(P)
+    assert not mask[3] and not mask[11] and mask.sum() >= 16
