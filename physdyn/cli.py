@@ -191,13 +191,13 @@ def _run_eval(args: argparse.Namespace) -> int:
 
 # -------------------------------------------------------------------------- scene
 def _add_scene(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scene", help="build the height map of a scene mesh (or 'flat', 'stairs')")
-    p.add_argument("mesh", metavar="MESH", help="mesh file (obj, ply, stl, glb) or 'flat' / 'stairs'")
-    p.add_argument("--heightmap", required=True, metavar="OUT.npz", help="output height map (.npz)")
-    p.add_argument("--resolution", type=int, default=1024, help="grid nodes per axis (default 1024)")
-    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file (default y)")
+    p = sub.add_parser("scene", help="build the height map of a mesh (or 'flat', 'stairs')")
+    p.add_argument("mesh", metavar="MESH", help="mesh file (obj, ply, stl, glb), flat or stairs")
+    p.add_argument("--heightmap", required=True, metavar="OUT.npz", help="output height map")
+    p.add_argument("--resolution", type=int, default=1024, help="nodes per axis (default 1024)")
+    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the file (default y)")
     p.add_argument("--scale", type=float, default=1.0, help="factor to metres (0.001 for mm)")
-    p.add_argument("--margin", type=float, default=0.5, help="margin around the mesh [m] (default 0.5)")
+    p.add_argument("--margin", type=float, default=0.5, help="margin around the mesh [m]")
     p.add_argument("--png", default=None, metavar="FILE", help="also draw the height map to a PNG")
 
 
@@ -223,9 +223,13 @@ def _run_scene(args: argparse.Namespace) -> int:
         plot_heightmap(hm, args.png, title=scene.name)
     x0, z0, x1, z1 = hm.bounds
     print(f"scene {scene.name}: bounds x [{x0:.3f}, {x1:.3f}] m, z [{z0:.3f}, {z1:.3f}] m")
-    print(f"resolution {hm.resolution[0]} x {hm.resolution[1]} (cell {hm.spacing[0]*1000:.1f} x "
-          f"{hm.spacing[1]*1000:.1f} mm), height range [{hm.grid.min():.3f}, {hm.grid.max():.3f}] m")
-    print(f"built in {elapsed:.2f} s; wrote {args.heightmap}" + (f" and {args.png}" if args.png else ""))
+    dx, dz = hm.spacing
+    print(
+        f"resolution {hm.resolution[0]} x {hm.resolution[1]} (cell {dx * 1000:.1f} x "
+        f"{dz * 1000:.1f} mm), height range [{hm.grid.min():.3f}, {hm.grid.max():.3f}] m"
+    )
+    extra = f" and {args.png}" if args.png else ""
+    print(f"built in {elapsed:.2f} s; wrote {args.heightmap}{extra}")
     return 0
 
 

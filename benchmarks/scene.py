@@ -1,0 +1,168 @@
+"""Scene benchmark: height-map build, bilinear queries, signed distance (Coal vs trimesh).
+
+Run: ``python benchmarks/scene.py`` (appends nothing; ``--write`` replaces the
+"## Scene" section of benchmarks/RESULTS.md with this run's numbers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import re
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from physdyn.scene import Scene
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+
+
+def terrain(n: int = 224, size: float = 10.0, seed: int = 0) -> trimesh.Trimesh:
+    """A noisy height-field terrain mesh: (n-1)^2 * 2 faces (99,458 for n = 224)."""
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(-size / 2, size / 2, n)
+    X, Z = np.meshgrid(xs, xs, indexing="ij")
+    Y = 0.3 * np.sin(X) * np.cos(0.7 * Z) + 0.02 * rng.standard_normal(X.shape)
+    v = np.stack([X.ravel(), Y.ravel(), Z.ravel()], 1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    f = np.concatenate(
+        [np.stack([a, d, c], -1).reshape(-1, 3), np.stack([a, c, b], -1).reshape(-1, 3)]
+    )
+    return trimesh.Trimesh(v, f, process=False)
+
+
+def best(fn, repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def machine() -> str:
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+
+    pk = ", ".join(f"{p} {metadata.version(p)}" for p in ("numpy", "scipy", "trimesh", "coal"))
+    try:
+        import embreex  # noqa: F401
+
+        emb = "embreex installed"
+    except ImportError:
+        emb = "no embreex"
+    return (
+        f"{platform.platform()}; CPU {cpu} x {os.cpu_count()}; Python {platform.python_version()}; "
+        f"{pk}; {emb}"
+    )
+
+
+def run(tmp: Path) -> list[str]:
+    rng = np.random.default_rng(1)
+    lines = []
+    # 1. Height map of a ~100k-face mesh at 1024^2 (from a file, cache disabled).
+    mesh = terrain()
+    path = tmp / "terrain.ply"
+    mesh.export(path)
+    scene = Scene.from_mesh(path)
+    t0 = time.perf_counter()
+    hm = scene.heightmap(cache=False)
+    t_build = time.perf_counter() - t0
+    lines.append(
+        f"| height map build, terrain {len(mesh.faces):,} faces, 1024 x 1024 (raster) "
+        f"| {t_build:.2f} s | < 10 s |"
+    )
+    # 2. 10^6 bilinear queries, uniform over the grid (worst case for the cache).
+    x0, z0, x1, z1 = hm.bounds
+    x = rng.uniform(x0, x1, 10**6)
+    z = rng.uniform(z0, z1, 10**6)
+    t_h = best(lambda: scene.height(x, z))
+    t_n = best(lambda: scene.normal(x, z))
+    lines.append(f"| 10^6 bilinear height queries | {t_h * 1e3:.1f} ms | < 50 ms |")
+    lines.append(f"| 10^6 normal queries | {t_n * 1e3:.1f} ms | - |")
+    # 3. 10^4 signed distances: Coal BVH vs trimesh.proximity.signed_distance.
+    sphere = trimesh.creation.icosphere(subdivisions=6, radius=1.0)
+    spath = tmp / "sphere.stl"
+    sphere.export(spath)
+    ss = Scene.from_mesh(spath)
+    pts = rng.uniform(-1.5, 1.5, (10**4, 3))
+    t0 = time.perf_counter()
+    d_coal = ss.signed_distance(pts)
+    t_coal = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    d_tm = trimesh.proximity.signed_distance(ss.mesh, pts)  # trimesh: positive INSIDE
+    t_tm = time.perf_counter() - t0
+    err = np.abs(d_coal + d_tm).max()
+    exact = np.abs(d_coal - (1.0 - np.linalg.norm(pts, axis=1)) * -1).max()
+    lines.append(
+        f"| 10^4 signed distances, icosphere {len(sphere.faces):,} faces: Coal | "
+        f"{t_coal * 1e3:.0f} ms | - |"
+    )
+    lines.append(
+        f"| same points, trimesh.proximity.signed_distance | {t_tm * 1e3:.0f} ms | "
+        f"ratio trimesh/Coal = {t_tm / t_coal:.1f}x; max abs difference {err:.1e} m; "
+        f"max error vs the exact sphere {exact:.1e} m (facets) |"
+    )
+    # Stairs (primitive scene, 5 solids incl. the floor).
+    st = Scene.stairs()
+    t0 = time.perf_counter()
+    st.heightmap()
+    t_st = time.perf_counter() - t0
+    sp = rng.uniform([-1.5, -0.2, -0.5], [1.5, 1.0, 2.7], (10**4, 3))
+    t_sd = best(lambda: st.signed_distance(sp), 3)
+    lines.append(f"| Scene.stairs() height map 1024 x 1024 (first query) | {t_st:.2f} s | - |")
+    lines.append(f"| 10^4 signed distances on Scene.stairs() | {t_sd * 1e3:.0f} ms | - |")
+    return lines
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--write", action="store_true", help="write the Scene section of RESULTS.md")
+    args = ap.parse_args()
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = run(Path(tmp))
+    section = "\n".join(
+        [
+            "## Scene",
+            "",
+            f"Command: `python benchmarks/scene.py --write` ({time.strftime('%Y-%m-%d')})",
+            "",
+            f"Machine: {machine()}",
+            "",
+            "| what | time | target / notes |",
+            "| --- | --- | --- |",
+            *rows,
+            "",
+        ]
+    )
+    print(section)
+    if args.write:
+        text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
+        pat = re.compile(r"^## Scene\n.*?(?=^## |\Z)", re.S | re.M)
+        text = (
+            pat.sub(lambda _: section + "\n", text)
+            if pat.search(text)
+            else (text.rstrip("\n") + "\n\n" + section)
+        )
+        RESULTS.write_text(text)
+        print(f"wrote {RESULTS}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,306 @@
+"""Foot contact points and contact labels (ground truth or estimated from motion).
+
+Contact points are always ordered (left_heel, left_toe, right_heel, right_toe)
+and given as (T, 4, 3) world positions [m] (y up); labels are (T, 4) in [0, 1]
+in the same order (DESIGN.md §2, §4, §5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from physdyn.errors import InputError, check_shape
+
+__all__ = [
+    "CONTACT_NAMES",
+    "HEEL_DROP",
+    "TOE_DROP",
+    "ContactEstimator",
+    "estimate_contacts",
+    "foot_points_from_joints",
+    "labels_from_ground_truth",
+]
+
+CONTACT_NAMES = ("left_heel", "left_toe", "right_heel", "right_toe")
+
+# SMPL neutral rest pose: ankle y = -1.088 m, foot joint y = -1.144 m, and the
+# foot joint sits ~2 cm above the sole, so the sole is at y = -1.164 m.
+HEEL_DROP = 0.076  # [m] ankle joint -> heel point on the sole (1.164 - 1.088)
+TOE_DROP = 0.02  # [m] foot joint -> toe point on the sole
+
+_ANKLES = (7, 8)  # left_ankle, right_ankle
+_FEET = (10, 11)  # left_foot, right_foot
+
+
+def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
+    """Approximate heel and toe sole points from SMPL joints.
+
+    The heel is the ankle joint moved down (world -y) by ``HEEL_DROP * scale``,
+    the toe the foot joint moved down by ``TOE_DROP * scale``. Moving straight
+    down (not along the foot) is exact for a flat foot and a few millimetres
+    off for a tilted one, which is what is wanted when only joints are known.
+
+    Args:
+        joints: (T, 24, 3) world joint positions [m], SMPL order.
+        scale: Subject size relative to the SMPL neutral skeleton.
+
+    Returns:
+        (T, 4, 3) world points [m]: left_heel, left_toe, right_heel, right_toe.
+
+    Raises:
+        InputError: Wrong shape, NaN, or a non-positive scale.
+    """
+    j = check_shape(joints, (None, 24, 3), "joints")
+    s = float(scale)
+    if not np.isfinite(s) or s <= 0:
+        raise InputError("argument", "scale", "a positive number", f"{scale!r}")
+    pts = j[:, [_ANKLES[0], _FEET[0], _ANKLES[1], _FEET[1]], :].copy()
+    pts[:, [0, 2], 1] -= HEEL_DROP * s
+    pts[:, [1, 3], 1] -= TOE_DROP * s
+    return pts
+
+
+def _check_points(points: Any) -> np.ndarray:
+    p = check_shape(points, (None, 4, 3), "points")
+    if p.shape[0] < 1:
+        raise InputError("argument", "points", "at least 1 frame", "0 frames")
+    return p
+
+
+def labels_from_ground_truth(points: Any, scene: Any, threshold: float = 0.05) -> np.ndarray:
+    """Ground-truth contact labels by the MoviCam rule.
+
+    A point is in contact when its vertical clearance above the scene,
+    ``c = y - h(x, z)``, is below ``threshold`` (5 cm). Points below the surface
+    (c < 0) count as in contact: a ground-truth foot under the surface is on it,
+    the error is in the scene. The vertical clearance is used (not the 3-D
+    distance) because it is what the metrics use and it does not call a foot
+    hovering beside a wall "in contact".
+
+    Args:
+        points: (T, 4, 3) world contact points [m].
+        scene: A :class:`physdyn.scene.Scene`.
+        threshold: Clearance below which a point is in contact [m].
+
+    Returns:
+        (T, 4) float labels, 0.0 or 1.0.
+
+    Raises:
+        InputError: Wrong shape, NaN, or a non-positive threshold.
+    """
+    p = _check_points(points)
+    thr = float(threshold)
+    if not np.isfinite(thr) or thr <= 0:
+        raise InputError("argument", "threshold", "a positive distance [m]", f"{threshold!r}")
+    clearance = p[..., 1] - scene.height(p[..., 0], p[..., 2])
+    return (clearance < thr).astype(np.float64)
+
+
+@dataclass(frozen=True)
+class ContactEstimator:
+    """Contact detection from the motion itself: low and slow, with hysteresis.
+
+    A point enters contact when it is lower than ``enter_height`` above the
+    surface and slower than ``enter_speed`` horizontally; it leaves contact
+    when it rises above ``exit_height`` or moves faster than ``exit_speed``.
+    The gap between enter and exit thresholds is what stops the label from
+    flickering on a noisy signal. Then non-contact gaps shorter than
+    ``min_gap`` are filled (a stance is not interrupted by one noisy frame)
+    and contacts shorter than ``min_contact`` are dropped (a swing foot
+    grazing the floor is not a stance). Runs touching the first or last frame
+    are kept whatever their length: their true duration is unknown.
+
+    Attributes:
+        enter_height: Clearance to enter contact [m].
+        exit_height: Clearance to leave contact [m] (>= enter_height).
+        enter_speed: Horizontal speed to enter contact [m/s].
+        exit_speed: Horizontal speed to leave contact [m/s] (>= enter_speed).
+        min_contact: Shortest contact kept [s].
+        min_gap: Shortest non-contact gap kept [s].
+        speed_window: Time span of the central difference used for speed [s]
+            (longer is less noisy).
+        height_window: Time span of the centred moving average applied to the
+            clearance before thresholding [s] (0 disables it).
+        height_scale: Softness of the height term of the confidence [m].
+        speed_scale: Softness of the speed term of the confidence [m/s].
+    """
+
+    enter_height: float = 0.04
+    exit_height: float = 0.07
+    enter_speed: float = 0.30
+    exit_speed: float = 0.60
+    min_contact: float = 0.05
+    min_gap: float = 0.05
+    speed_window: float = 0.05
+    height_window: float = 0.05
+    height_scale: float = 0.01
+    speed_scale: float = 0.10
+
+    def __post_init__(self) -> None:
+        for name in (
+            "enter_height",
+            "exit_height",
+            "enter_speed",
+            "exit_speed",
+            "speed_window",
+            "height_scale",
+            "speed_scale",
+        ):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise InputError("ContactEstimator", name, "a positive number", f"{v!r}")
+        for name in ("min_contact", "min_gap", "height_window"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise InputError("ContactEstimator", name, "a non-negative duration [s]", f"{v!r}")
+        if self.exit_height < self.enter_height:
+            raise InputError(
+                "ContactEstimator",
+                "exit_height",
+                f">= enter_height ({self.enter_height})",
+                f"{self.exit_height}",
+            )
+        if self.exit_speed < self.enter_speed:
+            raise InputError(
+                "ContactEstimator",
+                "exit_speed",
+                f">= enter_speed ({self.enter_speed})",
+                f"{self.exit_speed}",
+            )
+
+    def __call__(self, points: Any, fps: float, scene: Any) -> np.ndarray:
+        """See :func:`estimate_contacts`."""
+        p = _check_points(points)
+        f = float(fps)
+        if not np.isfinite(f) or f <= 0:
+            raise InputError("argument", "fps", "a positive frame rate [1/s]", f"{fps!r}")
+        T = p.shape[0]
+        clearance = p[..., 1] - scene.height(p[..., 0], p[..., 2])  # (T, 4)
+        clearance = _moving_average(clearance, _frames(self.height_window, f))
+        speed = _horizontal_speed(p, f, self.speed_window)  # (T, 4)
+        state = np.zeros((T, 4), dtype=bool)
+        for k in range(4):
+            state[:, k] = _hysteresis(
+                clearance[:, k],
+                speed[:, k],
+                self.enter_height,
+                self.exit_height,
+                self.enter_speed,
+                self.exit_speed,
+            )
+            # Fill short gaps first (flicker inside a stance), then drop short touches.
+            state[:, k] = _drop_short_runs(state[:, k], False, _frames(self.min_gap, f), True)
+            state[:, k] = _drop_short_runs(state[:, k], True, _frames(self.min_contact, f), True)
+        # Graded confidence; the decision (>= 0.5) is the hysteresis state.
+        h_mid = 0.5 * (self.enter_height + self.exit_height)
+        v_mid = 0.5 * (self.enter_speed + self.exit_speed)
+        soft = _sigmoid((h_mid - clearance) / self.height_scale) * _sigmoid(
+            (v_mid - speed) / self.speed_scale
+        )
+        return np.where(state, np.maximum(soft, 0.5), np.minimum(soft, 0.499))
+
+
+def estimate_contacts(
+    points: Any, fps: float, scene: Any, estimator: ContactEstimator | None = None
+) -> np.ndarray:
+    """Contact probabilities from clearance above the scene and horizontal speed.
+
+    Args:
+        points: (T, 4, 3) world contact points [m] (left_heel, left_toe,
+            right_heel, right_toe).
+        fps: Frame rate [1/s].
+        scene: A :class:`physdyn.scene.Scene`.
+        estimator: Thresholds and durations (:class:`ContactEstimator`);
+            default values when None.
+
+    Returns:
+        (T, 4) probabilities in [0, 1]; a value >= 0.5 means "in contact" by
+        the hysteresis rule, the value itself grades how low and slow the
+        point is.
+
+    Raises:
+        InputError: Wrong shape, NaN, or a non-positive fps.
+    """
+    return (estimator or ContactEstimator())(points, fps, scene)
+
+
+def _frames(seconds: float, fps: float) -> int:
+    return round(seconds * fps)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+
+def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving average along axis 0 over ``width`` frames (edges: shorter windows)."""
+    if width <= 1 or len(x) < 2:
+        return x
+    half = width // 2
+    c = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+    idx = np.arange(len(x))
+    lo = np.clip(idx - half, 0, len(x))
+    hi = np.clip(idx + half + 1, 0, len(x))
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
+def _horizontal_speed(p: np.ndarray, fps: float, window: float) -> np.ndarray:
+    """(T, 4) horizontal (x, z) speed [m/s] by a central difference over ~``window`` seconds."""
+    T = p.shape[0]
+    if T < 2:
+        return np.zeros((T, 4))
+    half = max(1, _frames(0.5 * window, fps))
+    idx = np.arange(T)
+    lo = np.clip(idx - half, 0, T - 1)
+    hi = np.clip(idx + half, 0, T - 1)
+    d = p[hi][..., [0, 2]] - p[lo][..., [0, 2]]
+    dt = (hi - lo)[:, None] / fps
+    return np.linalg.norm(d, axis=-1) / dt
+
+
+def _hysteresis(
+    clearance: np.ndarray,
+    speed: np.ndarray,
+    enter_h: float,
+    exit_h: float,
+    enter_v: float,
+    exit_v: float,
+) -> np.ndarray:
+    """(T,) bool contact state of one point by the two-threshold rule."""
+    enter = (clearance < enter_h) & (speed < enter_v)
+    leave = (clearance > exit_h) | (speed > exit_v)
+    out = np.zeros(len(clearance), dtype=bool)
+    on = bool(enter[0])
+    for t in range(len(clearance)):
+        if on and leave[t]:
+            on = False
+        elif not on and enter[t]:
+            on = True
+        out[t] = on
+    return out
+
+
+def _drop_short_runs(
+    state: np.ndarray, value: bool, min_len: int, interior_only: bool
+) -> np.ndarray:
+    """Flip runs of ``value`` shorter than ``min_len`` frames.
+
+    With ``interior_only`` runs touching the first or last frame are kept (a
+    gap at the start of a clip is real, its length is unknown).
+    """
+    if min_len <= 1:
+        return state
+    s = state.copy()
+    x = s.astype(np.int8)
+    edges = np.flatnonzero(np.diff(x)) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [len(s)]])
+    for a, b in zip(starts, ends, strict=True):
+        if s[a] == value and b - a < min_len:
+            if interior_only and (a == 0 or b == len(s)):
+                continue
+            s[a:b] = not value
+    return s

@@ -1,0 +1,1112 @@
+"""Scenes: meshes and primitives -> height map, surface normals, signed distance.
+
+World frame: y up, metres (DESIGN.md §2, §4).
+
+A :class:`Scene` is a union of solids. Each solid is either an infinite floor
+(a half-space ``y <= height``) or a closed triangle mesh in world coordinates
+(boxes, stairs and ramps are built as watertight meshes; a file is loaded with
+trimesh). Three queries:
+
+- ``scene.height(x, z)``: the height of the first surface hit by a ray cast
+  straight down, read from a regular grid (:class:`HeightMap`) by bilinear
+  interpolation. A scene made only of floors answers analytically.
+- ``scene.normal(x, z)``: the unit normal of the interpolated height surface.
+- ``scene.signed_distance(points)``: distance to the surface with Coal's BVH,
+  positive outside / above, negative inside.
+
+Height-map conventions (apply to every scene with a mesh):
+
+- Grid nodes ``grid[i, j]`` sit at ``x0 + i * dx``, ``z0 + j * dz`` with
+  ``dx = (x1 - x0) / (nx - 1)``; ``bounds = (x0, z0, x1, z1)`` is the mesh's
+  x/z bounding box plus ``margin`` on every side.
+- Each node holds the highest surface point above it (the first hit of a ray
+  cast straight down). The default builder rasterises the upward-visible
+  triangles onto the grid, which computes exactly that first hit for every
+  node; ``method="ray"`` uses trimesh ray casting instead (fast only with
+  embreex; pure numpy ray casting of 10^6 rays takes minutes).
+- Nodes where the ray hits nothing are filled with the lowest surface height
+  found anywhere in the grid (so a table on an implicit floor is not a hole).
+- Outside the grid a query is clamped to the nearest edge value and flagged.
+- Vertical faces (risers, box sides) make ``h`` discontinuous; bilinear
+  interpolation spreads the jump over one cell (a few millimetres at 1024
+  cells over a few metres), and the normal inside that cell tilts towards the
+  horizontal.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from physdyn.errors import InputError, check_finite
+from physdyn.io import atomic_savez
+
+__all__ = [
+    "DEFAULT_MARGIN",
+    "DEFAULT_RESOLUTION",
+    "Z_UP_TO_Y_UP",
+    "HeightMap",
+    "Scene",
+    "cache_dir",
+    "plot_heightmap",
+]
+
+DEFAULT_RESOLUTION = 1024
+DEFAULT_MARGIN = 0.5
+_HASH_VERSION = b"physdyn-heightmap-v1"
+
+# z-up -> y-up: a proper rotation of -90 degrees about x, (x, y, z) -> (x, z, -y).
+# The z-up "up" axis (0, 0, 1) becomes (0, 1, 0); the z-up "forward" y becomes -z.
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def cache_dir() -> Path:
+    """The height-map cache folder: ``$PHYSDYN_CACHE`` or ``~/.cache/physdyn``."""
+    env = os.environ.get("PHYSDYN_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "physdyn"
+
+
+# ------------------------------------------------------------------- height map
+@dataclass(frozen=True, eq=False)
+class HeightMap:
+    """A regular grid of surface heights h(x, z) with bilinear queries.
+
+    Attributes:
+        bounds: ``(x0, z0, x1, z1)`` [m], the grid covers x in [x0, x1], z in [z0, z1].
+        resolution: ``(nx, nz)`` number of grid nodes along x and z (each >= 2).
+        grid: (nx, nz) heights [m]; ``grid[i, j]`` at ``(x0 + i dx, z0 + j dz)``.
+        key: Content hash of what the map was built from ("" when unknown).
+    """
+
+    bounds: tuple[float, float, float, float]
+    resolution: tuple[int, int]
+    grid: np.ndarray
+    key: str = ""
+
+    def __post_init__(self) -> None:
+        b = tuple(float(v) for v in self.bounds)
+        if len(b) != 4 or not all(np.isfinite(b)) or not (b[2] > b[0] and b[3] > b[1]):
+            raise InputError(
+                "HeightMap", "bounds", "finite (x0, z0, x1, z1) with x1 > x0, z1 > z0", f"{b}"
+            )
+        res = tuple(int(v) for v in self.resolution)
+        if len(res) != 2 or min(res) < 2:
+            raise InputError("HeightMap", "resolution", "(nx, nz) with nx, nz >= 2", f"{res}")
+        grid = np.ascontiguousarray(self.grid, dtype=np.float64)
+        if grid.shape != res:
+            raise InputError("HeightMap", "grid", f"an array of shape {res}", f"{grid.shape}")
+        check_finite(grid, "grid", "HeightMap")
+        grid.setflags(write=False)
+        object.__setattr__(self, "bounds", b)
+        object.__setattr__(self, "resolution", res)
+        object.__setattr__(self, "grid", grid)
+
+    @property
+    def spacing(self) -> tuple[float, float]:
+        """Node spacing ``(dx, dz)`` [m]."""
+        x0, z0, x1, z1 = self.bounds
+        nx, nz = self.resolution
+        return (x1 - x0) / (nx - 1), (z1 - z0) / (nz - 1)
+
+    @property
+    def xs(self) -> np.ndarray:
+        """(nx,) x coordinates of the grid nodes [m]."""
+        return np.linspace(self.bounds[0], self.bounds[2], self.resolution[0])
+
+    @property
+    def zs(self) -> np.ndarray:
+        """(nz,) z coordinates of the grid nodes [m]."""
+        return np.linspace(self.bounds[1], self.bounds[3], self.resolution[1])
+
+    @cached_property
+    def _cells(self) -> np.ndarray:
+        """(nx * nz, 4) bilinear coefficients of the cell whose lower-left node is k.
+
+        Row k = (g00, g10 - g00, g01 - g00, g11 - g10 - g01 + g00), so that
+        h = c0 + u c1 + w (c2 + u c3) with u, w the fractions along x, z. One
+        gather of a 32-byte row per query instead of four scattered ones keeps
+        10^6 random queries within tens of milliseconds. Rows of the last
+        row/column of nodes are never addressed (left zero).
+        """
+        g = self.grid
+        nx, nz = self.resolution
+        c = np.zeros((nx, nz, 4))
+        c[..., 0] = g
+        c[:-1, :, 1] = g[1:, :] - g[:-1, :]
+        c[:, :-1, 2] = g[:, 1:] - g[:, :-1]
+        c[:-1, :-1, 3] = g[1:, 1:] - g[1:, :-1] - g[:-1, 1:] + g[:-1, :-1]
+        c = c.reshape(-1, 4)
+        c.setflags(write=False)
+        return c
+
+    def _locate(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cell coefficients (N, 4) of each query (see ``_cells``) and fractions u, w (N,)."""
+        x0, z0, _, _ = self.bounds
+        nx, nz = self.resolution
+        dx, dz = self.spacing
+        fx = x - x0
+        fx *= 1.0 / dx
+        fz = z - z0
+        fz *= 1.0 / dz
+        # Clamping the coordinate is what makes outside queries take the edge value;
+        # the upper clamp just below nx - 1 keeps the cell index <= nx - 2 (the
+        # height error of the 1e-9 cell shift is ~1e-9 of one cell's rise).
+        np.clip(fx, 0.0, (nx - 1) - 1e-9, out=fx)
+        np.clip(fz, 0.0, (nz - 1) - 1e-9, out=fz)
+        i = fx.astype(np.intp)
+        j = fz.astype(np.intp)
+        fx -= i
+        fz -= j
+        i *= nz
+        i += j
+        # np.take on axis 0 is ~5x faster than fancy indexing for (N, 4) rows.
+        return np.take(self._cells, i, axis=0), fx, fz
+
+    def outside(self, x: Any, z: Any) -> np.ndarray:
+        """Bool mask [broadcast shape of x, z]: True where (x, z) is outside the grid."""
+        x, z = _xz(x, z)
+        x0, z0, x1, z1 = self.bounds
+        return (x < x0) | (x > x1) | (z < z0) | (z > z1)
+
+    def height(
+        self, x: Any, z: Any, return_outside: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Bilinear height at (x, z).
+
+        Args:
+            x: Array [m] of any shape (broadcast with ``z``).
+            z: Array [m] of any shape.
+            return_outside: Also return the mask of queries outside the grid.
+
+        Returns:
+            Heights [m] of the broadcast shape; with ``return_outside`` a tuple
+            ``(h, outside)`` where ``outside`` is a bool array of the same shape
+            (those heights are the clamped edge values).
+        """
+        x, z = _xz(x, z)
+        shape = x.shape
+        c, u, w = self._locate(x.ravel(), z.ravel())
+        b = c[:, 3] * u
+        b += c[:, 2]
+        b *= w
+        a = c[:, 1] * u
+        a += c[:, 0]
+        b += a
+        h = b.reshape(shape)
+        if return_outside:
+            return h, self.outside(x, z)
+        return h
+
+    def normal(self, x: Any, z: Any) -> np.ndarray:
+        """Unit normal of the bilinear surface y = h(x, z).
+
+        The gradient is the exact derivative of the bilinear patch (so it is
+        exact on planes); outside the grid the surface is the constant edge
+        extension, whose gradient along the clamped axis is zero.
+
+        Args:
+            x: Array [m] of any shape (broadcast with ``z``).
+            z: Array [m] of any shape.
+
+        Returns:
+            (..., 3) unit normals (world, y component > 0).
+        """
+        x, z = _xz(x, z)
+        shape = x.shape
+        xr, zr = x.ravel(), z.ravel()
+        c, u, w = self._locate(xr, zr)
+        dx, dz = self.spacing
+        hx = (c[:, 1] + w * c[:, 3]) / dx
+        hz = (c[:, 2] + u * c[:, 3]) / dz
+        x0, z0, x1, z1 = self.bounds
+        hx[(xr < x0) | (xr > x1)] = 0.0
+        hz[(zr < z0) | (zr > z1)] = 0.0
+        return _normal_from_gradient(hx, hz).reshape(*shape, 3)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the map to an ``.npz`` file atomically (keys bounds, resolution, grid, key)."""
+        return atomic_savez(
+            path,
+            bounds=np.asarray(self.bounds, dtype=np.float64),
+            resolution=np.asarray(self.resolution, dtype=np.int64),
+            grid=self.grid,
+            key=np.asarray(self.key),
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> HeightMap:
+        """Read a map written by :meth:`save`.
+
+        Raises:
+            InputError: Missing file, unreadable file or missing/invalid keys.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "file", "an existing .npz height map", "no such file")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [k for k in ("bounds", "resolution", "grid") if k not in data.files]
+                if missing:
+                    raise InputError(
+                        str(path), missing[0], "keys bounds, resolution, grid", f"{data.files}"
+                    )
+                bounds = tuple(float(v) for v in data["bounds"])
+                res = tuple(int(v) for v in data["resolution"])
+                grid = np.array(data["grid"], dtype=np.float64)
+                key = str(data["key"]) if "key" in data.files else ""
+        except InputError:
+            raise
+        except Exception as exc:
+            raise InputError(str(path), "file", "a readable .npz height map", repr(exc)) from exc
+        try:
+            return cls(bounds, res, grid, key)  # type: ignore[arg-type]
+        except InputError as exc:
+            raise InputError(str(path), exc.field, exc.expected, exc.found) from exc
+
+
+def _xz(x: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Broadcast and validate query coordinates (float64, finite)."""
+    x = np.asarray(x, dtype=np.float64)
+    z = np.asarray(z, dtype=np.float64)
+    if x.shape != z.shape:
+        try:
+            x, z = np.broadcast_arrays(x, z)
+        except ValueError as exc:
+            raise InputError(
+                "query", "x, z", "arrays of broadcastable shapes", f"{x.shape} and {z.shape}"
+            ) from exc
+    check_finite(x, "x", "query")
+    check_finite(z, "z", "query")
+    return x, z
+
+
+def _normal_from_gradient(hx: np.ndarray, hz: np.ndarray) -> np.ndarray:
+    """(..., 3) unit normal of y = h(x, z) from its gradient (hx, hz) [m/m]."""
+    n = np.stack([-hx, np.ones_like(hx), -hz], axis=-1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return n
+
+
+def _rasterize_top(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    bounds: tuple[float, float, float, float],
+    resolution: tuple[int, int],
+    chunk: int = 1 << 21,
+) -> np.ndarray:
+    """Highest triangle point above every grid node (the first hit of a downward ray).
+
+    Args:
+        vertices: (V, 3) world [m].
+        faces: (F, 3) vertex indices.
+        bounds: ``(x0, z0, x1, z1)`` [m].
+        resolution: ``(nx, nz)``.
+        chunk: Maximal number of (triangle, node) candidates processed at once.
+
+    Returns:
+        (nx, nz) heights [m], ``-inf`` where no triangle covers the node.
+    """
+    x0, z0, x1, z1 = bounds
+    nx, nz = resolution
+    dx, dz = (x1 - x0) / (nx - 1), (z1 - z0) / (nz - 1)
+    out = np.full(nx * nz, -np.inf)
+    if len(faces) == 0:
+        return out.reshape(nx, nz)
+    tri = vertices[faces]  # (F, 3, 3)
+    ax, ay, az = tri[:, 0, 0], tri[:, 0, 1], tri[:, 0, 2]
+    bx, by, bz = tri[:, 1, 0], tri[:, 1, 1], tri[:, 1, 2]
+    cx, cy, cz = tri[:, 2, 0], tri[:, 2, 1], tri[:, 2, 2]
+    det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
+    # Vertical triangles are parallel to the rays: a downward ray never hits them first.
+    ok = np.abs(det) > 1e-14
+    eps = 1e-9
+    imin = np.ceil((np.minimum(np.minimum(ax, bx), cx) - x0) / dx - eps).astype(np.int64)
+    imax = np.floor((np.maximum(np.maximum(ax, bx), cx) - x0) / dx + eps).astype(np.int64)
+    jmin = np.ceil((np.minimum(np.minimum(az, bz), cz) - z0) / dz - eps).astype(np.int64)
+    jmax = np.floor((np.maximum(np.maximum(az, bz), cz) - z0) / dz + eps).astype(np.int64)
+    imin, imax = np.maximum(imin, 0), np.minimum(imax, nx - 1)
+    jmin, jmax = np.maximum(jmin, 0), np.minimum(jmax, nz - 1)
+    ni = imax - imin + 1
+    nj = jmax - jmin + 1
+    ok &= (ni > 0) & (nj > 0)
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return out.reshape(nx, nz)
+    safe = np.where(ok, det, 1.0)
+    # Barycentric coordinates as affine functions of (px, pz), per triangle.
+    a0, b0 = (bz - cz) / safe, (cx - bx) / safe
+    a1, b1 = (cz - az) / safe, (ax - cx) / safe
+    count = (ni * nj)[idx]
+    ends = np.cumsum(count)
+    start = 0
+    while start < len(idx):
+        # Take triangles until the chunk is full (at least one, however big).
+        base = ends[start - 1] if start else 0
+        stop = max(int(np.searchsorted(ends, base + chunk, side="right")), start + 1)
+        sel = idx[start:stop]
+        cnt = count[start:stop]
+        rep = np.repeat(np.arange(len(sel)), cnt)
+        offs = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        t = sel[rep]
+        njt = nj[t]
+        i = imin[t] + offs // njt
+        j = jmin[t] + offs % njt
+        px = x0 + i * dx - cx[t]
+        pz = z0 + j * dz - cz[t]
+        l0 = a0[t] * px + b0[t] * pz
+        l1 = a1[t] * px + b1[t] * pz
+        l2 = 1.0 - l0 - l1
+        tol = -1e-9  # inclusive edges: no cracks between neighbouring triangles
+        inside = (l0 >= tol) & (l1 >= tol) & (l2 >= tol)
+        y = l0 * ay[t] + l1 * by[t] + l2 * cy[t]
+        np.maximum.at(out, (i * nz + j)[inside], y[inside])
+        start = stop
+    return out.reshape(nx, nz)
+
+
+def _raycast_top(
+    mesh: Any, bounds: tuple[float, float, float, float], resolution: tuple[int, int]
+) -> np.ndarray:
+    """Same as :func:`_rasterize_top` with trimesh ray casting (embreex when installed)."""
+    x0, z0, x1, z1 = bounds
+    nx, nz = resolution
+    X, Z = np.meshgrid(np.linspace(x0, x1, nx), np.linspace(z0, z1, nz), indexing="ij")
+    top = float(mesh.bounds[1, 1]) + 1.0
+    origins = np.stack([X.ravel(), np.full(X.size, top), Z.ravel()], axis=1)
+    dirs = np.tile([0.0, -1.0, 0.0], (X.size, 1))
+    out = np.full(X.size, -np.inf)
+    locs, ray_idx, _ = mesh.ray.intersects_location(origins, dirs, multiple_hits=True)
+    if len(ray_idx):
+        np.maximum.at(out, ray_idx, locs[:, 1])
+    return out.reshape(nx, nz)
+
+
+# --------------------------------------------------------------------- solids
+@dataclass(frozen=True, eq=False)
+class _Floor:
+    """Half-space y <= height (infinite); ``size`` [m] is the side of its display quad."""
+
+    height: float
+    size: float = 100.0
+
+    def mesh(self) -> Any:
+        import trimesh
+
+        s = 0.5 * self.size
+        v = np.array(
+            [[-s, self.height, -s], [s, self.height, -s], [s, self.height, s], [-s, self.height, s]]
+        )
+        return trimesh.Trimesh(v, np.array([[0, 2, 1], [0, 3, 2]]), process=False)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return points[:, 1] - self.height
+
+
+class _MeshSolid:
+    """A triangle mesh (world frame) with a lazily built Coal BVH for distances.
+
+    Args:
+        mesh: ``trimesh.Trimesh`` in world coordinates [m], merged vertices.
+        kind: "box", "stairs", "ramp" or "mesh" (read from a file).
+        source: Where it came from, for messages.
+    """
+
+    def __init__(self, mesh: Any, kind: str, source: str = "") -> None:
+        self.mesh = mesh
+        self.kind = kind
+        self.source = source
+
+    @cached_property
+    def _bvh(self) -> Any:
+        import coal
+
+        bvh = coal.BVHModelOBBRSS()
+        v = np.ascontiguousarray(self.mesh.vertices, dtype=np.float64)
+        f = np.ascontiguousarray(self.mesh.faces, dtype=np.int32)
+        bvh.beginModel(len(f), len(v))
+        bvh.addVertices(v)
+        bvh.addTriangles(f)
+        bvh.endModel()
+        return bvh
+
+    @cached_property
+    def _pseudo_normals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Face normals, angle-weighted vertex normals, edge keys and edge normals.
+
+        The sign of a distance is the side of the nearest feature; at an edge or
+        a vertex only the pseudo-normal (Baerentzen & Aanaes 2005) gives the
+        right side for every point, a single face normal does not.
+        """
+        m = self.mesh
+        fn = np.asarray(m.face_normals, dtype=np.float64)
+        faces = np.asarray(m.faces, dtype=np.int64)
+        vn = np.zeros((len(m.vertices), 3))
+        np.add.at(vn, faces, np.asarray(m.face_angles)[:, :, None] * fn[:, None, :])
+        e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        keys = e[:, 0] * len(m.vertices) + e[:, 1]
+        ukeys, inv = np.unique(keys, return_inverse=True)
+        en = np.zeros((len(ukeys), 3))
+        np.add.at(en, inv, np.repeat(fn, 3, axis=0))
+        return fn, vn, ukeys, en
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unsigned distance, nearest surface point and nearest triangle per point.
+
+        Args:
+            points: (N, 3) world [m].
+
+        Returns:
+            ``(dist (N,) [m], nearest (N, 3) [m], triangle (N,) int)``.
+        """
+        import coal
+
+        bvh = self._bvh
+        radius = 1e-9  # a point as a tiny sphere: Coal's BVH-vs-shape distance path
+        sphere = coal.Sphere(radius)
+        compute = coal.ComputeDistance(bvh, sphere)
+        req = coal.DistanceRequest()
+        res = coal.DistanceResult()
+        eye = coal.Transform3s()
+        tf = coal.Transform3s()
+        n = len(points)
+        near = np.empty((n, 3))
+        tri = np.empty(n, dtype=np.int64)
+        for k in range(n):
+            tf.setTranslation(points[k])
+            res.clear()
+            compute(eye, tf, req, res)
+            near[k] = res.getNearestPoint1()
+            tri[k] = res.b1
+        # Recompute the distance from the nearest point: exact and radius-free.
+        dist = np.linalg.norm(points - near, axis=1)
+        return dist, near, tri
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """(N,) signed distance [m], positive outside, from the nearest feature's pseudo-normal."""
+        dist, near, tri = self.nearest(points)
+        fn, vn, ukeys, en = self._pseudo_normals
+        faces = np.asarray(self.mesh.faces, dtype=np.int64)[tri]  # (N, 3)
+        v = np.asarray(self.mesh.vertices)[faces]  # (N, 3, 3)
+        bary = _barycentric(near, v)
+        small = bary < 1e-6
+        nsmall = small.sum(axis=1)
+        normal = fn[tri].copy()
+        on_vertex = nsmall >= 2
+        if on_vertex.any():
+            corner = np.argmax(bary[on_vertex], axis=1)
+            normal[on_vertex] = vn[faces[on_vertex, corner]]
+        on_edge = nsmall == 1
+        if on_edge.any():
+            fe = faces[on_edge]
+            keep = ~small[on_edge]  # the two vertices of the edge
+            ends = np.sort(fe[keep].reshape(-1, 2), axis=1)
+            key = ends[:, 0] * len(self.mesh.vertices) + ends[:, 1]
+            pos = np.clip(np.searchsorted(ukeys, key), 0, len(ukeys) - 1)
+            normal[on_edge] = en[pos]
+        side = np.einsum("ij,ij->i", points - near, normal)
+        return np.where(side < 0.0, -dist, dist)
+
+
+def _barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(N, 3) barycentric coordinates of points p (N, 3) in triangles tri (N, 3, 3)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    v0, v1, v2 = b - a, c - a, p - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", v2, v0)
+    d21 = np.einsum("ij,ij->i", v2, v1)
+    den = d00 * d11 - d01 * d01
+    den = np.where(np.abs(den) > 0, den, 1.0)
+    wb = (d11 * d20 - d01 * d21) / den
+    wc = (d00 * d21 - d01 * d20) / den
+    return np.stack([1.0 - wb - wc, wb, wc], axis=1)
+
+
+def _frame(direction: Sequence[float], source: str) -> tuple[np.ndarray, np.ndarray]:
+    """Unit horizontal ``direction`` and the side axis completing (forward, up, side)."""
+    d = np.asarray(direction, dtype=np.float64).reshape(-1)
+    if d.shape != (3,) or not np.all(np.isfinite(d)):
+        raise InputError(source, "direction", "a finite 3-vector", f"{direction!r}")
+    d = np.array([d[0], 0.0, d[2]])
+    norm = np.linalg.norm(d)
+    if norm < 1e-9:
+        raise InputError(
+            source, "direction", "a horizontal direction (x or z nonzero)", f"{direction!r}"
+        )
+    d /= norm
+    side = np.cross(d, [0.0, 1.0, 0.0])
+    return d, side
+
+
+def _extrude(
+    profile: np.ndarray, width: float, origin: np.ndarray, forward: np.ndarray, side: np.ndarray
+) -> Any:
+    """Watertight prism of a 2-D profile (u along ``forward``, y up), ``width`` across.
+
+    The profile (M, 2) runs counter-clockwise in (u, y) and is star-shaped from
+    its last vertex, so a fan from that vertex triangulates each cap.
+    """
+    import trimesh
+
+    m = len(profile)
+    up = np.array([0.0, 1.0, 0.0])
+    ring = origin + profile[:, :1] * forward + profile[:, 1:2] * up
+    left = ring - 0.5 * width * side
+    right = ring + 0.5 * width * side
+    verts = np.vstack([left, right])
+    fan = np.array([[m - 1, k, k + 1] for k in range(m - 2)])
+    caps = np.vstack([fan, fan[:, ::-1] + m])
+    k = np.arange(m)
+    k1 = (k + 1) % m
+    sides = np.vstack([np.stack([k, k1 + m, k1], 1), np.stack([k, k + m, k1 + m], 1)])
+    mesh = trimesh.Trimesh(verts, np.vstack([caps, sides]), process=True)
+    if mesh.volume < 0:
+        mesh.invert()
+    return mesh
+
+
+def _clean_profile(profile: list[tuple[float, float]]) -> np.ndarray:
+    """Drop consecutive duplicate vertices of a closed 2-D profile."""
+    p = np.asarray(profile, dtype=np.float64)
+    keep = np.ones(len(p), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-12
+    p = p[keep]
+    if np.linalg.norm(p[0] - p[-1]) < 1e-12:
+        p = p[:-1]
+    return p
+
+
+def _positive(value: float, name: str, source: str, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        what = "a non-negative number" if allow_zero else "a positive number"
+        raise InputError(source, name, what, f"{value!r}")
+    return v
+
+
+def _vec3(value: Sequence[float], name: str, source: str) -> np.ndarray:
+    v = np.asarray(value, dtype=np.float64).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise InputError(source, name, "a finite (x, y, z) triple [m]", f"{value!r}")
+    return v
+
+
+# ---------------------------------------------------------------------- scene
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A union of solids in the world frame (y up, metres).
+
+    Build with :meth:`flat`, :meth:`stairs`, :meth:`ramp`, :meth:`box`,
+    :meth:`from_mesh` and :meth:`compose`; the height map is built lazily on
+    the first query, so constructing a scene is instant.
+
+    Attributes:
+        solids: The floors and meshes whose union is the scene.
+        resolution: Height-map nodes per axis (default 1024).
+        margin: Height-map margin around the meshes' x/z bounding box [m].
+        name: Description for messages and plots.
+    """
+
+    solids: tuple[Any, ...]
+    resolution: int = DEFAULT_RESOLUTION
+    margin: float = DEFAULT_MARGIN
+    name: str = "scene"
+    _cache: dict[Any, HeightMap] = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.solids:
+            raise InputError(self.name, "solids", "at least one solid", "none")
+        res = self.resolution
+        if isinstance(res, bool) or not isinstance(res, (int, np.integer)) or res < 2:
+            raise InputError(self.name, "resolution", "an integer >= 2", f"{res!r}")
+        object.__setattr__(self, "resolution", int(res))
+        object.__setattr__(self, "margin", _positive(self.margin, "margin", self.name, True))
+
+    # ------------------------------------------------------------ constructors
+    @classmethod
+    def flat(cls, height: float = 0.0, size: float = 100.0, **kw: Any) -> Scene:
+        """An infinite horizontal floor ``y <= height``.
+
+        Args:
+            height: Floor height [m].
+            size: Side [m] of the square quad used to display it (and of the
+                height map of a floor-only scene); queries are analytic everywhere.
+            **kw: ``resolution``, ``margin``, ``name``.
+        """
+        h = float(height)
+        if not np.isfinite(h):
+            raise InputError("Scene.flat", "height", "a finite height [m]", f"{height!r}")
+        size = _positive(size, "size", "Scene.flat")
+        return cls((_Floor(h, size),), name=kw.pop("name", f"flat(height={h:g})"), **kw)
+
+    @classmethod
+    def box(cls, lo: Sequence[float], hi: Sequence[float], **kw: Any) -> Scene:
+        """An axis-aligned solid box from corner ``lo`` to corner ``hi`` [m] (no floor).
+
+        Compose it with :meth:`flat` for a box standing on a floor.
+        """
+        import trimesh
+
+        lo_, hi_ = _vec3(lo, "lo", "Scene.box"), _vec3(hi, "hi", "Scene.box")
+        if not np.all(hi_ > lo_):
+            raise InputError(
+                "Scene.box", "hi", f"every coordinate > lo {tuple(lo_)}", f"{tuple(hi_)}"
+            )
+        mesh = trimesh.creation.box(bounds=np.stack([lo_, hi_]))
+        name = kw.pop("name", f"box({tuple(np.round(lo_, 3))}, {tuple(np.round(hi_, 3))})")
+        return cls((_MeshSolid(mesh, "box", name),), name=name, **kw)
+
+    @classmethod
+    def stairs(
+        cls,
+        step_height: float = 0.17,
+        step_depth: float = 0.30,
+        n_steps: int = 4,
+        width: float = 2.0,
+        origin: Sequence[float] = (0.0, 0.0, 0.0),
+        direction: Sequence[float] = (0.0, 0.0, 1.0),
+        landing: float = 1.0,
+        **kw: Any,
+    ) -> Scene:
+        """A straight staircase on an infinite floor at the origin's height.
+
+        Along ``direction`` (horizontal, unit after normalisation) the distance
+        ``u`` from the origin: risers at ``u = 0, d, ..., (n-1) d``; tread ``k``
+        (k = 1..n) at height ``origin_y + k * step_height`` for
+        ``u in [(k-1) d, k d]``; the top tread continues as a landing to
+        ``u = n d + landing``, then the solid drops back to the floor. The
+        staircase is ``width`` wide, centred on the origin across ``direction``.
+
+        Args:
+            step_height: Riser height [m].
+            step_depth: Tread depth d [m].
+            n_steps: Number of risers (>= 1).
+            width: Width across the direction [m].
+            origin: (3,) world point at the foot of the first riser, centred [m].
+            direction: (3,) horizontal climbing direction.
+            landing: Extra depth of the top landing after the last tread [m].
+            **kw: ``resolution``, ``margin``, ``name``.
+        """
+        src = "Scene.stairs"
+        h = _positive(step_height, "step_height", src)
+        d = _positive(step_depth, "step_depth", src)
+        w = _positive(width, "width", src)
+        land = _positive(landing, "landing", src, allow_zero=True)
+        if isinstance(n_steps, bool) or int(n_steps) != n_steps or int(n_steps) < 1:
+            raise InputError(src, "n_steps", "an integer >= 1", f"{n_steps!r}")
+        n = int(n_steps)
+        o = _vec3(origin, "origin", src)
+        fwd, side = _frame(direction, src)
+        prof: list[tuple[float, float]] = [(0.0, 0.0)]
+        for k in range(n):
+            prof += [(k * d, (k + 1) * h), ((k + 1) * d, (k + 1) * h)]
+        prof[-1] = (n * d + land, n * h)
+        prof.append((n * d + land, 0.0))
+        mesh = _extrude(_clean_profile(prof), w, o, fwd, side)
+        name = kw.pop("name", f"stairs({n} x {h:g} m rise, {d:g} m tread)")
+        solids = (_Floor(float(o[1])), _MeshSolid(mesh, "stairs", name))
+        return cls(solids, name=name, **kw)
+
+    @classmethod
+    def ramp(
+        cls,
+        rise: float = 0.5,
+        length: float | None = 3.0,
+        width: float = 2.0,
+        origin: Sequence[float] = (0.0, 0.0, 0.0),
+        direction: Sequence[float] = (0.0, 0.0, 1.0),
+        landing: float = 1.0,
+        angle: float | None = None,
+        **kw: Any,
+    ) -> Scene:
+        """A straight ramp on an infinite floor at the origin's height.
+
+        The slope starts at ``origin`` (u = 0) and climbs ``rise`` over the
+        horizontal ``length`` along ``direction``, then a flat landing of depth
+        ``landing`` follows before the solid drops back to the floor.
+
+        Args:
+            rise: Height gained [m].
+            length: Horizontal length of the slope [m] (ignored when ``angle`` is given).
+            width: Width across the direction [m].
+            origin: (3,) world point at the foot of the slope, centred [m].
+            direction: (3,) horizontal climbing direction.
+            landing: Depth of the top landing [m].
+            angle: Slope angle [degrees] in (0, 90); sets ``length = rise / tan(angle)``.
+            **kw: ``resolution``, ``margin``, ``name``.
+        """
+        src = "Scene.ramp"
+        r = _positive(rise, "rise", src)
+        if angle is not None:
+            a = float(angle)
+            if not np.isfinite(a) or not 0.0 < a < 90.0:
+                raise InputError(src, "angle", "degrees in (0, 90)", f"{angle!r}")
+            length = r / np.tan(np.radians(a))
+        if length is None:
+            raise InputError(src, "length", "a length [m] or an angle", "neither")
+        L = _positive(length, "length", src)
+        w = _positive(width, "width", src)
+        land = _positive(landing, "landing", src, allow_zero=True)
+        o = _vec3(origin, "origin", src)
+        fwd, side = _frame(direction, src)
+        prof = [(0.0, 0.0), (L, r), (L + land, r), (L + land, 0.0)]
+        mesh = _extrude(_clean_profile(prof), w, o, fwd, side)
+        name = kw.pop("name", f"ramp({r:g} m over {L:g} m)")
+        return cls((_Floor(float(o[1])), _MeshSolid(mesh, "ramp", name)), name=name, **kw)
+
+    @classmethod
+    def compose(cls, *scenes: Scene, **kw: Any) -> Scene:
+        """The union of the solids of ``scenes`` (e.g. floor + stool + table + carpet).
+
+        Heights are the maximum over the parts (exact for a union seen from
+        above); signed distances the minimum (exact outside the union, inside
+        it the depth below the nearest part's surface, never the wrong sign).
+        """
+        if not scenes:
+            raise InputError("Scene.compose", "scenes", "at least one Scene", "none")
+        for k, s in enumerate(scenes):
+            if not isinstance(s, Scene):
+                raise InputError("Scene.compose", f"scenes[{k}]", "a Scene", type(s).__name__)
+        solids = tuple(sol for s in scenes for sol in s.solids)
+        kw.setdefault("resolution", max(s.resolution for s in scenes))
+        kw.setdefault("margin", scenes[0].margin)
+        name = kw.pop("name", " + ".join(s.name for s in scenes))
+        return cls(solids, name=name, **kw)
+
+    @classmethod
+    def from_mesh(
+        cls, path: str | os.PathLike[str], up: str = "y", scale: float = 1.0, **kw: Any
+    ) -> Scene:
+        """A scene from a mesh file (obj, ply, stl, glb, ... anything trimesh reads).
+
+        Args:
+            path: Mesh file. Multi-part files (glb scenes) are concatenated.
+            up: The file's up axis. "y": used as is. "z": rotated by -90 degrees
+                about x, ``(x, y, z) -> (x, z, -y)`` (a proper rotation, so
+                handedness and face winding are kept).
+            scale: Factor to metres (0.001 for a millimetre mesh), applied after
+                the rotation.
+            **kw: ``resolution``, ``margin``, ``name``.
+
+        Raises:
+            InputError: Missing/empty/unreadable file, no faces, NaN vertices,
+                bad ``up`` or ``scale``.
+        """
+        import trimesh
+
+        p = Path(path)
+        src = str(p)
+        if up not in ("y", "z"):
+            raise InputError(src, "up", "'y' or 'z'", f"{up!r}")
+        s = float(scale)
+        if not np.isfinite(s) or s <= 0:
+            raise InputError(src, "scale", "a positive factor to metres", f"{scale!r}")
+        if not p.is_file():
+            raise InputError(src, "file", "an existing mesh file", "no such file")
+        if p.stat().st_size == 0:
+            raise InputError(src, "file", "a mesh file", "an empty file (0 bytes)")
+        try:
+            loaded = trimesh.load(str(p), force="mesh", process=False)
+        except Exception as exc:
+            raise InputError(src, "file", "a mesh trimesh can read", repr(exc)) from exc
+        if isinstance(loaded, trimesh.Scene):  # force="mesh" of an empty scene
+            loaded = loaded.dump(concatenate=True) if loaded.geometry else None
+        faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+        verts = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
+        if faces.ndim != 2 or len(faces) == 0:
+            raise InputError(src, "faces", "a mesh with triangle faces", "no faces")
+        check_finite(verts, "vertices", src)
+        if up == "z":
+            verts = verts @ Z_UP_TO_Y_UP.T
+        verts = verts * s
+        # Rebuilt from vertices and faces only: merged by position, no UV seams,
+        # so edges are shared and the edge pseudo-normals are right.
+        mesh = trimesh.Trimesh(verts, faces, process=True)
+        if len(mesh.faces) == 0:
+            raise InputError(src, "faces", "non-degenerate triangle faces", "only degenerate faces")
+        name = kw.pop("name", p.name)
+        return cls((_MeshSolid(mesh, "mesh", src),), name=name, **kw)
+
+    # ------------------------------------------------------------- properties
+    @property
+    def floors(self) -> tuple[_Floor, ...]:
+        """The infinite floors of the scene."""
+        return tuple(s for s in self.solids if isinstance(s, _Floor))
+
+    @property
+    def meshes(self) -> tuple[_MeshSolid, ...]:
+        """The mesh solids of the scene."""
+        return tuple(s for s in self.solids if isinstance(s, _MeshSolid))
+
+    @property
+    def is_flat(self) -> bool:
+        """True when the scene is only floors (queries are analytic)."""
+        return not self.meshes
+
+    @cached_property
+    def mesh(self) -> Any:
+        """The whole scene as one ``trimesh.Trimesh`` (world [m]); floors as finite quads."""
+        import trimesh
+
+        parts = [s.mesh() if isinstance(s, _Floor) else s.mesh for s in self.solids]
+        return parts[0].copy() if len(parts) == 1 else trimesh.util.concatenate(parts)
+
+    def default_bounds(self, margin: float | None = None) -> tuple[float, float, float, float]:
+        """``(x0, z0, x1, z1)`` [m]: the meshes' x/z bounding box plus ``margin``.
+
+        A floor-only scene uses its display quad.
+        """
+        m = self.margin if margin is None else _positive(margin, "margin", self.name, True)
+        if self.meshes:
+            lo = np.min([s.mesh.bounds[0] for s in self.meshes], axis=0)
+            hi = np.max([s.mesh.bounds[1] for s in self.meshes], axis=0)
+            return (lo[0] - m, lo[2] - m, hi[0] + m, hi[2] + m)
+        s = 0.5 * max(f.size for f in self.floors)
+        return (-s, -s, s, s)
+
+    def content_hash(
+        self,
+        resolution: tuple[int, int],
+        margin: float,
+        bounds: tuple[float, float, float, float],
+    ) -> str:
+        """sha256 of the geometry (vertices, faces, floor heights) and the grid settings."""
+        h = hashlib.sha256(_HASH_VERSION)
+        for s in self.solids:
+            if isinstance(s, _Floor):
+                h.update(b"floor" + np.float64(s.height).tobytes())
+            else:
+                h.update(np.ascontiguousarray(s.mesh.vertices, dtype=np.float64).tobytes())
+                h.update(np.ascontiguousarray(s.mesh.faces, dtype=np.int64).tobytes())
+        h.update(np.asarray(resolution, dtype=np.int64).tobytes())
+        h.update(np.float64(margin).tobytes())
+        h.update(np.asarray(bounds, dtype=np.float64).tobytes())
+        return h.hexdigest()
+
+    # -------------------------------------------------------------- height map
+    def heightmap(
+        self,
+        resolution: int | tuple[int, int] | None = None,
+        margin: float | None = None,
+        bounds: Sequence[float] | None = None,
+        cache: bool | None = None,
+        method: str = "auto",
+    ) -> HeightMap:
+        """The height map of the scene (built once per setting, then memoised).
+
+        Args:
+            resolution: Nodes per axis (int) or ``(nx, nz)``; default ``self.resolution``.
+            margin: Margin around the meshes [m]; default ``self.margin``.
+            bounds: ``(x0, z0, x1, z1)`` [m] to map a window instead of the whole
+                scene (``margin`` is then ignored).
+            cache: Use the disk cache (:func:`cache_dir`, file name = content
+                hash). Default: on for scenes read from a file, off for
+                primitives (they build in well under a second).
+            method: "raster" (rasterise triangles, exact first hit, fast),
+                "ray" (trimesh ray casting; fast with embreex only) or "auto"
+                (ray when embreex is installed, else raster).
+
+        Returns:
+            The :class:`HeightMap`.
+
+        Raises:
+            InputError: resolution < 2, bad bounds or margin, unknown method.
+        """
+        res_in = self.resolution if resolution is None else resolution
+        res = (res_in, res_in) if np.isscalar(res_in) else tuple(res_in)
+        if len(res) != 2 or any(isinstance(r, bool) or int(r) != r or int(r) < 2 for r in res):
+            raise InputError(
+                self.name, "resolution", "an integer >= 2 (nodes per axis)", f"{res_in!r}"
+            )
+        res = (int(res[0]), int(res[1]))
+        mg = self.margin if margin is None else _positive(margin, "margin", self.name, True)
+        if bounds is None:
+            b = self.default_bounds(mg)
+        else:
+            bb = np.asarray(bounds, dtype=np.float64).reshape(-1)
+            if bb.shape != (4,) or not np.all(np.isfinite(bb)) or bb[2] <= bb[0] or bb[3] <= bb[1]:
+                raise InputError(
+                    self.name, "bounds", "(x0, z0, x1, z1) with x1 > x0 and z1 > z0", f"{bounds!r}"
+                )
+            b = tuple(float(v) for v in bb)
+        if method not in ("auto", "raster", "ray"):
+            raise InputError(self.name, "method", "'auto', 'raster' or 'ray'", f"{method!r}")
+        memo_key = (res, mg, b)
+        if memo_key in self._cache:
+            return self._cache[memo_key]
+        key = self.content_hash(res, mg, b)
+        use_cache = any(s.kind == "mesh" for s in self.meshes) if cache is None else cache
+        path = cache_dir() / "heightmaps" / f"{key}.npz"
+        hm = None
+        if use_cache and path.is_file():
+            try:
+                hm = HeightMap.load(path)
+                if hm.key != key:
+                    hm = None
+            except InputError:
+                hm = None  # a corrupt cache entry is rebuilt, never fatal
+        if hm is None:
+            hm = HeightMap(b, res, self._build_grid(b, res, method), key)  # type: ignore[arg-type]
+            if use_cache:
+                try:
+                    hm.save(path)
+                except OSError:
+                    pass  # a read-only cache folder must not stop the job
+        self._cache[memo_key] = hm
+        return hm
+
+    def _build_grid(
+        self, bounds: tuple[float, float, float, float], res: tuple[int, int], method: str
+    ) -> np.ndarray:
+        """(nx, nz) first-hit heights [m], no-hit nodes filled with the lowest hit."""
+        meshes = self.meshes
+        grid = np.full(res, -np.inf)
+        if meshes:
+            if method == "auto":
+                try:
+                    import embreex  # noqa: F401
+
+                    method = "ray"
+                except ImportError:
+                    method = "raster"
+            if method == "ray":
+                import trimesh
+
+                whole = trimesh.util.concatenate([s.mesh for s in meshes])
+                grid = _raycast_top(whole, bounds, res)
+            else:
+                v = np.vstack([s.mesh.vertices for s in meshes])
+                offs = np.cumsum([0] + [len(s.mesh.vertices) for s in meshes[:-1]])
+                f = np.vstack([s.mesh.faces + o for s, o in zip(meshes, offs, strict=True)])
+                grid = _rasterize_top(v, f, bounds, res)
+        for fl in self.floors:
+            np.maximum(grid, fl.height, out=grid)
+        hit = np.isfinite(grid)
+        if not hit.all():
+            fill = grid[hit].min() if hit.any() else min(s.mesh.bounds[0, 1] for s in meshes)
+            grid[~hit] = fill
+        return grid
+
+    # ----------------------------------------------------------------- queries
+    def height(
+        self, x: Any, z: Any, return_outside: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Surface height h(x, z) [m] (first hit of a ray cast straight down).
+
+        Args:
+            x: Array [m] of any shape (broadcast with ``z``).
+            z: Array [m] of any shape.
+            return_outside: Also return the bool mask of queries outside the
+                height-map grid (their value is the clamped edge value). A
+                floor-only scene is infinite: the mask is all False.
+
+        Returns:
+            Heights [m] of the broadcast shape, or ``(h, outside)``.
+
+        Raises:
+            InputError: NaN/inf coordinates or shapes that do not broadcast.
+        """
+        if self.is_flat:
+            x, z = _xz(x, z)
+            h = np.full(x.shape, max(f.height for f in self.floors))
+            return (h, np.zeros(x.shape, dtype=bool)) if return_outside else h
+        return self.heightmap().height(x, z, return_outside)
+
+    def normal(self, x: Any, z: Any) -> np.ndarray:
+        """(..., 3) unit surface normal from the gradient of the interpolated h(x, z)."""
+        if self.is_flat:
+            x, z = _xz(x, z)
+            n = np.zeros((*x.shape, 3))
+            n[..., 1] = 1.0
+            return n
+        return self.heightmap().normal(x, z)
+
+    def clearance(self, points: Any) -> np.ndarray:
+        """Vertical clearance ``y - h(x, z)`` [m] of points (..., 3) -> (...)."""
+        p = _points(points)
+        return p[..., 1] - self.height(p[..., 0], p[..., 2])
+
+    def signed_distance(self, points: Any) -> np.ndarray:
+        """Signed distance [m] of points to the scene surface.
+
+        Coal BVH distance to each mesh (sign from the pseudo-normal of the
+        nearest face, edge or vertex: exact for closed, consistently wound
+        meshes; an open mesh is "inside" behind its faces), ``y - height`` for
+        floors, minimum over the solids (the union).
+
+        Args:
+            points: (..., 3) world [m], typically (N, 3).
+
+        Returns:
+            (...) distances [m]: positive outside/above, negative inside.
+
+        Raises:
+            InputError: Wrong shape or NaN/inf.
+        """
+        p = _points(points)
+        flat = p.reshape(-1, 3)
+        out = np.full(len(flat), np.inf)
+        for s in self.solids:
+            np.minimum(out, s.signed_distance(flat), out=out)
+        return out.reshape(p.shape[:-1])
+
+
+def _points(points: Any) -> np.ndarray:
+    try:
+        p = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError("query", "points", "a numeric array (..., 3) [m]", repr(exc)) from exc
+    if p.ndim < 1 or p.shape[-1] != 3:
+        raise InputError("query", "points", "an array of shape (..., 3) [m]", f"{p.shape}")
+    check_finite(p, "points", "query")
+    return np.ascontiguousarray(p)
+
+
+def timed_heightmap(scene: Scene, **kw: Any) -> tuple[HeightMap, float]:
+    """``scene.heightmap(**kw)`` and the wall time it took [s]."""
+    t0 = time.perf_counter()
+    hm = scene.heightmap(**kw)
+    return hm, time.perf_counter() - t0
+
+
+def plot_heightmap(hm: HeightMap, path: str | os.PathLike[str], title: str = "height map") -> Path:
+    """Draw a height map to a PNG (colour map, colour bar, axes in metres), atomically.
+
+    Args:
+        hm: The height map.
+        path: Output ``.png``.
+        title: Figure title.
+
+    Returns:
+        The written path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from physdyn.io import atomic_write
+
+    x0, z0, x1, z1 = hm.bounds
+    fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=120)
+    try:
+        im = ax.imshow(
+            hm.grid.T, origin="lower", extent=(x0, x1, z0, z1), cmap="terrain", aspect="equal"
+        )
+        fig.colorbar(im, ax=ax, label="height y [m]")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.set_title(f"{title}\n{hm.resolution[0]} x {hm.resolution[1]} nodes")
+        fig.tight_layout()
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
+    finally:
+        plt.close(fig)

@@ -1,0 +1,135 @@
+"""Tests of physdyn.contacts: foot points, ground-truth labels, estimated contacts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import physdyn
+from physdyn.contacts import (
+    CONTACT_NAMES,
+    HEEL_DROP,
+    TOE_DROP,
+    ContactEstimator,
+    estimate_contacts,
+    foot_points_from_joints,
+    labels_from_ground_truth,
+)
+from physdyn.errors import InputError
+from physdyn.scene import Scene
+
+RNG = np.random.default_rng(1)
+
+
+def test_constants_match_smpl_neutral_rest_pose():
+    data = json.loads((Path(physdyn.__file__).parent / "data" / "smpl24_neutral.json").read_text())
+    rest = np.asarray(data["rest_joints_neutral"])
+    sole = rest[10, 1] - TOE_DROP
+    assert rest[7, 1] - HEEL_DROP == pytest.approx(sole, abs=1e-3)
+    assert HEEL_DROP == 0.076 and TOE_DROP == 0.02
+    assert CONTACT_NAMES == ("left_heel", "left_toe", "right_heel", "right_toe")
+
+
+def test_foot_points_from_joints():
+    j = RNG.normal(size=(5, 24, 3))
+    p = foot_points_from_joints(j, scale=1.1)
+    assert p.shape == (5, 4, 3)
+    np.testing.assert_allclose(p[:, 0], j[:, 7] - [0, HEEL_DROP * 1.1, 0])
+    np.testing.assert_allclose(p[:, 1], j[:, 10] - [0, TOE_DROP * 1.1, 0])
+    np.testing.assert_allclose(p[:, 2], j[:, 8] - [0, HEEL_DROP * 1.1, 0])
+    np.testing.assert_allclose(p[:, 3], j[:, 11] - [0, TOE_DROP * 1.1, 0])
+    with pytest.raises(InputError, match="joints"):
+        foot_points_from_joints(np.zeros((5, 22, 3)))
+    with pytest.raises(InputError, match="scale"):
+        foot_points_from_joints(j, scale=-1)
+
+
+def test_labels_from_ground_truth_hand_cases():
+    pts = np.zeros((2, 4, 3))
+    pts[0, :, 1] = [0.01, 0.049, 0.051, -0.02]  # on, on, off, below the floor = on
+    pts[1, :, 1] = [0.3, 0.0, 0.2, 0.04]
+    lab = labels_from_ground_truth(pts, Scene.flat())
+    np.testing.assert_array_equal(lab, [[1, 1, 0, 1], [0, 1, 0, 1]])
+    assert lab.dtype == np.float64
+    # On a stairs scene the clearance is measured from each tread.
+    st = Scene.stairs(resolution=256)
+    pts = np.zeros((1, 4, 3))
+    pts[0, :, 2] = [0.15, 0.45, 1.05, 2.6]
+    pts[0, :, 1] = [0.17 + 0.03, 0.34 + 0.08, 0.68 + 0.01, 0.04]
+    np.testing.assert_array_equal(labels_from_ground_truth(pts, st), [[1, 0, 1, 1]])
+    np.testing.assert_array_equal(labels_from_ground_truth(pts, st, threshold=0.02), [[0, 0, 1, 0]])
+
+
+def _walk(T: int = 240, fps: float = 60.0):
+    """One point alternating stance (0.5 s on the floor, still) and swing (0.5 s, up and moving)."""
+    t = np.arange(T) / fps
+    phase = (t % 1.0) < 0.5
+    y = np.where(phase, 0.0, 0.12 * np.sin(np.pi * ((t % 1.0) - 0.5) / 0.5))
+    vx = np.where(phase, 0.0, 2.0)
+    x = np.cumsum(vx) / fps
+    p = np.zeros((T, 4, 3))
+    p[:, :, 0] = x[:, None]
+    p[:, :, 1] = y[:, None]
+    return p, phase
+
+
+def test_estimate_contacts_stance_and_swing():
+    p, stance = _walk()
+    c = estimate_contacts(p, 60.0, Scene.flat())
+    assert c.shape == (240, 4) and np.all((c >= 0) & (c <= 1))
+    on = c[:, 0] >= 0.5
+    # Agrees with the truth except within a few frames of each transition.
+    assert np.mean(on == stance) > 0.9
+    assert np.all(on[5:25]) and not np.any(on[40:55])
+    # The same on a raised floor: clearance, not absolute height.
+    p2 = p.copy()
+    p2[..., 1] += 0.7
+    np.testing.assert_allclose(estimate_contacts(p2, 60.0, Scene.flat(0.7)), c)
+
+
+def test_hysteresis_gives_few_transitions_on_noisy_signal():
+    T = 600
+    p = np.zeros((T, 4, 3))
+    # A still point whose clearance hovers around 5 cm (between the enter and exit
+    # thresholds) with 8 mm of noise: a single threshold at 5 cm flickers.
+    p[:, :, 1] = 0.05 + 0.008 * RNG.standard_normal((T, 4))
+    p[:10, :, 1] = 0.0  # starts in contact
+    naive = p[:, 0, 1] < 0.05
+    c = estimate_contacts(p, 60.0, Scene.flat()) >= 0.5
+    flips = np.abs(np.diff(c.astype(int), axis=0)).sum(axis=0)
+    assert np.abs(np.diff(naive.astype(int))).sum() > 100
+    assert np.all(flips <= 2)
+    # Minimal run length: no contact or gap shorter than the configured minimum.
+    est = ContactEstimator(min_contact=0.1, min_gap=0.1)
+    c2 = est(p, 60.0, Scene.flat()) >= 0.5
+    for k in range(4):
+        edges = np.flatnonzero(np.diff(c2[:, k].astype(int))) + 1
+        runs = np.diff(np.concatenate([[0], edges, [T]]))
+        assert np.all(runs[1:-1] >= 6)
+
+
+def test_contacts_bad_input():
+    s = Scene.flat()
+    with pytest.raises(InputError, match="points"):
+        labels_from_ground_truth(np.zeros((3, 5, 3)), s)
+    bad = np.zeros((3, 4, 3))
+    bad[1, 2, 1] = np.nan
+    with pytest.raises(InputError, match="points"):
+        labels_from_ground_truth(bad, s)
+    with pytest.raises(InputError, match="points"):
+        estimate_contacts(bad, 60.0, s)
+    with pytest.raises(InputError, match="points"):
+        estimate_contacts(np.zeros((0, 4, 3)), 60.0, s)
+    with pytest.raises(InputError, match="fps"):
+        estimate_contacts(np.zeros((3, 4, 3)), 0.0, s)
+    with pytest.raises(InputError, match="threshold"):
+        labels_from_ground_truth(np.zeros((3, 4, 3)), s, threshold=0)
+    with pytest.raises(InputError, match="exit_height"):
+        ContactEstimator(enter_height=0.05, exit_height=0.03)
+    with pytest.raises(InputError, match="enter_speed"):
+        ContactEstimator(enter_speed=-1)
+    one = estimate_contacts(np.zeros((1, 4, 3)), 30.0, s)  # a single frame works
+    assert one.shape == (1, 4) and np.all(one >= 0.5)

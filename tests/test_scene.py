@@ -1,0 +1,415 @@
+"""Tests of physdyn.scene: height maps, normals, signed distance, mesh input, CLI."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from physdyn.cli import main
+from physdyn.errors import InputError
+from physdyn.scene import HeightMap, Scene, plot_heightmap
+
+RNG = np.random.default_rng(0)
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("PHYSDYN_CACHE", str(tmp_path / "cache"))
+
+
+def box_sdf(p, lo, hi):
+    """Exact signed distance to an axis-aligned box (reference)."""
+    c = 0.5 * (np.asarray(lo) + hi)
+    e = 0.5 * (np.asarray(hi) - lo)
+    q = np.abs(p - c) - e
+    return np.linalg.norm(np.maximum(q, 0), axis=-1) + np.minimum(q.max(axis=-1), 0)
+
+
+# ------------------------------------------------------------------ flat floor
+def test_flat_is_instant_and_analytic():
+    t0 = time.perf_counter()
+    for _ in range(100):
+        s = Scene.flat(0.3)
+    assert (time.perf_counter() - t0) / 100 < 2e-3
+    x = RNG.uniform(-500, 500, (7, 5))
+    h, out = s.height(x, -x, return_outside=True)
+    assert h.shape == (7, 5) and np.all(h == 0.3) and not out.any()
+    n = s.normal(x, x)
+    assert n.shape == (7, 5, 3)
+    np.testing.assert_allclose(n, np.broadcast_to([0, 1, 0], n.shape))
+    p = np.array([[0, 1.3, 0], [5, 0.0, 2], [1, 0.3, 1]])
+    np.testing.assert_allclose(s.signed_distance(p), [1.0, -0.3, 0.0])
+    assert float(s.height(1.0, 2.0)) == 0.3  # scalars work
+
+
+# --------------------------------------------------------- bilinear and grid
+def test_bilinear_exact_on_plane_and_normal():
+    hm = HeightMap((-1.0, -2.0, 3.0, 1.0), (41, 31), np.zeros((41, 31)))
+    X, Z = np.meshgrid(hm.xs, hm.zs, indexing="ij")
+    a, b, c = 0.2, 0.3, -0.15
+    hm = HeightMap(hm.bounds, hm.resolution, a + b * X + c * Z)
+    x = RNG.uniform(-1, 3, 5000)
+    z = RNG.uniform(-2, 1, 5000)
+    np.testing.assert_allclose(hm.height(x, z), a + b * x + c * z, atol=1e-12)
+    n = hm.normal(x, z)
+    ref = np.array([-b, 1, -c]) / np.linalg.norm([-b, 1, -c])
+    np.testing.assert_allclose(n, np.broadcast_to(ref, n.shape), atol=1e-12)
+    # Bilinear in a cell with a non-planar corner: hand-computed value.
+    g = np.zeros((2, 2))
+    g[1, 1] = 1.0
+    q = HeightMap((0.0, 0.0, 1.0, 1.0), (2, 2), g)
+    assert q.height(0.5, 0.5) == pytest.approx(0.25)
+    assert q.height(0.25, 1.0) == pytest.approx(0.25)
+
+
+def test_outside_grid_clamps_and_flags():
+    g = np.arange(12.0).reshape(4, 3)  # x nodes 0..3, z nodes 0..2
+    hm = HeightMap((0.0, 0.0, 3.0, 2.0), (4, 3), g)
+    h, out = hm.height([-1.0, 5.0, 1.0, 1.0, 3.0], [1.0, 2.0, -3.0, 0.5, 2.0], return_outside=True)
+    np.testing.assert_allclose(h, [g[0, 1], g[3, 2], g[1, 0], 3.5, g[3, 2]])
+    np.testing.assert_array_equal(out, [True, True, True, False, False])
+    # Constant edge extension: no slope along the clamped axis.
+    n = hm.normal([-1.0], [1.0])
+    assert n[0, 0] == 0.0 and n[0, 2] < 0
+
+
+def test_heightmap_save_load_roundtrip(tmp_path):
+    hm = Scene.stairs(resolution=64).heightmap()
+    path = hm.save(tmp_path / "hm.npz")
+    back = HeightMap.load(path)
+    assert back.bounds == hm.bounds and back.resolution == hm.resolution and back.key == hm.key
+    np.testing.assert_array_equal(back.grid, hm.grid)
+    with pytest.raises(InputError, match="no such file"):
+        HeightMap.load(tmp_path / "missing.npz")
+    np.savez(tmp_path / "bad.npz", grid=np.zeros((3, 3)))
+    with pytest.raises(InputError, match="bounds"):
+        HeightMap.load(tmp_path / "bad.npz")
+
+
+def test_heightmap_validation():
+    with pytest.raises(InputError, match="resolution"):
+        HeightMap((0, 0, 1, 1), (1, 3), np.zeros((1, 3)))
+    with pytest.raises(InputError, match="grid"):
+        HeightMap((0, 0, 1, 1), (2, 2), np.full((2, 2), np.nan))
+    with pytest.raises(InputError, match="bounds"):
+        HeightMap((0, 0, -1, 1), (2, 2), np.zeros((2, 2)))
+    with pytest.raises(InputError, match="resolution"):
+        Scene.stairs().heightmap(resolution=1)
+    with pytest.raises(InputError, match="resolution"):
+        Scene.stairs(resolution=1)
+
+
+# ------------------------------------------------------------------ primitives
+def test_stairs_step_heights_and_normals():
+    s = Scene.stairs(step_height=0.17, step_depth=0.30, n_steps=4, width=2.0, resolution=512)
+    z = np.array([-0.3, 0.15, 0.45, 0.75, 1.05, 1.6, 2.5])  # floor, 4 treads, landing, floor
+    np.testing.assert_allclose(s.height(np.zeros(7), z), [0, 0.17, 0.34, 0.51, 0.68, 0.68, 0])
+    np.testing.assert_allclose(s.height(np.full(7, 1.5), z), 0.0)  # beside the staircase
+    n = s.normal(np.zeros(5), np.array([0.15, 0.45, 0.75, 1.05, 1.6]))
+    np.testing.assert_allclose(n, np.broadcast_to([0, 1, 0], n.shape), atol=1e-12)
+    # The riser jump is spread over one cell only.
+    dz = s.heightmap().spacing[1]
+    assert s.height(0.0, 0.3 - 1.01 * dz) == pytest.approx(0.17)
+    assert s.height(0.0, 0.3 + 1.01 * dz) == pytest.approx(0.34)
+
+
+def test_stairs_direction_and_origin():
+    s = Scene.stairs(
+        step_height=0.2,
+        step_depth=0.25,
+        n_steps=3,
+        origin=(1.0, 0.1, 2.0),
+        direction=(-1, 0, 0),
+        landing=0.5,
+        resolution=256,
+    )
+    u = np.array([0.125, 0.375, 0.625, 0.9])
+    np.testing.assert_allclose(
+        s.height(1.0 - u, np.full(4, 2.0)), 0.1 + np.array([0.2, 0.4, 0.6, 0.6])
+    )
+    assert s.height(1.5, 2.0) == pytest.approx(0.1)  # floor at the origin's height
+
+
+def test_ramp_height_and_tilted_normal():
+    ang = 15.0
+    s = Scene.ramp(rise=0.4, angle=ang, width=2.0, landing=0.5, resolution=512)
+    L = 0.4 / np.tan(np.radians(ang))
+    z = np.linspace(0.05, L - 0.05, 9)
+    np.testing.assert_allclose(s.height(np.zeros(9), z), z * np.tan(np.radians(ang)), atol=1e-9)
+    n = s.normal(np.zeros(9), z)
+    ref = [0.0, np.cos(np.radians(ang)), -np.sin(np.radians(ang))]
+    np.testing.assert_allclose(n, np.broadcast_to(ref, n.shape), atol=1e-9)
+    assert s.height(0.0, L + 0.25) == pytest.approx(0.4)
+    # Along +x the normal tilts towards -x.
+    r = Scene.ramp(rise=0.5, length=2.0, direction=(1, 0, 0), resolution=256)
+    np.testing.assert_allclose(
+        r.normal(1.0, 0.0), np.array([-0.25, 1, 0]) / np.linalg.norm([-0.25, 1, 0]), atol=1e-9
+    )
+
+
+def test_box_on_floor_and_room_composition():
+    floor = Scene.flat(0.0)
+    stool = Scene.box((0.0, 0.0, 0.0), (0.4, 0.25, 0.3))
+    table = Scene.box((1.0, 0.72, -0.5), (2.0, 0.75, 0.5))  # a table top (legs omitted)
+    carpet = Scene.box((-2.0, 0.0, -1.0), (-0.5, 0.01, 1.0))
+    room = Scene.compose(floor, stool, table, carpet, resolution=512)
+    x = np.array([0.2, 1.5, -1.0, 3.0, -0.2])
+    z = np.array([0.15, 0.0, 0.0, 0.0, 2.0])
+    np.testing.assert_allclose(room.height(x, z), [0.25, 0.75, 0.01, 0.0, 0.0])
+    np.testing.assert_allclose(room.normal(x, z), np.broadcast_to([0, 1, 0], (5, 3)), atol=1e-12)
+    # Under the table the height map sees the table top, the signed distance the floor.
+    p = np.array([[1.5, 0.3, 0.0], [1.5, 0.8, 0.0], [0.2, 0.2, 0.15], [0.2, 0.5, 0.15]])
+    np.testing.assert_allclose(room.signed_distance(p), [0.3, 0.05, -0.05, 0.25], atol=1e-9)
+    # A box alone (no floor): nodes without hit take the lowest surface height (its top).
+    alone = Scene.box((0, 0, 0), (1, 0.5, 1), resolution=64)
+    assert np.all(alone.heightmap().grid == 0.5)
+
+
+def test_bad_primitive_arguments():
+    with pytest.raises(InputError, match="hi"):
+        Scene.box((0, 0, 0), (1, -1, 1))
+    with pytest.raises(InputError, match="direction"):
+        Scene.stairs(direction=(0, 1, 0))
+    with pytest.raises(InputError, match="n_steps"):
+        Scene.stairs(n_steps=0)
+    with pytest.raises(InputError, match="step_height"):
+        Scene.stairs(step_height=float("nan"))
+    with pytest.raises(InputError, match="angle"):
+        Scene.ramp(angle=95)
+    with pytest.raises(InputError, match="height"):
+        Scene.flat(float("nan"))
+
+
+# ------------------------------------------------------------- signed distance
+def test_signed_distance_box_hand_cases():
+    lo, hi = np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.5, 2.0])
+    s = Scene.box(lo, hi)
+    p = np.array(
+        [
+            [0.5, 0.8, 1.0],  # above the top: +0.3
+            [0.5, 0.4, 1.0],  # inside, 0.1 below the top: -0.1
+            [-0.2, 0.25, 1.0],  # beside the x = 0 wall: +0.2
+            [0.5, 0.25, 0.05],  # inside near the z = 0 wall: -0.05
+            [1.3, 0.9, 1.0],  # diagonal from the top edge: +0.5
+            [1.3, 0.9, 2.4],  # diagonal from a corner
+        ]
+    )
+    ref = [0.3, -0.1, 0.2, -0.05, 0.5, np.sqrt(0.09 + 0.16 + 0.16)]
+    np.testing.assert_allclose(s.signed_distance(p), ref, atol=1e-9)
+    # Random points, including near edges and corners, against the exact box SDF.
+    q = RNG.uniform(-0.5, 2.5, (3000, 3)) * [0.7, 0.4, 1.0]
+    np.testing.assert_allclose(s.signed_distance(q), box_sdf(q, lo, hi), atol=1e-9)
+    assert s.signed_distance(q.reshape(30, 100, 3)).shape == (30, 100)
+
+
+def test_signed_distance_sign_matches_contains_on_stairs():
+    s = Scene.stairs(resolution=256)
+    solid = s.meshes[0].mesh
+    assert solid.is_watertight
+    q = RNG.uniform([-1.2, 0.01, -0.3], [1.2, 0.9, 2.4], (2000, 3))
+    d = s.meshes[0].signed_distance(q)
+    inside = solid.contains(q)
+    far = np.abs(d) > 1e-6
+    np.testing.assert_array_equal((d < 0)[far], inside[far])
+
+
+def test_signed_distance_consistent_with_heightmap_on_stairs():
+    s = Scene.stairs(resolution=512)
+    n = 3000
+    x = RNG.uniform(-1.5, 1.5, n)
+    z = RNG.uniform(-0.5, 2.7, n)
+    h = s.height(x, z)
+    y = h + RNG.uniform(0.0, 1.0, n)
+    d = s.signed_distance(np.stack([x, y, z], 1))
+    assert np.all(d <= y - h + 1e-6)
+    # Directly above step centres (more than their clearance from any riser): equality.
+    zc = np.array([0.15, 0.45, 0.75, 1.05])
+    hc = np.array([0.17, 0.34, 0.51, 0.68])
+    pc = np.stack([np.zeros(4), hc + 0.1, zc], 1)
+    np.testing.assert_allclose(s.signed_distance(pc), 0.1, atol=1e-9)
+    np.testing.assert_allclose(s.clearance(pc), 0.1, atol=1e-9)
+
+
+def test_query_validation():
+    s = Scene.stairs(resolution=64)
+    with pytest.raises(InputError, match="points"):
+        s.signed_distance([[0.0, np.nan, 0.0]])
+    with pytest.raises(InputError, match="points"):
+        s.signed_distance(np.zeros((4, 2)))
+    with pytest.raises(InputError, match="x"):
+        s.height([np.nan], [0.0])
+    with pytest.raises(InputError, match="z"):
+        Scene.flat().normal([0.0], [np.inf])
+
+
+# ---------------------------------------------------------------- mesh files
+def _write_test_mesh(path: Path, up: str = "y") -> trimesh.Trimesh:
+    m = trimesh.util.concatenate(
+        [
+            trimesh.creation.box(bounds=[[-1, -0.1, -1], [1, 0.0, 1]]),
+            trimesh.creation.icosphere(subdivisions=2, radius=0.3).apply_translation(
+                [0.3, 0.2, -0.2]
+            ),
+        ]
+    )
+    out = m.copy()
+    if up == "z":  # store it z-up: y-up (x, y, z) -> z-up (x, -z, y)
+        out.vertices = m.vertices[:, [0, 2, 1]] * [1, -1, 1]
+    out.export(path)
+    return m
+
+
+def test_from_mesh_raster_matches_raycast_and_up_axis(tmp_path):
+    ref = _write_test_mesh(tmp_path / "y.obj")
+    _write_test_mesh(tmp_path / "z.ply", up="z")
+    sy = Scene.from_mesh(tmp_path / "y.obj", resolution=24)
+    sz = Scene.from_mesh(tmp_path / "z.ply", up="z", resolution=24)
+    np.testing.assert_allclose(sz.mesh.bounds, ref.bounds, atol=1e-6)
+    raster = sy.heightmap(method="raster", cache=False).grid
+    ray = sy.heightmap(resolution=(24, 24), margin=0.5, method="ray", cache=False).grid
+    np.testing.assert_allclose(raster, sy.heightmap().grid)
+    assert np.mean(np.abs(raster - ray) < 1e-6) > 0.97  # ties at silhouettes may differ
+    np.testing.assert_allclose(sz.heightmap().grid, raster, atol=1e-6)
+    assert sy.height(0.3, -0.2) == pytest.approx(0.5, abs=0.03)  # sphere top
+    assert sy.height(-0.8, 0.8) == pytest.approx(0.0)
+    ss = Scene.from_mesh(tmp_path / "y.obj", scale=2.0, resolution=24)
+    np.testing.assert_allclose(ss.mesh.bounds, 2 * ref.bounds, atol=1e-6)
+
+
+def test_heightmap_disk_cache_hit(tmp_path, monkeypatch):
+    _write_test_mesh(tmp_path / "m.stl")
+    s1 = Scene.from_mesh(tmp_path / "m.stl", resolution=32)
+    hm1 = s1.heightmap()
+    files = list((tmp_path / "cache" / "heightmaps").glob("*.npz"))
+    assert [f.stem for f in files] == [hm1.key]
+    mtime = files[0].stat().st_mtime_ns
+
+    def boom(*a, **k):
+        raise AssertionError("rebuilt instead of read from the cache")
+
+    monkeypatch.setattr(Scene, "_build_grid", boom)
+    s2 = Scene.from_mesh(tmp_path / "m.stl", resolution=32)
+    hm2 = s2.heightmap()
+    np.testing.assert_array_equal(hm1.grid, hm2.grid)
+    assert files[0].stat().st_mtime_ns == mtime
+    with pytest.raises(AssertionError):  # other settings -> other key -> rebuilt
+        s2.heightmap(resolution=33)
+
+
+@pytest.mark.parametrize(
+    ("content", "field"),
+    [
+        (None, "file"),
+        (b"", "file"),
+        (b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "faces"),
+        (b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n", "vertices"),
+    ],
+)
+def test_from_mesh_bad_input(tmp_path, content, field):
+    path = tmp_path / "bad.obj"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(InputError) as err:
+        Scene.from_mesh(path)
+    assert err.value.field == field and str(path) in str(err.value)
+    out = tmp_path / "out.npz"
+    assert main(["scene", str(path), "--heightmap", str(out)]) == 2
+    assert not out.exists()
+
+
+def test_from_mesh_bad_options(tmp_path):
+    _write_test_mesh(tmp_path / "m.obj")
+    with pytest.raises(InputError, match="up"):
+        Scene.from_mesh(tmp_path / "m.obj", up="x")
+    with pytest.raises(InputError, match="scale"):
+        Scene.from_mesh(tmp_path / "m.obj", scale=0)
+
+
+# ----------------------------------------------------------------------- CLI
+def test_cli_scene_stairs_and_mesh(tmp_path, capsys):
+    out, png = tmp_path / "st.npz", tmp_path / "st.png"
+    assert (
+        main(["scene", "stairs", "--heightmap", str(out), "--resolution", "128", "--png", str(png)])
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "bounds" in text and "128 x 128" in text and "height range [0.000, 0.680]" in text
+    hm = HeightMap.load(out)
+    assert hm.resolution == (128, 128) and png.stat().st_size > 1000
+    _write_test_mesh(tmp_path / "m.obj", up="z")
+    out2 = tmp_path / "m.npz"
+    assert (
+        main(
+            [
+                "scene",
+                str(tmp_path / "m.obj"),
+                "--heightmap",
+                str(out2),
+                "--up",
+                "z",
+                "--resolution",
+                "16",
+                "--margin",
+                "0.1",
+            ]
+        )
+        == 0
+    )
+    assert HeightMap.load(out2).bounds == pytest.approx((-1.1, -1.1, 1.1, 1.1))
+    bad = tmp_path / "bad.npz"
+    assert main(["scene", "flat", "--heightmap", str(bad), "--resolution", "1"]) == 2
+    assert not bad.exists()
+    assert "resolution" in capsys.readouterr().err
+
+
+def test_plot_heightmap(tmp_path):
+    path = plot_heightmap(Scene.ramp(resolution=32).heightmap(), tmp_path / "r.png", "ramp")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+# ------------------------------------------------------------------ real mesh
+def _plateaus(h: np.ndarray, xs: np.ndarray, jump: float = 0.02, min_len: int = 4):
+    """(x_start, x_end, height) of runs of nodes without a jump between neighbours."""
+    edges = np.concatenate([[0], np.flatnonzero(np.abs(np.diff(h)) > jump) + 1, [len(h)]])
+    return [
+        (xs[a], xs[b - 1], float(np.median(h[a:b])))
+        for a, b in itertools.pairwise(edges)
+        if b - a >= min_len
+    ]
+
+
+def test_samurai_monastery_staircases():
+    pybullet_data = pytest.importorskip(
+        "pybullet_data", reason="needs pybullet's data (samurai mesh)"
+    )
+    path = Path(pybullet_data.getDataPath()) / "samurai_monastry.obj"
+    if not path.is_file():
+        pytest.skip("samurai_monastry.obj not shipped with this pybullet")
+    s = Scene.from_mesh(path, resolution=256)  # y up, metres
+    hm = s.heightmap()
+    b = s.mesh.bounds
+    assert hm.bounds == pytest.approx((b[0, 0] - 0.5, b[0, 2] - 0.5, b[1, 0] + 0.5, b[1, 2] + 0.5))
+    assert hm.grid.min() == pytest.approx(b[0, 1], abs=1e-6)  # the courtyard ground
+    # The west stairs and the stepped sunken courtyard along z = 0, from the
+    # cloister floor (y ~ 3.0, x ~ -17.5) down to the courtyard (y ~ 0): found by
+    # inspecting the mesh (horizontal faces at y 2.58, 2.37, 2.16, 1.93, 1.70,
+    # 1.34, 1.00, 0.65, 0.38, 0.09).
+    line = s.heightmap(resolution=(1024, 8), bounds=(-17.6, -0.3, -10.0, 0.3))
+    steps = _plateaus(line.grid[:, 4], line.xs)
+    heights = np.array([p[2] for p in steps])
+    rises = -np.diff(heights)
+    treads = np.array([p[1] - p[0] for p in steps[1:-1]])
+    assert len(steps) >= 10
+    assert np.all(rises > 0)  # monotonic descent towards the courtyard
+    real = rises[rises > 0.15]  # the last drop to the ground is a 0.11 m curb
+    assert len(real) >= 9
+    assert np.all((real > 0.15) & (real < 0.4))  # physical step rises
+    assert np.all(treads > 0.3)  # treads a foot can stand on
+    # Per-flight consistency: the west flight's rises agree within 3 cm.
+    west = rises[:5]
+    assert np.ptp(west[1:]) < 0.03
