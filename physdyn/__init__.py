@@ -17,10 +17,10 @@ _LAZY = {
     "Skeleton": "physdyn.skeleton",
     "Motion": "physdyn.motion",
     "InputError": "physdyn.errors",
-    "Scene": "physdyn.scene",
     "Config": "physdyn.config",
-    "refine": "physdyn.refine",
-    "RefinedMotion": "physdyn.refine",
+    "refine": "physdyn.refinement",
+    "RefinedMotion": "physdyn.refinement",
+    "Scene": "physdyn.scene",
     "formats": "physdyn.formats",
     "metrics": "physdyn.metrics",
     "contacts": "physdyn.contacts",
@@ -33,7 +33,8 @@ __all__ = ["__version__", *_LAZY]
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         module = importlib.import_module(_LAZY[name])
-        value = module if _LAZY[name].endswith("." + name) else getattr(module, name)
+        # Submodules (formats, metrics, ...) are exported as modules, the rest as objects.
+        value = getattr(module, name) if _LAZY[name] != f"physdyn.{name}" else module
         globals()[name] = value
         return value
     raise AttributeError(f"module 'physdyn' has no attribute {name!r}")

@@ -233,11 +233,120 @@ def _run_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- view
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view",
+        help="write a self-contained HTML viewer (MeshCat) of a result or motion file",
+        description="Animate a result .npz (q, fps, contact_forces, ...; or a motion file with "
+        "poses, pelvis, fps) with its contact forces, optionally beside the reference and the "
+        "ground truth, in one HTML file that opens in any browser offline.",
+    )
+    p.add_argument("result", metavar="RESULT", help="result or motion .npz (DESIGN.md §9)")
+    p.add_argument("--reference", default=None, metavar="IN.npz", help="reference motion (blue)")
+    p.add_argument("--gt", default=None, metavar="GT.npz", help="ground-truth motion (green)")
+    p.add_argument(
+        "--scene", default=None, help="flat | stairs | MESH file (default: a floor grid at y = 0)"
+    )
+    p.add_argument(
+        "--height",
+        type=float,
+        default=None,
+        help="subject height [m] (default: the file's 'height', else measured from its "
+        "'joints', else SMPL neutral 1.70)",
+    )
+    p.add_argument(
+        "--mass", type=float, default=None, help="subject mass [kg] (default: file's, else 70)"
+    )
+    p.add_argument("--force-scale", type=float, default=0.001, help="arrow length [m/N]")
+    p.add_argument("--max-fps", type=float, default=30.0, help="highest displayed frame rate")
+    p.add_argument("--out", required=True, metavar="viewer.html", help="output HTML file")
+    p.add_argument("--plots", default=None, metavar="DIR", help="also write diagnostic PNGs here")
+
+
+def _run_view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from physdyn.body import Humanoid
+
+    def load(path: str) -> dict[str, np.ndarray]:
+        if not Path(path).is_file():
+            raise InputError(path, "(file)", "an existing .npz file", "no such file")
+        try:
+            data = np.load(path, allow_pickle=False)
+        except Exception as exc:
+            raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
+        if not hasattr(data, "files"):
+            raise InputError(path, "(file)", "an .npz archive", "a single array")
+        with data:
+            return {k: data[k] for k in data.files}
+
+    raw = load(args.result)
+    mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
+    if args.height is not None:
+        body = Humanoid.from_height(args.height, mass=mass)
+    elif "height" in raw:
+        body = Humanoid.from_height(float(raw["height"]), mass=mass)
+    elif "joints" in raw and np.shape(raw["joints"])[1:] == (24, 3):
+        body = Humanoid.from_joints(raw["joints"], mass=mass, source=args.result)
+    else:
+        body = Humanoid.default(mass=mass)
+
+    from physdyn.viz import plot_all, result_arrays, view_result
+
+    result = result_arrays(raw, body, source=args.result)
+    extra = {}
+    for key, path in (("reference", args.reference), ("gt", args.gt)):
+        if path is not None:
+            extra[key] = result_arrays(load(path), body, source=path)
+
+    scene = None
+    if args.scene == "flat":
+        from physdyn.scene import Scene
+
+        scene = Scene.flat()
+    elif args.scene == "stairs":
+        from physdyn.scene import Scene
+
+        scene = Scene.stairs()
+    elif args.scene is not None:
+        from physdyn.scene import Scene
+
+        if not Path(args.scene).is_file():
+            raise InputError(
+                args.scene, "(file)", "flat, stairs or an existing mesh file", "no such file"
+            )
+        scene = Scene.from_mesh(args.scene)
+
+    ref, gt = extra.get("reference"), extra.get("gt")
+    out = view_result(
+        result,
+        body,
+        scene,
+        reference_q=None if ref is None else ref["q"],
+        gt_q=None if gt is None else gt["q"],
+        out=args.out,
+        reference_fps=None if ref is None else ref["fps"],
+        gt_fps=None if gt is None else gt["fps"],
+        force_scale=args.force_scale,
+        max_fps=args.max_fps,
+    )
+    T, fps = result["q"].shape[0], result["fps"]
+    print(f"wrote {out} ({T} frames at {fps:g} Hz, {out.stat().st_size / 1e6:.1f} MB)")
+    if args.plots:
+        for name, path in plot_all(result, body, scene, args.plots).items():
+            print(f"wrote {path} ({name})")
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]] = [
     (_add_urdf, "urdf", _run_urdf),
     (_add_scene, "scene", _run_scene),
     (_add_eval, "eval", _run_eval),
+    (_add_view, "view", _run_view),
 ]
 
 

@@ -42,9 +42,15 @@ def _shape_str(shape: tuple[int | None, ...]) -> str:
 
 
 def check_shape(
-    value: Any, shape: tuple[int | None, ...], field: str, source: str = "argument"
+    value: Any,
+    shape: tuple[int | None, ...],
+    field: str,
+    source: str = "argument",
+    allow_nan: bool = False,
 ) -> Any:
     """Check that an array has ``shape`` (``None`` matches any size) and is finite.
+
+    With ``allow_nan`` NaN entries pass (they mark missing data); inf never does.
 
     Returns:
         The value as a float64 numpy array.
@@ -63,7 +69,7 @@ def check_shape(
     )
     if not ok:
         raise InputError(source, field, f"an array of shape {_shape_str(shape)}", f"{arr.shape}")
-    check_finite(arr, field, source)
+    check_finite(np.where(np.isnan(arr), 0.0, arr) if allow_nan else arr, field, source)
     return arr
 
 

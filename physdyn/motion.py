@@ -18,6 +18,10 @@ __all__ = ["Motion"]
 class Motion:
     """A human motion in the physdyn world frame (y up, metres, seconds).
 
+    A frame whose pose or pelvis holds NaN is a *missing* frame (an estimator
+    dropout); :attr:`missing` flags them and :func:`physdyn.refine` fills them by
+    interpolation. Infinite values are an error.
+
     Attributes:
         poses: (T, 24, 3) axis-angle [rad], SMPL joint order; joint 0 is the
             global (world) orientation of the pelvis, the others are local to
@@ -58,11 +62,13 @@ class Motion:
             )
         if poses.ndim == 2 and poses.shape[1] == 72:
             poses = poses.reshape(-1, 24, 3)
-        poses = check_shape(poses, (None, 24, 3), "poses", src)
+        poses = check_shape(poses, (None, 24, 3), "poses", src, allow_nan=True)
         T = poses.shape[0]
         if T < 1:
             raise InputError(src, "poses", "at least 1 frame", "0 frames")
-        pelvis = check_shape(self.pelvis, (T, 3), "pelvis", src)
+        pelvis = check_shape(self.pelvis, (T, 3), "pelvis", src, allow_nan=True)
+        if (np.isnan(poses).any(axis=(1, 2)) | np.isnan(pelvis).any(axis=1)).all():
+            raise InputError(src, "poses", "at least one frame without NaN", "every frame NaN")
         fps = float(self.fps)
         if not np.isfinite(fps) or fps <= 0:
             raise InputError(src, "fps", "a positive frame rate", f"{self.fps!r}")
@@ -85,7 +91,8 @@ class Motion:
                 )
             object.__setattr__(self, "contacts", c)
         if self.joints is not None:
-            object.__setattr__(self, "joints", check_shape(self.joints, (T, 24, 3), "joints", src))
+            joints = check_shape(self.joints, (T, 24, 3), "joints", src, allow_nan=True)
+            object.__setattr__(self, "joints", joints)
         if self.confidence is not None:
             object.__setattr__(
                 self, "confidence", check_shape(self.confidence, (T,), "confidence", src)
@@ -102,6 +109,11 @@ class Motion:
     def n_frames(self) -> int:
         """Number of frames T."""
         return int(self.poses.shape[0])
+
+    @property
+    def missing(self) -> np.ndarray:
+        """(T,) bool: frames whose pose or pelvis holds NaN."""
+        return np.isnan(self.poses).any(axis=(1, 2)) | np.isnan(self.pelvis).any(axis=1)
 
     @property
     def dt(self) -> float:

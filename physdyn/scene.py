@@ -231,6 +231,22 @@ class HeightMap:
         hz[(zr < z0) | (zr > z1)] = 0.0
         return _normal_from_gradient(hx, hz).reshape(*shape, 3)
 
+    def surface(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Height (N,) [m] and unit normal (N, 3) at 1-D float arrays x, z, in one lookup.
+
+        The optimizer's per-frame query: no validation (the caller's points come
+        from the dynamics and are finite), one cell gather for both answers.
+        """
+        c, u, w = self._locate(x.copy(), z.copy())
+        h = c[:, 0] + u * c[:, 1] + w * (c[:, 2] + u * c[:, 3])
+        dx, dz = self.spacing
+        hx = (c[:, 1] + w * c[:, 3]) / dx
+        hz = (c[:, 2] + u * c[:, 3]) / dz
+        x0, z0, x1, z1 = self.bounds
+        hx[(x < x0) | (x > x1)] = 0.0
+        hz[(z < z0) | (z > z1)] = 0.0
+        return h, _normal_from_gradient(hx, hz)
+
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the map to an ``.npz`` file atomically (keys bounds, resolution, grid, key)."""
         return atomic_savez(
@@ -1029,6 +1045,26 @@ class Scene:
             n[..., 1] = 1.0
             return n
         return self.heightmap().normal(x, z)
+
+    def surface(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Height (N,) [m] and normal (N, 3) at 1-D arrays x, z [m] in one lookup (no validation).
+
+        Used by the optimizer every frame for its 28 points; :meth:`height` and
+        :meth:`normal` are the validated, any-shape queries.
+        """
+        if self.is_flat:
+            n = np.zeros((x.shape[0], 3))
+            n[:, 1] = 1.0
+            return np.full(x.shape, self._top_floor), n
+        return self._default_map.surface(x, z)
+
+    @cached_property
+    def _default_map(self) -> HeightMap:
+        return self.heightmap()
+
+    @cached_property
+    def _top_floor(self) -> float:
+        return max(f.height for f in self.floors)
 
     def clearance(self, points: Any) -> np.ndarray:
         """Vertical clearance ``y - h(x, z)`` [m] of points (..., 3) -> (...)."""

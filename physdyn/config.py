@@ -1,0 +1,264 @@
+"""Every weight, gain, threshold and switch of the per-frame QP (DESIGN.md §5).
+
+A :class:`Config` is a frozen dataclass; presets are class methods. Weights are
+*residual* weights: a term ``w r(x)`` contributes ``||w r(x)||^2`` to the cost, so
+DESIGN.md's ``w_tau ||tau||^2 [0.03^2]`` is ``w_tau = 0.03`` here.
+
+Presets:
+
+* :meth:`Config.paper` — the published PhysDynPose/PIP choices: hard root
+  supervision with the explicit-Euler lead (r_{t+2}, r_{t+1}), world-frame
+  velocity-only linear PD (kp_r 3600, kd_r 60) on 20 joints, angular PD kp 2400 /
+  kd 60 without velocity feed-forward, contact gated by the label only.
+* :meth:`Config.default` — physdyn's settings (soft root supervision consistent
+  with the semi-implicit integrator, pelvis-relative linear PD on all joints with
+  kp 900 / kd 60, velocity feed-forward, proximity gating, a vertical root-force
+  penalty against floating).
+* The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
+  :meth:`no_scene_no_root`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from physdyn.errors import InputError
+from physdyn.io import atomic_write_text
+
+__all__ = ["PRESETS", "Config"]
+
+LinearMode = Literal["relative", "velocity"]
+RootMode = Literal["soft", "hard", "off"]
+RootLead = Literal["next", "explicit"]
+
+
+@dataclass(frozen=True)
+class Config:
+    """Configuration of :func:`physdyn.refine`.
+
+    Attributes:
+        name: Preset name, for reports.
+        w_ang: Weight of the angular PD term E_theta.
+        kp_ang: Angular stiffness [1/s^2].
+        kd_ang: Angular damping [1/s].
+        ang_feedforward: Damp towards the reference velocity (kd (v_ref - v)) rather
+            than towards zero (-kd v).
+        w_lin: Weight of the linear PD term E_r.
+        kp_lin: Linear stiffness [1/s^2].
+        kd_lin: Linear damping [1/s].
+        lin_mode: ``"relative"``: positions and velocities relative to the pelvis;
+            ``"velocity"``: the published world-frame target kp dt v_ref - kd v.
+        lin_extremities: Track the feet and hands too (24 joints; else 20).
+        w_tau: Weight of the joint-torque regulariser [1/(N m)].
+        w_root: Weight of the root residual ("virtual force") regulariser.
+        w_root_vertical: Extra weight on the world-vertical root residual force.
+        w_lambda: Height-weighted contact-force regulariser: residual
+            w_lambda max(d, lambda_min_height) lambda [1/(N m)].
+        lambda_min_height: Floor of the height in that term [m].
+        w_f: Regulariser on the pyramid coefficients (removes its force-free direction).
+        root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
+        w_drift: Weight of soft root supervision.
+        root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
+            semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
+        mu: Friction coefficient of the 4-edge pyramids.
+        gate_distance: A point farther than this from the surface may not push [m];
+            ``None`` gates by the label only.
+        contact_threshold: A label >= this is "in contact".
+        no_sliding: Add the no-sliding rows for points in contact.
+        slide_eps: Tangential velocity allowed in contact [m/s].
+        slide_gate: No-sliding applies to a labelled point only while it is within
+            this distance of the surface [m]; ``None`` follows the label alone (the
+            paper). A point in the air cannot be planted: with label-only rows, a
+            label that outlasts the real contact (or a reference foot floating a
+            few cm above the floor) freezes a foot in the air while the root is
+            pulled along, and the root residual diverges (see benchmarks/RESULTS.md).
+        non_penetration: Add the non-penetration rows (foot points and joints).
+        use_scene: Use the scene; if False, a flat floor at the lowest reference
+            foot height is used instead (the no-scene ablation).
+        eps_abs: ProxSuite absolute accuracy.
+        eps_primal_inf: ProxSuite primal infeasibility threshold.
+        max_iter: ProxSuite iteration limit on every solve (fallbacks included).
+        lift_margin: Clearance added when lifting a state out of the scene [m].
+    """
+
+    name: str = "default"
+    w_ang: float = 1.0
+    kp_ang: float = 900.0
+    kd_ang: float = 60.0
+    ang_feedforward: bool = True
+    w_lin: float = 1.0
+    kp_lin: float = 900.0
+    kd_lin: float = 60.0
+    lin_mode: LinearMode = "relative"
+    lin_extremities: bool = True
+    w_tau: float = 0.03
+    w_root: float = 0.1
+    w_root_vertical: float = 0.3
+    w_lambda: float = 10.0
+    lambda_min_height: float = 0.005
+    w_f: float = 1e-3
+    root: RootMode = "soft"
+    w_drift: float = 3.0
+    root_lead: RootLead = "next"
+    mu: float = 0.6
+    gate_distance: float | None = 0.03
+    contact_threshold: float = 0.5
+    no_sliding: bool = True
+    slide_eps: float = 1e-3
+    slide_gate: float | None = 0.03
+    non_penetration: bool = True
+    use_scene: bool = True
+    eps_abs: float = 1e-5
+    eps_primal_inf: float = 1e-8
+    max_iter: int = 200
+    lift_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if isinstance(val, float) and val < 0:
+                raise InputError("Config", f.name, "a non-negative number", repr(val))
+        choices = {"lin_mode": ("relative", "velocity"), "root": ("soft", "hard", "off"),
+                   "root_lead": ("next", "explicit")}
+        for key, ok in choices.items():
+            if getattr(self, key) not in ok:
+                raise InputError("Config", key, f"one of {ok}", repr(getattr(self, key)))
+        if self.max_iter < 1:
+            raise InputError("Config", "max_iter", "a positive integer", repr(self.max_iter))
+
+    # ----------------------------------------------------------------- presets
+    @classmethod
+    def default(cls) -> Config:
+        """physdyn's best settings (see the module docstring)."""
+        return cls()
+
+    @classmethod
+    def paper(cls) -> Config:
+        """The published formulation and values (the baseline)."""
+        return cls(
+            name="paper",
+            kp_ang=2400.0,
+            kd_ang=60.0,
+            ang_feedforward=False,
+            kp_lin=3600.0,
+            kd_lin=60.0,
+            lin_mode="velocity",
+            lin_extremities=False,
+            w_root_vertical=0.0,
+            root="hard",
+            root_lead="explicit",
+            gate_distance=None,
+            slide_gate=None,
+        )
+
+    @classmethod
+    def only_angular(cls) -> Config:
+        """Paper ablation: E_theta only (no linear PD)."""
+        return replace(cls.paper(), name="only_angular", w_lin=0.0)
+
+    @classmethod
+    def only_linear(cls) -> Config:
+        """Paper ablation: E_r only (no angular PD)."""
+        return replace(cls.paper(), name="only_linear", w_ang=0.0)
+
+    @classmethod
+    def no_scene_no_root(cls) -> Config:
+        """Paper ablation: flat floor at the lowest foot height, no root supervision."""
+        return replace(cls.paper(), name="no_scene_no_root", use_scene=False, root="off")
+
+    @classmethod
+    def preset(cls, name: str) -> Config:
+        """A preset by name (``default``, ``paper``, ``only_angular``, ...).
+
+        Raises:
+            InputError: For an unknown name.
+        """
+        if name not in PRESETS:
+            raise InputError("--preset", "preset", f"one of {', '.join(PRESETS)}", repr(name))
+        return getattr(cls, name)()
+
+    # ------------------------------------------------------------ round trips
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of all fields."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "config") -> Config:
+        """Build from a dict; unknown keys are an error (a typo is not silently ignored)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise InputError(source, unknown[0], f"one of the Config fields {sorted(known)}",
+                             "an unknown key")
+        return cls(**data)
+
+    def to_json(self) -> str:
+        """JSON text of the config."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "config") -> Config:
+        """Parse :meth:`to_json` output."""
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError(source, "(json)", "valid JSON", str(exc)) from exc
+        return cls.from_dict(data, source)
+
+    def to_toml(self) -> str:
+        """TOML text of the config (one flat table; ``None`` is written as ``"none"``)."""
+        lines = ["[physdyn]"]
+        for key, val in self.to_dict().items():
+            if val is None:
+                lines.append(f'{key} = "none"')
+            elif isinstance(val, bool):
+                lines.append(f"{key} = {'true' if val else 'false'}")
+            elif isinstance(val, str):
+                lines.append(f"{key} = {json.dumps(val)}")
+            elif isinstance(val, float):
+                lines.append(f"{key} = {val!r}")
+            else:
+                lines.append(f"{key} = {val}")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_toml(cls, text: str, source: str = "config") -> Config:
+        """Parse TOML with a ``[physdyn]`` table; a missing key keeps its default.
+
+        ``gate_distance = "none"`` means ``None`` (label-only gating).
+        """
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # Python 3.10
+            import tomli as tomllib  # type: ignore[no-redef]
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(source, "(toml)", "valid TOML", str(exc)) from exc
+        table = {k: (None if v == "none" else v) for k, v in data.get("physdyn", data).items()}
+        return cls.from_dict(table, source)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write ``.json`` or ``.toml`` (by suffix), atomically."""
+        path = Path(path)
+        text = self.to_toml() if path.suffix == ".toml" else self.to_json()
+        return atomic_write_text(path, text)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Config:
+        """Read a ``.json`` or ``.toml`` config file."""
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "(file)", "an existing config file", "no such file")
+        text = path.read_text()
+        if path.suffix == ".toml":
+            return cls.from_toml(text, str(path))
+        return cls.from_json(text, str(path))
+
+
+PRESETS = ("default", "paper", "only_angular", "only_linear", "no_scene_no_root")

@@ -1,0 +1,399 @@
+"""The per-frame QP of PhysDynPose: assembly from one dynamics pass, ProxSuite solve.
+
+Unknowns ``x = [a; f]``: the generalised acceleration a (nv = 75) and the
+coefficients f (4 points x 4 edges = 16) of the contact forces on the friction
+pyramids, lambda_k = G_k f_k with edges g_ki = n_k + mu t_ki (n_k the local surface
+normal under point k, t_ki = +-t1, +-t2 its tangents). Torques are eliminated
+through the equation of motion
+
+    tau = M a + h - sum_k J_k^T lambda_k = [M, -J_c^T G] x + h,
+
+so every term is an analytic least-squares residual ``w (A x - b)``:
+
+* angular PD: a_rot = kp (q_ref (-) q)_rot + kd (v_ref - v)_rot (root orientation and 23 joints);
+* linear PD: J_i a + Jdot_i v = kp (p_ref_i - p_i) + kd (v_ref_i - v_i), relative to the pelvis
+  (``lin_mode="relative"``) or the published world velocity target kp dt v_ref - kd v;
+* torque regulariser w_tau tau_joints, root residual w_root tau_root and
+  w_root_vertical (R tau_root,lin)_y;
+* contact forces w_lambda max(d_k, d_min) lambda_k and w_f f;
+* soft root supervision w_drift (R a_lin - ((r_next - p) / dt - R v_lin) / dt).
+
+Constraints (rows present every frame so the QP keeps its dimensions):
+
+* no sliding (2 rows per foot point): |t . v_next| <= eps for points labelled in
+  contact, v_next = J v + dt (J a + Jdot v);
+* non-penetration (foot points and the 24 joints with their radii):
+  n . v_next >= -d / dt, d the distance to the tangent plane of the surface;
+* box: f >= 0, and f = 0 for a point that may not push (label says no contact,
+  or it is farther than the gate distance);
+* hard root supervision (``root="hard"``, the paper): the root row as an equality.
+
+The QP is one persistent :class:`proxsuite.proxqp.dense.QP` per sequence,
+updated each frame and warm-started from the previous solution.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+
+from physdyn.config import Config
+from physdyn.dynamics import DynamicsState
+from physdyn.io import atomic_savez
+
+__all__ = ["FrameProblem", "FrameQP", "FrameReference", "FrameSolution", "QPStatus", "Surface"]
+
+#: Infinite bound for ProxSuite rows that are present but inactive.
+INF = 1e20
+
+N_CONTACT = 4
+N_EDGES = 4
+
+
+class QPStatus:
+    """Per-frame status codes (the ``status`` array of a result)."""
+
+    SOLVED = 0
+    RELAXED_NO_SLIDING = 1
+    RELAXED_NO_INEQUALITIES = 2
+    RELAXED_NO_EQUALITIES = 3
+    FALLBACK_REFERENCE = 4
+    NAMES = {
+        0: "solved",
+        1: "solved without no-sliding rows",
+        2: "solved without inequality rows",
+        3: "solved without inequality and root equality rows",
+        4: "QP failed: reference step lifted out of the scene",
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class FrameReference:
+    """The kinematic reference at frame t.
+
+    Attributes:
+        q: (nq,) reference configuration at t.
+        v: (nv,) reference velocity at t.
+        joints: (24, 3) reference joint positions at t [m].
+        joint_vel: (24, 3) reference joint velocities at t [m/s].
+        root_next: (3,) reference pelvis at t + 1 [m].
+        root_next2: (3,) reference pelvis at t + 2 [m] (the paper's explicit-Euler lead).
+        contact: (4,) bool, points labelled in contact.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    joints: np.ndarray
+    joint_vel: np.ndarray
+    root_next: np.ndarray
+    root_next2: np.ndarray
+    contact: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Surface:
+    """The scene under the 28 points (4 foot points, then the 24 joints).
+
+    Attributes:
+        distance: (28,) distance to the local tangent plane, minus the point's radius [m].
+        normal: (28, 3) unit surface normals.
+    """
+
+    distance: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class FrameProblem:
+    """One frame's QP in ProxSuite form: min 1/2 x'Hx + g'x, A x = b, l <= C x <= u, box.
+
+    Kept so a failing frame can be saved and investigated (:meth:`save`).
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    l_box: np.ndarray
+    u_box: np.ndarray
+
+    def save(self, path: str | os.PathLike[str], **extra: np.ndarray) -> Path:
+        """Write the problem (and any extra arrays) to an ``.npz`` file, atomically."""
+        return atomic_savez(
+            path, H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u,
+            l_box=self.l_box, u_box=self.u_box, **extra,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class FrameSolution:
+    """What one frame's solve produced.
+
+    Attributes:
+        a: (nv,) generalised acceleration.
+        forces: (4, 3) contact forces lambda_k in world [N].
+        tau: (nv,) generalised forces (first 6: root residual, base frame) [N, N m].
+        status: A :class:`QPStatus` code.
+        iterations: ProxSuite iterations summed over the attempts.
+        solve_time: Wall time of the solve(s) [s].
+    """
+
+    a: np.ndarray
+    forces: np.ndarray
+    tau: np.ndarray
+    status: int
+    iterations: int
+    solve_time: float
+
+
+def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit tangents (K, 3) orthogonal to unit normals n (K, 3), right-handed with n."""
+    ref = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    t1 = np.cross(ref, n)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return t1, np.cross(n, t1)
+
+
+class FrameQP:
+    """Assembles and solves the QP of DESIGN.md §5 frame after frame.
+
+    Args:
+        model: The humanoid's Pinocchio model (free-flyer + spherical joints).
+        config: Weights, gains and switches.
+        dt: Time step [s].
+        joint_radius: (24,) body radius at each joint [m].
+        rot_index: (72,) indices of the rotational velocity coordinates (root
+            orientation and the 23 joints).
+
+    The dynamics state must hold 28 points: the 24 SMPL joints, then the 4 foot
+    points (:attr:`physdyn.Humanoid.point_names` order).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        config: Config,
+        dt: float,
+        joint_radius: np.ndarray,
+        rot_index: np.ndarray,
+    ) -> None:
+        self.model, self.cfg, self.dt = model, config, float(dt)
+        nv = model.nv
+        self.nv, self.nf = nv, N_CONTACT * N_EDGES
+        self.n = nv + self.nf
+        self.n_eq = 3 if config.root == "hard" else 0
+        self.n_in = 2 * N_CONTACT + N_CONTACT + 24
+        self.radius = np.concatenate([np.zeros(N_CONTACT), np.asarray(joint_radius, float)])
+        self.rot = np.asarray(rot_index)
+        lin = range(1, 24) if config.lin_mode == "relative" else range(24)
+        if not config.lin_extremities:
+            lin = [i for i in lin if i not in (10, 11, 22, 23)]  # feet and hands
+        self.lin_joints = np.array(list(lin))
+        self._qp: proxsuite.proxqp.dense.QP | None = None
+        self._lb = np.full(self.n, -INF)
+        self._ub = np.full(self.n, INF)
+
+    # ----------------------------------------------------------------- solver
+    def _new_solver(self) -> proxsuite.proxqp.dense.QP:
+        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in, True)
+        s = qp.settings
+        s.eps_abs = self.cfg.eps_abs
+        s.eps_rel = 0.0
+        s.eps_primal_inf = self.cfg.eps_primal_inf
+        s.max_iter = self.cfg.max_iter
+        s.verbose = False
+        # Not an explicit WARM_START: with box constraints it corrupts ProxSuite 0.8's heap.
+        s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    # --------------------------------------------------------------- assembly
+    def assemble(
+        self,
+        s: DynamicsState,
+        q: np.ndarray,
+        v: np.ndarray,
+        ref: FrameReference,
+        surf: Surface,
+    ) -> tuple[FrameProblem, np.ndarray]:
+        """The frame's QP and the (12, 16) force map G (lambda = G f, stacked)."""
+        cfg, dt, nv, nf = self.cfg, self.dt, self.nv, self.nf
+        n_foot = surf.normal[:N_CONTACT]
+        t1, t2 = tangents(n_foot)
+        # Pyramid edges: G_k = [n + mu t1, n - mu t1, n + mu t2, n - mu t2] (3 x 4).
+        edges = np.stack([n_foot + cfg.mu * t1, n_foot - cfg.mu * t1,
+                          n_foot + cfg.mu * t2, n_foot - cfg.mu * t2], axis=2)  # (4, 3, 4)
+        G = np.zeros((3 * N_CONTACT, nf))
+        for k in range(N_CONTACT):
+            G[3 * k : 3 * k + 3, N_EDGES * k : N_EDGES * k + N_EDGES] = edges[k]
+        J_pts = s.jacobians  # (28, 3, nv): 24 joints then 4 foot points
+        Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
+        R = _quat_matrix(q[3:7])
+
+        H = np.zeros((self.n, self.n))
+        g = np.zeros(self.n)
+        Haa, Hff = H[:nv, :nv], H[nv:, nv:]
+
+        # Angular PD on the rotational coordinates (identity rows of a).
+        if cfg.w_ang > 0:
+            dq = pin.difference(self.model, q, ref.q)
+            damp = (ref.v - v) if cfg.ang_feedforward else -v
+            target = cfg.kp_ang * dq[self.rot] + cfg.kd_ang * damp[self.rot]
+            w2 = cfg.w_ang**2
+            Haa[self.rot, self.rot] += w2
+            g[self.rot] -= w2 * target
+
+        # Linear PD on SMPL joints: rows J_i a - (target_i - drift_i).
+        rows_a = []  # (A, b, w) blocks acting on a only
+        if cfg.w_lin > 0:
+            idx = self.lin_joints
+            J, drift, p, pv = J_pts[idx], s.drifts[idx], s.positions[idx], s.velocities[idx]
+            if cfg.lin_mode == "relative":
+                J = J - J_pts[0]
+                drift = drift - s.drifts[0]
+                dp = (ref.joints[idx] - ref.joints[0]) - (p - s.positions[0])
+                dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (pv - s.velocities[0])
+                target = cfg.kp_lin * dp + cfg.kd_lin * dv
+            else:
+                target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * pv
+            rows_a.append((J.reshape(-1, nv), (target - drift).ravel(), cfg.w_lin))
+
+        # Soft root supervision: R a_lin = ((r - p) / dt - R v_lin) / dt.
+        root_target = self._root_target(q, v, ref, R)
+        A_root = np.zeros((3, nv))
+        A_root[:, :3] = R
+        if cfg.root == "soft" and cfg.w_drift > 0:
+            rows_a.append((A_root, root_target, cfg.w_drift))
+        for A, b, w in rows_a:
+            w2 = w * w
+            Haa += w2 * (A.T @ A)
+            g[:nv] -= w2 * (A.T @ b)
+
+        # Torques through the equation of motion: tau = T x + h, T = [M, -Jc^T G].
+        T = np.empty((nv, self.n))
+        T[:, :nv] = s.M
+        T[:, nv:] = -(Jc.T @ G)
+        wt = np.full(nv, cfg.w_tau)
+        wt[:6] = cfg.w_root
+        Tw = T * wt[:, None]
+        H += Tw.T @ Tw
+        g += Tw.T @ (wt * s.h)
+        if cfg.w_root_vertical > 0:
+            row = R[1] @ T[:3]  # world-vertical root residual force
+            w2 = cfg.w_root_vertical**2
+            H += w2 * np.outer(row, row)
+            g += w2 * row * (R[1] @ s.h[:3])
+
+        # Contact-force regularisers: height-weighted on lambda, tiny on f.
+        d = surf.distance[:N_CONTACT]
+        wl = cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)
+        for k in range(N_CONTACT):
+            Gk = edges[k]
+            Hff[N_EDGES * k : N_EDGES * (k + 1), N_EDGES * k : N_EDGES * (k + 1)] += wl[k] ** 2 * (Gk.T @ Gk)
+        Hff[np.diag_indices(nf)] += cfg.w_f**2
+
+        # Inequalities on a: no sliding (8), non-penetration (4 + 24).
+        C = np.zeros((self.n_in, self.n))
+        lo = np.full(self.n_in, -INF)
+        hi = np.full(self.n_in, INF)
+        J_all = np.concatenate([J_pts[24:], J_pts[:24]])  # foot points first, like surf
+        free = np.einsum("kij,j->ki", J_all, v) + dt * np.concatenate([s.drifts[24:], s.drifts[:24]])
+        tang = np.concatenate([t1, t2])  # (8, 3): t1 of the 4 points, then t2
+        Jt = np.einsum("ki,kij->kj", tang, np.concatenate([J_all[:4], J_all[:4]]))
+        C[:8, :nv] = dt * Jt
+        if cfg.no_sliding:
+            planted = ref.contact.copy()
+            if cfg.slide_gate is not None:
+                planted &= surf.distance[:N_CONTACT] <= cfg.slide_gate
+            slide = np.concatenate([planted, planted])
+            ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:4], free[:4]]))
+            lo[:8] = np.where(slide, -cfg.slide_eps - ft, -INF)
+            hi[:8] = np.where(slide, cfg.slide_eps - ft, INF)
+        Jn = np.einsum("ki,kij->kj", surf.normal, J_all)
+        C[8:, :nv] = dt * Jn
+        if cfg.non_penetration:
+            fn = np.einsum("ki,ki->k", surf.normal, free)
+            lo[8:] = -surf.distance / dt - fn
+
+        # Box: pyramid coefficients f >= 0; zero for points that may not push.
+        l_box, u_box = self._lb.copy(), self._ub.copy()
+        l_box[nv:] = 0.0
+        push = ref.contact.copy()
+        if cfg.gate_distance is not None:
+            push &= d <= cfg.gate_distance
+        u_box[nv:] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
+
+        if self.n_eq:
+            A = np.zeros((3, self.n))
+            A[:, :nv] = A_root
+            b = root_target
+        else:
+            A, b = np.zeros((0, self.n)), np.zeros(0)
+        return FrameProblem(H, g, A, b, C, lo, hi, l_box, u_box), G
+
+    def _root_target(self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray) -> np.ndarray:
+        dt = self.dt
+        if self.cfg.root_lead == "explicit":
+            v_target = (ref.root_next2 - ref.root_next) / dt
+        else:
+            v_target = (ref.root_next - q[:3]) / dt
+        return (v_target - R @ v[:3]) / dt
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, problem: FrameProblem, G: np.ndarray, h: np.ndarray, M: np.ndarray,
+              Jc: np.ndarray) -> FrameSolution | None:
+        """Solve, relaxing on failure; ``None`` if every attempt failed.
+
+        Attempts: the full problem; without the no-sliding rows; without any
+        inequality rows; without the root equality. Each attempt is limited to
+        ``config.max_iter`` iterations.
+        """
+        t0 = time.perf_counter()
+        iters = 0
+        P = problem
+        attempts = [(P.l, P.u, P.A, P.b)]
+        lo, hi = P.l.copy(), P.u.copy()
+        lo[:8], hi[:8] = -INF, INF
+        attempts.append((lo, hi, P.A, P.b))
+        attempts.append((np.full_like(P.l, -INF), np.full_like(P.u, INF), P.A, P.b))
+        if self.n_eq:
+            attempts.append((attempts[-1][0], attempts[-1][1], np.zeros_like(P.A), np.zeros_like(P.b)))
+        ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        for level, (l, u, A, b) in enumerate(attempts):
+            if self._qp is None:
+                self._qp = self._new_solver()
+                self._qp.init(P.H, P.g, A, b, P.C, l, u, P.l_box, P.u_box)
+            else:
+                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=l, u=u,
+                                l_box=P.l_box, u_box=P.u_box)
+            self._qp.solve()
+            info = self._qp.results.info
+            iters += int(info.iter)
+            x = self._qp.results.x
+            if info.status == ok and np.all(np.isfinite(x)):
+                a, f = x[: self.nv].copy(), x[self.nv :].copy()
+                lam = G @ f
+                tau = M @ a + h - Jc.T @ lam
+                return FrameSolution(a, lam.reshape(N_CONTACT, 3), tau, level, iters,
+                                     time.perf_counter() - t0)
+            # A failed solve must not warm-start the next attempt.
+            self._qp = None
+        return None
+
+
+def _quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = quat
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])

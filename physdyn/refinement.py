@@ -1,0 +1,355 @@
+"""The sequence loop: reference -> per-frame QP -> semi-implicit Euler on the Lie group.
+
+``refine(motion, body, scene, config)`` returns a :class:`RefinedMotion`.
+
+Per frame t (state (q, v), reference at t and the root at t + 1):
+
+1. one dynamics pass (:class:`physdyn.Dynamics`) and one scene lookup for the 28 points;
+2. the QP (:class:`physdyn.qp.FrameQP`) gives the acceleration a and the contact forces;
+3. ``v <- v + dt a``, ``q <- integrate(q, dt v)`` (semi-implicit Euler on the Lie group).
+
+Failure policy: a QP that is infeasible or hits its iteration limit is solved
+again without the no-sliding rows, then without any inequality rows (then, for
+the paper's hard root supervision, without the root equality); if it still
+fails, the next state is the reference's, lifted out of the scene, and the
+frame's status says so. Frames whose reference is NaN (estimator dropouts) are
+filled by interpolation between their valid neighbours (``REFERENCE_FILLED``
+flag). The loop never raises on a frame and never emits NaN.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from physdyn.body import Humanoid
+from physdyn.config import Config
+from physdyn.errors import InputError
+from physdyn.io import atomic_savez
+from physdyn.motion import Motion
+from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface
+from physdyn.scene import Scene
+
+__all__ = ["REFERENCE_FILLED", "RefinedMotion", "reference_motion", "refine"]
+
+#: Flag OR-ed into a frame's status when its reference was missing and interpolated.
+REFERENCE_FILLED = 16
+
+# Joints whose height-map distance is below this are checked against the mesh (overhangs).
+_OVERHANG_CHECK = 0.15
+
+
+@dataclass(frozen=True, eq=False)
+class RefinedMotion:
+    """The physically refined motion (DESIGN.md §6).
+
+    Attributes:
+        q: (T, 99) configurations (Pinocchio layout, see :class:`physdyn.Humanoid`).
+        v: (T, 75) generalised velocities (free-flyer part in the base frame).
+        poses: (T, 24, 3) SMPL axis-angle [rad], joint 0 global.
+        pelvis: (T, 3) world pelvis position [m].
+        joints: (T, 24, 3) world SMPL joint positions [m].
+        contact_forces: (T, 4, 3) ground reaction forces at left_heel, left_toe,
+            right_heel, right_toe, world frame [N].
+        contact_labels: (T, 4) the labels used, in [0, 1].
+        tau: (T, 75) generalised forces; tau[:, :6] is the root residual
+            ("virtual force", base frame) [N, N m], the rest joint torques [N m].
+        status: (T,) int: :class:`physdyn.qp.QPStatus` code, plus
+            :data:`REFERENCE_FILLED` where the reference was interpolated.
+        iterations: (T,) ProxSuite iterations.
+        solve_time: (T,) QP wall time per frame [s].
+        fps: Frame rate [1/s].
+        config: The configuration used.
+        timings: Total wall time per stage [s]: dynamics, assembly, solve, integration.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    poses: np.ndarray
+    pelvis: np.ndarray
+    joints: np.ndarray
+    contact_forces: np.ndarray
+    contact_labels: np.ndarray
+    tau: np.ndarray
+    status: np.ndarray
+    iterations: np.ndarray
+    solve_time: np.ndarray
+    fps: float
+    config: Config
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames T."""
+        return int(self.q.shape[0])
+
+    def to_motion(self) -> Motion:
+        """The refined motion as a :class:`physdyn.Motion` (with labels and joints)."""
+        return Motion(poses=self.poses, pelvis=self.pelvis, fps=self.fps,
+                      contacts=self.contact_labels, joints=self.joints, source="refined")
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the result file of DESIGN.md §9 (``.npz``), atomically."""
+        return atomic_savez(
+            path,
+            fps=np.asarray(self.fps), poses=self.poses, pelvis=self.pelvis, joints=self.joints,
+            q=self.q, v=self.v, contact_forces=self.contact_forces,
+            contact_labels=self.contact_labels, contacts=self.contact_labels, tau=self.tau,
+            status=self.status, iterations=self.iterations, solve_time=self.solve_time,
+            config=np.asarray(self.config.to_json()), timings=np.asarray(json.dumps(self.timings)),
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> RefinedMotion:
+        """Read a result file written by :meth:`save`.
+
+        Raises:
+            InputError: For a missing file or a missing key.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(str(path), "(file)", "an existing result .npz", "no such file")
+        with np.load(path, allow_pickle=False) as data:
+            keys = ("q", "v", "poses", "pelvis", "joints", "contact_forces", "contact_labels",
+                    "tau", "status", "solve_time", "fps", "config")
+            for k in keys:
+                if k not in data.files:
+                    raise InputError(str(path), k, "a physdyn result file (physdyn refine --out)",
+                                     f"keys {sorted(data.files)}")
+            arrays = {k: data[k] for k in keys}
+            iters = data["iterations"] if "iterations" in data.files else np.zeros(len(arrays["q"]), int)
+            timings = json.loads(str(data["timings"])) if "timings" in data.files else {}
+        return cls(
+            q=arrays["q"], v=arrays["v"], poses=arrays["poses"], pelvis=arrays["pelvis"],
+            joints=arrays["joints"], contact_forces=arrays["contact_forces"],
+            contact_labels=arrays["contact_labels"], tau=arrays["tau"], status=arrays["status"],
+            iterations=iters, solve_time=arrays["solve_time"], fps=float(arrays["fps"]),
+            config=Config.from_json(str(arrays["config"]), str(path)), timings=timings,
+        )
+
+
+def _fill_missing(poses: np.ndarray, pelvis: np.ndarray, missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interpolate missing frames: pelvis linearly, rotations by normalised quaternion lerp."""
+    if not missing.any():
+        return poses, pelvis
+    from scipy.spatial.transform import Rotation, Slerp
+
+    t = np.arange(len(missing))
+    good = np.flatnonzero(~missing)
+    pel = pelvis.copy()
+    for c in range(3):
+        pel[:, c] = np.interp(t, good, pelvis[good, c])
+    out = poses.copy()
+    tq = np.clip(t, good[0], good[-1])  # hold the ends
+    for j in range(poses.shape[1]):
+        if len(good) == 1:
+            out[:, j] = poses[good[0], j]
+            continue
+        slerp = Slerp(good, Rotation.from_rotvec(poses[good, j]))
+        out[missing, j] = slerp(tq[missing]).as_rotvec()
+    return out, pel
+
+
+def reference_motion(motion: Motion, body: Humanoid) -> dict[str, np.ndarray]:
+    """The reference of a motion on a body.
+
+    Returns:
+        ``q`` (T, 99), ``v`` (T, 75) (backward Lie differences), ``points`` (T, 28, 3)
+        world positions of :attr:`Humanoid.point_names`, ``point_vel`` (T, 28, 3)
+        backward differences [m/s], ``missing`` (T,) bool.
+    """
+    missing = motion.missing
+    poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
+    q = body.q_from_smpl(poses, pelvis)
+    v = body.velocities(q, motion.fps)
+    points = body.point_positions(q)
+    pv = np.zeros_like(points)
+    if len(q) > 1:
+        pv[1:] = (points[1:] - points[:-1]) * motion.fps
+        pv[0] = pv[1]
+    return {"q": q, "v": v, "points": points, "point_vel": pv, "missing": missing}
+
+
+def _progress(total: int, enabled: bool | None) -> Any:
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="refine", unit="frame", file=sys.stderr)
+
+
+class _SceneQuery:
+    """Distances and normals of the 28 QP points (foot points first) to the scene."""
+
+    def __init__(self, scene: Scene, radius: np.ndarray) -> None:
+        self.scene = scene
+        self.radius = radius  # (28,) foot points 0, then joint radii
+
+    def __call__(self, points: np.ndarray) -> Surface:
+        p = np.concatenate([points[24:], points[:24]])
+        h, n = self.scene.surface(p[:, 0], p[:, 2])
+        d = n[:, 1] * (p[:, 1] - h) - self.radius
+        if not self.scene.is_flat:
+            # A joint under an overhang (a hand under a table) sees the table top in
+            # the height map: trust the mesh distance there and drop the row.
+            near = np.flatnonzero(d[N_CONTACT:] < _OVERHANG_CHECK) + N_CONTACT
+            if near.size:
+                sd = self.scene.signed_distance(p[near]) - self.radius[near]
+                d[near] = np.where(sd > d[near] + 0.02, 1e6, d[near])
+        return Surface(d, n)
+
+    def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
+        """q shifted up so no point is below the surface (clearance along y)."""
+        p = body.point_positions(q)
+        surf = self(p)
+        p2 = np.concatenate([p[24:], p[:24]])
+        h, _ = self.scene.surface(p2[:, 0], p2[:, 2])
+        clear = np.where(surf.distance > 1e5, np.inf, p2[:, 1] - h - self.radius)
+        low = float(clear.min())
+        if low < 0:
+            q = q.copy()
+            q[1] += margin - low
+        return q
+
+
+def refine(
+    motion: Motion,
+    body: Humanoid | None = None,
+    scene: Scene | None = None,
+    config: Config | None = None,
+    contacts: np.ndarray | None = None,
+    progress: bool | None = None,
+    dump_failures: str | os.PathLike[str] | None = None,
+) -> RefinedMotion:
+    """Refine a world-frame kinematic motion into a physically plausible one.
+
+    Args:
+        motion: The reference (world frame, y up). NaN frames are filled.
+        body: The subject; default fitted from ``motion.joints`` when given, else
+            from ``motion.height`` / ``motion.mass``, else :meth:`Humanoid.default`.
+        scene: The scene; default a flat floor at y = 0.
+        config: Weights and switches; default :meth:`Config.default`.
+        contacts: (T, 4) labels in [0, 1] (left_heel, left_toe, right_heel,
+            right_toe); default ``motion.contacts``, else estimated from the
+            reference with :func:`physdyn.contacts.estimate_contacts`.
+        progress: Show a progress bar (default: when stderr is a terminal).
+        dump_failures: Folder where the QP of every frame that needed the fallback
+            is saved as ``frame_XXXXX.npz``.
+
+    Returns:
+        The :class:`RefinedMotion`.
+
+    Raises:
+        InputError: Labels of the wrong shape; nothing else (frames never raise).
+    """
+    from physdyn.contacts import estimate_contacts
+
+    cfg = config or Config.default()
+    T, fps, dt = motion.n_frames, motion.fps, motion.dt
+    if body is None:
+        mass = motion.mass or 70.0
+        if motion.joints is not None and np.isfinite(motion.joints).all():
+            body = Humanoid.from_joints(motion.joints, mass=mass, source=motion.source)
+        elif motion.height:
+            body = Humanoid.from_height(motion.height, mass=mass)
+        else:
+            body = Humanoid.default(mass=mass)
+    ref = reference_motion(motion, body)
+    foot_ref = ref["points"][:, 24:]
+    if scene is None:
+        scene = Scene.flat()
+    if not cfg.use_scene:
+        scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
+
+    labels = motion.contacts if contacts is None else contacts
+    if labels is None:
+        labels = estimate_contacts(foot_ref, fps, scene)
+    labels = np.asarray(labels, dtype=np.float64)
+    if labels.shape != (T, N_CONTACT):
+        raise InputError("contacts", "contacts", f"an array of shape ({T}, 4) matching the "
+                         f"{T} frames of {motion.source}", f"{labels.shape}")
+    in_contact = labels >= cfg.contact_threshold
+
+    model = body.model
+    dyn = body.dynamics()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
+    qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
+    query = _SceneQuery(scene, qp.radius)
+    dump = Path(dump_failures) if dump_failures is not None else None
+
+    q_out = np.empty((T, model.nq))
+    v_out = np.empty((T, model.nv))
+    forces = np.zeros((T, N_CONTACT, 3))
+    tau = np.zeros((T, model.nv))
+    status = np.zeros(T, dtype=np.int64)
+    iters = np.zeros(T, dtype=np.int64)
+    solve_time = np.zeros(T)
+    timings = {"dynamics": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
+
+    q = query.lift(body, ref["q"][0], cfg.lift_margin)
+    v = ref["v"][0].copy()
+    bar = _progress(T, progress)
+    for t in range(T):
+        t_next, t_next2 = min(t + 1, T - 1), min(t + 2, T - 1)
+        q_out[t], v_out[t] = q, v
+        c0 = time.perf_counter()
+        s = dyn.compute(q, v)
+        c1 = time.perf_counter()
+        frame_ref = FrameReference(
+            q=ref["q"][t], v=ref["v"][t], joints=ref["points"][t, :24],
+            joint_vel=ref["point_vel"][t, :24], root_next=ref["q"][t_next, :3],
+            root_next2=ref["q"][t_next2, :3], contact=in_contact[t],
+        )
+        problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
+        c2 = time.perf_counter()
+        Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
+        sol = qp.solve(problem, G, s.h, s.M, Jc)
+        c3 = time.perf_counter()
+        if sol is not None:
+            v_new = v + dt * sol.a
+            q_new = pin.integrate(model, q, dt * v_new)
+            ok = bool(np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)))
+        else:
+            ok = False
+        if ok:
+            forces[t], tau[t] = sol.forces, sol.tau
+            status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
+        else:
+            # Fallback: the reference step, lifted out of the scene.
+            if dump is not None:
+                problem.save(dump / f"frame_{t:05d}.npz", q=q, v=v)
+            q_new = query.lift(body, ref["q"][t_next], cfg.lift_margin)
+            v_new = ref["v"][t_next].copy()
+            a_fd = (v_new - v) / dt
+            tau[t] = s.M @ a_fd + s.h
+            status[t] = QPStatus.FALLBACK_REFERENCE
+            solve_time[t] = c3 - c2
+        if ref["missing"][t]:
+            status[t] |= REFERENCE_FILLED
+        q, v = q_new, v_new
+        timings["dynamics"] += c1 - c0
+        timings["assembly"] += c2 - c1
+        timings["solve"] += c3 - c2
+        timings["integration"] += time.perf_counter() - c3
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+
+    poses, pelvis = body.smpl_from_q(q_out)
+    joints = body.joint_positions(q_out)
+    return RefinedMotion(
+        q=q_out, v=v_out, poses=poses, pelvis=pelvis, joints=joints, contact_forces=forces,
+        contact_labels=labels, tau=tau, status=status, iterations=iters, solve_time=solve_time,
+        fps=fps, config=cfg, timings=timings,
+    )

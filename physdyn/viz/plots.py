@@ -1,0 +1,290 @@
+"""Diagnostic plots of a refinement result (matplotlib, Agg, PNG).
+
+Every figure is drawn with an explicit ``Figure`` + Agg canvas (no pyplot state,
+no display needed) at ``FIGSIZE`` inches and ``DPI`` dots per inch, so each PNG
+is exactly ``FIGSIZE * DPI`` = 1000 x 400 pixels; files are written atomically.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from physdyn.errors import InputError, check_shape
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from physdyn.body import Humanoid
+
+__all__ = [
+    "DPI",
+    "FIGSIZE",
+    "plot_all",
+    "plot_clearance",
+    "plot_contact_forces",
+    "plot_root_residual",
+    "plot_solve_time",
+]
+
+#: Figure size [inch] and resolution [dot/inch]: 1000 x 400 pixel PNGs.
+FIGSIZE = (10.0, 4.0)
+DPI = 100
+G = 9.81
+FOOT_POINTS = ("left_heel", "left_toe", "right_heel", "right_toe")
+
+
+def _figure() -> tuple[Figure, Axes]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=FIGSIZE, dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    return fig, ax
+
+
+def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
+    from physdyn.io import atomic_write
+
+    fig.tight_layout()
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
+
+
+def _fps(fps: Any) -> float:
+    f = float(np.asarray(fps).reshape(()))
+    if not np.isfinite(f) or f <= 0:
+        raise InputError("plot", "fps", "a positive frame rate [Hz]", f"{f}")
+    return f
+
+
+def _shade(ax: Axes, t: np.ndarray, on: np.ndarray, color: str, label: str | None) -> None:
+    """Shade the time spans where ``on`` (T,) bool is true."""
+    if not on.any():
+        return
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    edges = np.diff(np.concatenate([[0], on.astype(int), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    for k, (a, b) in enumerate(zip(starts, stops, strict=True)):
+        ax.axvspan(
+            t[a] - dt / 2,
+            t[b - 1] + dt / 2,
+            color=color,
+            alpha=0.15,
+            lw=0,
+            label=label if k == 0 else None,
+        )
+
+
+def plot_contact_forces(
+    forces: np.ndarray,
+    labels: np.ndarray | None,
+    fps: float,
+    mass: float,
+    path: str | os.PathLike[str],
+) -> Path:
+    """Vertical ground reaction force per foot and in total, against body weight.
+
+    Args:
+        forces: (T, 4, 3) contact forces [N] in world (y up) at the foot points
+            ``left_heel, left_toe, right_heel, right_toe``.
+        labels: (T, 4) contact labels in [0, 1] (shaded where a foot's heel or
+            toe label is >= 0.5), or ``None``.
+        fps: Frame rate [Hz].
+        mass: Body mass [kg]; the dashed line is the weight m g [N].
+        path: Output PNG.
+
+    Returns:
+        The path written (1000 x 400 px).
+    """
+    forces = check_shape(forces, (None, 4, 3), "contact_forces", "plot_contact_forces")
+    T = forces.shape[0]
+    fps = _fps(fps)
+    t = np.arange(T) / fps
+    fy = forces[:, :, 1]
+    left, right = fy[:, 0] + fy[:, 1], fy[:, 2] + fy[:, 3]
+    fig, ax = _figure()
+    if labels is not None:
+        labels = check_shape(labels, (T, 4), "contact_labels", "plot_contact_forces")
+        _shade(ax, t, (labels[:, :2] >= 0.5).any(axis=1), "tab:red", "left foot in contact")
+        _shade(ax, t, (labels[:, 2:] >= 0.5).any(axis=1), "tab:purple", "right foot in contact")
+    ax.plot(t, left, color="tab:red", lw=1.3, label="left foot (heel + toe)")
+    ax.plot(t, right, color="tab:purple", lw=1.3, label="right foot (heel + toe)")
+    ax.plot(t, left + right, color="k", lw=1.6, label="total")
+    ax.axhline(mass * G, color="0.4", ls="--", lw=1.0, label=f"body weight m g = {mass * G:.0f} N")
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("vertical force [N]")
+    ax.set_title("Vertical ground reaction force")
+    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
+    ax.legend(loc="upper right", fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_clearance(
+    points: np.ndarray, scene: Any, fps: float, path: str | os.PathLike[str]
+) -> Path:
+    """Foot clearance above the scene over time.
+
+    Args:
+        points: (T, 4, 3) world positions [m] of ``left_heel, left_toe, right_heel,
+            right_toe``.
+        scene: Anything with a vectorised ``height(x, z)`` [m] (a
+            :class:`~physdyn.scene.Scene`), or ``None`` for a floor at y = 0.
+        fps: Frame rate [Hz].
+        path: Output PNG.
+
+    Returns:
+        The path written (1000 x 400 px). Negative clearance = penetration.
+    """
+    points = check_shape(points, (None, 4, 3), "points", "plot_clearance")
+    T = points.shape[0]
+    fps = _fps(fps)
+    t = np.arange(T) / fps
+    if scene is None:
+        h = np.zeros(points.shape[:2])
+    else:
+        h = np.asarray(scene.height(points[..., 0], points[..., 2]), dtype=np.float64)
+    c = (points[..., 1] - h) * 100.0  # cm
+    fig, ax = _figure()
+    colors = ("tab:red", "salmon", "tab:purple", "plum")
+    for j, name in enumerate(FOOT_POINTS):
+        ax.plot(t, c[:, j], color=colors[j], lw=1.2, label=name.replace("_", " "))
+    ax.axhline(0.0, color="k", lw=1.0)
+    lo = min(float(c.min()), 0.0)
+    if lo < 0:
+        ax.axhspan(lo * 1.1 - 0.1, 0.0, color="tab:red", alpha=0.08, lw=0, label="penetration")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("clearance y - h(x, z) [cm]")
+    ax.set_title(f"Foot clearance (min {c.min():.2f} cm)")
+    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
+    ax.legend(loc="upper right", fontsize=8, ncol=3)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_root_residual(
+    tau: np.ndarray, fps: float, mass: float, path: str | os.PathLike[str]
+) -> Path:
+    """Norm of the root residual force over time, in body weights.
+
+    Args:
+        tau: (T, 75) generalised forces; ``tau[:, :3]`` is the residual force on
+            the root [N] (``tau[:, 3:6]`` its torque [N m], not plotted).
+        fps: Frame rate [Hz].
+        mass: Body mass [kg] (1 body weight = m g).
+        path: Output PNG.
+
+    Returns:
+        The path written (1000 x 400 px).
+    """
+    tau = check_shape(tau, (None, None), "tau", "plot_root_residual")
+    if tau.shape[1] < 6:
+        raise InputError("plot_root_residual", "tau", "an array (T, 75)", f"{tau.shape}")
+    T = tau.shape[0]
+    fps = _fps(fps)
+    t = np.arange(T) / fps
+    r = np.linalg.norm(tau[:, :3], axis=1) / (mass * G)
+    fig, ax = _figure()
+    ax.plot(t, r, color="tab:blue", lw=1.3, label="|root residual force| / (m g)")
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("residual force [body weights]")
+    ax.set_title(f"Root residual force (mean {r.mean():.3f}, max {r.max():.3f} body weights)")
+    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_solve_time(
+    solve_time: np.ndarray, status: np.ndarray | None, path: str | os.PathLike[str]
+) -> Path:
+    """Per-frame solve time, failing frames (status != 0) marked.
+
+    Args:
+        solve_time: (T,) wall time per frame [s].
+        status: (T,) int solver status (0 = solved), or ``None``.
+        path: Output PNG.
+
+    Returns:
+        The path written (1000 x 400 px).
+    """
+    st = check_shape(solve_time, (None,), "solve_time", "plot_solve_time") * 1000.0
+    T = st.shape[0]
+    frames = np.arange(T)
+    fig, ax = _figure()
+    ax.plot(frames, st, color="tab:blue", lw=1.0, label="solve time")
+    ax.axhline(
+        float(np.median(st)), color="0.4", ls="--", lw=1.0, label=f"median {np.median(st):.2f} ms"
+    )
+    n_bad = 0
+    if status is not None:
+        status = np.asarray(status)
+        if status.shape != (T,):
+            raise InputError("plot_solve_time", "status", f"an array ({T},)", f"{status.shape}")
+        bad = status != 0
+        n_bad = int(bad.sum())
+        if n_bad:
+            ax.scatter(
+                frames[bad],
+                st[bad],
+                color="tab:red",
+                marker="x",
+                s=25,
+                zorder=3,
+                label=f"status != 0 ({n_bad} frames)",
+            )
+    ax.set_xlabel("frame")
+    ax.set_ylabel("time [ms]")
+    ax.set_title(f"Per-frame solve time ({T} frames, {n_bad} not solved)")
+    ax.set_xlim(0, max(T - 1, 1))
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_all(
+    result: Any, body: Humanoid, scene: Any, outdir: str | os.PathLike[str]
+) -> dict[str, Path]:
+    """Every plot the result has data for, as PNGs in ``outdir``.
+
+    Args:
+        result: Result-like (see :func:`physdyn.viz.meshcat_view.result_arrays`).
+        body: The body (mass for the body weight; foot points for clearance).
+        scene: Scene with ``height(x, z)`` or ``None`` (floor at y = 0).
+        outdir: Output folder (created).
+
+    Returns:
+        ``{"contact_forces", "clearance", "root_residual", "solve_time"}`` ->
+        path, for those the result has data for (clearance always).
+    """
+    from physdyn.viz.meshcat_view import FOOT_POINTS as _FP
+    from physdyn.viz.meshcat_view import result_arrays
+
+    r = result_arrays(result, body)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    mass = float(body.total_mass)
+    fps = r["fps"]
+    paths: dict[str, Path] = {}
+    if "contact_forces" in r:
+        paths["contact_forces"] = plot_contact_forces(
+            r["contact_forces"], r.get("contact_labels"), fps, mass, out / "contact_forces.png"
+        )
+    idx = [body.point_names.index(n) for n in _FP]
+    feet = body.point_positions(r["q"])[:, idx]
+    paths["clearance"] = plot_clearance(feet, scene, fps, out / "clearance.png")
+    if "tau" in r:
+        paths["root_residual"] = plot_root_residual(r["tau"], fps, mass, out / "root_residual.png")
+    if "solve_time" in r:
+        paths["solve_time"] = plot_solve_time(
+            r["solve_time"], r.get("status"), out / "solve_time.png"
+        )
+    return paths
