@@ -297,6 +297,13 @@ class Humanoid:
         """Bone lengths measured from an estimator's joints (T, 24, 3) [m] (median, symmetric)."""
         return cls(Skeleton.from_joints(joints, source=source), mass, gender)
 
+    @classmethod
+    def from_rest_joints(
+        cls, rest_joints: np.ndarray, scale: float, mass: float, gender: Gender = "neutral"
+    ) -> Humanoid:
+        """Rebuild a body from its skeleton's rest joints (24, 3) [m] (as saved in a result)."""
+        return cls(Skeleton(rest_joints, float(scale)), mass, gender)
+
     # ------------------------------------------------------------ properties
     @property
     def height(self) -> float:

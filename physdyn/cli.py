@@ -140,28 +140,9 @@ def _run_eval(args: argparse.Namespace) -> int:
 
     scene = None
     if args.scene is not None:
-        try:
-            from physdyn.scene import Scene
-        except ImportError as exc:
-            if args.scene != "flat":
-                raise InputError(
-                    "--scene", "scene", "physdyn.scene (Scene) to be available", repr(exc)
-                ) from exc
-            Scene = None
-        if Scene is not None:
-            if args.scene == "flat":
-                scene = Scene.flat()
-            elif args.scene == "stairs":
-                scene = Scene.stairs()
-            else:
-                if not Path(args.scene).is_file():
-                    raise InputError(
-                        args.scene,
-                        "(file)",
-                        "flat, stairs or an existing mesh file",
-                        "no such file",
-                    )
-                scene = Scene.from_mesh(args.scene)
+        from physdyn.scene import Scene
+
+        scene = Scene.from_spec(args.scene)
 
     rows: dict[str, dict[str, float]] = {}
     for path in args.pred:
@@ -209,12 +190,7 @@ def _run_scene(args: argparse.Namespace) -> int:
     if args.resolution < 2:
         raise InputError("--resolution", "resolution", "an integer >= 2", f"{args.resolution}")
     kw = {"resolution": args.resolution, "margin": args.margin}
-    if args.mesh == "flat":
-        scene = Scene.flat(**kw)
-    elif args.mesh == "stairs":
-        scene = Scene.stairs(**kw)
-    else:
-        scene = Scene.from_mesh(args.mesh, up=args.up, scale=args.scale, **kw)
+    scene = Scene.from_spec(args.mesh, up=args.up, scale=args.scale, **kw)
     t0 = time.perf_counter()
     hm = scene.heightmap()
     elapsed = time.perf_counter() - t0
@@ -287,6 +263,10 @@ def _run_view(args: argparse.Namespace) -> int:
     mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
     if args.height is not None:
         body = Humanoid.from_height(args.height, mass=mass)
+    elif "body_rest_joints" in raw:  # a physdyn result: the very body it was refined on
+        body = Humanoid.from_rest_joints(
+            raw["body_rest_joints"], float(raw["body_scale"]), mass, str(raw.get("gender", "neutral"))
+        )
     elif "height" in raw:
         body = Humanoid.from_height(float(raw["height"]), mass=mass)
     elif "joints" in raw and np.shape(raw["joints"])[1:] == (24, 3):
@@ -303,22 +283,10 @@ def _run_view(args: argparse.Namespace) -> int:
             extra[key] = result_arrays(load(path), body, source=path)
 
     scene = None
-    if args.scene == "flat":
+    if args.scene is not None:
         from physdyn.scene import Scene
 
-        scene = Scene.flat()
-    elif args.scene == "stairs":
-        from physdyn.scene import Scene
-
-        scene = Scene.stairs()
-    elif args.scene is not None:
-        from physdyn.scene import Scene
-
-        if not Path(args.scene).is_file():
-            raise InputError(
-                args.scene, "(file)", "flat, stairs or an existing mesh file", "no such file"
-            )
-        scene = Scene.from_mesh(args.scene)
+        scene = Scene.from_spec(args.scene)
 
     ref, gt = extra.get("reference"), extra.get("gt")
     out = view_result(
@@ -341,8 +309,119 @@ def _run_view(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------- refine
+def _add_refine(sub: argparse._SubParsersAction) -> None:
+    from physdyn.config import PRESETS
+    from physdyn.formats import FORMATS
+
+    p = sub.add_parser(
+        "refine",
+        help="refine a kinematic motion into physically plausible motion (DESIGN.md §5-6)",
+        description="Read a motion (physdyn npz, 4D-Humans/PHALP pickle, AMASS, BVH, MoviCam "
+        "folder...), refine it with the per-frame QP on a scene, and write the result file "
+        "(poses, joints, q, v, contact forces, torques, per-frame solver status).",
+    )
+    p.add_argument("input", metavar="INPUT", help="motion file or folder")
+    p.add_argument("--format", choices=FORMATS, default=None, help="input format (default: detect)")
+    p.add_argument("--camera", default=None, metavar="TRAJ",
+                   help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy")
+    p.add_argument("--focal", default=None,
+                   help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels")
+    p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
+    p.add_argument("--scene", default="flat",
+                   help="flat | stairs | auto (fit the floor to the feet) | MESH file")
+    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
+    p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
+    p.add_argument("--contacts", default=None, metavar="LABELS",
+                   help="contact labels: .npy (T,4) or .csv (default: the input's, else estimated)")
+    p.add_argument("--preset", choices=PRESETS, default="default", help="optimizer preset")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="a .json or .toml Config (overrides --preset)")
+    p.add_argument("--height", type=float, default=None, help="subject height [m]")
+    p.add_argument("--mass", type=float, default=None, help="subject mass [kg] (default 70)")
+    p.add_argument("--dump-failures", default=None, metavar="DIR",
+                   help="save the QP of every frame that needed the fallback")
+    p.add_argument("--out", required=True, metavar="OUT.npz", help="result file")
+
+
+def _read_labels(path: str) -> object:
+    from pathlib import Path
+
+    import numpy as np
+
+    if not Path(path).is_file():
+        raise InputError(path, "(file)", "an existing .npy or .csv label file", "no such file")
+    if path.endswith(".csv"):
+        from physdyn.formats.csv import read_contact_labels
+
+        return read_contact_labels(path)
+    try:
+        return np.load(path, allow_pickle=False)
+    except Exception as exc:
+        raise InputError(path, "(file)", "a (T, 4) .npy array", repr(exc)) from exc
+
+
+def _run_refine(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+
+    from physdyn import formats
+    from physdyn.body import Humanoid
+    from physdyn.config import Config
+    from physdyn.qp import QPStatus
+    from physdyn.refinement import refine
+    from physdyn.scene import Scene
+
+    options: dict[str, object] = {}
+    if args.focal is not None:
+        options["focal"] = float(args.focal) if args.focal[0].isdigit() else args.focal
+    if args.fps is not None:
+        options["fps"] = args.fps
+    motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
+    if args.scene == "auto":
+        from physdyn.frontend import fit_floor, foot_points, level_to_floor
+
+        fit = fit_floor(foot_points(motion), motion.fps)
+        motion = level_to_floor(motion, fit)
+        print(f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
+              f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points")
+        scene = Scene.flat()
+    else:
+        scene = Scene.from_spec(args.scene, up=args.up, scale=args.scale)
+    config = Config.load(args.config) if args.config else Config.preset(args.preset)
+    contacts = None
+    if args.contacts is not None:
+        contacts = np.asarray(_read_labels(args.contacts), dtype=np.float64)
+        if contacts.shape != (motion.n_frames, 4):
+            raise InputError(args.contacts, "contacts", f"an array of shape ({motion.n_frames}, "
+                             f"4) (one row per frame of {args.input})", f"{contacts.shape}")
+    mass = args.mass if args.mass is not None else (motion.mass or 70.0)
+    if args.height is not None:
+        body = Humanoid.from_height(args.height, mass=mass)
+    elif motion.joints is not None and np.isfinite(motion.joints).all():
+        body = Humanoid.from_joints(motion.joints, mass=mass, source=args.input)
+    else:
+        body = Humanoid.from_height(motion.height or 1.70, mass=mass)
+    t0 = time.perf_counter()
+    result = refine(motion, body=body, scene=scene, config=config, contacts=contacts,
+                    dump_failures=args.dump_failures)
+    elapsed = time.perf_counter() - t0
+    out = result.save(args.out)
+    codes, counts = np.unique(result.status, return_counts=True)
+    print(f"refined {result.n_frames} frames at {result.fps:g} fps on {scene.name} with preset "
+          f"'{config.name}' in {elapsed:.2f} s ({result.n_frames / elapsed:.0f} frames/s)")
+    for code, count in zip(codes, counts, strict=True):
+        name = QPStatus.NAMES.get(int(code) & 15, "?")
+        flag = " (reference interpolated)" if int(code) & 16 else ""
+        print(f"  status {int(code)}: {count} frames, {name}{flag}")
+    print(f"wrote {out}")
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]] = [
+    (_add_refine, "refine", _run_refine),
     (_add_urdf, "urdf", _run_urdf),
     (_add_scene, "scene", _run_scene),
     (_add_eval, "eval", _run_eval),

@@ -84,6 +84,9 @@ class Config:
         eps_primal_inf: ProxSuite primal infeasibility threshold.
         max_iter: ProxSuite iteration limit on every solve (fallbacks included).
         lift_margin: Clearance added when lifting a state out of the scene [m].
+        reset_distance: If a joint of the state is farther than this from its
+            reference [m], the state restarts from the reference, lifted out of the
+            scene (status ``RESET_DIVERGED``); ``None`` never resets.
     """
 
     name: str = "default"
@@ -117,6 +120,7 @@ class Config:
     eps_primal_inf: float = 1e-8
     max_iter: int = 200
     lift_margin: float = 0.0
+    reset_distance: float | None = 0.5
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -64,12 +64,14 @@ class QPStatus:
     RELAXED_NO_INEQUALITIES = 2
     RELAXED_NO_EQUALITIES = 3
     FALLBACK_REFERENCE = 4
+    RESET_DIVERGED = 5
     NAMES = {
         0: "solved",
         1: "solved without no-sliding rows",
         2: "solved without inequality rows",
         3: "solved without inequality and root equality rows",
         4: "QP failed: reference step lifted out of the scene",
+        5: "state diverged from the reference: reset to the reference step, lifted",
     }
 
 
@@ -156,11 +158,18 @@ class FrameSolution:
 
 
 def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit tangents (K, 3) orthogonal to unit normals n (K, 3), right-handed with n."""
-    ref = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    t1 = np.cross(ref, n)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return t1, np.cross(n, t1)
+    """Two unit tangents (K, 3) orthogonal to unit normals n (K, 3), with t1 x t2 = n.
+
+    The normals point up (n_y > 0.5 on any walkable surface and on the height
+    map's normals by construction), so t1 = normalise(n x e_z) x ... is replaced by
+    the closed form below: t1 is e_x projected on the tangent plane.
+    """
+    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    t1 = np.stack([1.0 - nx * nx, -nx * ny, -nx * nz], axis=1)  # e_x - (n . e_x) n
+    t1 /= np.sqrt(1.0 - nx * nx)[:, None]
+    t2 = np.stack([ny * t1[:, 2] - nz * t1[:, 1], nz * t1[:, 0] - nx * t1[:, 2],
+                   nx * t1[:, 1] - ny * t1[:, 0]], axis=1)  # n x t1
+    return t1, t2
 
 
 class FrameQP:
@@ -201,6 +210,19 @@ class FrameQP:
         self._qp: proxsuite.proxqp.dense.QP | None = None
         self._lb = np.full(self.n, -INF)
         self._ub = np.full(self.n, INF)
+        # Residual weights of the torque rows: root (6), joints, world-vertical root force.
+        self._w_tau = np.concatenate([np.full(6, config.w_root), np.full(nv - 6, config.w_tau),
+                                      [config.w_root_vertical]])
+        self._order = np.concatenate([np.arange(24, 24 + N_CONTACT), np.arange(24)])
+        self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
+        # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
+        k, i, e = np.meshgrid(np.arange(N_CONTACT), np.arange(3), np.arange(N_EDGES), indexing="ij")
+        self._g_rows, self._g_cols = (3 * k + i).ravel(), (N_EDGES * k + e).ravel()
+        k, e, f = np.meshgrid(np.arange(N_CONTACT), np.arange(N_EDGES), np.arange(N_EDGES),
+                              indexing="ij")
+        self._f_rows = (nv + N_EDGES * k + e).ravel()
+        self._f_cols = (nv + N_EDGES * k + f).ravel()
+        self._f_diag = np.arange(nv, self.n)
 
     # ----------------------------------------------------------------- solver
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
@@ -225,22 +247,59 @@ class FrameQP:
         surf: Surface,
     ) -> tuple[FrameProblem, np.ndarray]:
         """The frame's QP and the (12, 16) force map G (lambda = G f, stacked)."""
-        cfg, dt, nv, nf = self.cfg, self.dt, self.nv, self.nf
+        cfg, dt, nv, nf, n = self.cfg, self.dt, self.nv, self.nf, self.n
         n_foot = surf.normal[:N_CONTACT]
         t1, t2 = tangents(n_foot)
-        # Pyramid edges: G_k = [n + mu t1, n - mu t1, n + mu t2, n - mu t2] (3 x 4).
-        edges = np.stack([n_foot + cfg.mu * t1, n_foot - cfg.mu * t1,
-                          n_foot + cfg.mu * t2, n_foot - cfg.mu * t2], axis=2)  # (4, 3, 4)
+        mt1, mt2 = cfg.mu * t1, cfg.mu * t2
+        # Pyramid edges G_k = [n + mu t1, n - mu t1, n + mu t2, n - mu t2] (3 x 4) per point.
+        edges = np.stack([n_foot + mt1, n_foot - mt1, n_foot + mt2, n_foot - mt2], axis=2)
         G = np.zeros((3 * N_CONTACT, nf))
-        for k in range(N_CONTACT):
-            G[3 * k : 3 * k + 3, N_EDGES * k : N_EDGES * k + N_EDGES] = edges[k]
+        G[self._g_rows, self._g_cols] = edges.ravel()
         J_pts = s.jacobians  # (28, 3, nv): 24 joints then 4 foot points
         Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
-        R = _quat_matrix(q[3:7])
+        R = pin.XYZQUATToSE3(q[:7]).rotation
 
-        H = np.zeros((self.n, self.n))
-        g = np.zeros(self.n)
-        Haa, Hff = H[:nv, :nv], H[nv:, nv:]
+        # Rows acting on a only (linear PD, soft root supervision): w (A a - b).
+        blocks_A, blocks_b = [], []
+        if cfg.w_lin > 0:
+            idx = self.lin_joints
+            J, drift = J_pts[idx], s.drifts[idx]
+            if cfg.lin_mode == "relative":
+                J = J - J_pts[0]
+                drift = drift - s.drifts[0]
+                dp = (ref.joints[idx] - ref.joints[0]) - (s.positions[idx] - s.positions[0])
+                dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (s.velocities[idx] - s.velocities[0])
+                target = cfg.kp_lin * dp + cfg.kd_lin * dv
+            else:
+                target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
+            blocks_A.append(cfg.w_lin * J.reshape(-1, nv))
+            blocks_b.append(cfg.w_lin * (target - drift).ravel())
+        root_target = self._root_target(q, v, ref, R)
+        A_root = np.zeros((3, nv))
+        A_root[:, :3] = R
+        if cfg.root == "soft" and cfg.w_drift > 0:
+            blocks_A.append(cfg.w_drift * A_root)
+            blocks_b.append(cfg.w_drift * root_target)
+
+        # Torques through the equation of motion, tau = T x + h with T = [M, -Jc^T G]:
+        # weighted rows, plus the world-vertical root force (R tau_root,lin)_y.
+        T = np.empty((nv + 1, n))
+        T[:nv, :nv] = s.M
+        T[:nv, nv:] = -(Jc.T @ G)
+        T[nv] = R[1] @ T[:3]
+        th = np.empty(nv + 1)
+        th[:nv] = s.h
+        th[nv] = R[1] @ s.h[:3]
+        Tw = T * self._w_tau[:, None]
+        thw = th * self._w_tau
+
+        H = Tw.T @ Tw
+        g = Tw.T @ thw
+        if blocks_A:
+            A = np.concatenate(blocks_A) if len(blocks_A) > 1 else blocks_A[0]
+            bb = np.concatenate(blocks_b) if len(blocks_b) > 1 else blocks_b[0]
+            H[:nv, :nv] += A.T @ A
+            g[:nv] -= A.T @ bb
 
         # Angular PD on the rotational coordinates (identity rows of a).
         if cfg.w_ang > 0:
@@ -248,80 +307,40 @@ class FrameQP:
             damp = (ref.v - v) if cfg.ang_feedforward else -v
             target = cfg.kp_ang * dq[self.rot] + cfg.kd_ang * damp[self.rot]
             w2 = cfg.w_ang**2
-            Haa[self.rot, self.rot] += w2
+            H[self.rot, self.rot] += w2
             g[self.rot] -= w2 * target
 
-        # Linear PD on SMPL joints: rows J_i a - (target_i - drift_i).
-        rows_a = []  # (A, b, w) blocks acting on a only
-        if cfg.w_lin > 0:
-            idx = self.lin_joints
-            J, drift, p, pv = J_pts[idx], s.drifts[idx], s.positions[idx], s.velocities[idx]
-            if cfg.lin_mode == "relative":
-                J = J - J_pts[0]
-                drift = drift - s.drifts[0]
-                dp = (ref.joints[idx] - ref.joints[0]) - (p - s.positions[0])
-                dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (pv - s.velocities[0])
-                target = cfg.kp_lin * dp + cfg.kd_lin * dv
-            else:
-                target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * pv
-            rows_a.append((J.reshape(-1, nv), (target - drift).ravel(), cfg.w_lin))
-
-        # Soft root supervision: R a_lin = ((r - p) / dt - R v_lin) / dt.
-        root_target = self._root_target(q, v, ref, R)
-        A_root = np.zeros((3, nv))
-        A_root[:, :3] = R
-        if cfg.root == "soft" and cfg.w_drift > 0:
-            rows_a.append((A_root, root_target, cfg.w_drift))
-        for A, b, w in rows_a:
-            w2 = w * w
-            Haa += w2 * (A.T @ A)
-            g[:nv] -= w2 * (A.T @ b)
-
-        # Torques through the equation of motion: tau = T x + h, T = [M, -Jc^T G].
-        T = np.empty((nv, self.n))
-        T[:, :nv] = s.M
-        T[:, nv:] = -(Jc.T @ G)
-        wt = np.full(nv, cfg.w_tau)
-        wt[:6] = cfg.w_root
-        Tw = T * wt[:, None]
-        H += Tw.T @ Tw
-        g += Tw.T @ (wt * s.h)
-        if cfg.w_root_vertical > 0:
-            row = R[1] @ T[:3]  # world-vertical root residual force
-            w2 = cfg.w_root_vertical**2
-            H += w2 * np.outer(row, row)
-            g += w2 * row * (R[1] @ s.h[:3])
-
-        # Contact-force regularisers: height-weighted on lambda, tiny on f.
+        # Contact-force regularisers: height-weighted on lambda_k = G_k f_k, tiny on f.
         d = surf.distance[:N_CONTACT]
-        wl = cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)
-        for k in range(N_CONTACT):
-            Gk = edges[k]
-            Hff[N_EDGES * k : N_EDGES * (k + 1), N_EDGES * k : N_EDGES * (k + 1)] += wl[k] ** 2 * (Gk.T @ Gk)
-        Hff[np.diag_indices(nf)] += cfg.w_f**2
+        wl2 = (cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)) ** 2
+        GtG = np.einsum("kie,kif->kef", edges, edges) * wl2[:, None, None]  # (4, 4, 4)
+        H[self._f_rows, self._f_cols] += GtG.ravel()
+        H[self._f_diag, self._f_diag] += cfg.w_f**2
 
-        # Inequalities on a: no sliding (8), non-penetration (4 + 24).
-        C = np.zeros((self.n_in, self.n))
+        # Inequalities on a: no sliding (8 rows), non-penetration (4 + 24 rows).
+        J_all = J_pts[self._order]  # foot points first, like surf
+        drift_all = s.drifts[self._order]
+        free = J_all @ v + dt * drift_all  # (28, 3) next-step velocity at a = 0
+        C = np.zeros((self.n_in, n))
         lo = np.full(self.n_in, -INF)
         hi = np.full(self.n_in, INF)
-        J_all = np.concatenate([J_pts[24:], J_pts[:24]])  # foot points first, like surf
-        free = np.einsum("kij,j->ki", J_all, v) + dt * np.concatenate([s.drifts[24:], s.drifts[:24]])
         tang = np.concatenate([t1, t2])  # (8, 3): t1 of the 4 points, then t2
-        Jt = np.einsum("ki,kij->kj", tang, np.concatenate([J_all[:4], J_all[:4]]))
-        C[:8, :nv] = dt * Jt
+        Jf = J_all[:N_CONTACT]
+        C[: 2 * N_CONTACT, :nv] = dt * np.concatenate(
+            [np.einsum("ki,kij->kj", t1, Jf), np.einsum("ki,kij->kj", t2, Jf)]
+        )
         if cfg.no_sliding:
             planted = ref.contact.copy()
             if cfg.slide_gate is not None:
-                planted &= surf.distance[:N_CONTACT] <= cfg.slide_gate
+                planted &= d <= cfg.slide_gate
             slide = np.concatenate([planted, planted])
-            ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:4], free[:4]]))
-            lo[:8] = np.where(slide, -cfg.slide_eps - ft, -INF)
-            hi[:8] = np.where(slide, cfg.slide_eps - ft, INF)
-        Jn = np.einsum("ki,kij->kj", surf.normal, J_all)
-        C[8:, :nv] = dt * Jn
+            ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:N_CONTACT], free[:N_CONTACT]]))
+            lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
+            hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
+        C[2 * N_CONTACT :, :nv] = dt * np.einsum("ki,kij->kj", surf.normal, J_all)
         if cfg.non_penetration:
             fn = np.einsum("ki,ki->k", surf.normal, free)
-            lo[8:] = -surf.distance / dt - fn
+            lo[2 * N_CONTACT :] = -surf.distance / dt - fn
 
         # Box: pyramid coefficients f >= 0; zero for points that may not push.
         l_box, u_box = self._lb.copy(), self._ub.copy()
@@ -332,12 +351,12 @@ class FrameQP:
         u_box[nv:] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
 
         if self.n_eq:
-            A = np.zeros((3, self.n))
-            A[:, :nv] = A_root
-            b = root_target
+            A_eq = np.zeros((3, n))
+            A_eq[:, :nv] = A_root
+            b_eq = root_target
         else:
-            A, b = np.zeros((0, self.n)), np.zeros(0)
-        return FrameProblem(H, g, A, b, C, lo, hi, l_box, u_box), G
+            A_eq, b_eq = self._no_rows, self._no_rhs
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, l_box, u_box), G
 
     def _root_target(self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray) -> np.ndarray:
         dt = self.dt
@@ -365,7 +384,8 @@ class FrameQP:
         attempts.append((lo, hi, P.A, P.b))
         attempts.append((np.full_like(P.l, -INF), np.full_like(P.u, INF), P.A, P.b))
         if self.n_eq:
-            attempts.append((attempts[-1][0], attempts[-1][1], np.zeros_like(P.A), np.zeros_like(P.b)))
+            attempts.append((attempts[-1][0], attempts[-1][1], np.zeros_like(P.A),
+                             np.zeros_like(P.b)))
         ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         for level, (l, u, A, b) in enumerate(attempts):
             if self._qp is None:
@@ -387,13 +407,3 @@ class FrameQP:
             # A failed solve must not warm-start the next attempt.
             self._qp = None
         return None
-
-
-def _quat_matrix(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quat
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])

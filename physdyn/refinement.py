@@ -69,6 +69,7 @@ class RefinedMotion:
         fps: Frame rate [1/s].
         config: The configuration used.
         timings: Total wall time per stage [s]: dynamics, assembly, solve, integration.
+        body: The humanoid the motion was refined on.
     """
 
     q: np.ndarray
@@ -84,6 +85,7 @@ class RefinedMotion:
     solve_time: np.ndarray
     fps: float
     config: Config
+    body: Humanoid
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -105,6 +107,9 @@ class RefinedMotion:
             contact_labels=self.contact_labels, contacts=self.contact_labels, tau=self.tau,
             status=self.status, iterations=self.iterations, solve_time=self.solve_time,
             config=np.asarray(self.config.to_json()), timings=np.asarray(json.dumps(self.timings)),
+            body_rest_joints=self.body.skeleton.rest_joints, body_scale=np.asarray(self.body.skeleton.scale),
+            mass=np.asarray(self.body.mass), gender=np.asarray(self.body.gender),
+            height=np.asarray(self.body.height),
         )
 
     @classmethod
@@ -119,7 +124,8 @@ class RefinedMotion:
             raise InputError(str(path), "(file)", "an existing result .npz", "no such file")
         with np.load(path, allow_pickle=False) as data:
             keys = ("q", "v", "poses", "pelvis", "joints", "contact_forces", "contact_labels",
-                    "tau", "status", "solve_time", "fps", "config")
+                    "tau", "status", "solve_time", "fps", "config", "body_rest_joints",
+                    "body_scale", "mass", "gender")
             for k in keys:
                 if k not in data.files:
                     raise InputError(str(path), k, "a physdyn result file (physdyn refine --out)",
@@ -133,6 +139,8 @@ class RefinedMotion:
             contact_labels=arrays["contact_labels"], tau=arrays["tau"], status=arrays["status"],
             iterations=iters, solve_time=arrays["solve_time"], fps=float(arrays["fps"]),
             config=Config.from_json(str(arrays["config"]), str(path)), timings=timings,
+            body=Humanoid.from_rest_joints(arrays["body_rest_joints"], float(arrays["body_scale"]),
+                                           float(arrays["mass"]), str(arrays["gender"])),
         )
 
 
@@ -301,9 +309,16 @@ def refine(
     bar = _progress(T, progress)
     for t in range(T):
         t_next, t_next2 = min(t + 1, T - 1), min(t + 2, T - 1)
-        q_out[t], v_out[t] = q, v
         c0 = time.perf_counter()
         s = dyn.compute(q, v)
+        reset = cfg.reset_distance is not None and bool(
+            np.max(np.linalg.norm(s.positions[:24] - ref["points"][t, :24], axis=1)) > cfg.reset_distance
+        )
+        if reset:
+            # A diverged state (a joint metres away) is restarted from the reference.
+            q, v = query.lift(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
+            s = dyn.compute(q, v)
+        q_out[t], v_out[t] = q, v
         c1 = time.perf_counter()
         frame_ref = FrameReference(
             q=ref["q"][t], v=ref["v"][t], joints=ref["points"][t, :24],
@@ -334,6 +349,8 @@ def refine(
             tau[t] = s.M @ a_fd + s.h
             status[t] = QPStatus.FALLBACK_REFERENCE
             solve_time[t] = c3 - c2
+        if reset:
+            status[t] = QPStatus.RESET_DIVERGED
         if ref["missing"][t]:
             status[t] |= REFERENCE_FILLED
         q, v = q_new, v_new
@@ -351,5 +368,5 @@ def refine(
     return RefinedMotion(
         q=q_out, v=v_out, poses=poses, pelvis=pelvis, joints=joints, contact_forces=forces,
         contact_labels=labels, tau=tau, status=status, iterations=iters, solve_time=solve_time,
-        fps=fps, config=cfg, timings=timings,
+        fps=fps, config=cfg, body=body, timings=timings,
     )

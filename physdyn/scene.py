@@ -665,6 +665,21 @@ class Scene:
         return cls((_Floor(h, size),), name=kw.pop("name", f"flat(height={h:g})"), **kw)
 
     @classmethod
+    def from_spec(cls, spec: str, up: str = "y", scale: float = 1.0, **kw: Any) -> Scene:
+        """A scene from a command-line word: ``flat``, ``stairs`` or a mesh file path.
+
+        Raises:
+            InputError: If ``spec`` is none of these (naming the missing file).
+        """
+        if spec == "flat":
+            return cls.flat(**kw)
+        if spec == "stairs":
+            return cls.stairs(**kw)
+        if not Path(spec).is_file():
+            raise InputError(spec, "(file)", "flat, stairs or an existing mesh file", "no such file")
+        return cls.from_mesh(spec, up=up, scale=scale, **kw)
+
+    @classmethod
     def box(cls, lo: Sequence[float], hi: Sequence[float], **kw: Any) -> Scene:
         """An axis-aligned solid box from corner ``lo`` to corner ``hi`` [m] (no floor).
 
