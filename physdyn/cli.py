@@ -419,6 +419,33 @@ def _run_refine(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- demo
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="run the embedded example end to end (walk up stairs; viewer, plots, report)",
+        description="Refine a corrupted procedural walk up a few stairs with the 'paper' preset "
+        "and the chosen one, score both against the ground truth, and write result.npz, "
+        "viewer.html, plots/ and report.md. Needs no data files.",
+    )
+    p.add_argument("--out", default="physdyn-demo", metavar="DIR", help="output folder")
+    p.add_argument(
+        "--preset", default="default", help="preset compared with 'paper' (default: default)"
+    )
+    p.add_argument("--steps", type=int, default=None, help="heel strikes of the walk (13)")
+    p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from physdyn.demo import DEMO_N_STEPS, run_demo
+
+    steps = DEMO_N_STEPS if args.steps is None else args.steps
+    if steps < 1:
+        raise InputError("--steps", "steps", "an integer >= 1", f"{steps}")
+    run_demo(args.out, n_steps=steps, preset=args.preset, viewer=not args.no_viewer)
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]] = [
     (_add_refine, "refine", _run_refine),
@@ -426,6 +453,7 @@ _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]
     (_add_scene, "scene", _run_scene),
     (_add_eval, "eval", _run_eval),
     (_add_view, "view", _run_view),
+    (_add_demo, "demo", _run_demo),
 ]
 
 

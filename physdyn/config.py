@@ -48,6 +48,10 @@ class Config:
         kd_ang: Angular damping [1/s].
         ang_feedforward: Damp towards the reference velocity (kd (v_ref - v)) rather
             than towards zero (-kd v).
+        velocity_smoothing: Standard deviation [frames] of the Gaussian that
+            smooths the reference velocities (generalised and joint) before they
+            enter the PD terms; 0 keeps raw finite differences. Estimator jitter is
+            white: differentiated, it dominates the velocity feed-forward.
         w_lin: Weight of the linear PD term E_r.
         kp_lin: Linear stiffness [1/s^2].
         kd_lin: Linear damping [1/s].
@@ -94,6 +98,7 @@ class Config:
     kp_ang: float = 900.0
     kd_ang: float = 60.0
     ang_feedforward: bool = True
+    velocity_smoothing: float = 1.5
     w_lin: float = 1.0
     kp_lin: float = 900.0
     kd_lin: float = 60.0
@@ -149,6 +154,7 @@ class Config:
             kp_ang=2400.0,
             kd_ang=60.0,
             ang_feedforward=False,
+            velocity_smoothing=0.0,
             kp_lin=3600.0,
             kd_lin=60.0,
             lin_mode="velocity",

@@ -20,10 +20,16 @@ so every term is an analytic least-squares residual ``w (A x - b)``:
 
 Constraints (rows present every frame so the QP keeps its dimensions):
 
-* no sliding (2 rows per foot point): |t . v_next| <= eps for points labelled in
-  contact, v_next = J v + dt (J a + Jdot v);
+* no sliding (2 rows per foot point): |t . J (v + dt a)| <= eps for points
+  labelled in contact and near the surface;
 * non-penetration (foot points and the 24 joints with their radii):
-  n . v_next >= -d / dt, d the distance to the tangent plane of the surface;
+  n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface.
+
+Both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which
+is what the semi-implicit step q_{t+1} = q (+) dt v_{t+1} produces. (The point's
+velocity *at* t+1 adds dt Jdot v; bounding that instead, as DESIGN.md §5 words it,
+left planted toes sliding by dt^2 Jdot v, up to 27 mm in one frame on the CMU
+walk when the foot turned fast.)
 * box: f >= 0, and f = 0 for a point that may not push (label says no contact,
   or it is farther than the gate distance);
 * hard root supervision (``root="hard"``, the paper): the root row as an equality.
@@ -232,6 +238,9 @@ class FrameQP:
         s.eps_rel = 0.0
         s.eps_primal_inf = self.cfg.eps_primal_inf
         s.max_iter = self.cfg.max_iter
+        # info.iter counts inner iterations; the inner default (1500) lets one frame
+        # run for tens of milliseconds.
+        s.max_iter_in = max(10, self.cfg.max_iter // 4)
         s.verbose = False
         # Not an explicit WARM_START: with box constraints it corrupts ProxSuite 0.8's heap.
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
@@ -319,8 +328,7 @@ class FrameQP:
 
         # Inequalities on a: no sliding (8 rows), non-penetration (4 + 24 rows).
         J_all = J_pts[self._order]  # foot points first, like surf
-        drift_all = s.drifts[self._order]
-        free = J_all @ v + dt * drift_all  # (28, 3) next-step velocity at a = 0
+        free = J_all @ v  # (28, 3) displacement rate of this step at a = 0
         C = np.zeros((self.n_in, n))
         lo = np.full(self.n_in, -INF)
         hi = np.full(self.n_in, INF)
@@ -399,7 +407,9 @@ class FrameQP:
             iters += int(info.iter)
             x = self._qp.results.x
             if info.status == ok and np.all(np.isfinite(x)):
-                a, f = x[: self.nv].copy(), x[self.nv :].copy()
+                a = x[: self.nv].copy()
+                # Project the solver's 1e-5 tolerance away: forces never pull.
+                f = np.clip(x[self.nv :], P.l_box[self.nv :], P.u_box[self.nv :])
                 lam = G @ f
                 tau = M @ a + h - Jc.T @ lam
                 return FrameSolution(a, lam.reshape(N_CONTACT, 3), tau, level, iters,

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from threadpoolctl import threadpool_limits
 
 from physdyn.body import Humanoid
 from physdyn.config import Config
@@ -166,13 +167,22 @@ def _fill_missing(poses: np.ndarray, pelvis: np.ndarray, missing: np.ndarray) ->
     return out, pel
 
 
-def reference_motion(motion: Motion, body: Humanoid) -> dict[str, np.ndarray]:
+def reference_motion(motion: Motion, body: Humanoid, smoothing: float = 0.0) -> dict[str, np.ndarray]:
     """The reference of a motion on a body.
+
+    Args:
+        motion: The kinematic reference.
+        body: The humanoid.
+        smoothing: Gaussian standard deviation [frames] applied to the velocities
+            (0 = none). Each v[t] lives in the tangent space at q[t]; neighbours'
+            spaces differ by one frame's motion, which is negligible at this width.
 
     Returns:
         ``q`` (T, 99), ``v`` (T, 75) (backward Lie differences), ``points`` (T, 28, 3)
         world positions of :attr:`Humanoid.point_names`, ``point_vel`` (T, 28, 3)
-        backward differences [m/s], ``missing`` (T,) bool.
+        backward differences [m/s], ``root`` (T, 3) the pelvis targets of root
+        supervision (smoothed like the velocities: supervision is against drift,
+        not frame-to-frame jitter), ``missing`` (T,) bool.
     """
     missing = motion.missing
     poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
@@ -183,7 +193,14 @@ def reference_motion(motion: Motion, body: Humanoid) -> dict[str, np.ndarray]:
     if len(q) > 1:
         pv[1:] = (points[1:] - points[:-1]) * motion.fps
         pv[0] = pv[1]
-    return {"q": q, "v": v, "points": points, "point_vel": pv, "missing": missing}
+    root = q[:, :3].copy()
+    if smoothing > 0 and len(q) > 1:
+        from scipy.ndimage import gaussian_filter1d
+
+        v = gaussian_filter1d(v, smoothing, axis=0, mode="nearest")
+        pv = gaussian_filter1d(pv, smoothing, axis=0, mode="nearest")
+        root = gaussian_filter1d(root, smoothing, axis=0, mode="nearest")
+    return {"q": q, "v": v, "points": points, "point_vel": pv, "root": root, "missing": missing}
 
 
 def _progress(total: int, enabled: bool | None) -> Any:
@@ -272,7 +289,7 @@ def refine(
             body = Humanoid.from_height(motion.height, mass=mass)
         else:
             body = Humanoid.default(mass=mass)
-    ref = reference_motion(motion, body)
+    ref = reference_motion(motion, body, cfg.velocity_smoothing)
     foot_ref = ref["points"][:, 24:]
     if scene is None:
         scene = Scene.flat()
@@ -307,59 +324,62 @@ def refine(
     q = query.lift(body, ref["q"][0], cfg.lift_margin)
     v = ref["v"][0].copy()
     bar = _progress(T, progress)
-    for t in range(T):
-        t_next, t_next2 = min(t + 1, T - 1), min(t + 2, T - 1)
-        c0 = time.perf_counter()
-        s = dyn.compute(q, v)
-        reset = cfg.reset_distance is not None and bool(
-            np.max(np.linalg.norm(s.positions[:24] - ref["points"][t, :24], axis=1)) > cfg.reset_distance
-        )
-        if reset:
-            # A diverged state (a joint metres away) is restarted from the reference.
-            q, v = query.lift(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
+    # The per-frame matrices are tiny: a threaded BLAS only waits for the other
+    # core (20x slower on a loaded 2-core machine), so run the loop on one thread.
+    with threadpool_limits(1, user_api="blas"):
+        for t in range(T):
+            t_next, t_next2 = min(t + 1, T - 1), min(t + 2, T - 1)
+            c0 = time.perf_counter()
             s = dyn.compute(q, v)
-        q_out[t], v_out[t] = q, v
-        c1 = time.perf_counter()
-        frame_ref = FrameReference(
-            q=ref["q"][t], v=ref["v"][t], joints=ref["points"][t, :24],
-            joint_vel=ref["point_vel"][t, :24], root_next=ref["q"][t_next, :3],
-            root_next2=ref["q"][t_next2, :3], contact=in_contact[t],
-        )
-        problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
-        c2 = time.perf_counter()
-        Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
-        sol = qp.solve(problem, G, s.h, s.M, Jc)
-        c3 = time.perf_counter()
-        if sol is not None:
-            v_new = v + dt * sol.a
-            q_new = pin.integrate(model, q, dt * v_new)
-            ok = bool(np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)))
-        else:
-            ok = False
-        if ok:
-            forces[t], tau[t] = sol.forces, sol.tau
-            status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
-        else:
-            # Fallback: the reference step, lifted out of the scene.
-            if dump is not None:
-                problem.save(dump / f"frame_{t:05d}.npz", q=q, v=v)
-            q_new = query.lift(body, ref["q"][t_next], cfg.lift_margin)
-            v_new = ref["v"][t_next].copy()
-            a_fd = (v_new - v) / dt
-            tau[t] = s.M @ a_fd + s.h
-            status[t] = QPStatus.FALLBACK_REFERENCE
-            solve_time[t] = c3 - c2
-        if reset:
-            status[t] = QPStatus.RESET_DIVERGED
-        if ref["missing"][t]:
-            status[t] |= REFERENCE_FILLED
-        q, v = q_new, v_new
-        timings["dynamics"] += c1 - c0
-        timings["assembly"] += c2 - c1
-        timings["solve"] += c3 - c2
-        timings["integration"] += time.perf_counter() - c3
-        if bar is not None:
-            bar.update(1)
+            reset = cfg.reset_distance is not None and bool(
+                np.max(np.linalg.norm(s.positions[:24] - ref["points"][t, :24], axis=1)) > cfg.reset_distance
+            )
+            if reset:
+                # A diverged state (a joint metres away) is restarted from the reference.
+                q, v = query.lift(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
+                s = dyn.compute(q, v)
+            q_out[t], v_out[t] = q, v
+            c1 = time.perf_counter()
+            frame_ref = FrameReference(
+                q=ref["q"][t], v=ref["v"][t], joints=ref["points"][t, :24],
+                joint_vel=ref["point_vel"][t, :24], root_next=ref["root"][t_next],
+                root_next2=ref["root"][t_next2], contact=in_contact[t],
+            )
+            problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
+            c2 = time.perf_counter()
+            Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
+            sol = qp.solve(problem, G, s.h, s.M, Jc)
+            c3 = time.perf_counter()
+            if sol is not None:
+                v_new = v + dt * sol.a
+                q_new = pin.integrate(model, q, dt * v_new)
+                ok = bool(np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)))
+            else:
+                ok = False
+            if ok:
+                forces[t], tau[t] = sol.forces, sol.tau
+                status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
+            else:
+                # Fallback: the reference step, lifted out of the scene.
+                if dump is not None:
+                    problem.save(dump / f"frame_{t:05d}.npz", q=q, v=v)
+                q_new = query.lift(body, ref["q"][t_next], cfg.lift_margin)
+                v_new = ref["v"][t_next].copy()
+                a_fd = (v_new - v) / dt
+                tau[t] = s.M @ a_fd + s.h
+                status[t] = QPStatus.FALLBACK_REFERENCE
+                solve_time[t] = c3 - c2
+            if reset:
+                status[t] = QPStatus.RESET_DIVERGED
+            if ref["missing"][t]:
+                status[t] |= REFERENCE_FILLED
+            q, v = q_new, v_new
+            timings["dynamics"] += c1 - c0
+            timings["assembly"] += c2 - c1
+            timings["solve"] += c3 - c2
+            timings["integration"] += time.perf_counter() - c3
+            if bar is not None:
+                bar.update(1)
     if bar is not None:
         bar.close()
 

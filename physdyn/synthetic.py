@@ -258,12 +258,16 @@ def _foot_track(
         p0 = _stance_pose(leg, plan.heel[a], stance, stance)
         p1 = _stance_pose(leg, plan.heel[b], 0.0, stance)
         u = (t[sel] - t0) / (t1 - t0)
-        s = _minjerk(u)
-        pose = p0 + s[:, None] * (p1 - p0)
-        # Going up: rise early (clear the riser); going down: descend late.
+        pose = p0 + _minjerk(u)[:, None] * (p1 - p0)
+        # Up a step: rise first, then move over the tread; down: move first, then drop.
         dy = p1[1] - p0[1]
-        sy = _minjerk(u / 0.7) if dy > 0 else _minjerk((u - 0.3) / 0.7)
-        pose[:, 1] = p0[1] + sy * dy
+        rise = plan.heel[b, 1] - plan.heel[a, 1]
+        if abs(rise) > 0.02:
+            up = rise > 0
+            sh = _minjerk((u - 0.25) / 0.75) if up else _minjerk(u / 0.75)
+            sy = _minjerk(u / 0.6) if up else _minjerk((u - 0.4) / 0.6)
+            pose[:, [0, 2]] = p0[[0, 2]] + sh[:, None] * (p1 - p0)[[0, 2]]
+            pose[:, 1] = p0[1] + sy * dy
         bump = 16.0 * u**2 * (1.0 - u) ** 2
         # Lift so the whole sole clears the surface under it by `clearance` mid-swing.
         pts = _foot_samples(leg, pose[:, :3], pose[:, 3])
@@ -272,7 +276,6 @@ def _foot_track(
         mask = bump > 0.05
         need = (deficit[mask] + clearance * bump[mask]) / bump[mask] if mask.any() else [0.0]
         amp = max(clearance, float(np.max(need)))
-        print("amp", amp)
         pose[:, 1] += amp * bump
         out[sel] = pose
     return out[:, :3], out[:, 3], labels
@@ -438,7 +441,7 @@ def walk(
         reach = _REACH * leg.reach
         dy = np.sqrt(np.maximum(reach**2 - dxz**2, 0.0))
         y_cap = np.minimum(y_cap, ankle[i][:, 1] + dy - hip_off[:, 1])
-    y = _smooth_below(np.minimum(y_nominal, y_cap), max(1, int(round(0.08 * fps))))
+    y = _smooth_below(np.minimum(y_nominal, y_cap), max(1, int(round(0.15 * fps))))
     pelvis = np.stack([x, y, z], axis=1)
 
     # --- local rotations.
@@ -501,7 +504,7 @@ def corrupt(
     drift: float = 0.02,
     body: Humanoid | None = None,
     *,
-    white_fraction: float = 0.4,
+    white_fraction: float = 0.1,
     correlation_s: float = 0.25,
 ) -> Motion:
     """A seeded "monocular estimate" of a motion: sunk, noisy, jittery, drifting.
@@ -514,8 +517,9 @@ def corrupt(
       the amplitude): a temporally correlated part (Gaussian-filtered white
       noise, correlation time ``correlation_s``) with standard deviation
       ``pose_noise_deg`` per axis, plus white noise of ``white_fraction`` of it;
-    - white pelvis jitter of standard deviation ``jitter_m`` [m] per axis
-      (vertical at half of it);
+    - pelvis jitter of standard deviation ``jitter_m`` [m] per axis (vertical
+      at half of it), band-limited to about fps / 12 (a two-frame Gaussian
+      filter), as an estimator's frame-to-frame jitter is;
     - a slow horizontal drift growing to ``drift`` [m/s] x duration along a
       seeded direction, plus a smooth wander of the same size.
 
@@ -554,7 +558,8 @@ def corrupt(
     direction = np.array([np.cos(heading), 0.0, np.sin(heading)])
     wander = _correlated(rng, (T, 3), 1.0 * fps) * drift * 0.5
     wander[:, 1] = 0.0
-    jitter = jitter_m * rng.standard_normal((T, 3)) * np.array([1.0, 0.5, 1.0])
+    # Band-limited (about fps / 12), as an estimator's frame-to-frame jitter is.
+    jitter = jitter_m * _correlated(rng, (T, 3), 2.0) * np.array([1.0, 0.5, 1.0])
     pelvis = (
         motion.pelvis
         + np.outer(drift * t, direction)

@@ -1,0 +1,725 @@
+"""Optimizer benchmark: physdyn.refine vs the earlier published QP formulation (clarabel).
+
+Run::
+
+    python benchmarks/optimizer.py [--frames 3000] [--baseline-frames 300] [--repeat 3] [--write]
+
+Input: a >= 3000-frame 60 fps reference made from the AIST++ dance in
+``../shared/data`` played forward, backward, forward... (continuous), shifted so
+the lowest foot point is on y = 0, with seeded small noise; contact labels from
+:func:`physdyn.contacts.labels_from_ground_truth` on its foot points. Without the
+data folder a procedural motion is used (and the report says so).
+
+Measured:
+
+1. ``physdyn.refine`` end to end (frames/s) and its ``result.timings`` split per
+   frame, statuses, mean ProxSuite iterations; ``--repeat`` runs, min / median.
+2. The per-frame QP build + solve of physdyn (:class:`physdyn.qp.FrameQP`,
+   warm-started, as in ``refine``) replayed on the states q[t], v[t] of the
+   refined trajectory, and the earlier published formulation on the same states:
+   unknowns ``x = [a; lambda; tau]`` (nv + 12 + nv), the equation of motion
+   ``M a + h = tau + Jc^T lambda`` as equality rows (tau a full nv vector whose
+   root entries are penalised, or with ``--root-residual hard`` constrained to
+   zero), the friction cone as linear inequalities on lambda (the published
+   4-face pyramid along +y: |lambda_x|, |lambda_z| <= mu lambda_y), the same PD and
+   regulariser costs and the same no-sliding / non-penetration rows, solved with
+   ``qpsolvers.solve_problem(..., solver="clarabel")`` (no warm start: clarabel
+   has none). Only build + solve is timed for both; the dynamics pass
+   (``Dynamics.compute``), which both need, is reported separately.
+
+BLAS threads default to 1 (``OPENBLAS_NUM_THREADS`` etc., unless already set):
+the per-frame matrices are ~100 x 100 and a multi-threaded BLAS on a shared
+machine makes the assembly several times slower.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import datetime  # noqa: E402
+import platform  # noqa: E402
+import re  # noqa: E402
+import shlex  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from importlib import metadata  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+import scipy.sparse as sp  # noqa: E402
+
+import physdyn  # noqa: E402
+from physdyn.body import Humanoid  # noqa: E402
+from physdyn.config import Config  # noqa: E402
+from physdyn.contacts import labels_from_ground_truth  # noqa: E402
+from physdyn.dynamics import DynamicsState  # noqa: E402
+from physdyn.motion import Motion  # noqa: E402
+from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface, tangents  # noqa: E402
+from physdyn.refinement import RefinedMotion, reference_motion  # noqa: E402
+from physdyn.scene import Scene  # noqa: E402
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data"
+AISTPP = DATA / "motion" / "aistpp_gWA_dance_smpl.pkl"
+FPS = 60.0
+
+
+# --------------------------------------------------------------------------- input
+def ping_pong_indices(n: int, frames: int) -> np.ndarray:
+    """Frame indices 0..n-1, n-2..0, 1..n-1, ... (no repeated turning frame), ``frames`` long."""
+    out: list[int] = []
+    forward = True
+    while len(out) < frames:
+        seg = list(range(n)) if forward else list(range(n - 1, -1, -1))
+        out.extend(seg[1:] if out else seg)
+        forward = not forward
+    return np.array(out[:frames])
+
+
+def procedural_motion(frames: int, body: Humanoid) -> tuple[np.ndarray, np.ndarray]:
+    """A dance-in-place motion (poses (T, 24, 3), pelvis (T, 3)) when no real data is present."""
+    t = np.arange(frames) / FPS
+    poses = np.zeros((frames, 24, 3))
+    s = np.sin(2 * np.pi * 0.8 * t)
+    poses[:, 0, 1] = 0.4 * np.sin(2 * np.pi * 0.2 * t)  # slow turn
+    poses[:, 1, 0] = -0.35 * np.maximum(s, 0)  # left hip flexion
+    poses[:, 2, 0] = -0.35 * np.maximum(-s, 0)  # right hip flexion
+    poses[:, 4, 0] = 0.6 * np.maximum(s, 0)  # knees
+    poses[:, 5, 0] = 0.6 * np.maximum(-s, 0)
+    poses[:, 16, 2] = -1.0 + 0.3 * s  # arms down-ish, swinging
+    poses[:, 17, 2] = 1.0 + 0.3 * s
+    pelvis = np.tile(body.pelvis_rest, (frames, 1))
+    pelvis[:, 0] = 0.3 * np.sin(2 * np.pi * 0.1 * t)
+    return poses, pelvis
+
+
+def build_reference(
+    frames: int,
+    body: Humanoid,
+    seed: int = 0,
+    rot_noise: float = 0.005,
+    pos_noise: float = 0.002,
+    procedural: bool = False,
+) -> tuple[Motion, np.ndarray, str]:
+    """The benchmark reference, its contact labels (T, 4) and a description of its source.
+
+    Args:
+        frames: Number of 60 fps frames.
+        body: The body the lowest-foot shift is computed on.
+        seed: Noise seed.
+        rot_noise: Std of the white noise added to every joint rotation vector [rad].
+        pos_noise: Std of the white noise added to the pelvis [m].
+        procedural: Use the procedural motion even when the real data is present.
+    """
+    if AISTPP.is_file() and not procedural:
+        from physdyn.formats.amass import read_aistpp
+
+        src = read_aistpp(AISTPP)
+        idx = ping_pong_indices(len(src.poses), frames)
+        poses, pelvis = src.poses[idx].copy(), src.pelvis[idx].copy()
+        desc = (
+            f"AIST++ gWA dance ({len(src.poses)} frames, 60 fps) ping-pong to {frames} frames, "
+            f"noise {rot_noise} rad / {pos_noise * 1000:.0f} mm (seed {seed})"
+        )
+    else:
+        poses, pelvis = procedural_motion(frames, body)
+        why = "requested" if procedural else f"{AISTPP} missing"
+        desc = f"PROCEDURAL motion ({why}), {frames} frames"
+    rng = np.random.default_rng(seed)
+    poses = poses + rot_noise * rng.standard_normal(poses.shape)
+    pelvis = pelvis + pos_noise * rng.standard_normal(pelvis.shape)
+    feet = body.point_positions(body.q_from_smpl(poses, pelvis))[:, 24:]
+    low = float(feet[..., 1].min())
+    pelvis[:, 1] -= low
+    feet = feet - np.array([0.0, low, 0.0])
+    labels = labels_from_ground_truth(feet, Scene.flat())
+    motion = Motion(poses=poses, pelvis=pelvis, fps=FPS, source="benchmark reference")
+    return motion, labels, desc
+
+
+def flat_surface(points: np.ndarray, scene: Scene, radius: np.ndarray) -> Surface:
+    """Distances and normals of the 28 QP points (foot points first), as ``refine`` on floors."""
+    p = np.concatenate([points[24:], points[:24]])
+    h, n = scene.surface(p[:, 0], p[:, 2])
+    return Surface(n[:, 1] * (p[:, 1] - h) - radius, n)
+
+
+# ------------------------------------------------------------------------ baseline
+@dataclass(frozen=True, eq=False)
+class BaselineQP:
+    """One frame of the published formulation: min 1/2 x'Px + q'x, A x = b, G x <= h.
+
+    ``x = [a (nv); lambda (12, world, stacked per point); tau (nv)]``.
+    """
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    G: sp.csc_matrix
+    h: np.ndarray
+    nv: int
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(a, lambda (4, 3), tau) from a solution vector."""
+        nv = self.nv
+        return x[:nv], x[nv : nv + 12].reshape(N_CONTACT, 3), x[nv + 12 :]
+
+
+def baseline_problem(
+    s: DynamicsState,
+    q: np.ndarray,
+    v: np.ndarray,
+    ref: FrameReference,
+    surf: Surface,
+    frame_qp: FrameQP,
+    root_residual: str = "soft",
+    cone: str = "box",
+) -> BaselineQP:
+    """The published formulation's QP for one frame, from the same data as ``FrameQP.assemble``.
+
+    Args:
+        s: Dynamics at (q, v) (28 points: 24 joints, then the 4 foot points).
+        q: (nq,) state configuration.
+        v: (nv,) state velocity.
+        ref: The frame's reference.
+        surf: Scene distances and normals of the 28 points (foot points first).
+        frame_qp: The physdyn QP of the same config (for model, dt, joint sets, radii).
+        root_residual: ``"soft"``: tau[:6] penalised with ``w_root``; ``"hard"``: tau[:6] = 0.
+        cone: ``"box"``: the published pyramid |lambda_x|, |lambda_z| <= mu lambda_y;
+            ``"edges"``: physdyn's pyramid (edges n +- mu t1, n +- mu t2 along +y),
+            |lambda.t1| + |lambda.t2| <= mu lambda.n, for like-for-like checks.
+
+    Returns:
+        The :class:`BaselineQP` (sparse matrices, as clarabel takes them).
+    """
+    cfg, dt, model = frame_qp.cfg, frame_qp.dt, frame_qp.model
+    nv, nl = model.nv, 3 * N_CONTACT
+    n = 2 * nv + nl
+    ia, il, it = slice(0, nv), slice(nv, nv + nl), slice(nv + nl, n)
+    J_pts = s.jacobians
+    Jc = J_pts[24:].reshape(nl, nv)
+    R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    P = np.zeros((n, n))
+    g = np.zeros(n)
+    rot = frame_qp.rot
+
+    # Angular PD.
+    if cfg.w_ang > 0:
+        dq = pin.difference(model, q, ref.q)
+        damp = (ref.v - v) if cfg.ang_feedforward else -v
+        target = cfg.kp_ang * dq[rot] + cfg.kd_ang * damp[rot]
+        P[rot, rot] += cfg.w_ang**2
+        g[rot] -= cfg.w_ang**2 * target
+    rows: list[tuple[np.ndarray, np.ndarray, float]] = []
+    # Linear PD.
+    if cfg.w_lin > 0:
+        idx = frame_qp.lin_joints
+        J, drift = J_pts[idx], s.drifts[idx]
+        if cfg.lin_mode == "relative":
+            J = J - J_pts[0]
+            drift = drift - s.drifts[0]
+            dp = (ref.joints[idx] - ref.joints[0]) - (s.positions[idx] - s.positions[0])
+            dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (s.velocities[idx] - s.velocities[0])
+            target = cfg.kp_lin * dp + cfg.kd_lin * dv
+        else:
+            target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
+        rows.append((J.reshape(-1, nv), (target - drift).ravel(), cfg.w_lin))
+    # Root supervision.
+    if cfg.root_lead == "explicit":
+        v_target = (ref.root_next2 - ref.root_next) / dt
+    else:
+        v_target = (ref.root_next - q[:3]) / dt
+    root_target = (v_target - R @ v[:3]) / dt
+    A_root = np.zeros((3, nv))
+    A_root[:, :3] = R
+    if cfg.root == "soft" and cfg.w_drift > 0:
+        rows.append((A_root, root_target, cfg.w_drift))
+    for A_, b_, w in rows:
+        P[ia, ia] += w * w * (A_.T @ A_)
+        g[ia] -= w * w * (A_.T @ b_)
+    # Torque regulariser (diagonal in this layout) and the vertical root force.
+    wt = np.full(nv, cfg.w_tau)
+    wt[:6] = cfg.w_root
+    P[it, it][np.diag_indices(nv)] += wt**2
+    if cfg.w_root_vertical > 0:
+        P[nv + nl : nv + nl + 3, nv + nl : nv + nl + 3] += cfg.w_root_vertical**2 * np.outer(
+            R[1], R[1]
+        )
+    # Height-weighted contact-force regulariser.
+    d = surf.distance[:N_CONTACT]
+    wl = cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)
+    P[il, il][np.diag_indices(nl)] += np.repeat(wl**2, 3)
+
+    # Equalities: M a + h = tau + Jc^T lambda; tau_root = 0 (hard); lambda_k = 0 (may not push).
+    eq_A = [np.hstack([s.M, -Jc.T, -np.eye(nv)])]
+    eq_b = [-s.h]
+    if root_residual == "hard":
+        E = np.zeros((6, n))
+        E[:, nv + nl : nv + nl + 6] = np.eye(6)
+        eq_A.append(E)
+        eq_b.append(np.zeros(6))
+    if cfg.root == "hard":
+        E = np.zeros((3, n))
+        E[:, ia] = A_root
+        eq_A.append(E)
+        eq_b.append(root_target)
+    push = ref.contact.copy()
+    if cfg.gate_distance is not None:
+        push &= d <= cfg.gate_distance
+    off = np.flatnonzero(~push)
+    if off.size:
+        E = np.zeros((3 * off.size, n))
+        cols = (nv + 3 * off[:, None] + np.arange(3)).ravel()
+        E[np.arange(3 * off.size), cols] = 1.0
+        eq_A.append(E)
+        eq_b.append(np.zeros(3 * off.size))
+
+    # Inequalities G x <= h: friction pyramid along +y for pushing points, no sliding,
+    # non-penetration (only the rows with a finite bound).
+    G_rows: list[np.ndarray] = []
+    h_rows: list[np.ndarray] = []
+    mu = cfg.mu
+    if cone == "box":
+        face = np.array([[1.0, -mu, 0.0], [-1.0, -mu, 0.0], [0.0, -mu, 1.0], [0.0, -mu, -1.0]])
+    else:
+        up = np.array([[0.0, 1.0, 0.0]])
+        t1, t2 = tangents(up)
+        face = np.array([sa * t1[0] + sb * t2[0] - mu * up[0] for sa in (1, -1) for sb in (1, -1)])
+    on = np.flatnonzero(push)
+    if on.size:
+        Gf = np.zeros((4 * on.size, n))
+        for i, k in enumerate(on):
+            Gf[4 * i : 4 * i + 4, nv + 3 * k : nv + 3 * k + 3] = face
+        G_rows.append(Gf)
+        h_rows.append(np.zeros(4 * on.size))
+    J_all = np.concatenate([J_pts[24:], J_pts[:24]])
+    free = np.einsum("kij,j->ki", J_all, v) + dt * np.concatenate([s.drifts[24:], s.drifts[:24]])
+    if cfg.no_sliding:
+        planted = ref.contact.copy()
+        if cfg.slide_gate is not None:
+            planted &= d <= cfg.slide_gate
+        t1, t2 = tangents(surf.normal[:N_CONTACT])
+        for k in np.flatnonzero(planted):
+            for t in (t1[k], t2[k]):
+                row = np.zeros(n)
+                row[ia] = dt * (t @ J_all[k])
+                ft = float(t @ free[k])
+                G_rows.append(np.stack([row, -row]))
+                h_rows.append(np.array([cfg.slide_eps - ft, cfg.slide_eps + ft]))
+    if cfg.non_penetration:
+        keep = np.flatnonzero(surf.distance < 1e5)
+        Jn = np.einsum("ki,kij->kj", surf.normal[keep], J_all[keep])
+        fn = np.einsum("ki,ki->k", surf.normal[keep], free[keep])
+        Gp = np.zeros((keep.size, n))
+        Gp[:, ia] = -dt * Jn
+        G_rows.append(Gp)
+        h_rows.append(surf.distance[keep] / dt + fn)
+    return BaselineQP(
+        P=sp.csc_matrix(P),
+        q=g,
+        A=sp.csc_matrix(np.vstack(eq_A)),
+        b=np.concatenate(eq_b),
+        G=sp.csc_matrix(np.vstack(G_rows)),
+        h=np.concatenate(h_rows),
+        nv=nv,
+    )
+
+
+def solve_baseline(prob: BaselineQP, **settings: float) -> tuple[np.ndarray | None, str]:
+    """Solve with clarabel through qpsolvers (no warm start); (x or None, clarabel status)."""
+    from qpsolvers import Problem, solve_problem
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve_problem(
+            Problem(prob.P, prob.q, prob.G, prob.h, prob.A, prob.b), solver="clarabel", **settings
+        )
+    status = str(sol.extras.get("status", "unknown")) if sol.extras else "unknown"
+    x = sol.x if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)) else None
+    return x, status
+
+
+def baseline_residuals(
+    prob: BaselineQP, x: np.ndarray, s: DynamicsState, mu: float
+) -> tuple[float, float]:
+    """(max |M a + h - tau - Jc^T lambda|, max cone violation max(|lx|, |lz|) - mu ly)."""
+    a, lam, tau = prob.split(x)
+    Jc = s.jacobians[24:].reshape(3 * N_CONTACT, prob.nv)
+    eom = float(np.max(np.abs(s.M @ a + s.h - tau - Jc.T @ lam.ravel())))
+    cone = float(np.max(np.maximum(np.abs(lam[:, 0]), np.abs(lam[:, 2])) - mu * lam[:, 1]))
+    return eom, cone
+
+
+# ------------------------------------------------------------------------- runs
+def frame_reference(ref: dict[str, np.ndarray], in_contact: np.ndarray, t: int) -> FrameReference:
+    """The FrameReference of frame t, exactly as ``refine`` builds it."""
+    T = len(ref["q"])
+    t1, t2 = min(t + 1, T - 1), min(t + 2, T - 1)
+    return FrameReference(
+        q=ref["q"][t],
+        v=ref["v"][t],
+        joints=ref["points"][t, :24],
+        joint_vel=ref["point_vel"][t, :24],
+        root_next=ref["q"][t1, :3],
+        root_next2=ref["q"][t2, :3],
+        contact=in_contact[t],
+    )
+
+
+def run_refine(
+    motion: Motion, labels: np.ndarray, repeat: int
+) -> tuple[list[float], list[dict[str, float]], RefinedMotion]:
+    """``repeat`` end-to-end runs: (wall times [s], timings dicts, last result)."""
+    walls, timings = [], []
+    result = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = physdyn.refine(
+            motion,
+            body=Humanoid.default(),
+            scene=Scene.flat(),
+            config=Config.default(),
+            contacts=labels,
+            progress=False,
+        )
+        walls.append(time.perf_counter() - t0)
+        timings.append(dict(result.timings))
+    assert result is not None
+    return walls, timings, result
+
+
+def replay_physdyn(
+    result: RefinedMotion,
+    ref: dict[str, np.ndarray],
+    labels: np.ndarray,
+    body: Humanoid,
+    cfg: Config,
+) -> dict[str, np.ndarray]:
+    """Replay physdyn's QP (assemble + warm solve) on the refined states: per-frame times, a."""
+    model, dt = body.model, 1.0 / result.fps
+    dyn = body.dynamics()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
+    qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
+    scene = Scene.flat()
+    in_contact = labels >= cfg.contact_threshold
+    T = result.n_frames
+    t_dyn, t_asm, t_sol = np.zeros(T), np.zeros(T), np.zeros(T)
+    acc = np.full((T, model.nv), np.nan)
+    status = np.full(T, -1)
+    for t in range(T):
+        q, v = result.q[t], result.v[t]
+        c0 = time.perf_counter()
+        s = dyn.compute(q, v)
+        surf = flat_surface(s.positions, scene, qp.radius)
+        fr = frame_reference(ref, in_contact, t)
+        c1 = time.perf_counter()
+        problem, G = qp.assemble(s, q, v, fr, surf)
+        c2 = time.perf_counter()
+        sol = qp.solve(problem, G, s.h, s.M, s.jacobians[24:].reshape(3 * N_CONTACT, model.nv))
+        c3 = time.perf_counter()
+        t_dyn[t], t_asm[t], t_sol[t] = c1 - c0, c2 - c1, c3 - c2
+        if sol is not None:
+            acc[t], status[t] = sol.a, sol.status
+    return {"dyn": t_dyn, "asm": t_asm, "sol": t_sol, "a": acc, "status": status}
+
+
+def run_baseline(
+    result: RefinedMotion,
+    ref: dict[str, np.ndarray],
+    labels: np.ndarray,
+    body: Humanoid,
+    cfg: Config,
+    frames: np.ndarray,
+    root_residual: str,
+) -> dict[str, object]:
+    """The published formulation with clarabel on the refined states of the given frames."""
+    model, dt = body.model, 1.0 / result.fps
+    dyn = body.dynamics()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
+    qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
+    scene = Scene.flat()
+    in_contact = labels >= cfg.contact_threshold
+    n = len(frames)
+    t_build, t_solve = np.zeros(n), np.zeros(n)
+    acc = np.full((n, model.nv), np.nan)
+    acc_edges = np.full((n, model.nv), np.nan)
+    eom, cone = np.full(n, np.nan), np.full(n, np.nan)
+    statuses: dict[str, int] = {}
+    sizes = set()
+    for i, t in enumerate(frames):
+        q, v = result.q[t], result.v[t]
+        s = dyn.compute(q, v)
+        surf = flat_surface(s.positions, scene, qp.radius)
+        fr = frame_reference(ref, in_contact, int(t))
+        c0 = time.perf_counter()
+        prob = baseline_problem(s, q, v, fr, surf, qp, root_residual=root_residual, cone="box")
+        c1 = time.perf_counter()
+        x, st = solve_baseline(prob)
+        c2 = time.perf_counter()
+        t_build[i], t_solve[i] = c1 - c0, c2 - c1
+        statuses[st] = statuses.get(st, 0) + 1
+        sizes.add((prob.P.shape[0], prob.A.shape[0], prob.G.shape[0]))
+        if x is not None:
+            acc[i] = prob.split(x)[0]
+            eom[i], cone[i] = baseline_residuals(prob, x, s, cfg.mu)
+        # Untimed: the same formulation with physdyn's edge pyramid, to separate the
+        # cone's effect from any other difference in the agreement check.
+        xe, _ = solve_baseline(
+            baseline_problem(s, q, v, fr, surf, qp, root_residual=root_residual, cone="edges")
+        )
+        if xe is not None:
+            acc_edges[i] = xe[: model.nv]
+    return {
+        "build": t_build,
+        "solve": t_solve,
+        "a": acc,
+        "a_edges": acc_edges,
+        "eom": eom,
+        "cone": cone,
+        "statuses": statuses,
+        "sizes": sorted(sizes),
+    }
+
+
+# ------------------------------------------------------------------------ report
+def machine() -> list[str]:
+    """Machine and package versions."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    pk = ", ".join(
+        f"{p} {metadata.version(p)}" for p in ("numpy", "pin", "proxsuite", "clarabel", "qpsolvers")
+    )
+    threads = os.environ.get("OPENBLAS_NUM_THREADS", "?")
+    return [
+        f"Machine: {platform.platform()}; CPU {cpu}, {os.cpu_count()} cores (shared); "
+        f"Python {platform.python_version()}; {pk}; OPENBLAS_NUM_THREADS={threads}; single process"
+    ]
+
+
+def us(x: float) -> str:
+    """Seconds as microseconds text."""
+    return f"{x * 1e6:,.0f} µs"
+
+
+def _cmd(argv: list[str] | None) -> str:
+    args = sys.argv[1:] if argv is None else argv
+    return " ".join(["python", "benchmarks/optimizer.py", *map(shlex.quote, args)])
+
+
+def report(
+    args: argparse.Namespace,
+    argv: list[str] | None,
+    desc: str,
+    labels: np.ndarray,
+    walls: list[float],
+    timings: list[dict[str, float]],
+    result: RefinedMotion,
+    rep: dict[str, np.ndarray],
+    same_a: bool,
+    frames: np.ndarray,
+    base: dict[str, object] | None,
+    base_wall: float,
+) -> str:
+    """The Markdown text of the Optimizer section."""
+    T = result.n_frames
+    fps_runs = [T / w for w in walls]
+    best, med = max(fps_runs), statistics.median(fps_runs)
+    contact = ", ".join(f"{x:.0%}" for x in labels.mean(0))
+    statuses = {
+        QPStatus.NAMES.get(int(k), str(k)): int(c)
+        for k, c in zip(*np.unique(result.status, return_counts=True), strict=True)
+    }
+    L = [f"Command: `{_cmd(argv)}` ({datetime.date.today().isoformat()})", "", *machine(), ""]
+    L.append(
+        f"Input: {desc}; shifted so the lowest foot point is at y = 0; contact labels from "
+        f"`labels_from_ground_truth` (5 cm) on its foot points (in contact: {contact} of the "
+        "frames for left heel, left toe, right heel, right toe). Run: `physdyn.refine(motion, "
+        "body=Humanoid.default(), scene=Scene.flat(), config=Config.default(), contacts=labels, "
+        "progress=False)`."
+    )
+    L += ["", "| physdyn end to end | best | median | runs |", "| --- | --- | --- | --- |"]
+    L.append(f"| frames/s ({T} frames) | {best:,.0f} | {med:,.0f} | {len(walls)} |")
+    L.append(f"| wall per frame | {us(min(walls) / T)} | {us(statistics.median(walls) / T)} | |")
+    for k in timings[0]:
+        vals = [tm[k] / T for tm in timings]
+        L.append(
+            f"| `timings[{k!r}]` per frame | {us(min(vals))} | {us(statistics.median(vals))} | |"
+        )
+    it = result.iterations
+    L += [
+        "",
+        f"Statuses (last run): {statuses}. ProxSuite iterations per frame: mean {it.mean():.1f}, "
+        f"median {np.median(it):.0f}, 99th pct {np.percentile(it, 99):.0f}, max {int(it.max())} "
+        f"(`info.iter` counts inner iterations: it can exceed `max_iter` = 200, which bounds "
+        f"the outer ones); {int((it > 200).sum())} frames above 200 take "
+        f"{result.solve_time[it > 200].sum() / result.solve_time.sum():.0%} of the solve time.",
+        "",
+    ]
+    summary: dict[str, float] = {}
+    if base is not None:
+        pd_b, pd_s = rep["asm"][frames], rep["sol"][frames]
+        b_b, b_s = np.asarray(base["build"]), np.asarray(base["solve"])
+        pd_t, b_t = pd_b + pd_s, b_b + b_s
+        n = len(frames)
+        L += [
+            f"Per-frame QP on the same states: physdyn's refined q[t], v[t] replayed through "
+            f"`FrameQP.assemble` + `FrameQP.solve` (warm start chain over all {T} frames, as in "
+            f"`refine`; best of {args.repeat} replays; accelerations identical to the run's: "
+            f"{same_a}) and through the published formulation on {n} frames spread uniformly "
+            f"(every ~{T / n:.0f}th). Means over those {n} frames:",
+            "",
+            "| per frame | physdyn (ProxSuite, warm) | published (clarabel, cold) | ratio |",
+            "| --- | --- | --- | --- |",
+        ]
+        for name, x, y in (("QP build", pd_b, b_b), ("QP solve", pd_s, b_s)):
+            L.append(f"| {name} | {us(x.mean())} | {us(y.mean())} | {y.mean() / x.mean():.1f}x |")
+        ratio = float(b_t.mean() / pd_t.mean())
+        L.append(
+            f"| **QP build + solve** | {us(pd_t.mean())} | {us(b_t.mean())} | **{ratio:.1f}x** |"
+        )
+        L.append(
+            f"| QP build + solve, median | {us(np.median(pd_t))} | {us(np.median(b_t))} | "
+            f"{np.median(b_t) / np.median(pd_t):.1f}x |"
+        )
+        L.append(
+            f"| dynamics pass (both need it, not in the ratios) | {us(rep['dyn'].mean())} | "
+            "same | |"
+        )
+        e2e = min(walls) / T
+        ratio_e2e = float(b_t.mean() / e2e)
+        L.append(
+            f"| physdyn whole frame (best run) vs clarabel build + solve only | {us(e2e)} | "
+            f"{us(b_t.mean())} | {ratio_e2e:.1f}x |"
+        )
+        summary["ratio"], summary["ratio_e2e"] = ratio, ratio_e2e
+        a_pd = rep["a"][frames]
+        ok = (rep["status"][frames] == QPStatus.SOLVED) & np.all(
+            np.isfinite(np.asarray(base["a"])), axis=1
+        )
+        diff = np.asarray(base["a"])[ok] - a_pd[ok]
+        dmax = np.abs(diff).max(axis=1)
+        rel = np.linalg.norm(diff, axis=1) / np.maximum(np.linalg.norm(a_pd[ok], axis=1), 1e-9)
+        a_e = np.asarray(base["a_edges"])
+        ok_e = (rep["status"][frames] == QPStatus.SOLVED) & np.all(np.isfinite(a_e), axis=1)
+        dmax_e = np.abs(a_e[ok_e] - a_pd[ok_e]).max(axis=1)
+        sizes = base["sizes"]
+        n_in = [s_[2] for s_ in sizes]
+        L += [
+            "",
+            f"Baseline details: x = [a; λ; τ], n = {sizes[0][0]}, {sizes[0][1]}-"
+            f"{max(s_[1] for s_ in sizes)} equality rows (equation of motion, λ = 0 for points "
+            f"that may not push), {min(n_in)}-{max(n_in)} inequality rows (pyramid, no sliding, "
+            f"non-penetration; only rows with a finite bound); root residual "
+            f"{args.root_residual}; same cost terms and weights as `Config.default()`; sparse "
+            f"(CSC) matrices; clarabel default settings via `qpsolvers.solve_problem`; statuses "
+            f"{base['statuses']}; {base_wall:.1f} s wall for the {n} frames including their "
+            f"dynamics passes and the untimed check below. physdyn's QP: n = "
+            f"{result.v.shape[1] + 16} ([a; f]), 36 inequality rows always present, f in a box.",
+            "",
+            f"Agreement on the {int(ok.sum())} frames both solved: max over the 75 coordinates of "
+            f"|a_baseline - a_physdyn|: median {np.median(dmax):.2g}, 90th pct "
+            f"{np.percentile(dmax, 90):.2g}, max {dmax.max():.2g} (rad/s², m/s²); median "
+            f"||Δa|| / ||a|| = {np.median(rel):.1e}. The published pyramid |λx|, |λz| <= μ λy "
+            f"is larger than physdyn's edge pyramid |λx| + |λz| <= μ λy, so the two differ "
+            f"where friction is at its limit; with physdyn's pyramid in the same [a; λ; τ] "
+            f"formulation (untimed) the difference is median {np.median(dmax_e):.2g}, 90th pct "
+            f"{np.percentile(dmax_e, 90):.2g}, max {dmax_e.max():.2g} on {int(ok_e.sum())} "
+            f"frames (what is left: ProxSuite's eps_abs 1e-5 and physdyn's 1e-6 ||f||² term). "
+            f"Baseline's own constraints: max |M a + h - τ - Jcᵀλ| "
+            f"{np.nanmax(np.asarray(base['eom'])):.1e}, max cone violation "
+            f"{np.nanmax(np.asarray(base['cone'])):.1e} N.",
+        ]
+    L += ["", "Targets:"]
+    L.append(
+        f"- physdyn end to end >= 1000 frames/s on one core: "
+        f"**{'met' if best >= 1000 else 'NOT met'}** ({best:,.0f} best, {med:,.0f} median)."
+    )
+    if "ratio" in summary:
+        L.append(
+            f"- physdyn QP build + solve >= 20x faster than the clarabel path: "
+            f"**{'met' if summary['ratio'] >= 20 else 'NOT met'}** ({summary['ratio']:.1f}x; "
+            f"physdyn's whole frame incl. dynamics vs clarabel build + solve: "
+            f"{summary['ratio_e2e']:.1f}x)."
+        )
+    return "\n".join(L)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the report and optionally write it into RESULTS.md."""
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    ap.add_argument("--frames", type=int, default=3000, help="frames of the 60 fps reference")
+    ap.add_argument(
+        "--baseline-frames", type=int, default=300, help="uniformly spread frames for clarabel"
+    )
+    ap.add_argument("--repeat", type=int, default=3, help="end-to-end runs (best / median)")
+    ap.add_argument(
+        "--root-residual",
+        choices=("soft", "hard"),
+        default="soft",
+        help="baseline: penalise tau[:6] (soft) or constrain it to 0 (hard)",
+    )
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--write", action="store_true", help='replace "## Optimizer" in RESULTS.md')
+    args = ap.parse_args(argv)
+
+    body = Humanoid.default()
+    cfg = Config.default()
+    motion, labels, desc = build_reference(args.frames, body, seed=args.seed)
+    T = len(motion.poses)
+    print(f"input: {desc}", flush=True)
+
+    walls, timings, result = run_refine(motion, labels, args.repeat)
+    print("end-to-end frames/s:", ", ".join(f"{T / w:.0f}" for w in walls), flush=True)
+    ref = reference_motion(motion, body)
+    reps = [replay_physdyn(result, ref, labels, body, cfg) for _ in range(args.repeat)]
+    rep = reps[int(np.argmin([float(np.sum(r["asm"] + r["sol"])) for r in reps]))]
+    a_run = (result.v[1:] - result.v[:-1]) * result.fps
+    same_a = bool(np.allclose(rep["a"][:-1], a_run, atol=1e-6))
+
+    nb = min(args.baseline_frames, T)
+    frames = np.unique(np.linspace(0, T - 1, max(nb, 1)).round().astype(int))
+    t0 = time.perf_counter()
+    base = None
+    if nb > 0:
+        base = run_baseline(result, ref, labels, body, cfg, frames, args.root_residual)
+    base_wall = time.perf_counter() - t0
+    text = report(
+        args, argv, desc, labels, walls, timings, result, rep, same_a, frames, base, base_wall
+    )
+    print(text)
+    if args.write:
+        write_section(text)
+        print(f"wrote the Optimizer section of {RESULTS}")
+    return 0
+
+
+def write_section(body_text: str, path: Path = RESULTS) -> None:
+    """Replace (or append) the "## Optimizer" section of RESULTS.md, keeping the others."""
+    old = path.read_text() if path.is_file() else "# Benchmark results\n"
+    section = f"## Optimizer\n\n{body_text}\n"
+    pat = re.compile(r"^## Optimizer\n.*?(?=^## |\Z)", re.S | re.M)
+    if pat.search(old):
+        new = pat.sub(lambda _m: section + "\n", old, count=1).rstrip() + "\n"
+    else:
+        new = old.rstrip() + "\n\n" + section
+    path.write_text(new)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,256 @@
+"""The optimizer against the physical claims it makes (DESIGN.md §5-6, issue 4)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import corrupt
+
+import physdyn
+from physdyn.config import Config
+from physdyn.errors import InputError
+from physdyn.qp import QPStatus
+from physdyn.refinement import REFERENCE_FILLED, RefinedMotion
+
+G = 9.81
+
+
+def _standing(
+    body: physdyn.Humanoid, scene: physdyn.Scene, slope_deg: float = 0.0, T: int = 90
+) -> physdyn.Motion:
+    """The rest pose standing still on the scene, ankles flexed so the soles lie on a
+    slope that climbs along +z, the lowest sole point on the surface."""
+    q = body.rest_q(floor=0.0)
+    for ankle in (7, 8):  # toes up by the slope angle: rotation about +x by -slope
+        q[body.q_slices[ankle]] = [np.sin(np.radians(-slope_deg) / 2), 0, 0,
+                                   np.cos(np.radians(-slope_deg) / 2)]
+    feet = body.point_positions(q)[24:]
+    h = scene.height(feet[:, 0], feet[:, 2])
+    q[1] += float(np.max(h - feet[:, 1]))
+    poses, pelvis = body.smpl_from_q(q)
+    return physdyn.Motion(poses=np.repeat(poses[None], T, 0), pelvis=np.repeat(pelvis[None], T, 0),
+                          fps=60.0, contacts=np.ones((T, 4)))
+
+
+def _in_cone(forces: np.ndarray, normals: np.ndarray, mu: float) -> np.ndarray:
+    fn = np.einsum("...i,...i->...", forces, normals)
+    ft = np.linalg.norm(forces - fn[..., None] * normals, axis=-1)
+    return (fn >= -1e-9) & (ft <= mu * fn + 1e-6)
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 10.0])
+def test_standing_still_is_static_equilibrium(slope_deg: float) -> None:
+    """Standing still: the ground carries the weight, in the cone around the local normal."""
+    body = physdyn.Humanoid.default(mass=70.0)
+    if slope_deg == 0:
+        scene = physdyn.Scene.flat()
+    else:  # the body stands mid-slope, 3 m up a ramp that climbs along +z
+        scene = physdyn.Scene.ramp(rise=1.0, angle=slope_deg, width=4.0, origin=(0.0, 0.0, -3.0))
+    motion = _standing(body, scene, slope_deg)
+    r = physdyn.refine(motion, body=body, scene=scene, progress=False)
+    assert np.all(r.status == QPStatus.SOLVED)
+    late = slice(30, None)  # after the initial settling
+    total = r.contact_forces[late].sum(axis=1)
+    np.testing.assert_allclose(total[:, 1], 70.0 * G, rtol=0.03)
+    assert np.abs(total[:, [0, 2]]).max() < 0.03 * 70 * G
+    feet = body.point_positions(r.q)[:, 24:]
+    normals = scene.normal(feet[..., 0], feet[..., 2])
+    assert np.all(_in_cone(r.contact_forces, normals, r.config.mu))
+    if slope_deg > 0:  # the normal really is tilted: friction holds the body on the slope
+        assert np.all(normals[late, :, 1] < np.cos(np.radians(slope_deg)) + 1e-3)
+    assert np.linalg.norm(r.tau[late, :3], axis=1).max() < 0.03 * 70 * G
+    np.testing.assert_allclose(r.pelvis[late], motion.pelvis[late], atol=0.02)
+
+
+@pytest.fixture(scope="module")
+def noisy_walk(cmu_walk):
+    """The CMU walk with 1 deg joint noise, 5 mm pelvis jitter, sunk 3 cm into the floor."""
+    clean, body = cmu_walk
+    bad = corrupt(clean, seed=1, rot_deg=1.0, jitter=0.005, sink=0.03)
+    result = physdyn.refine(bad, body=body, progress=False)
+    return clean, bad, body, result
+
+
+def test_walk_forces_inside_friction_cone_and_never_pull(noisy_walk) -> None:
+    _, _, body, r = noisy_walk
+    n = np.zeros_like(r.contact_forces)
+    n[..., 1] = 1.0
+    assert np.all(_in_cone(r.contact_forces, n, r.config.mu))
+    assert r.contact_forces[..., 1].min() >= 0.0
+    # A point labelled "no contact" never pushes.
+    off = r.contact_labels < r.config.contact_threshold
+    assert np.all(r.contact_forces[off] == 0.0)
+    # Over the walk the ground carries the body's weight on average.
+    share = r.contact_forces[..., 1].sum(axis=1).mean() / (body.total_mass * G)
+    assert 0.85 < share < 1.15
+
+
+def test_walk_planted_feet_do_not_slide(noisy_walk) -> None:
+    _, _, body, r = noisy_walk
+    feet = body.point_positions(r.q)[:, 24:]
+    touching = (r.contact_labels >= 0.5) & (feet[..., 1] < 0.01)
+    both = touching[1:] & touching[:-1]
+    slide = np.linalg.norm((feet[1:] - feet[:-1])[..., [0, 2]], axis=-1)[both]
+    assert both.sum() > 300
+    assert slide.mean() < 0.5e-3
+    assert np.percentile(slide, 95) < 2e-3
+
+
+def test_walk_no_penetration_after_first_frame(noisy_walk) -> None:
+    clean, bad, body, r = noisy_walk
+    sunk = body.point_positions(body.q_from_smpl(bad.poses, bad.pelvis))[:, 24:, 1]
+    assert np.mean(sunk.min(axis=1) < 0) > 0.5  # the input does sink
+    feet = body.point_positions(r.q)[1:, 24:, 1]
+    assert feet.min() > -0.005
+    joints = r.joints[1:, :, 1] - body.joint_radius
+    assert joints.min() > -0.005
+
+
+def test_walk_root_residual_small_while_both_feet_loaded(noisy_walk) -> None:
+    _, _, body, r = noisy_walk
+    W = body.total_mass * G
+    fy = r.contact_forces[..., 1]
+    loaded = (fy[:, :2].sum(1) > 0.1 * W) & (fy[:, 2:].sum(1) > 0.1 * W)
+    assert loaded.sum() > 50
+    root = np.linalg.norm(r.tau[loaded, :3], axis=1)
+    assert np.median(root) < 0.35 * W
+
+
+def test_walk_tracks_clean_motion(noisy_walk) -> None:
+    clean, _, body, r = noisy_walk
+    gt = body.joint_positions(body.q_from_smpl(clean.poses, clean.pelvis))
+    assert physdyn.metrics.mpjpe(r.joints, gt) < 50.0
+    # The sunk input is lifted back: the pelvis ends near the clean one, not 3 cm low.
+    assert abs(np.median(r.pelvis[:, 1] - clean.pelvis[:, 1])) < 0.02
+    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.tau))
+
+
+def test_identical_input_gives_identical_output(cmu_walk) -> None:
+    """Same input, same output: every assembled QP is bitwise identical; ProxSuite's
+    vectorised kernels may round differently with the alignment of their own
+    buffers, which shows as < 1e-7 in q (measured), far below any physical scale."""
+    clean, body = cmu_walk
+    motion = corrupt(clean.slice(0, 120), seed=3)
+    runs = [physdyn.refine(motion, body=body, progress=False) for _ in range(3)]
+    for b in runs[1:]:
+        np.testing.assert_array_equal(runs[0].status, b.status)
+        np.testing.assert_allclose(runs[0].q, b.q, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(runs[0].contact_forces, b.contact_forces, rtol=0, atol=1e-3)
+
+
+def test_result_round_trip(cmu_walk, tmp_path) -> None:
+    clean, body = cmu_walk
+    r = physdyn.refine(clean.slice(0, 60), body=body, progress=False)
+    path = r.save(tmp_path / "out.npz")
+    back = RefinedMotion.load(path)
+    for key in ("q", "v", "poses", "pelvis", "joints", "contact_forces", "contact_labels", "tau",
+                "status", "solve_time"):
+        np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
+    assert back.config == r.config and back.fps == r.fps
+    np.testing.assert_array_equal(back.body.skeleton.rest_joints, body.skeleton.rest_joints)
+    assert back.body.total_mass == pytest.approx(body.total_mass)
+    # The result file is also a motion file.
+    motion = physdyn.Motion.load(path)
+    np.testing.assert_array_equal(motion.poses, r.poses)
+
+
+# ------------------------------------------------------------------ robustness
+@pytest.fixture(scope="module")
+def short_walk(cmu_walk):
+    clean, body = cmu_walk
+    return clean.slice(100, 280), body
+
+
+def _sane(r: RefinedMotion) -> None:
+    for key in ("q", "v", "poses", "pelvis", "joints", "contact_forces", "tau"):
+        assert np.all(np.isfinite(getattr(r, key))), key
+
+
+def test_nan_frames_are_filled_and_flagged(short_walk) -> None:
+    motion, body = short_walk
+    poses, pelvis = motion.poses.copy(), motion.pelvis.copy()
+    poses[40:46] = np.nan
+    pelvis[90, 1] = np.nan
+    bad = replace(motion, poses=poses, pelvis=pelvis, joints=None)
+    r = physdyn.refine(bad, body=body, progress=False)
+    _sane(r)
+    flagged = np.flatnonzero(r.status & REFERENCE_FILLED)
+    np.testing.assert_array_equal(flagged, [40, 41, 42, 43, 44, 45, 90])
+    assert np.all((r.status & 15) == QPStatus.SOLVED)
+
+
+def test_teleporting_reference(short_walk) -> None:
+    motion, body = short_walk
+    pelvis = motion.pelvis.copy()
+    pelvis[90:] += [2.0, 0.0, 0.0]
+    r = physdyn.refine(replace(motion, pelvis=pelvis, joints=None), body=body, progress=False)
+    _sane(r)
+    assert np.any(r.status == QPStatus.RESET_DIVERGED)
+    # After the jump the body is with the reference again.
+    assert np.linalg.norm(r.pelvis[-1] - pelvis[-1]) < 0.2
+
+
+def test_contact_labels_of_wrong_length(short_walk) -> None:
+    motion, body = short_walk
+    with pytest.raises(InputError, match="contacts"):
+        physdyn.refine(motion, body=body, contacts=np.ones((motion.n_frames - 5, 4)))
+    with pytest.raises(InputError, match="contacts"):
+        replace(motion, contacts=np.ones((motion.n_frames + 1, 4)))
+
+
+def test_a_second_in_the_air(short_walk) -> None:
+    motion, body = short_walk
+    pelvis = motion.pelvis.copy()
+    lift = 0.5 * np.sin(np.linspace(0, np.pi, 60))
+    pelvis[60:120, 1] += lift
+    labels = motion.contacts.copy()
+    labels[60:120] = 0.0
+    r = physdyn.refine(replace(motion, pelvis=pelvis, contacts=labels, joints=None), body=body,
+                       progress=False)
+    _sane(r)
+    assert np.all(r.contact_forces[60:120] == 0.0)
+    assert np.all(r.status != QPStatus.FALLBACK_REFERENCE)
+
+
+def test_scene_starts_above_the_feet(short_walk) -> None:
+    motion, body = short_walk
+    scene = physdyn.Scene.flat(height=0.25)
+    r = physdyn.refine(motion, body=body, scene=scene, progress=False)
+    _sane(r)
+    feet = body.point_positions(r.q)[:, 24:, 1]
+    assert feet[0].min() >= 0.25 - 1e-9  # lifted out at the start
+    assert feet.min() > 0.25 - 0.005
+
+
+def test_failing_frames_fall_back_and_are_dumped(short_walk, tmp_path) -> None:
+    motion, body = short_walk
+    cfg = replace(Config.default(), max_iter=1)  # no solve can converge in one iteration
+    r = physdyn.refine(motion.slice(0, 20), body=body, config=cfg, progress=False,
+                       dump_failures=tmp_path)
+    _sane(r)
+    failed = np.flatnonzero(r.status == QPStatus.FALLBACK_REFERENCE)
+    assert failed.size > 0
+    dumped = sorted(p.name for p in tmp_path.glob("frame_*.npz"))
+    assert dumped == [f"frame_{t:05d}.npz" for t in failed]
+    data = np.load(tmp_path / dumped[0])
+    assert data["H"].shape == (91, 91) and data["C"].shape[1] == 91
+
+
+# --------------------------------------------------------------- command line
+def test_cli_refine(short_walk, tmp_path) -> None:
+    from physdyn.cli import main
+
+    motion, _ = short_walk
+    src = motion.slice(0, 60).save(tmp_path / "in.npz")
+    out = tmp_path / "out.npz"
+    assert main(["refine", str(src), "--scene", "stairs", "--preset", "paper", "--out", str(out)]) == 0
+    r = RefinedMotion.load(out)
+    assert r.n_frames == 60 and r.config.name == "paper"
+    labels = tmp_path / "labels.npy"
+    np.save(labels, np.ones((59, 4)))
+    bad_out = tmp_path / "bad.npz"
+    assert main(["refine", str(src), "--contacts", str(labels), "--out", str(bad_out)]) == 2
+    assert not bad_out.exists()
+    assert main(["refine", str(tmp_path / "missing.npz"), "--out", str(bad_out)]) == 2
