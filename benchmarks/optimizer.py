@@ -41,17 +41,15 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import datetime  # noqa: E402
-import platform  # noqa: E402
-import re  # noqa: E402
 import shlex  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
-from importlib import metadata  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import _report  # noqa: E402  (benchmarks/_report.py, beside this script)
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
@@ -66,7 +64,7 @@ from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface, ta
 from physdyn.refinement import RefinedMotion, reference_motion  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
-RESULTS = Path(__file__).with_name("RESULTS.md")
+RESULTS = _report.RESULTS
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"
 AISTPP = DATA / "motion" / "aistpp_gWA_dance_smpl.pkl"
@@ -494,21 +492,10 @@ def run_baseline(
 # ------------------------------------------------------------------------ report
 def machine() -> list[str]:
     """Machine and package versions."""
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    pk = ", ".join(
-        f"{p} {metadata.version(p)}" for p in ("numpy", "pin", "proxsuite", "clarabel", "qpsolvers")
-    )
-    threads = os.environ.get("OPENBLAS_NUM_THREADS", "?")
     return [
-        f"Machine: {platform.platform()}; CPU {cpu}, {os.cpu_count()} cores (shared); "
-        f"Python {platform.python_version()}; {pk}; OPENBLAS_NUM_THREADS={threads}; single process"
+        "Machine: "
+        + _report.machine(("numpy", "pin", "proxsuite", "clarabel", "qpsolvers"))
+        + "; single process"
     ]
 
 
@@ -704,21 +691,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(text)
     if args.write:
-        write_section(text)
+        _report.write_section("Optimizer", text)
         print(f"wrote the Optimizer section of {RESULTS}")
     return 0
-
-
-def write_section(body_text: str, path: Path = RESULTS) -> None:
-    """Replace (or append) the "## Optimizer" section of RESULTS.md, keeping the others."""
-    old = path.read_text() if path.is_file() else "# Benchmark results\n"
-    section = f"## Optimizer\n\n{body_text}\n"
-    pat = re.compile(r"^## Optimizer\n.*?(?=^## |\Z)", re.S | re.M)
-    if pat.search(old):
-        new = pat.sub(lambda _m: section + "\n", old, count=1).rstrip() + "\n"
-    else:
-        new = old.rstrip() + "\n\n" + section
-    path.write_text(new)
 
 
 if __name__ == "__main__":

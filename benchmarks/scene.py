@@ -7,19 +7,17 @@ Run: ``python benchmarks/scene.py`` (appends nothing; ``--write`` replaces the
 from __future__ import annotations
 
 import argparse
-import platform
-import re
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
+import _report  # benchmarks/_report.py, beside this script
 import numpy as np
 import trimesh
 
 from physdyn.scene import Scene
 
-RESULTS = Path(__file__).with_name("RESULTS.md")
+RESULTS = _report.RESULTS
 
 
 def terrain(n: int = 224, size: float = 10.0, seed: int = 0) -> trimesh.Trimesh:
@@ -47,27 +45,13 @@ def best(fn, repeat: int = 5) -> float:
 
 
 def machine() -> str:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import os
-
-    pk = ", ".join(f"{p} {metadata.version(p)}" for p in ("numpy", "scipy", "trimesh", "coal"))
     try:
         import embreex  # noqa: F401
 
         emb = "embreex installed"
     except ImportError:
         emb = "no embreex"
-    return (
-        f"{platform.platform()}; CPU {cpu} x {os.cpu_count()}; Python {platform.python_version()}; "
-        f"{pk}; {emb}"
-    )
+    return _report.machine(("numpy", "scipy", "trimesh", "coal")) + f"; {emb}"
 
 
 def run(tmp: Path) -> list[str]:
@@ -152,14 +136,7 @@ def main() -> int:
     )
     print(section)
     if args.write:
-        text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-        pat = re.compile(r"^## Scene\n.*?(?=^## |\Z)", re.S | re.M)
-        text = (
-            pat.sub(lambda _: section + "\n", text)
-            if pat.search(text)
-            else (text.rstrip("\n") + "\n\n" + section)
-        )
-        RESULTS.write_text(text)
+        _report.write_section("Scene", section.split("\n", 1)[1])
         print(f"wrote {RESULTS}", file=sys.stderr)
     return 0
 

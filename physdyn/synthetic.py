@@ -36,6 +36,7 @@ its fixed point), so sliding is at floating-point level; see the tests.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -250,7 +251,7 @@ def _foot_track(
             u = tau / stance
             labels[i] = (u <= _HEEL_OFF_AT, u >= _FLAT_AT)
     # Swings, one segment at a time: toe-off pose of k -> heel-strike pose of k + 2.
-    for a, b in zip(ks[:-1], ks[1:], strict=True):
+    for a, b in itertools.pairwise(ks):
         t0, t1 = plan.strike[a] + stance, plan.strike[b]
         sel = np.flatnonzero((t > t0) & (t < t1))
         if not len(sel):
@@ -419,7 +420,9 @@ def walk(
     for k in range(1, len(strikes)):
         ti = strikes[k]
         poses = [
-            _stance_pose(legs[plan.side[j]], plan.heel[j], ti - strikes[j], (1 + _DOUBLE_SUPPORT) * Ts)
+            _stance_pose(
+                legs[plan.side[j]], plan.heel[j], ti - strikes[j], (1 + _DOUBLE_SUPPORT) * Ts
+            )
             for j in (k - 1, k)
         ]
         keys_t.append(ti)
@@ -441,7 +444,7 @@ def walk(
         reach = _REACH * leg.reach
         dy = np.sqrt(np.maximum(reach**2 - dxz**2, 0.0))
         y_cap = np.minimum(y_cap, ankle[i][:, 1] + dy - hip_off[:, 1])
-    y = _smooth_below(np.minimum(y_nominal, y_cap), max(1, int(round(0.15 * fps))))
+    y = _smooth_below(np.minimum(y_nominal, y_cap), max(1, round(0.15 * fps)))
     pelvis = np.stack([x, y, z], axis=1)
 
     # --- local rotations.
@@ -470,7 +473,9 @@ def walk(
             Rotation.from_rotvec(np.outer(beta, [1, 0, 0])) * lower
         ).as_matrix()
         bend = np.radians(15.0) + 0.5 * np.maximum(-beta, 0.0)  # bends more when forward
-        R[:, _J[f"{side}_elbow"]] = Rotation.from_rotvec(np.outer(sgn * bend, [0, 1, 0])).as_matrix()
+        R[:, _J[f"{side}_elbow"]] = Rotation.from_rotvec(
+            np.outer(sgn * bend, [0, 1, 0])
+        ).as_matrix()
     poses = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(T, 24, 3)
     q = body.q_from_smpl(poses, pelvis)
     return Motion(
@@ -486,7 +491,9 @@ def walk(
 
 
 # ----------------------------------------------------------------------- corrupt
-def _correlated(rng: np.random.Generator, shape: tuple[int, ...], sigma_frames: float) -> np.ndarray:
+def _correlated(
+    rng: np.random.Generator, shape: tuple[int, ...], sigma_frames: float
+) -> np.ndarray:
     """Unit-variance Gaussian noise low-passed along axis 0 (correlation ~ sigma_frames)."""
     n = rng.standard_normal(shape)
     if sigma_frames <= 0 or shape[0] < 2:

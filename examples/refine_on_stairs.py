@@ -1,0 +1,71 @@
+"""Refine an estimate of a person walking up stairs, with the staircase as the scene.
+
+What it shows: scene-aware refinement. A procedural walk climbs a staircase
+(``physdyn.synthetic.walk`` with ``scene=``: the footholds land on the
+treads); a seeded "monocular estimate" of it (``physdyn.synthetic.corrupt``:
+sunk ~3 cm, noisy, jittery, drifting) is refined with ``physdyn.refine`` on
+``physdyn.Scene.stairs``, so the feet end up on the treads, not inside the
+steps. Prints the paper-style metrics table of the input and the result
+against the ground truth and saves the result.
+
+Run::
+
+    python examples/refine_on_stairs.py [--steps 10] [--rise 0.15] [--out stairs.npz]
+
+(The real stair clip in ../shared/data, ``phalp_stair_up.pkl``, has no known
+stair geometry, so this example uses the synthetic walk, where it is exact.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+import physdyn
+from physdyn import metrics, synthetic
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=10, help="heel strikes of the walk")
+    ap.add_argument("--rise", type=float, default=0.15, help="riser height [m]")
+    ap.add_argument("--tread", type=float, default=0.35, help="tread depth [m]")
+    ap.add_argument("--stairs", type=int, default=3, help="number of steps")
+    ap.add_argument("--start", type=float, default=1.0, help="first riser distance along z [m]")
+    ap.add_argument("--out", default="refined_stairs.npz", help="result file")
+    args = ap.parse_args()
+
+    scene = physdyn.Scene.stairs(
+        step_height=args.rise,
+        step_depth=args.tread,
+        n_steps=args.stairs,
+        origin=(0.0, 0.0, args.start),
+        landing=6.0,
+    )
+    body = physdyn.Humanoid.default()
+    print("data: physdyn.synthetic walk (ground truth) and its corrupted estimate")
+    gt = synthetic.walk(body, n_steps=args.steps, scene=scene)
+    est = synthetic.corrupt(gt, seed=0, body=body)
+    top = gt.joints[-1, [10, 11], 1].min() - body.skeleton.toe_drop
+    print(
+        f"scene: {scene.name}; walk of {gt.n_frames} frames at {gt.fps:g} fps, "
+        f"climbs to y = {top:.2f} m"
+    )
+
+    result = physdyn.refine(est, body=body, scene=scene, config=physdyn.Config.default())
+    print(
+        f"refined: {int(np.sum(result.status == 0))}/{result.n_frames} frames solved; "
+        f"wrote {result.save(args.out)}"
+    )
+    rows = {
+        name: metrics.evaluate(j, gt.joints, fps=gt.fps, scene=scene, contacts=gt.contacts)
+        for name, j in (("input", est.joints), ("refined", result.joints))
+    }
+    print(metrics.format_table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,46 @@
+"""Each script in examples/ runs (offline, fast arguments) and prints what it promises."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+CASES = {
+    "refine_4dhumans_flat_floor.py": ([], ["data:", "floor fit:", "refined", "Foot sliding"]),
+    "refine_on_stairs.py": (["--steps", "7"], ["climbs to y = 0.45 m", "Foot sliding", "refined "]),
+    "compare_presets.py": (
+        ["--steps", "2", "--markdown"],
+        ["| paper |", "| default |", "| only_angular |", "| only_linear |", "| no_scene_no_root |"],
+    ),
+    "inverse_dynamics_of_mocap.py": (
+        ["--frames", "120"],
+        ["knee torque: peak", "root residual force", "feet carry"],
+    ),
+    "export_bvh_amass.py": (["--steps", "2"], ["motion.bvh", "motion_amass.npz", "contacts.csv"]),
+}
+
+
+def test_every_example_is_tested():
+    assert {p.name for p in EXAMPLES.glob("*.py") if not p.name.startswith("_")} == set(CASES)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_example_runs(name, tmp_path):
+    args, expected = CASES[name]
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for line in expected:
+        assert line in proc.stdout, (line, proc.stdout)
+    doc = (EXAMPLES / name).read_text().split('"""')[1]
+    assert "Run::" in doc and "shows" in doc
