@@ -301,7 +301,7 @@ def baseline_problem(
         G_rows.append(Gf)
         h_rows.append(np.zeros(4 * on.size))
     J_all = np.concatenate([J_pts[24:], J_pts[:24]])
-    free = np.einsum("kij,j->ki", J_all, v) + dt * np.concatenate([s.drifts[24:], s.drifts[:24]])
+    free = np.einsum("kij,j->ki", J_all, v)  # this step's displacement rate at a = 0
     if cfg.no_sliding:
         planted = ref.contact.copy()
         if cfg.slide_gate is not None:

@@ -34,6 +34,7 @@ TIGHT = {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
 
 
 def _load_benchmark() -> ModuleType:
+    sys.path.insert(0, str(BENCH.parent))  # the script imports its sibling _report.py
     spec = importlib.util.spec_from_file_location("physdyn_bench_optimizer", BENCH)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
