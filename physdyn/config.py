@@ -88,6 +88,11 @@ class Config:
         eps_primal_inf: ProxSuite primal infeasibility threshold.
         max_iter: ProxSuite iteration limit on every solve (fallbacks included).
         lift_margin: Clearance added when lifting a state out of the scene [m].
+        min_fps: Inputs below this rate are up-sampled by the smallest integer
+            factor that reaches it, refined, and returned at their own rate
+            (every k-th frame); a 1/30 s step is too long for the contact and PD
+            terms (measured: 7 of 67 frames diverged on a 30 fps PHALP walk).
+            0 runs every input at its own rate.
         reset_distance: If a joint of the state is farther than this from its
             reference [m], the state restarts from the reference, lifted out of the
             scene (status ``RESET_DIVERGED``); ``None`` never resets.
@@ -125,6 +130,7 @@ class Config:
     eps_primal_inf: float = 1e-8
     max_iter: int = 200
     lift_margin: float = 0.0
+    min_fps: float = 50.0
     reset_distance: float | None = 0.5
 
     def __post_init__(self) -> None:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from physdyn.errors import InputError, check_shape
+from physdyn.skeleton import Skeleton
 
 __all__ = [
     "CONTACT_NAMES",
@@ -26,26 +27,36 @@ __all__ = [
 
 CONTACT_NAMES = ("left_heel", "left_toe", "right_heel", "right_toe")
 
-# SMPL neutral rest pose: ankle y = -1.088 m, foot joint y = -1.144 m, and the
-# foot joint sits ~2 cm above the sole, so the sole is at y = -1.164 m.
-HEEL_DROP = 0.076  # [m] ankle joint -> heel point on the sole (1.164 - 1.088)
-TOE_DROP = 0.02  # [m] foot joint -> toe point on the sole
-
 _ANKLES = (7, 8)  # left_ankle, right_ankle
 _FEET = (10, 11)  # left_foot, right_foot
+
+
+def _neutral_drops() -> tuple[np.ndarray, float]:
+    """Heel drops (left, right) and toe drop [m] of the neutral skeleton (Humanoid's points)."""
+    sk = Skeleton.neutral()
+    heel = sk.rest_joints[list(_ANKLES), 1] - sk.sole_height
+    return heel, sk.toe_drop
+
+
+#: Ankle joint -> heel point on the sole, (left, right) [m], SMPL neutral size. The
+#: neutral right ankle sits 7 mm lower than the left; the sole is level.
+HEEL_DROP, TOE_DROP = _neutral_drops()
 
 
 def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
     """Approximate heel and toe sole points from SMPL joints.
 
-    The heel is the ankle joint moved down (world -y) by ``HEEL_DROP * scale``,
-    the toe the foot joint moved down by ``TOE_DROP * scale``. Moving straight
-    down (not along the foot) is exact for a flat foot and a few millimetres
-    off for a tilted one, which is what is wanted when only joints are known.
+    The heel is the ankle joint moved down (world -y) by ``HEEL_DROP[side] * scale``,
+    the toe the foot joint moved down by ``TOE_DROP * scale``: in the rest pose
+    these are exactly :class:`physdyn.Humanoid`'s heel and toe points. Moving
+    straight down (not along the foot) is exact for a flat foot and a few
+    millimetres off for a tilted one, which is what is wanted when only joints
+    are known.
 
     Args:
         joints: (T, 24, 3) world joint positions [m], SMPL order.
-        scale: Subject size relative to the SMPL neutral skeleton.
+        scale: Subject size relative to the SMPL neutral skeleton (the metrics
+            keep 1.0 so a prediction and its ground truth get the same points).
 
     Returns:
         (T, 4, 3) world points [m]: left_heel, left_toe, right_heel, right_toe.

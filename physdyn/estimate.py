@@ -126,6 +126,11 @@ class EstimatorErrors:
             (monocular estimates sit inside the floor).
         slam: Lift through the ORB-SLAM trajectory aligned on two frames; False
             lifts through the true camera (camera errors off, for tests).
+        slam_tracking: Model a per-frame tracker between the ORB key frames
+            (add back the true camera motion that interpolating the sparse key
+            frames misses, so the camera error is the key frames' drift and
+            scale error); False = plain key-frame interpolation (errors of
+            several degrees from the hand-held wobble between key frames).
     """
 
     camera_dir: str | None = None
@@ -133,18 +138,19 @@ class EstimatorErrors:
     camera_distance: float = 3.5
     camera_height: float = 1.5
     camera_motion_scale: float = 1.0
-    root_rot_corr_deg: float = 10.0
-    root_rot_white_deg: float = 1.0
-    joint_rot_corr_deg: float = 6.0
-    joint_rot_white_deg: float = 1.0
+    root_rot_corr_deg: float = 16.0
+    root_rot_white_deg: float = 0.5
+    joint_rot_corr_deg: float = 10.5
+    joint_rot_white_deg: float = 0.4
     rotation_corr_time: float = 0.5
     depth_bias: float = 0.03
-    depth_drift: float = 0.03
+    depth_drift: float = 0.02
     depth_drift_time: float = 2.0
-    depth_jitter: float = 0.01
-    lateral_jitter: float = 0.003
+    depth_jitter: float = 0.004
+    lateral_jitter: float = 0.002
     sink: float = 0.03
     slam: bool = True
+    slam_tracking: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -202,24 +208,32 @@ class SimulatedEstimate:
 
 
 # --------------------------------------------------------------------- helpers
-def _ar1(rng: np.random.Generator, shape: tuple[int, ...], sigma: float, tau: float, dt: float) -> np.ndarray:
-    """Stationary AR(1) samples (T, ...) with standard deviation ``sigma`` and time constant ``tau`` [s]."""
+def _lowpass(rng: np.random.Generator, shape: tuple[int, ...], sigma: float, tau: float,
+             dt: float) -> np.ndarray:
+    """Smooth Gaussian noise (T, ...): white noise low-passed by a Gaussian kernel.
+
+    The kernel's standard deviation is ``tau`` [s] (the correlation time); the
+    output is normalised to standard deviation ``sigma`` at every frame. Unlike
+    an AR(1) process (whose per-frame increments grow as sqrt(dt / tau)) the
+    result is smooth, so frame-to-frame jitter comes only from the white terms.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    s = tau / dt  # kernel std [frames]
+    pad = int(np.ceil(4.0 * s)) + 1
     T = shape[0]
-    e = rng.standard_normal(shape)
-    out = np.empty(shape)
-    phi = float(np.exp(-dt / tau))
-    inn = np.sqrt(1.0 - phi**2)
-    out[0] = e[0]
-    for t in range(1, T):
-        out[t] = phi * out[t - 1] + inn * e[t]
-    return sigma * out
+    e = rng.standard_normal((T + 2 * pad, *shape[1:]))
+    impulse = np.zeros(2 * pad + 1)
+    impulse[pad] = 1.0
+    gain = float(np.sqrt(np.sum(gaussian_filter1d(impulse, s, mode="constant") ** 2)))
+    return sigma / gain * gaussian_filter1d(e, s, axis=0, mode="constant")[pad : pad + T]
 
 
 def _rot_noise(rng: np.random.Generator, shape: tuple[int, ...], corr_deg: float, white_deg: float,
                tau: float, dt: float) -> np.ndarray:
-    """Rotation vectors (*shape, 3) [rad]: AR(1) + white, RMS angles ``corr_deg`` and ``white_deg``."""
+    """Rotation vectors (*shape, 3) [rad]: low-passed + white, RMS angles ``corr_deg``, ``white_deg``."""
     full = (*shape, 3)
-    corr = _ar1(rng, full, np.radians(corr_deg) / np.sqrt(3.0), tau, dt)
+    corr = _lowpass(rng, full, np.radians(corr_deg) / np.sqrt(3.0), tau, dt)
     white = rng.standard_normal(full) * (np.radians(white_deg) / np.sqrt(3.0))
     return corr + white
 
@@ -326,6 +340,18 @@ def place_camera(motion: Motion, body: Humanoid, params: EstimatorErrors | None 
         )
     gt = _interpolate_poses(t_gt, P_gt, times)
     sl = _interpolate_poses(t_sl, P_sl, times)
+    if p.slam_tracking:
+        # Between key frames a per-frame tracker follows the camera: add back the
+        # true motion that interpolating the sparse key frames misses, i.e. the
+        # residual of the true trajectory against its own key-frame interpolation
+        # (translations converted to ORB units by the key frames' Umeyama scale).
+        from physdyn.transforms import umeyama
+
+        gt_kf = _interpolate_poses(t_gt, P_gt, t_sl)
+        s_orb = umeyama(P_sl[:, :3, 3], gt_kf[:, :3, 3], with_scale=True).s
+        resid = invert_poses(_interpolate_poses(t_sl, gt_kf, times)) @ gt
+        resid[:, :3, 3] /= s_orb
+        sl = sl @ resid
     rel_gt = invert_poses(gt[0]) @ gt
     rel_sl = invert_poses(sl[0]) @ sl
     rel_gt[:, :3, 3] *= p.camera_motion_scale
@@ -384,7 +410,7 @@ def simulate(motion: Motion, body: Humanoid, seed: int = 0,
     local = (local * Rotation.from_rotvec(joint_noise.reshape(-1, 3))).as_rotvec().reshape(T, 23, 3)
 
     # --- depth along the viewing ray, lateral jitter, sink along gravity
-    drift = _ar1(rng, (T,), p.depth_drift, p.depth_drift_time, dt)
+    drift = _lowpass(rng, (T,), p.depth_drift, p.depth_drift_time, dt)
     depth = np.linalg.norm(p_c, axis=1)
     ray = p_c / depth[:, None]
     d_est = depth * (1.0 + p.depth_bias + drift) + rng.standard_normal(T) * p.depth_jitter

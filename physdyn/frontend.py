@@ -268,15 +268,20 @@ class FloorFit:
 
 
 def foot_points(motion: Motion) -> np.ndarray:
-    """(T, 4, 3) world ankle and foot joints [m] (left ankle, left foot, right ankle, right foot).
+    """(T, 4, 3) world sole points [m]: left heel, left toe, right heel, right toe.
 
     From ``motion.joints`` when present, else forward kinematics of the neutral
-    SMPL skeleton.
+    SMPL skeleton, with :func:`physdyn.contacts.foot_points_from_joints` (scaled by
+    ``motion.height`` / 1.70 m when the height is known): a floor fitted to these
+    is the plane the soles stand on, not the one through the ankle joints.
     """
+    from physdyn.contacts import foot_points_from_joints
     from physdyn.formats._smpl import fk
+    from physdyn.skeleton import NEUTRAL_HEIGHT
 
     J = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
-    return J[:, [7, 10, 8, 11]]
+    scale = motion.height / NEUTRAL_HEIGHT if motion.height else 1.0
+    return foot_points_from_joints(J, scale=scale)
 
 
 def _plane(pts: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:

@@ -92,8 +92,6 @@ _MM = 1000.0
 _G = 9.81
 _HIPS = (1, 2)
 # (joint, downward offset [m]) per foot point: left_heel, left_toe, right_heel, right_toe.
-_FOOT_JOINTS = (7, 10, 8, 11)
-_FOOT_DROP = (0.076, 0.02, 0.076, 0.02)
 _TOES = (1, 3)
 _CONTACT_THRESHOLD = 0.5
 _STATIC_TOE_STEP = 0.01  # [m per frame]: gt toe slower than this = in contact
@@ -375,34 +373,20 @@ def smoothness_error(pred: Any, gt: Any, fps: float = 60.0) -> float:
 def _foot_points(joints: np.ndarray) -> np.ndarray:
     """(T, 4, 3) sole points left_heel, left_toe, right_heel, right_toe [m].
 
-    Heel = ankle joint (7 left, 8 right) moved down in world y by 0.076 m;
-    toe = foot joint (10 left, 11 right) moved down by 0.02 m.
+    :func:`physdyn.contacts.foot_points_from_joints`: heel = ankle joint moved
+    down by the neutral heel height of its side, toe = foot joint moved down by
+    2 cm, both scaled by the subject's leg length.
     """
-    pts = joints[:, _FOOT_JOINTS, :].copy()
-    pts[..., 1] -= np.asarray(_FOOT_DROP)
-    return pts
+    from physdyn.contacts import foot_points_from_joints
 
-
-def _shared_foot_points(joints: np.ndarray) -> np.ndarray:
-    """Foot points from ``physdyn.contacts.foot_points_from_joints`` when it exists.
-
-    Imported lazily (no import cycle, no cost when unused); falls back to
-    :func:`_foot_points` (the same definition) when the module or the function is
-    missing or returns another shape.
-    """
-    try:
-        from physdyn.contacts import foot_points_from_joints
-    except ImportError:
-        return _foot_points(joints)
-    pts = np.asarray(foot_points_from_joints(joints), dtype=np.float64)
-    return pts if pts.shape == (joints.shape[0], 4, 3) else _foot_points(joints)
+    return foot_points_from_joints(joints)
 
 
 def _feet(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
     """Foot points (T, 4, 3) from joints (T, 24, 3) or given foot points (T, 4, 3)."""
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 3 and arr.shape[1:] == (24, 3):
-        return _shared_foot_points(_joints(arr, field, n_frames))
+        return _foot_points(_joints(arr, field, n_frames))
     arr = check_shape(arr, (n_frames, 4, 3), "joints", field)
     if arr.shape[0] < 1:
         raise InputError(field, "joints", "at least 1 frame", "0 frames")

@@ -129,6 +129,51 @@ class Motion:
         }
         return replace(self, poses=self.poses[s], pelvis=self.pelvis[s], **cut)
 
+    def resample(self, fps: float) -> Motion:
+        """The motion at another frame rate over the same time span.
+
+        Rotations are interpolated by slerp per joint, the pelvis and joints
+        linearly, labels and confidences by the nearest frame. Frames of the new
+        rate that coincide with old ones (an integer up-sampling) are the old
+        frames exactly. Missing (NaN) frames must be filled first.
+
+        Args:
+            fps: New frame rate [1/s].
+
+        Raises:
+            InputError: For a non-positive rate or a motion with missing frames.
+        """
+        from scipy.spatial.transform import Rotation, Slerp
+
+        if not np.isfinite(fps) or fps <= 0:
+            raise InputError(self.source, "fps", "a positive frame rate", repr(fps))
+        if self.missing.any():
+            raise InputError(self.source, "poses", "no missing (NaN) frames to resample",
+                             f"{int(self.missing.sum())} missing frames")
+        T = self.n_frames
+        k = np.arange(int(np.floor((T - 1) * fps / self.fps + 1e-9)) + 1)
+        tn = k * (self.fps / fps)  # new sample times in old frame units
+        if T == 1:
+            return replace(self, fps=float(fps))
+        told = np.arange(T)
+        poses = np.stack([Slerp(told, Rotation.from_rotvec(self.poses[:, j]))(tn).as_rotvec()
+                          for j in range(self.poses.shape[1])], axis=1)
+
+        def lerp(a: np.ndarray) -> np.ndarray:
+            flat = a.reshape(T, -1)
+            return np.stack([np.interp(tn, told, c) for c in flat.T], axis=1).reshape(
+                (len(tn), *a.shape[1:]))
+
+        nearest = np.clip(np.round(tn).astype(int), 0, T - 1)
+        exact = np.abs(tn - np.round(tn)) < 1e-9
+        poses[exact] = self.poses[nearest[exact]]
+        return replace(
+            self, poses=poses, pelvis=lerp(self.pelvis), fps=float(fps),
+            contacts=None if self.contacts is None else self.contacts[nearest],
+            joints=None if self.joints is None else lerp(self.joints),
+            confidence=None if self.confidence is None else self.confidence[nearest],
+        )
+
     def with_contacts(self, contacts: np.ndarray | None) -> Motion:
         """The same motion with other contact labels (validated)."""
         return replace(self, contacts=contacts)

@@ -23,7 +23,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -272,14 +272,64 @@ def refine(
             is saved as ``frame_XXXXX.npz``.
 
     Returns:
-        The :class:`RefinedMotion`.
+        The :class:`RefinedMotion`, at the input's frame rate. Inputs slower than
+        ``config.min_fps`` are refined at an integer multiple of their rate (the
+        reference interpolated between frames) and returned at their own frames;
+        a frame's status is the worst of the sub-steps that lead to it.
 
     Raises:
         InputError: Labels of the wrong shape; nothing else (frames never raise).
     """
+    cfg = config or Config.default()
+    if 0 < motion.fps < cfg.min_fps and motion.n_frames > 1:
+        k = int(np.ceil(cfg.min_fps / motion.fps - 1e-9))
+        return _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
+    return _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
+
+
+def _refine_upsampled(
+    motion: Motion, k: int, body: Humanoid | None, scene: Scene | None, cfg: Config,
+    contacts: np.ndarray | None, progress: bool | None, dump_failures: str | os.PathLike[str] | None,
+) -> RefinedMotion:
+    """Refine at k times the input rate and keep every k-th frame (the input's frames)."""
+    T = motion.n_frames
+    if contacts is not None:
+        contacts = np.asarray(contacts, dtype=np.float64)
+        if contacts.shape != (T, N_CONTACT):
+            raise InputError("contacts", "contacts", f"an array of shape ({T}, 4) matching the "
+                             f"{T} frames of {motion.source}", f"{contacts.shape}")
+        contacts = np.repeat(contacts, k, axis=0)[: (T - 1) * k + 1]
+    missing = motion.missing
+    filled = motion
+    if missing.any():
+        poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
+        filled = replace(motion, poses=poses, pelvis=pelvis, joints=None)
+    fine = filled.resample(motion.fps * k)
+    r = _refine(fine, body, scene, cfg, contacts, progress, dump_failures)
+    keep = np.arange(T) * k
+    status = r.status[keep].copy()
+    status[missing] |= REFERENCE_FILLED
+    # A frame is as good as the worst of the substeps that lead to it.
+    sub = np.maximum.reduceat(r.status & 15, np.minimum(keep, len(r.status) - 1))
+    status = (status & ~15) | np.maximum(status & 15, sub)
+    iters = np.add.reduceat(r.iterations, keep)
+    solve_time = np.add.reduceat(r.solve_time, keep)
+    return RefinedMotion(
+        q=r.q[keep], v=r.v[keep], poses=r.poses[keep], pelvis=r.pelvis[keep],
+        joints=r.joints[keep], contact_forces=r.contact_forces[keep],
+        contact_labels=r.contact_labels[keep], tau=r.tau[keep], status=status,
+        iterations=iters, solve_time=solve_time, fps=motion.fps, config=cfg, body=r.body,
+        timings=r.timings,
+    )
+
+
+def _refine(
+    motion: Motion, body: Humanoid | None, scene: Scene | None, cfg: Config,
+    contacts: np.ndarray | None, progress: bool | None, dump_failures: str | os.PathLike[str] | None,
+) -> RefinedMotion:
+    """The loop at the motion's own rate."""
     from physdyn.contacts import estimate_contacts
 
-    cfg = config or Config.default()
     T, fps, dt = motion.n_frames, motion.fps, motion.dt
     if body is None:
         mass = motion.mass or 70.0

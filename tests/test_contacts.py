@@ -27,9 +27,11 @@ RNG = np.random.default_rng(1)
 def test_constants_match_smpl_neutral_rest_pose():
     data = json.loads((Path(physdyn.__file__).parent / "data" / "smpl24_neutral.json").read_text())
     rest = np.asarray(data["rest_joints_neutral"])
-    sole = rest[10, 1] - TOE_DROP
-    assert rest[7, 1] - HEEL_DROP == pytest.approx(sole, abs=1e-3)
-    assert HEEL_DROP == 0.076 and TOE_DROP == 0.02
+    sole = rest[[10, 11], 1].mean() - TOE_DROP  # the sole is level under both feet
+    np.testing.assert_allclose(rest[[7, 8], 1] - HEEL_DROP, sole, atol=1e-12)
+    # Hand-computed: ankles at -1.088 / -1.095 m, foot joints at -1.144 / -1.143 m.
+    np.testing.assert_allclose(HEEL_DROP, [0.0755, 0.0685], atol=1e-3)
+    assert TOE_DROP == 0.02
     assert CONTACT_NAMES == ("left_heel", "left_toe", "right_heel", "right_toe")
 
 
@@ -37,9 +39,9 @@ def test_foot_points_from_joints():
     j = RNG.normal(size=(5, 24, 3))
     p = foot_points_from_joints(j, scale=1.1)
     assert p.shape == (5, 4, 3)
-    np.testing.assert_allclose(p[:, 0], j[:, 7] - [0, HEEL_DROP * 1.1, 0])
+    np.testing.assert_allclose(p[:, 0], j[:, 7] - [0, HEEL_DROP[0] * 1.1, 0])
     np.testing.assert_allclose(p[:, 1], j[:, 10] - [0, TOE_DROP * 1.1, 0])
-    np.testing.assert_allclose(p[:, 2], j[:, 8] - [0, HEEL_DROP * 1.1, 0])
+    np.testing.assert_allclose(p[:, 2], j[:, 8] - [0, HEEL_DROP[1] * 1.1, 0])
     np.testing.assert_allclose(p[:, 3], j[:, 11] - [0, TOE_DROP * 1.1, 0])
     with pytest.raises(InputError, match="joints"):
         foot_points_from_joints(np.zeros((5, 22, 3)))
@@ -133,3 +135,15 @@ def test_contacts_bad_input():
         ContactEstimator(enter_speed=-1)
     one = estimate_contacts(np.zeros((1, 4, 3)), 30.0, s)  # a single frame works
     assert one.shape == (1, 4) and np.all(one >= 0.5)
+
+
+def test_foot_points_from_joints_match_the_body() -> None:
+    """In the rest pose the approximation is exactly the Humanoid's heel and toe points."""
+    from physdyn.body import Humanoid
+
+    for height in (1.6, 1.7, 1.9):
+        body = Humanoid.from_height(height)
+        q = body.rest_q(floor=0.0)
+        pts = body.point_positions(q)
+        approx = foot_points_from_joints(pts[None, :24], scale=body.skeleton.scale)[0]
+        np.testing.assert_allclose(approx, pts[24:], atol=1e-9)

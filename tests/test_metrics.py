@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from physdyn import metrics
 from physdyn.cli import main
+from physdyn.contacts import HEEL_DROP
 from physdyn.errors import InputError
 from physdyn.metrics import (
     evaluate,
@@ -181,8 +182,8 @@ def _standing(T: int) -> np.ndarray:
     """Joints with static feet whose sole points (toes, heels) are all at y = 0."""
     j = _gt(T)
     j[:, [7, 8, 10, 11]] = j[0, [7, 8, 10, 11]]
-    j[:, 7, 1] = 0.076
-    j[:, 8, 1] = 0.076
+    j[:, 7, 1] = HEEL_DROP[0]
+    j[:, 8, 1] = HEEL_DROP[1]
     j[:, 10, 1] = 0.02
     j[:, 11, 1] = 0.02
     return j
