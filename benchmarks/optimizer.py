@@ -245,6 +245,7 @@ def baseline_problem(
     for A_, b_, w in rows:
         P[ia, ia] += w * w * (A_.T @ A_)
         g[ia] -= w * w * (A_.T @ b_)
+    P[ia, ia] += cfg.w_acc**2 * np.eye(nv)  # the same acceleration regulariser
     # Torque regulariser (diagonal in this layout) and the vertical root force.
     wt = np.full(nv, cfg.w_tau)
     wt[:6] = cfg.w_root

@@ -65,6 +65,11 @@ class Config:
             w_lambda max(d, lambda_min_height) lambda [1/(N m)].
         lambda_min_height: Floor of the height in that term [m].
         w_f: Regulariser on the pyramid coefficients (removes its force-free direction).
+        w_acc: Regulariser on the accelerations: keeps the QP well posed when a term
+            is switched off. ``only_linear`` leaves the hand and foot rotations to the
+            torque term alone, whose weight on them is ~1e-6: ProxSuite then failed on
+            196 of 200 frames of the CMU walk; with 0.01, 38 frames diverged; with
+            0.1, 1. Against the PD terms (weight 1) it biases accelerations by ~1 %.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision.
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
@@ -115,6 +120,7 @@ class Config:
     w_lambda: float = 10.0
     lambda_min_height: float = 0.005
     w_f: float = 1e-3
+    w_acc: float = 0.1
     root: RootMode = "soft"
     w_drift: float = 3.0
     root_lead: RootLead = "next"

@@ -229,6 +229,7 @@ class FrameQP:
         self._f_rows = (nv + N_EDGES * k + e).ravel()
         self._f_cols = (nv + N_EDGES * k + f).ravel()
         self._f_diag = np.arange(nv, self.n)
+        self._a_diag = np.arange(nv)
 
     # ----------------------------------------------------------------- solver
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
@@ -325,6 +326,7 @@ class FrameQP:
         GtG = np.einsum("kie,kif->kef", edges, edges) * wl2[:, None, None]  # (4, 4, 4)
         H[self._f_rows, self._f_cols] += GtG.ravel()
         H[self._f_diag, self._f_diag] += cfg.w_f**2
+        H[self._a_diag, self._a_diag] += cfg.w_acc**2
 
         # Inequalities on a: no sliding (8 rows), non-penetration (4 + 24 rows).
         J_all = J_pts[self._order]  # foot points first, like surf

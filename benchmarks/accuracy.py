@@ -1,0 +1,334 @@
+"""Accuracy benchmark: real motion + the estimator-error model -> refine -> metrics (DESIGN.md §11).
+
+Run: ``python benchmarks/accuracy.py [--write] [--quick]``.
+
+For each real motion of ``../shared/data`` (CMU 131_01 walk decimated to 60 fps,
+AIST++ gWA dance) and each scene (flat; stairs beside the path; a room with a
+step stool and a step), the clean motion is grounded on the scene, turned into
+a 4D-Humans + SLAM-like estimate by :func:`physdyn.estimate.simulate_estimate`
+(seed 0), and refined with the presets ``paper``, ``default`` and the paper's
+ablations. Contact labels given to ``refine`` are *estimated from the input*
+(:func:`physdyn.contacts.estimate_contacts` on the estimate's foot points), as
+the paper predicts them; the metrics' foot-sliding labels are the ground truth's
+(:func:`physdyn.contacts.labels_from_ground_truth`, 5 cm rule).
+
+``--write`` writes one JSON per (motion, scene) to ``benchmarks/accuracy/`` and
+replaces the "## Accuracy" section of ``benchmarks/RESULTS.md``; ``--quick``
+uses the first 240 frames of each motion (a smoke run, nothing is written
+unless ``--write`` is given too, and then to ``benchmarks/accuracy/quick/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+import _report  # benchmarks/_report.py, beside this script
+import numpy as np
+
+import physdyn
+from physdyn.contacts import estimate_contacts, labels_from_ground_truth
+from physdyn.estimate import EstimatorErrors, ground_motion, simulate
+from physdyn.metrics import evaluate, evaluate_many, format_table, physics_diagnostics
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+OUT = Path(__file__).with_name("accuracy")
+CONFIGS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
+SEED = 0
+GAP = 0.5  # [m] horizontal clearance between any ground-truth foot point and an object
+
+
+# ------------------------------------------------------------------ motions
+def load_motions(quick: bool) -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]]:
+    """The real motions, each with its body, on a floor at y = 0."""
+    raw = physdyn.formats.read(DATA / "motion" / "cmu_131_01_walk.bvh")
+    walk = replace(raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2],
+                   fps=raw.fps / 2, source="cmu_131_01_walk (60 fps)")
+    dance = physdyn.formats.read(DATA / "motion" / "aistpp_gWA_dance_smpl.pkl")
+    dance = replace(dance, source="aistpp_gWA_dance")
+    out = [("cmu_walk", walk, physdyn.Humanoid.from_joints(walk.joints)),
+           ("aistpp_dance", dance, physdyn.Humanoid.default())]
+    if quick:
+        out = [(n, m.slice(0, 240), b) for n, m, b in out]
+    return [(n, ground_motion(m, b), b) for n, m, b in out]
+
+
+# ------------------------------------------------------------------- scenes
+def _path_frame(feet: np.ndarray) -> dict[str, Any]:
+    """Centroid, principal horizontal direction u, side direction, foot extents along/across."""
+    xz = feet.reshape(-1, 3)[:, [0, 2]]
+    c = xz.mean(0)
+    _, _, Vt = np.linalg.svd(xz - c, full_matrices=False)
+    u2 = Vt[0]
+    s2 = np.array([-u2[1], u2[0]])
+    a, b = (xz - c) @ u2, (xz - c) @ s2
+    to3 = lambda v: np.array([v[0], 0.0, v[1]])  # noqa: E731
+    return {"c": to3(c), "u": to3(u2), "side": to3(s2), "along": (a.min(), a.max()),
+            "across": (b.min(), b.max())}
+
+
+def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
+    """The three scenes for one motion, placed from its ground-truth foot points (T, 4, 3).
+
+    Placement rule: every object keeps at least ``GAP`` metres (horizontally)
+    from every ground-truth foot point, so the ground truth walks on the floor
+    (y = 0) everywhere and is consistent with the scene; the estimate, which is
+    off by centimetres to decimetres, may still come close.
+    """
+    f = _path_frame(feet)
+    c, u, side = f["c"], f["u"], f["side"]
+    a0, a1 = f["along"]
+    b0, b1 = f["across"]
+    width = 1.2
+    st_origin = c + u * a0 + side * (b1 + GAP + width / 2)
+    stairs = physdyn.Scene.stairs(step_height=0.17, step_depth=0.30, n_steps=4, width=width,
+                                  origin=tuple(st_origin), direction=tuple(u), landing=1.0)
+    # Step stool on the other side, a low step (platform) beyond the end of the path.
+    stool_c = c + u * 0.5 * (a0 + a1) + side * (b0 - GAP - 0.30)
+    stool = physdyn.Scene.box(lo=tuple(stool_c + [-0.20, 0.0, -0.20]),
+                              hi=tuple(stool_c + [0.20, 0.45, 0.20]), name="step stool")
+    step_c = c + u * (a1 + GAP + 0.45)
+    step = physdyn.Scene.box(lo=tuple(step_c + [-0.40, 0.0, -0.40]),
+                             hi=tuple(step_c + [0.40, 0.15, 0.40]), name="step")
+    room = physdyn.Scene.compose(physdyn.Scene.flat(), stool, step, name="room")
+
+    def r(v: np.ndarray) -> list[float]:
+        return [round(float(x), 3) for x in v]
+
+    return {
+        "flat": (physdyn.Scene.flat(), "floor at y = 0"),
+        "stairs": (stairs, f"floor + 4 x 0.17 m stairs (0.30 m treads, {width} m wide, 1 m "
+                   f"landing) parallel to the path, first riser centred at {r(st_origin)}, "
+                   f"climbing along {r(u)}, {GAP} m beside the feet"),
+        "room": (room, f"floor + 0.40 x 0.45 x 0.40 m stool centred at {r(stool_c)} ({GAP} m "
+                 f"on the other side) + 0.80 x 0.15 x 0.80 m step centred at {r(step_c)} "
+                 f"({GAP} m beyond the end of the path)"),
+    }
+
+
+def check_consistent(scene: physdyn.Scene, feet: np.ndarray) -> float:
+    """Max |h(x, z)| under the ground-truth foot points [m] (0 = GT only ever on the floor)."""
+    return float(np.abs(scene.height(feet[..., 0], feet[..., 2])).max())
+
+
+# --------------------------------------------------------------------- runs
+def _clean(d: dict[str, float]) -> dict[str, float | None]:
+    return {k: (None if not np.isfinite(v) else round(float(v), 4)) for k, v in d.items()}
+
+
+def run_sequence(name: str, gt: physdyn.Motion, body: physdyn.Humanoid, scene: physdyn.Scene,
+                 est: physdyn.Motion, configs: tuple[str, ...]) -> dict[str, Any]:
+    """All rows of one (motion, scene): joints, metrics, diagnostics."""
+    fps = gt.fps
+    qg = body.q_from_smpl(gt.poses, gt.pelvis)
+    Pg = body.point_positions(qg)
+    gt_joints, gt_labels = Pg[:, :24], labels_from_ground_truth(Pg[:, 24:], scene)
+    Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
+    est_labels = estimate_contacts(Pe[:, 24:], fps, scene)
+    rows: dict[str, Any] = {}
+    seqs: dict[str, dict[str, Any]] = {}
+
+    def add(row: str, joints: np.ndarray, extra: dict[str, Any] | None = None) -> None:
+        rows[row] = {"metrics": _clean(evaluate(joints, gt_joints, fps, scene=scene,
+                                                contacts=gt_labels)), **(extra or {})}
+        seqs[row] = {"pred": joints, "gt": gt_joints, "contacts": gt_labels, "scene": scene}
+
+    add("ground truth", gt_joints)
+    add("input", Pe[:, :24])
+    for cfg_name in configs:
+        cfg = physdyn.Config.preset(cfg_name)
+        t0 = time.perf_counter()
+        res = physdyn.refine(est, body=body, scene=scene, config=cfg, contacts=est_labels,
+                             progress=False)
+        wall = time.perf_counter() - t0
+        pts = body.point_positions(res.q)[:, 24:]
+        normals = scene.normal(pts[..., 0], pts[..., 2])
+        diag = physics_diagnostics(res.contact_forces, res.tau, normals=normals,
+                                   mass=body.total_mass, mu=cfg.mu)
+        codes, counts = np.unique(res.status, return_counts=True)
+        add(cfg_name, res.joints, {
+            "physics": _clean(diag),
+            "status_counts": {str(int(k)): int(v) for k, v in zip(codes, counts, strict=True)},
+            "wall_s": round(wall, 2),
+            "frames_per_s": round(len(res.q) / wall, 1),
+        })
+    return {"rows": rows, "seqs": seqs,
+            "labels_in_contact_pct": {
+                "estimated_from_input": (est_labels >= 0.5).mean(0).round(3).tolist(),
+                "ground_truth": gt_labels.mean(0).round(3).tolist()}}
+
+
+# ------------------------------------------------------------------ report
+TARGETS = (
+    ("foot sliding -75 %", lambda i, d: d["foot_sliding"] <= 0.25 * i["foot_sliding"]),
+    ("frames with penetration <= 10 %", lambda i, d: d["penetration_pct"] <= 10.0),
+    ("W-MPJPE lower", lambda i, d: d["W-MPJPE"] < i["W-MPJPE"]),
+    ("RTE lower", lambda i, d: d["RTE"] < i["RTE"]),
+    ("MPJPE at most +5 %", lambda i, d: d["MPJPE"] <= 1.05 * i["MPJPE"]),
+    ("PA-MPJPE at most +5 %", lambda i, d: d["PA-MPJPE"] <= 1.05 * i["PA-MPJPE"]),
+)
+PAPER_4DH = {"MPJPE": 128.0, "PA-MPJPE": 52.0, "W-MPJPE": 830.0, "RTE": 1.2, "jitter": 7.3,
+             "foot_sliding": 14.0, "penetration_pct": 85.0}
+
+
+def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
+    i, d = agg["input"], agg["default"]
+    out = []
+    for label, ok in TARGETS:
+        out.append(f"{label}: **{'met' if ok(i, d) else 'NOT met'}**")
+    return out
+
+
+def diag_table(per_scene: dict[str, dict[str, Any]], motions: list[str]) -> str:
+    keys = ("root_force_mean", "root_force_max", "root_torque_mean", "friction_violation",
+            "weight_share_mean", "weight_share_max")
+    lines = ["| scene | motion | preset | " + " | ".join(keys) + " | solver statuses |",
+             "|" + "---|" * (len(keys) + 4)]
+    for sc, by_motion in per_scene.items():
+        for m in motions:
+            for cfg in ("paper", "default"):
+                r = by_motion[m]["rows"][cfg]
+                vals = [r["physics"][k] for k in keys]
+                cells = ["n/a" if v is None else f"{v:.3g}" for v in vals]
+                lines.append(f"| {sc} | {m} | {cfg} | " + " | ".join(cells)
+                             + f" | {r['status_counts']} |")
+    return "\n".join(lines)
+
+
+def calibration_table(flat: dict[str, Any], motions: list[str]) -> str:
+    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
+    lines = ["| | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
+    lines.append("| paper's 4D-Humans (MoviCam) | "
+                 + " | ".join(f"{PAPER_4DH[k]:g}" for k in keys) + " |")
+    lines.append("| ±30 % band | " + " | ".join(
+        f"{0.7 * PAPER_4DH[k]:.3g}–{1.3 * PAPER_4DH[k]:.3g}" for k in keys) + " |")
+    for m in motions:
+        v = flat[m]["rows"]["input"]["metrics"]
+        cells = []
+        for k in keys:
+            inside = 0.7 * PAPER_4DH[k] <= v[k] <= 1.3 * PAPER_4DH[k]
+            cells.append(f"{v[k]:.3g}" + ("" if inside else " ✗"))
+        lines.append(f"| estimate of {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help="write JSON and the RESULTS.md section")
+    ap.add_argument("--quick", action="store_true", help="first 240 frames of each motion")
+    args = ap.parse_args(argv)
+    if not DATA.is_dir():
+        print(f"accuracy: real data not available: {DATA} is missing", file=sys.stderr)
+        return 2
+    t_start = time.perf_counter()
+    params = EstimatorErrors()
+    motions = load_motions(args.quick)
+    names = [n for n, _, _ in motions]
+    per_scene: dict[str, dict[str, Any]] = {}
+    placements: dict[str, dict[str, str]] = {}
+    out_dir = OUT / "quick" if args.quick else OUT
+    for mname, gt, body in motions:
+        qg = body.q_from_smpl(gt.poses, gt.pelvis)
+        feet = body.point_positions(qg)[:, 24:]
+        sim = simulate(gt, body, seed=SEED, params=params)
+        for sname, (scene, desc) in make_scenes(feet).items():
+            h_max = check_consistent(scene, feet)
+            assert h_max < 1e-6, f"{sname}: ground truth of {mname} steps on an object ({h_max} m)"
+            placements.setdefault(sname, {})[mname] = desc
+            t0 = time.perf_counter()
+            res = run_sequence(mname, gt, body, scene, sim.motion, CONFIGS)
+            print(f"{mname:13s} {sname:7s} {time.perf_counter() - t0:6.1f} s  "
+                  + "  ".join(f"{k}: MPJPE {v['metrics']['MPJPE']:.0f} slide "
+                              f"{v['metrics']['foot_sliding']:.1f} pen "
+                              f"{v['metrics']['penetration_pct']:.0f}%"
+                              for k, v in res["rows"].items() if k in ("input", "default")),
+                  flush=True)
+            per_scene.setdefault(sname, {})[mname] = res
+            if args.write:
+                out_dir.mkdir(parents=True, exist_ok=True)
+                doc = {"motion": mname, "source": gt.source, "scene": sname, "placement": desc,
+                       "frames": gt.n_frames, "fps": gt.fps, "seed": SEED,
+                       "gt_max_height_under_feet_m": h_max,
+                       "slam_scale": sim.slam_scale, "estimator_errors": asdict(params),
+                       "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
+                       "labels_in_contact_pct": res["labels_in_contact_pct"],
+                       "rows": res["rows"]}
+                (out_dir / f"{mname}_{sname}.json").write_text(json.dumps(doc, indent=1) + "\n")
+    wall = time.perf_counter() - t_start
+
+    aggs: dict[str, dict[str, dict[str, float]]] = {}
+    parts = []
+    for sname, by_motion in per_scene.items():
+        rows = {}
+        for row in by_motion[names[0]]["rows"]:
+            rows[row] = evaluate_many([by_motion[m]["seqs"][row] for m in names],
+                                      fps=motions[0][1].fps)
+        aggs[sname] = rows
+        table = format_table(rows, markdown=True)
+        print(f"\n{sname}\n{format_table(rows)}")
+        lines = target_lines(rows)
+        print("targets (default vs input): " + "; ".join(lines))
+        parts.append(f"### {sname}: {placements[sname][names[0]].split(',')[0]}\n\n"
+                     f"{table}\n\nTargets for `default` vs input: " + "; ".join(lines) + ".")
+    print(f"\ntotal {wall:.0f} s")
+    if args.write and not args.quick:
+        _report.write_section("Accuracy", report(parts, per_scene, names, placements, wall, params))
+    return 0
+
+
+def report(parts: list[str], per_scene: dict[str, Any], names: list[str],
+           placements: dict[str, dict[str, str]], wall: float, params: EstimatorErrors) -> str:
+    today = datetime.date.today().isoformat()
+    mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
+    place = "\n".join(f"- {s}, {m}: {d}" for s, by in placements.items() for m, d in by.items())
+    return f"""
+Command: `OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py --write` ({today}, {wall:.0f} s wall)
+
+Machine: {mach}; single process
+
+Motions (real motion capture in `../shared/data`): CMU 131_01 "start, walk, stop"
+(every other frame: 497 frames at 60 fps, body `Humanoid.from_joints` of its BVH
+joints) and AIST++ gWA dance (720 frames at 60 fps, `Humanoid.default()`), each
+grounded on the floor by `physdyn.estimate.ground_motion` (5th percentile of the
+lowest of the body's sole points at y = 0). Input = `physdyn.estimate.simulate_estimate(motion,
+body, seed={SEED})` with the default `EstimatorErrors()` (TUM fr1_xyz hand-held camera
+{params.camera_distance} m from the path, ORB-SLAM mono key frames aligned on 2 frames).
+`refine(estimate, body, scene, config, contacts=estimate_contacts(estimate's foot points))`:
+the contact labels are **predicted from the input**, as in the paper, not the ground
+truth's. Metrics: `physdyn.metrics.evaluate(pred, gt, 60, scene, contacts=gt_labels)`
+with `gt_labels = labels_from_ground_truth(gt sole points, scene)`, pooled over
+both motions frame-weighted (`evaluate_many`). Per-sequence numbers, physics
+diagnostics, solver statuses and timings: `benchmarks/accuracy/*.json`.
+
+Scene placements (chosen so that the ground-truth motion itself is consistent with the
+scene: every object is at least {GAP} m horizontally from every ground-truth foot point,
+checked: h(x, z) = 0 under all of them):
+{place}
+
+The "ground truth" row scores the clean motion itself: it shows the floor of each
+metric (e.g. the metric's foot points are the joints moved straight down by
+fixed SMPL-neutral offsets, not the body's sole points, so the scaled CMU body's
+ground truth already "penetrates" by that measure).
+
+#### Estimator-error model vs the paper's 4D-Humans row (flat scene, seed {SEED}; ✗ = outside ±30 %)
+
+{calibration_table(per_scene['flat'], names)}
+
+{chr(10).join(parts)}
+
+#### Physics diagnostics (`physics_diagnostics` of the refined motions; forces N, torques N m)
+
+{diag_table(per_scene, names)}
+"""
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    raise SystemExit(main())
