@@ -42,19 +42,27 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
 CONFIGS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
 SEED = 0
-GAP = 0.5  # [m] horizontal clearance between any ground-truth foot point and an object
+GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and an object
 
 
 # ------------------------------------------------------------------ motions
 def load_motions(quick: bool) -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]]:
     """The real motions, each with its body, on a floor at y = 0."""
     raw = physdyn.formats.read(DATA / "motion" / "cmu_131_01_walk.bvh")
-    walk = replace(raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2],
-                   fps=raw.fps / 2, source="cmu_131_01_walk (60 fps)")
+    walk = replace(
+        raw,
+        poses=raw.poses[::2],
+        pelvis=raw.pelvis[::2],
+        joints=raw.joints[::2],
+        fps=raw.fps / 2,
+        source="cmu_131_01_walk (60 fps)",
+    )
     dance = physdyn.formats.read(DATA / "motion" / "aistpp_gWA_dance_smpl.pkl")
     dance = replace(dance, source="aistpp_gWA_dance")
-    out = [("cmu_walk", walk, physdyn.Humanoid.from_joints(walk.joints)),
-           ("aistpp_dance", dance, physdyn.Humanoid.default())]
+    out = [
+        ("cmu_walk", walk, physdyn.Humanoid.from_joints(walk.joints)),
+        ("aistpp_dance", dance, physdyn.Humanoid.default()),
+    ]
     if quick:
         out = [(n, m.slice(0, 240), b) for n, m, b in out]
     return [(n, ground_motion(m, b), b) for n, m, b in out]
@@ -70,8 +78,13 @@ def _path_frame(feet: np.ndarray) -> dict[str, Any]:
     s2 = np.array([-u2[1], u2[0]])
     a, b = (xz - c) @ u2, (xz - c) @ s2
     to3 = lambda v: np.array([v[0], 0.0, v[1]])  # noqa: E731
-    return {"c": to3(c), "u": to3(u2), "side": to3(s2), "along": (a.min(), a.max()),
-            "across": (b.min(), b.max())}
+    return {
+        "c": to3(c),
+        "u": to3(u2),
+        "side": to3(s2),
+        "along": (a.min(), a.max()),
+        "across": (b.min(), b.max()),
+    }
 
 
 def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
@@ -88,15 +101,26 @@ def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
     b0, b1 = f["across"]
     width = 1.2
     st_origin = c + u * a0 + side * (b1 + GAP + width / 2)
-    stairs = physdyn.Scene.stairs(step_height=0.17, step_depth=0.30, n_steps=4, width=width,
-                                  origin=tuple(st_origin), direction=tuple(u), landing=1.0)
+    stairs = physdyn.Scene.stairs(
+        step_height=0.17,
+        step_depth=0.30,
+        n_steps=4,
+        width=width,
+        origin=tuple(st_origin),
+        direction=tuple(u),
+        landing=1.0,
+    )
     # Step stool on the other side, a low step (platform) beyond the end of the path.
     stool_c = c + u * 0.5 * (a0 + a1) + side * (b0 - GAP - 0.30)
-    stool = physdyn.Scene.box(lo=tuple(stool_c + [-0.20, 0.0, -0.20]),
-                              hi=tuple(stool_c + [0.20, 0.45, 0.20]), name="step stool")
+    stool = physdyn.Scene.box(
+        lo=tuple(stool_c + [-0.20, 0.0, -0.20]),
+        hi=tuple(stool_c + [0.20, 0.45, 0.20]),
+        name="step stool",
+    )
     step_c = c + u * (a1 + GAP + 0.45)
-    step = physdyn.Scene.box(lo=tuple(step_c + [-0.40, 0.0, -0.40]),
-                             hi=tuple(step_c + [0.40, 0.15, 0.40]), name="step")
+    step = physdyn.Scene.box(
+        lo=tuple(step_c + [-0.40, 0.0, -0.40]), hi=tuple(step_c + [0.40, 0.15, 0.40]), name="step"
+    )
     room = physdyn.Scene.compose(physdyn.Scene.flat(), stool, step, name="room")
 
     def r(v: np.ndarray) -> list[float]:
@@ -104,12 +128,18 @@ def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
 
     return {
         "flat": (physdyn.Scene.flat(), "floor at y = 0"),
-        "stairs": (stairs, f"floor + 4 x 0.17 m stairs (0.30 m treads, {width} m wide, 1 m "
-                   f"landing) parallel to the path, first riser centred at {r(st_origin)}, "
-                   f"climbing along {r(u)}, {GAP} m beside the feet"),
-        "room": (room, f"floor + 0.40 x 0.45 x 0.40 m stool centred at {r(stool_c)} ({GAP} m "
-                 f"on the other side) + 0.80 x 0.15 x 0.80 m step centred at {r(step_c)} "
-                 f"({GAP} m beyond the end of the path)"),
+        "stairs": (
+            stairs,
+            f"floor + 4 x 0.17 m stairs (0.30 m treads, {width} m wide, 1 m "
+            f"landing) parallel to the path, first riser centred at {r(st_origin)}, "
+            f"climbing along {r(u)}, {GAP} m beside the feet",
+        ),
+        "room": (
+            room,
+            f"floor + 0.40 x 0.45 x 0.40 m stool centred at {r(stool_c)} ({GAP} m "
+            f"on the other side) + 0.80 x 0.15 x 0.80 m step centred at {r(step_c)} "
+            f"({GAP} m beyond the end of the path)",
+        ),
     }
 
 
@@ -123,8 +153,14 @@ def _clean(d: dict[str, float]) -> dict[str, float | None]:
     return {k: (None if not np.isfinite(v) else round(float(v), 4)) for k, v in d.items()}
 
 
-def run_sequence(name: str, gt: physdyn.Motion, body: physdyn.Humanoid, scene: physdyn.Scene,
-                 est: physdyn.Motion, configs: tuple[str, ...]) -> dict[str, Any]:
+def run_sequence(
+    name: str,
+    gt: physdyn.Motion,
+    body: physdyn.Humanoid,
+    scene: physdyn.Scene,
+    est: physdyn.Motion,
+    configs: tuple[str, ...],
+) -> dict[str, Any]:
     """All rows of one (motion, scene): joints, metrics, diagnostics."""
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
@@ -136,33 +172,48 @@ def run_sequence(name: str, gt: physdyn.Motion, body: physdyn.Humanoid, scene: p
     seqs: dict[str, dict[str, Any]] = {}
 
     def add(row: str, joints: np.ndarray, extra: dict[str, Any] | None = None) -> None:
-        rows[row] = {"metrics": _clean(evaluate(joints, gt_joints, fps, scene=scene,
-                                                contacts=gt_labels)), **(extra or {})}
+        rows[row] = {
+            "metrics": _clean(evaluate(joints, gt_joints, fps, scene=scene, contacts=gt_labels)),
+            **(extra or {}),
+        }
         seqs[row] = {"pred": joints, "gt": gt_joints, "contacts": gt_labels, "scene": scene}
 
     add("ground truth", gt_joints)
     add("input", Pe[:, :24])
-    for cfg_name in configs:
+    runs = [(c, c, est_labels) for c in configs]
+    if "default" in configs:  # what better contact labels would buy (not the paper's setting)
+        runs.append(("default (GT contacts)", "default", gt_labels))
+    for row_name, cfg_name, labels in runs:
         cfg = physdyn.Config.preset(cfg_name)
         t0 = time.perf_counter()
-        res = physdyn.refine(est, body=body, scene=scene, config=cfg, contacts=est_labels,
-                             progress=False)
+        res = physdyn.refine(
+            est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
+        )
         wall = time.perf_counter() - t0
         pts = body.point_positions(res.q)[:, 24:]
         normals = scene.normal(pts[..., 0], pts[..., 2])
-        diag = physics_diagnostics(res.contact_forces, res.tau, normals=normals,
-                                   mass=body.total_mass, mu=cfg.mu)
+        diag = physics_diagnostics(
+            res.contact_forces, res.tau, normals=normals, mass=body.total_mass, mu=cfg.mu
+        )
         codes, counts = np.unique(res.status, return_counts=True)
-        add(cfg_name, res.joints, {
-            "physics": _clean(diag),
-            "status_counts": {str(int(k)): int(v) for k, v in zip(codes, counts, strict=True)},
-            "wall_s": round(wall, 2),
-            "frames_per_s": round(len(res.q) / wall, 1),
-        })
-    return {"rows": rows, "seqs": seqs,
-            "labels_in_contact_pct": {
-                "estimated_from_input": (est_labels >= 0.5).mean(0).round(3).tolist(),
-                "ground_truth": gt_labels.mean(0).round(3).tolist()}}
+        add(
+            row_name,
+            res.joints,
+            {
+                "physics": _clean(diag),
+                "status_counts": {str(int(k)): int(v) for k, v in zip(codes, counts, strict=True)},
+                "wall_s": round(wall, 2),
+                "frames_per_s": round(len(res.q) / wall, 1),
+            },
+        )
+    return {
+        "rows": rows,
+        "seqs": seqs,
+        "labels_in_contact_pct": {
+            "estimated_from_input": (est_labels >= 0.5).mean(0).round(3).tolist(),
+            "ground_truth": gt_labels.mean(0).round(3).tolist(),
+        },
+    }
 
 
 # ------------------------------------------------------------------ report
@@ -174,8 +225,15 @@ TARGETS = (
     ("MPJPE at most +5 %", lambda i, d: d["MPJPE"] <= 1.05 * i["MPJPE"]),
     ("PA-MPJPE at most +5 %", lambda i, d: d["PA-MPJPE"] <= 1.05 * i["PA-MPJPE"]),
 )
-PAPER_4DH = {"MPJPE": 128.0, "PA-MPJPE": 52.0, "W-MPJPE": 830.0, "RTE": 1.2, "jitter": 7.3,
-             "foot_sliding": 14.0, "penetration_pct": 85.0}
+PAPER_4DH = {
+    "MPJPE": 128.0,
+    "PA-MPJPE": 52.0,
+    "W-MPJPE": 830.0,
+    "RTE": 1.2,
+    "jitter": 7.3,
+    "foot_sliding": 14.0,
+    "penetration_pct": 85.0,
+}
 
 
 def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
@@ -187,28 +245,41 @@ def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
 
 
 def diag_table(per_scene: dict[str, dict[str, Any]], motions: list[str]) -> str:
-    keys = ("root_force_mean", "root_force_max", "root_torque_mean", "friction_violation",
-            "weight_share_mean", "weight_share_max")
-    lines = ["| scene | motion | preset | " + " | ".join(keys) + " | solver statuses |",
-             "|" + "---|" * (len(keys) + 4)]
+    keys = (
+        "root_force_mean",
+        "root_force_max",
+        "root_torque_mean",
+        "friction_violation",
+        "weight_share_mean",
+        "weight_share_max",
+    )
+    lines = [
+        "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses |",
+        "|" + "---|" * (len(keys) + 4),
+    ]
     for sc, by_motion in per_scene.items():
         for m in motions:
             for cfg in ("paper", "default"):
                 r = by_motion[m]["rows"][cfg]
                 vals = [r["physics"][k] for k in keys]
                 cells = ["n/a" if v is None else f"{v:.3g}" for v in vals]
-                lines.append(f"| {sc} | {m} | {cfg} | " + " | ".join(cells)
-                             + f" | {r['status_counts']} |")
+                lines.append(
+                    f"| {sc} | {m} | {cfg} | " + " | ".join(cells) + f" | {r['status_counts']} |"
+                )
     return "\n".join(lines)
 
 
 def calibration_table(flat: dict[str, Any], motions: list[str]) -> str:
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
     lines = ["| | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
-    lines.append("| paper's 4D-Humans (MoviCam) | "
-                 + " | ".join(f"{PAPER_4DH[k]:g}" for k in keys) + " |")
-    lines.append("| ±30 % band | " + " | ".join(
-        f"{0.7 * PAPER_4DH[k]:.3g}–{1.3 * PAPER_4DH[k]:.3g}" for k in keys) + " |")
+    lines.append(
+        "| paper's 4D-Humans (MoviCam) | " + " | ".join(f"{PAPER_4DH[k]:g}" for k in keys) + " |"
+    )
+    lines.append(
+        "| ±30 % band | "
+        + " | ".join(f"{0.7 * PAPER_4DH[k]:.3g}–{1.3 * PAPER_4DH[k]:.3g}" for k in keys)
+        + " |"
+    )
     for m in motions:
         v = flat[m]["rows"]["input"]["metrics"]
         cells = []
@@ -244,22 +315,35 @@ def main(argv: list[str] | None = None) -> int:
             placements.setdefault(sname, {})[mname] = desc
             t0 = time.perf_counter()
             res = run_sequence(mname, gt, body, scene, sim.motion, CONFIGS)
-            print(f"{mname:13s} {sname:7s} {time.perf_counter() - t0:6.1f} s  "
-                  + "  ".join(f"{k}: MPJPE {v['metrics']['MPJPE']:.0f} slide "
-                              f"{v['metrics']['foot_sliding']:.1f} pen "
-                              f"{v['metrics']['penetration_pct']:.0f}%"
-                              for k, v in res["rows"].items() if k in ("input", "default")),
-                  flush=True)
+            print(
+                f"{mname:13s} {sname:7s} {time.perf_counter() - t0:6.1f} s  "
+                + "  ".join(
+                    f"{k}: MPJPE {v['metrics']['MPJPE']:.0f} slide "
+                    f"{v['metrics']['foot_sliding']:.1f} pen "
+                    f"{v['metrics']['penetration_pct']:.0f}%"
+                    for k, v in res["rows"].items()
+                    if k in ("input", "default")
+                ),
+                flush=True,
+            )
             per_scene.setdefault(sname, {})[mname] = res
             if args.write:
                 out_dir.mkdir(parents=True, exist_ok=True)
-                doc = {"motion": mname, "source": gt.source, "scene": sname, "placement": desc,
-                       "frames": gt.n_frames, "fps": gt.fps, "seed": SEED,
-                       "gt_max_height_under_feet_m": h_max,
-                       "slam_scale": sim.slam_scale, "estimator_errors": asdict(params),
-                       "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
-                       "labels_in_contact_pct": res["labels_in_contact_pct"],
-                       "rows": res["rows"]}
+                doc = {
+                    "motion": mname,
+                    "source": gt.source,
+                    "scene": sname,
+                    "placement": desc,
+                    "frames": gt.n_frames,
+                    "fps": gt.fps,
+                    "seed": SEED,
+                    "gt_max_height_under_feet_m": h_max,
+                    "slam_scale": sim.slam_scale,
+                    "estimator_errors": asdict(params),
+                    "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
+                    "labels_in_contact_pct": res["labels_in_contact_pct"],
+                    "rows": res["rows"],
+                }
                 (out_dir / f"{mname}_{sname}.json").write_text(json.dumps(doc, indent=1) + "\n")
     wall = time.perf_counter() - t_start
 
@@ -268,23 +352,31 @@ def main(argv: list[str] | None = None) -> int:
     for sname, by_motion in per_scene.items():
         rows = {}
         for row in by_motion[names[0]]["rows"]:
-            rows[row] = evaluate_many([by_motion[m]["seqs"][row] for m in names],
-                                      fps=motions[0][1].fps)
+            rows[row] = evaluate_many(
+                [by_motion[m]["seqs"][row] for m in names], fps=motions[0][1].fps
+            )
         aggs[sname] = rows
         table = format_table(rows, markdown=True)
         print(f"\n{sname}\n{format_table(rows)}")
         lines = target_lines(rows)
         print("targets (default vs input): " + "; ".join(lines))
-        parts.append(f"### {sname}: {placements[sname][names[0]].split(',')[0]}\n\n"
-                     f"{table}\n\nTargets for `default` vs input: " + "; ".join(lines) + ".")
+        parts.append(
+            f"### {sname}\n\n{table}\n\nTargets for `default` vs input: " + "; ".join(lines) + "."
+        )
     print(f"\ntotal {wall:.0f} s")
     if args.write and not args.quick:
         _report.write_section("Accuracy", report(parts, per_scene, names, placements, wall, params))
     return 0
 
 
-def report(parts: list[str], per_scene: dict[str, Any], names: list[str],
-           placements: dict[str, dict[str, str]], wall: float, params: EstimatorErrors) -> str:
+def report(
+    parts: list[str],
+    per_scene: dict[str, Any],
+    names: list[str],
+    placements: dict[str, dict[str, str]],
+    wall: float,
+    params: EstimatorErrors,
+) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
     place = "\n".join(f"- {s}, {m}: {d}" for s, by in placements.items() for m, d in by.items())
@@ -312,6 +404,8 @@ scene: every object is at least {GAP} m horizontally from every ground-truth foo
 checked: h(x, z) = 0 under all of them):
 {place}
 
+Row "default (GT contacts)" is `default` given the ground-truth labels instead of
+the predicted ones (not the paper's setting; it shows what better contact labels buy).
 The "ground truth" row scores the clean motion itself: it shows the floor of each
 metric (e.g. the metric's foot points are the joints moved straight down by
 fixed SMPL-neutral offsets, not the body's sole points, so the scaled CMU body's
@@ -319,7 +413,7 @@ ground truth already "penetrates" by that measure).
 
 #### Estimator-error model vs the paper's 4D-Humans row (flat scene, seed {SEED}; ✗ = outside ±30 %)
 
-{calibration_table(per_scene['flat'], names)}
+{calibration_table(per_scene["flat"], names)}
 
 {chr(10).join(parts)}
 

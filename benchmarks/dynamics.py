@@ -18,16 +18,16 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only wait
 
-import argparse  # noqa: E402
-import datetime  # noqa: E402
-import sys  # noqa: E402
-import timeit  # noqa: E402
+import argparse
+import datetime
+import sys
+import timeit
 
-import _report  # noqa: E402  (benchmarks/_report.py)
-import numpy as np  # noqa: E402
-import pinocchio as pin  # noqa: E402
+import _report
+import numpy as np
+import pinocchio as pin
 
-from physdyn import Humanoid  # noqa: E402
+from physdyn import Humanoid
 
 
 def per_call(fn, number: int, repeat: int) -> float:
@@ -71,9 +71,13 @@ def main(argv: list[str] | None = None) -> int:
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        for f in fids:
-            pin.getFrameJacobian(model, data, f, lwa)
-            pin.getFrameClassicalAcceleration(model, data, f, lwa)
+        J = np.empty((len(fids), 3, model.nv))
+        out = np.empty((3, len(fids), 3))  # drifts, velocities, positions
+        for k, f in enumerate(fids):
+            J[k] = pin.getFrameJacobian(model, data, f, lwa)[:3]
+            out[0, k] = pin.getFrameClassicalAcceleration(model, data, f, lwa).linear
+            out[1, k] = pin.getFrameVelocity(model, data, f, lwa).linear
+            out[2, k] = data.oMf[f].translation
 
     rows = {"bare": [], "physdyn": [], "naive": []}
     for _ in range(args.rounds):  # interleave so load changes hit all three alike
@@ -83,29 +87,33 @@ def main(argv: list[str] | None = None) -> int:
     best = {k: min(v) for k, v in rows.items()}
     ratios = [p / b for p, b in zip(rows["physdyn"], rows["bare"], strict=True)]
     ratio = min(ratios)
+    median = float(np.median(ratios))
     met = "met" if ratio < 4.0 else "NOT met"
     cmd = "python benchmarks/dynamics.py" + (" " + " ".join(argv) if argv else " --write")
-    text = "\n".join([
-        f"Command: `{cmd}` ({datetime.date.today().isoformat()})",
-        "",
-        "Machine: " + _report.machine(("numpy", "pin")),
-        "",
-        f"Model: `Humanoid.default()`, nq {model.nq}, nv {model.nv}; {len(fids)} points "
-        f"(24 SMPL joints + 4 foot points); {args.states} random states cycled; best of "
-        f"{args.rounds} interleaved rounds x 5 repeats.",
-        "",
-        "| per call | time |",
-        "| --- | --- |",
-        f"| `pinocchio.crba` + `nonLinearEffects` (bare) | {best['bare'] * 1e6:.1f} µs |",
-        f"| `Dynamics.compute`: M (symmetric), h, 28 Jacobians, drifts, positions, "
-        f"velocities | {best['physdyn'] * 1e6:.1f} µs |",
-        f"| same quantities with one `getFrameJacobian` + `getFrameClassicalAcceleration` "
-        f"per point | {best['naive'] * 1e6:.1f} µs |",
-        "",
-        f"Ratio physdyn / bare, per round: {', '.join(f'{r:.2f}' for r in ratios)}; best "
-        f"**{ratio:.2f}x** (target < 4x: {met}). The per-point calls cost "
-        f"{best['naive'] / best['physdyn']:.1f}x the bulk pass.",
-    ])
+    text = "\n".join(
+        [
+            f"Command: `{cmd}` ({datetime.date.today().isoformat()})",
+            "",
+            "Machine: " + _report.machine(("numpy", "pin")),
+            "",
+            f"Model: `Humanoid.default()`, nq {model.nq}, nv {model.nv}; {len(fids)} points "
+            f"(24 SMPL joints + 4 foot points); {args.states} random states cycled; best of "
+            f"{args.rounds} interleaved rounds x 5 repeats.",
+            "",
+            "| per call | time |",
+            "| --- | --- |",
+            f"| `pinocchio.crba` + `nonLinearEffects` (bare) | {best['bare'] * 1e6:.1f} µs |",
+            f"| `Dynamics.compute`: M (symmetric), h, 28 Jacobians, drifts, positions, "
+            f"velocities | {best['physdyn'] * 1e6:.1f} µs |",
+            f"| same quantities with `getFrameJacobian`, `getFrameClassicalAcceleration`, "
+            f"`getFrameVelocity` per point | {best['naive'] * 1e6:.1f} µs |",
+            "",
+            f"Ratio physdyn / bare, per round: {', '.join(f'{r:.2f}' for r in ratios)}; best "
+            f"**{ratio:.2f}x**, median {median:.2f}x (target < 4x: {met} for the best round, "
+            f"{'met' if median < 4.0 else 'NOT met'} for the median). The per-point calls cost "
+            f"{best['naive'] / best['physdyn']:.1f}x the bulk pass.",
+        ]
+    )
     print(text)
     if args.write:
         _report.write_section("Dynamics", text)

@@ -128,6 +128,11 @@ class Dynamics:
         self._mask = mask
         self._unique_joints = np.unique(self._joints)
         self._upper = np.triu(np.ones((model.nv, model.nv), dtype=bool))
+        # Pinocchio 3+ returns crba's M symmetric; older versions fill the upper
+        # triangle only. Check once instead of mirroring every frame.
+        q0 = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        M0 = pin.crba(model, self.data, q0)
+        self._crba_symmetric = bool(np.array_equal(M0, M0.T))
         # Joints whose three angular world-Jacobian columns are their rotation
         # (spherical and free-flyer): placements are read from J_w in bulk.
         ang_cols = []
@@ -185,10 +190,9 @@ class Dynamics:
                 f"shapes ({model.nq},) and ({model.nv},)",
                 f"{q.shape} and {v.shape}",
             )
-        # crba fills the upper triangle only; mirror it into a fresh array.
-        M_upper = pin.crba(model, data, q)
-        M = M_upper.T.copy()
-        np.copyto(M, M_upper, where=self._upper)
+        M = pin.crba(model, data, q).copy()
+        if not self._crba_symmetric:
+            np.copyto(M, M.T, where=~self._upper)
         h = pin.nonLinearEffects(model, data, q, v).copy()
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         Jw, dJw = data.J, data.dJ  # no Pinocchio call follows: no copy needed
@@ -202,7 +206,10 @@ class Dynamics:
         sv = self._mask * v  # (K, nv): velocity restricted to each point's support
         w = sv @ Jw[3:].T  # (K, 3) angular velocity of each point's joint
         dV = sv @ dJw.T  # (K, 6) J_dot_w (S v) at the world origin
-        drift = dV[:, :3] - (Sp @ dV[:, 3:, None])[:, :, 0] - (_skew(vel) @ w[:, :, None])[:, :, 0]
+        # drift = dV_lin + dV_ang x p + w x vel = dV_lin - [p]x dV_ang - [vel]x w, one batch.
+        S = np.concatenate([Sp, _skew(vel)], axis=2)  # (K, 3, 6)
+        u = np.concatenate([dV[:, 3:], w], axis=1)[:, :, None]  # (K, 6, 1)
+        drift = dV[:, :3] - (S @ u)[:, :, 0]
         return DynamicsState(M, h, pos, vel, jac, drift, self.names)
 
     def _point_positions(self, Jw: np.ndarray) -> np.ndarray:

@@ -23,13 +23,13 @@ ground truth:
    errs:
 
    * per-joint rotation noise on every joint (joint 0 = the camera-frame
-     global orientation, which has its own, larger amplitude): a temporally
-     correlated AR(1) process (correlation time
+     global orientation, which has its own, larger amplitude): temporally
+     correlated low-passed noise (correlation time
      :attr:`~EstimatorErrors.rotation_corr_time`) plus white jitter;
    * depth error along the viewing ray (monocular depth is the weakest
      coordinate): the pelvis' camera-frame position is scaled about the
      camera centre by ``1 + depth_bias + drift(t)``, a constant bias plus a
-     slow AR(1) drift, plus white depth noise along the ray and a small
+     slow low-passed drift, plus white depth noise along the ray and a small
      white image-plane (lateral) jitter;
    * a systematic sink along gravity (monocular estimates sit inside the
      floor: the regressor's feet are not constrained by the ground), expressed
@@ -94,10 +94,12 @@ class EstimatorErrors:
     """Parameters of the estimator-error model (units in brackets).
 
     Angles are RMS rotation angles of the noise rotation (the rotation vector's
-    norm), not per-axis values; "AR(1)" means a stationary first-order
-    autoregressive process ``x_t = phi x_{t-1} + sqrt(1 - phi^2) sigma e_t`` with
-    ``phi = exp(-dt / tau)``, so its standard deviation is ``sigma`` at every
-    frame and its correlation time is ``tau``.
+    norm), not per-axis values. "Low-passed" noise is white Gaussian noise
+    convolved with a Gaussian kernel of standard deviation ``tau`` (the
+    correlation time) and rescaled to the stated standard deviation, so it is
+    smooth: its per-frame increments are small and frame-to-frame jitter comes
+    from the white terms only (an AR(1) process would add increments growing as
+    sqrt(dt / tau), i.e. foot sliding).
 
     Attributes:
         camera_dir: Folder holding the TUM ground-truth and ORB-SLAM files;
@@ -117,7 +119,7 @@ class EstimatorErrors:
         rotation_corr_time: Correlation time tau [s] of the correlated rotation errors.
         depth_bias: Constant relative depth error (0.05 = the person is
             estimated 5 % farther from the camera than they are) [1].
-        depth_drift: Standard deviation of the slow relative depth drift [1].
+        depth_drift: Standard deviation of the slow (low-passed) relative depth drift [1].
         depth_drift_time: Correlation time tau [s] of the depth drift.
         depth_jitter: Standard deviation [m] of the white depth noise along the ray.
         lateral_jitter: Standard deviation [m] of the white pelvis noise per
@@ -178,7 +180,9 @@ class EstimatorErrors:
                 raise InputError("EstimatorErrors", name, "a non-negative number", repr(v))
         for name in ("depth_bias", "sink"):
             if not np.isfinite(getattr(self, name)):
-                raise InputError("EstimatorErrors", name, "a finite number", repr(getattr(self, name)))
+                raise InputError(
+                    "EstimatorErrors", name, "a finite number", repr(getattr(self, name))
+                )
         if self.depth_bias <= -1.0:
             raise InputError("EstimatorErrors", "depth_bias", "> -1", repr(self.depth_bias))
 
@@ -208,8 +212,9 @@ class SimulatedEstimate:
 
 
 # --------------------------------------------------------------------- helpers
-def _lowpass(rng: np.random.Generator, shape: tuple[int, ...], sigma: float, tau: float,
-             dt: float) -> np.ndarray:
+def _lowpass(
+    rng: np.random.Generator, shape: tuple[int, ...], sigma: float, tau: float, dt: float
+) -> np.ndarray:
     """Smooth Gaussian noise (T, ...): white noise low-passed by a Gaussian kernel.
 
     The kernel's standard deviation is ``tau`` [s] (the correlation time); the
@@ -229,9 +234,18 @@ def _lowpass(rng: np.random.Generator, shape: tuple[int, ...], sigma: float, tau
     return sigma / gain * gaussian_filter1d(e, s, axis=0, mode="constant")[pad : pad + T]
 
 
-def _rot_noise(rng: np.random.Generator, shape: tuple[int, ...], corr_deg: float, white_deg: float,
-               tau: float, dt: float) -> np.ndarray:
-    """Rotation vectors (*shape, 3) [rad]: low-passed + white, RMS angles ``corr_deg``, ``white_deg``."""
+def _rot_noise(
+    rng: np.random.Generator,
+    shape: tuple[int, ...],
+    corr_deg: float,
+    white_deg: float,
+    tau: float,
+    dt: float,
+) -> np.ndarray:
+    """Rotation vectors (*shape, 3) [rad]: low-passed + white noise.
+
+    RMS angles ``corr_deg`` and ``white_deg`` [deg]; correlation time ``tau`` [s].
+    """
     full = (*shape, 3)
     corr = _lowpass(rng, full, np.radians(corr_deg) / np.sqrt(3.0), tau, dt)
     white = rng.standard_normal(full) * (np.radians(white_deg) / np.sqrt(3.0))
@@ -249,7 +263,7 @@ def _interpolate_poses(times: np.ndarray, poses: np.ndarray, at: np.ndarray) -> 
 
 
 def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(4, 4) camera-to-world pose of an OpenCV camera at ``eye`` looking at ``target`` (y up world)."""
+    """(4, 4) camera-to-world pose of an OpenCV camera at ``eye`` looking at ``target`` (y up)."""
     z = target - eye
     z = z / np.linalg.norm(z)
     x = np.cross(z, _UP)
@@ -266,8 +280,9 @@ def _floor_height(motion: Motion, body: Humanoid) -> float:
     return float(np.percentile(body.point_positions(q)[:, 24:, 1].min(axis=1), 5))
 
 
-def ground_motion(motion: Motion, body: Humanoid, scene: Scene | None = None,
-                  percentile: float = 5.0) -> Motion:
+def ground_motion(
+    motion: Motion, body: Humanoid, scene: Scene | None = None, percentile: float = 5.0
+) -> Motion:
     """Shift a motion vertically so its feet stand on the scene.
 
     The per-frame clearance of the lowest of the body's 4 sole points
@@ -298,13 +313,18 @@ def _camera_files(params: EstimatorErrors) -> tuple[Path, Path]:
     gt, slam = d / _GT_FILE, d / _SLAM_FILE
     for p in (gt, slam):
         if not p.is_file():
-            raise InputError(str(p), "(file)", "the TUM fr1_xyz trajectory (../shared/data/camera)",
-                             "no such file")
+            raise InputError(
+                str(p),
+                "(file)",
+                "the TUM fr1_xyz trajectory (../shared/data/camera)",
+                "no such file",
+            )
     return gt, slam
 
 
-def place_camera(motion: Motion, body: Humanoid, params: EstimatorErrors | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def place_camera(
+    motion: Motion, body: Humanoid, params: EstimatorErrors | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The true and the ORB-SLAM camera trajectories placed in the motion's world.
 
     See the module docstring (step 1). The ORB trajectory is only resampled and
@@ -334,9 +354,11 @@ def place_camera(motion: Motion, body: Humanoid, params: EstimatorErrors | None 
     times = t0 + np.arange(T) / motion.fps
     if times[-1] > min(t_sl[-1], t_gt[-1]) + 1e-9:
         raise InputError(
-            motion.source, "n_frames",
+            motion.source,
+            "n_frames",
             f"a motion of at most {min(t_sl[-1], t_gt[-1]) - t0:.2f} s (the ORB trajectory's span "
-            "after camera_start)", f"{T / motion.fps:.2f} s",
+            "after camera_start)",
+            f"{T / motion.fps:.2f} s",
         )
     gt = _interpolate_poses(t_gt, P_gt, times)
     sl = _interpolate_poses(t_sl, P_sl, times)
@@ -374,8 +396,9 @@ def place_camera(motion: Motion, body: Humanoid, params: EstimatorErrors | None 
 
 
 # ------------------------------------------------------------------ the model
-def simulate(motion: Motion, body: Humanoid, seed: int = 0,
-             params: EstimatorErrors | None = None) -> SimulatedEstimate:
+def simulate(
+    motion: Motion, body: Humanoid, seed: int = 0, params: EstimatorErrors | None = None
+) -> SimulatedEstimate:
     """Run the error model and return the estimate with its intermediates.
 
     Args:
@@ -401,10 +424,12 @@ def simulate(motion: Motion, body: Humanoid, seed: int = 0,
     p_c = np.einsum("tab,tb->ta", R_wc, motion.pelvis) + T_wc
 
     # --- rotation errors (camera-frame global orientation, local joints)
-    root_noise = _rot_noise(rng, (T,), p.root_rot_corr_deg, p.root_rot_white_deg,
-                            p.rotation_corr_time, dt)
-    joint_noise = _rot_noise(rng, (T, 23), p.joint_rot_corr_deg, p.joint_rot_white_deg,
-                             p.rotation_corr_time, dt)
+    root_noise = _rot_noise(
+        rng, (T,), p.root_rot_corr_deg, p.root_rot_white_deg, p.rotation_corr_time, dt
+    )
+    joint_noise = _rot_noise(
+        rng, (T, 23), p.joint_rot_corr_deg, p.joint_rot_white_deg, p.rotation_corr_time, dt
+    )
     R_c_est = Rotation.from_rotvec(root_noise).as_matrix() @ R_c
     local = Rotation.from_rotvec(motion.poses[:, 1:].reshape(-1, 3))
     local = (local * Rotation.from_rotvec(joint_noise.reshape(-1, 3))).as_rotvec().reshape(T, 23, 3)
@@ -427,19 +452,33 @@ def simulate(motion: Motion, body: Humanoid, seed: int = 0,
     else:
         cam_est, slam_scale = cam_true.copy(), 1.0
     E_est = invert_poses(cam_est)
-    R_w_est, p_w_est = camera_to_world_pose(R_c_est, p_c_est, E_est[:, :3, :3], E_est[:, :3, 3],
-                                            world="y_up")
+    R_w_est, p_w_est = camera_to_world_pose(
+        R_c_est, p_c_est, E_est[:, :3, :3], E_est[:, :3, 3], world="y_up"
+    )
     poses = np.concatenate([Rotation.from_matrix(R_w_est).as_rotvec()[:, None], local], axis=1)
-    est = Motion(poses=poses, pelvis=p_w_est, fps=motion.fps, height=motion.height,
-                 mass=motion.mass, betas=motion.betas,
-                 source=f"simulated estimate of {motion.source} (seed {seed})")
-    return SimulatedEstimate(motion=est, cam_true=cam_true, cam_est=cam_est,
-                             pelvis_cam_true=p_c, pelvis_cam_est=p_c_est,
-                             slam_scale=float(slam_scale), params=p)
+    est = Motion(
+        poses=poses,
+        pelvis=p_w_est,
+        fps=motion.fps,
+        height=motion.height,
+        mass=motion.mass,
+        betas=motion.betas,
+        source=f"simulated estimate of {motion.source} (seed {seed})",
+    )
+    return SimulatedEstimate(
+        motion=est,
+        cam_true=cam_true,
+        cam_est=cam_est,
+        pelvis_cam_true=p_c,
+        pelvis_cam_est=p_c_est,
+        slam_scale=float(slam_scale),
+        params=p,
+    )
 
 
-def simulate_estimate(motion: Motion, body: Humanoid, seed: int = 0,
-                      params: EstimatorErrors | None = None) -> Motion:
+def simulate_estimate(
+    motion: Motion, body: Humanoid, seed: int = 0, params: EstimatorErrors | None = None
+) -> Motion:
     """A 4D-Humans + SLAM-like estimate of a clean world motion.
 
     Args:

@@ -166,15 +166,20 @@ class FrameSolution:
 def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit tangents (K, 3) orthogonal to unit normals n (K, 3), with t1 x t2 = n.
 
-    The normals point up (n_y > 0.5 on any walkable surface and on the height
-    map's normals by construction), so t1 = normalise(n x e_z) x ... is replaced by
-    the closed form below: t1 is e_x projected on the tangent plane.
+    t1 is e_x projected on the tangent plane, t2 = n x t1. The normals of a
+    walkable surface point up (the height map's always do), so e_x is never
+    parallel to n.
     """
     nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-    t1 = np.stack([1.0 - nx * nx, -nx * ny, -nx * nz], axis=1)  # e_x - (n . e_x) n
-    t1 /= np.sqrt(1.0 - nx * nx)[:, None]
-    t2 = np.stack([ny * t1[:, 2] - nz * t1[:, 1], nz * t1[:, 0] - nx * t1[:, 2],
-                   nx * t1[:, 1] - ny * t1[:, 0]], axis=1)  # n x t1
+    inv = 1.0 / np.sqrt(1.0 - nx * nx)
+    t1 = np.empty_like(n)
+    t1[:, 0] = (1.0 - nx * nx) * inv  # e_x - (n . e_x) n, normalised
+    t1[:, 1] = -nx * ny * inv
+    t1[:, 2] = -nx * nz * inv
+    t2 = np.empty_like(n)
+    t2[:, 0] = ny * t1[:, 2] - nz * t1[:, 1]
+    t2[:, 1] = nz * t1[:, 0] - nx * t1[:, 2]
+    t2[:, 2] = nx * t1[:, 1] - ny * t1[:, 0]
     return t1, t2
 
 
@@ -221,6 +226,10 @@ class FrameQP:
                                       [config.w_root_vertical]])
         self._order = np.concatenate([np.arange(24, 24 + N_CONTACT), np.arange(24)])
         self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
+        # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision.
+        n_rows = nv + 1 + 3 * len(self.lin_joints) + 3
+        self._X = np.zeros((n_rows, self.n))
+        self._y = np.zeros(n_rows)
         # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
         k, i, e = np.meshgrid(np.arange(N_CONTACT), np.arange(3), np.arange(N_EDGES), indexing="ij")
         self._g_rows, self._g_cols = (3 * k + i).ravel(), (N_EDGES * k + e).ravel()
@@ -242,6 +251,7 @@ class FrameQP:
         # info.iter counts inner iterations; the inner default (1500) lets one frame
         # run for tens of milliseconds.
         s.max_iter_in = max(10, self.cfg.max_iter // 4)
+        s.default_rho = self.cfg.rho
         s.verbose = False
         # Not an explicit WARM_START: with box constraints it corrupts ProxSuite 0.8's heap.
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
@@ -269,8 +279,21 @@ class FrameQP:
         Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
         R = pin.XYZQUATToSE3(q[:7]).rotation
 
-        # Rows acting on a only (linear PD, soft root supervision): w (A a - b).
-        blocks_A, blocks_b = [], []
+        # All dense least-squares rows w (X x - y), stacked in one buffer so H = X'X
+        # is one product: torques through the equation of motion, tau = T x + h
+        # with T = [M, -Jc^T G] (the root's 6 rows, the joints', and the
+        # world-vertical root force (R tau_root,lin)_y); then the linear PD and
+        # soft root supervision rows, which act on a only.
+        X, y = self._X, self._y
+        wt = self._w_tau
+        X[:nv, :nv] = s.M
+        X[:nv, nv:] = -(Jc.T @ G)
+        X[nv] = R[1] @ X[:3]
+        y[:nv] = -s.h
+        y[nv] = -(R[1] @ s.h[:3])
+        X[: nv + 1] *= wt[:, None]
+        y[: nv + 1] *= wt
+        r = nv + 1
         if cfg.w_lin > 0:
             idx = self.lin_joints
             J, drift = J_pts[idx], s.drifts[idx]
@@ -282,34 +305,20 @@ class FrameQP:
                 target = cfg.kp_lin * dp + cfg.kd_lin * dv
             else:
                 target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
-            blocks_A.append(cfg.w_lin * J.reshape(-1, nv))
-            blocks_b.append(cfg.w_lin * (target - drift).ravel())
+            m = 3 * len(idx)
+            X[r : r + m, :nv] = cfg.w_lin * J.reshape(m, nv)
+            y[r : r + m] = cfg.w_lin * (target - drift).ravel()
+            r += m
         root_target = self._root_target(q, v, ref, R)
         A_root = np.zeros((3, nv))
         A_root[:, :3] = R
         if cfg.root == "soft" and cfg.w_drift > 0:
-            blocks_A.append(cfg.w_drift * A_root)
-            blocks_b.append(cfg.w_drift * root_target)
-
-        # Torques through the equation of motion, tau = T x + h with T = [M, -Jc^T G]:
-        # weighted rows, plus the world-vertical root force (R tau_root,lin)_y.
-        T = np.empty((nv + 1, n))
-        T[:nv, :nv] = s.M
-        T[:nv, nv:] = -(Jc.T @ G)
-        T[nv] = R[1] @ T[:3]
-        th = np.empty(nv + 1)
-        th[:nv] = s.h
-        th[nv] = R[1] @ s.h[:3]
-        Tw = T * self._w_tau[:, None]
-        thw = th * self._w_tau
-
-        H = Tw.T @ Tw
-        g = Tw.T @ thw
-        if blocks_A:
-            A = np.concatenate(blocks_A) if len(blocks_A) > 1 else blocks_A[0]
-            bb = np.concatenate(blocks_b) if len(blocks_b) > 1 else blocks_b[0]
-            H[:nv, :nv] += A.T @ A
-            g[:nv] -= A.T @ bb
+            X[r : r + 3, :3] = cfg.w_drift * R
+            y[r : r + 3] = cfg.w_drift * root_target
+            r += 3
+        Xr = X[:r]
+        H = Xr.T @ Xr
+        g = -(Xr.T @ y[:r])
 
         # Angular PD on the rotational coordinates (identity rows of a).
         if cfg.w_ang > 0:

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import shared_file
 
 import physdyn
 from physdyn.contacts import labels_from_ground_truth
@@ -19,8 +20,6 @@ from physdyn.estimate import (
 )
 from physdyn.metrics import evaluate
 
-from conftest import shared_file
-
 
 @pytest.fixture(scope="module")
 def walk_clip():
@@ -28,8 +27,9 @@ def walk_clip():
     shared_file("camera/tum_fr1_xyz_groundtruth.txt")
     shared_file("camera/tum_fr1_xyz_orb_mono.txt")
     raw = physdyn.formats.read(shared_file("motion/cmu_131_01_walk.bvh"))
-    half = replace(raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2],
-                   fps=raw.fps / 2)
+    half = replace(
+        raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2], fps=raw.fps / 2
+    )
     body = physdyn.Humanoid.from_joints(half.joints)
     clip = ground_motion(half.slice(150, 330), body)
     return clip, body
@@ -97,8 +97,9 @@ def test_depth_error_along_the_viewing_ray(walk_clip):
 def test_error_grows_with_distance_from_camera(walk_clip):
     """The same depth bias displaces the body more when the camera is farther."""
     clip, body = walk_clip
-    base = dict(slam=False, sink=0.0, depth_drift=0.0, depth_jitter=0.0, lateral_jitter=0.0,
-                depth_bias=0.05)
+    base = dict(
+        slam=False, sink=0.0, depth_drift=0.0, depth_jitter=0.0, lateral_jitter=0.0, depth_bias=0.05
+    )
     near = simulate(clip, body, params=EstimatorErrors(camera_distance=2.5, **base)).motion
     far = simulate(clip, body, params=EstimatorErrors(camera_distance=5.0, **base)).motion
     e_near = np.linalg.norm(near.pelvis - clip.pelvis, axis=1).mean()
@@ -115,15 +116,25 @@ def test_slam_path_changes_the_world_not_the_camera_frame(walk_clip):
     assert 1e-3 < d.mean() < 0.3  # centimetre-level SLAM error, not metres
     assert 0.5 < with_slam.slam_scale < 2.0
     # Aligned on the first two frames: the estimated camera starts where the true one is.
-    np.testing.assert_allclose(with_slam.cam_est[:2, :3, 3], with_slam.cam_true[:2, :3, 3],
-                               atol=0.02)
+    np.testing.assert_allclose(
+        with_slam.cam_est[:2, :3, 3], with_slam.cam_true[:2, :3, 3], atol=0.02
+    )
 
 
 def test_no_noise_reproduces_the_motion(walk_clip):
     clip, body = walk_clip
-    zero = EstimatorErrors(slam=False, root_rot_corr_deg=0, root_rot_white_deg=0,
-                           joint_rot_corr_deg=0, joint_rot_white_deg=0, depth_bias=0,
-                           depth_drift=0, depth_jitter=0, lateral_jitter=0, sink=0)
+    zero = EstimatorErrors(
+        slam=False,
+        root_rot_corr_deg=0,
+        root_rot_white_deg=0,
+        joint_rot_corr_deg=0,
+        joint_rot_white_deg=0,
+        depth_bias=0,
+        depth_drift=0,
+        depth_jitter=0,
+        lateral_jitter=0,
+        sink=0,
+    )
     est = simulate_estimate(clip, body, params=zero)
     np.testing.assert_allclose(est.pelvis, clip.pelvis, atol=1e-9)
     np.testing.assert_allclose(_joints(body, est), _joints(body, clip), atol=1e-9)
