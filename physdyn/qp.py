@@ -30,8 +30,11 @@ is what the semi-implicit step q_{t+1} = q (+) dt v_{t+1} produces. (The point's
 velocity *at* t+1 adds dt Jdot v; bounding that instead, as DESIGN.md §5 words it,
 left planted toes sliding by dt^2 Jdot v, up to 27 mm in one frame on the CMU
 walk when the foot turned fast.)
-* box: f >= 0, and f = 0 for a point that may not push (label says no contact,
-  or it is farther than the gate distance);
+* unilateral contact (16 rows): 0 <= f, and f = 0 for a point that may not push
+  (label says no contact, or it is farther than the gate distance). These are
+  rows of C rather than ProxSuite box constraints: a box spans all 91 variables
+  (75 of them unbounded) and measured 10 % slower per solve; it also stays clear
+  of ProxSuite 0.8's heap corruption with box constraints and explicit warm starts;
 * hard root supervision (``root="hard"``, the paper): the root row as an equality.
 
 The QP is one persistent :class:`proxsuite.proxqp.dense.QP` per sequence,
@@ -119,7 +122,9 @@ class Surface:
 
 @dataclass(frozen=True, eq=False)
 class FrameProblem:
-    """One frame's QP in ProxSuite form: min 1/2 x'Hx + g'x, A x = b, l <= C x <= u, box.
+    """One frame's QP in ProxSuite form: min 1/2 x'Hx + g'x, A x = b, l <= C x <= u.
+
+    Rows of C: no sliding (8), non-penetration (4 foot points, 24 joints), f >= 0 (16).
 
     Kept so a failing frame can be saved and investigated (:meth:`save`).
     """
@@ -131,14 +136,11 @@ class FrameProblem:
     C: np.ndarray
     l: np.ndarray
     u: np.ndarray
-    l_box: np.ndarray
-    u_box: np.ndarray
 
     def save(self, path: str | os.PathLike[str], **extra: np.ndarray) -> Path:
         """Write the problem (and any extra arrays) to an ``.npz`` file, atomically."""
         return atomic_savez(
-            path, H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u,
-            l_box=self.l_box, u_box=self.u_box, **extra,
+            path, H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u, **extra,
         )
 
 
@@ -211,7 +213,8 @@ class FrameQP:
         self.nv, self.nf = nv, N_CONTACT * N_EDGES
         self.n = nv + self.nf
         self.n_eq = 3 if config.root == "hard" else 0
-        self.n_in = 2 * N_CONTACT + N_CONTACT + 24
+        self.n_in = 2 * N_CONTACT + N_CONTACT + 24 + self.nf
+        self._f_row0 = self.n_in - self.nf  # first row of f >= 0
         self.radius = np.concatenate([np.zeros(N_CONTACT), np.asarray(joint_radius, float)])
         self.rot = np.asarray(rot_index)
         lin = range(1, 24) if config.lin_mode == "relative" else range(24)
@@ -219,8 +222,9 @@ class FrameQP:
             lin = [i for i in lin if i not in (10, 11, 22, 23)]  # feet and hands
         self.lin_joints = np.array(list(lin))
         self._qp: proxsuite.proxqp.dense.QP | None = None
-        self._lb = np.full(self.n, -INF)
-        self._ub = np.full(self.n, INF)
+        # Constant part of C: the identity rows of f >= 0.
+        self._C0 = np.zeros((self.n_in, self.n))
+        self._C0[self._f_row0 :, nv:] = np.eye(self.nf)
         # Residual weights of the torque rows: root (6), joints, world-vertical root force.
         self._w_tau = np.concatenate([np.full(6, config.w_root), np.full(nv - 6, config.w_tau),
                                       [config.w_root_vertical]])
@@ -242,7 +246,7 @@ class FrameQP:
 
     # ----------------------------------------------------------------- solver
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
-        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in, True)
+        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         s = qp.settings
         s.eps_abs = self.cfg.eps_abs
         s.eps_rel = 0.0
@@ -253,7 +257,6 @@ class FrameQP:
         s.max_iter_in = max(10, self.cfg.max_iter // 4)
         s.default_rho = self.cfg.rho
         s.verbose = False
-        # Not an explicit WARM_START: with box constraints it corrupts ProxSuite 0.8's heap.
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         return qp
 
@@ -340,7 +343,7 @@ class FrameQP:
         # Inequalities on a: no sliding (8 rows), non-penetration (4 + 24 rows).
         J_all = J_pts[self._order]  # foot points first, like surf
         free = J_all @ v  # (28, 3) displacement rate of this step at a = 0
-        C = np.zeros((self.n_in, n))
+        C = self._C0.copy()
         lo = np.full(self.n_in, -INF)
         hi = np.full(self.n_in, INF)
         tang = np.concatenate([t1, t2])  # (8, 3): t1 of the 4 points, then t2
@@ -356,18 +359,18 @@ class FrameQP:
             ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:N_CONTACT], free[:N_CONTACT]]))
             lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
             hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
-        C[2 * N_CONTACT :, :nv] = dt * np.einsum("ki,kij->kj", surf.normal, J_all)
+        pen = slice(2 * N_CONTACT, self._f_row0)
+        C[pen, :nv] = dt * np.einsum("ki,kij->kj", surf.normal, J_all)
         if cfg.non_penetration:
             fn = np.einsum("ki,ki->k", surf.normal, free)
-            lo[2 * N_CONTACT :] = -surf.distance / dt - fn
+            lo[pen] = -surf.distance / dt - fn
 
-        # Box: pyramid coefficients f >= 0; zero for points that may not push.
-        l_box, u_box = self._lb.copy(), self._ub.copy()
-        l_box[nv:] = 0.0
+        # Pyramid coefficients f >= 0; zero for points that may not push.
         push = ref.contact.copy()
         if cfg.gate_distance is not None:
             push &= d <= cfg.gate_distance
-        u_box[nv:] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
+        lo[self._f_row0 :] = 0.0
+        hi[self._f_row0 :] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
 
         if self.n_eq:
             A_eq = np.zeros((3, n))
@@ -375,7 +378,7 @@ class FrameQP:
             b_eq = root_target
         else:
             A_eq, b_eq = self._no_rows, self._no_rhs
-        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, l_box, u_box), G
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi), G
 
     def _root_target(self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray) -> np.ndarray:
         dt = self.dt
@@ -397,22 +400,23 @@ class FrameQP:
         t0 = time.perf_counter()
         iters = 0
         P = problem
+        f_rows = slice(self._f_row0, None)
         attempts = [(P.l, P.u, P.A, P.b)]
         lo, hi = P.l.copy(), P.u.copy()
         lo[:8], hi[:8] = -INF, INF
         attempts.append((lo, hi, P.A, P.b))
-        attempts.append((np.full_like(P.l, -INF), np.full_like(P.u, INF), P.A, P.b))
+        lo, hi = lo.copy(), hi.copy()  # the contact rows f >= 0 always stay
+        lo[: self._f_row0], hi[: self._f_row0] = -INF, INF
+        attempts.append((lo, hi, P.A, P.b))
         if self.n_eq:
-            attempts.append((attempts[-1][0], attempts[-1][1], np.zeros_like(P.A),
-                             np.zeros_like(P.b)))
+            attempts.append((lo, hi, np.zeros_like(P.A), np.zeros_like(P.b)))
         ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         for level, (l, u, A, b) in enumerate(attempts):
             if self._qp is None:
                 self._qp = self._new_solver()
-                self._qp.init(P.H, P.g, A, b, P.C, l, u, P.l_box, P.u_box)
+                self._qp.init(P.H, P.g, A, b, P.C, l, u)
             else:
-                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=l, u=u,
-                                l_box=P.l_box, u_box=P.u_box)
+                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=l, u=u)
             self._qp.solve()
             info = self._qp.results.info
             iters += int(info.iter)
@@ -420,7 +424,7 @@ class FrameQP:
             if info.status == ok and np.all(np.isfinite(x)):
                 a = x[: self.nv].copy()
                 # Project the solver's 1e-5 tolerance away: forces never pull.
-                f = np.clip(x[self.nv :], P.l_box[self.nv :], P.u_box[self.nv :])
+                f = np.clip(x[self.nv :], P.l[f_rows], P.u[f_rows])
                 lam = G @ f
                 tau = M @ a + h - Jc.T @ lam
                 return FrameSolution(a, lam.reshape(N_CONTACT, 3), tau, level, iters,
