@@ -46,17 +46,23 @@ HEEL_DROP, TOE_DROP = _neutral_drops()
 def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
     """Approximate heel and toe sole points from SMPL joints.
 
-    The heel is the ankle joint moved down (world -y) by ``HEEL_DROP[side] * scale``,
-    the toe the foot joint moved down by ``TOE_DROP * scale``: in the rest pose
-    these are exactly :class:`physdyn.Humanoid`'s heel and toe points. Moving
-    straight down (not along the foot) is exact for a flat foot and a few
-    millimetres off for a tilted one, which is what is wanted when only joints
-    are known.
+    The foot's rotation R is estimated as the smallest rotation taking the rest
+    ankle -> foot-joint bone onto the observed one (its twist about that bone is
+    not observable from joints, and is small for a foot). Then
+
+        heel = ankle + R (0, -HEEL_DROP[side] scale, 0),
+        toe  = foot  + R (0, -TOE_DROP scale, 0),
+
+    which are :class:`physdyn.Humanoid`'s heel and toe points whenever the foot
+    joint itself is not flexed: exact in the rest pose and for any pitch or yaw
+    of a rigid foot (heel strike, toe-off), where dropping straight down would
+    put the sole centimetres off.
 
     Args:
         joints: (T, 24, 3) world joint positions [m], SMPL order.
-        scale: Subject size relative to the SMPL neutral skeleton (the metrics
-            keep 1.0 so a prediction and its ground truth get the same points).
+        scale: Subject size relative to the SMPL neutral skeleton
+            (``Humanoid.skeleton.scale``; :func:`physdyn.metrics.evaluate`
+            measures it from the ground truth and uses it for both motions).
 
     Returns:
         (T, 4, 3) world points [m]: left_heel, left_toe, right_heel, right_toe.
@@ -68,9 +74,21 @@ def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
     s = float(scale)
     if not np.isfinite(s) or s <= 0:
         raise InputError("argument", "scale", "a positive number", f"{scale!r}")
-    pts = j[:, [_ANKLES[0], _FEET[0], _ANKLES[1], _FEET[1]], :].copy()
-    pts[:, [0, 2], 1] -= HEEL_DROP * s
-    pts[:, [1, 3], 1] -= TOE_DROP * s
+    rest = Skeleton.neutral().rest_joints
+    pts = np.empty((j.shape[0], 4, 3))
+    for side, (ankle, foot) in enumerate(zip(_ANKLES, _FEET, strict=True)):
+        d0 = rest[foot] - rest[ankle]
+        d0 /= np.linalg.norm(d0)
+        d = j[:, foot] - j[:, ankle]
+        n = np.linalg.norm(d, axis=1, keepdims=True)
+        d = np.where(n > 1e-9, d / np.maximum(n, 1e-12), d0)  # degenerate bone: rest direction
+        u = np.cross(d0, d)  # sin(angle) * axis
+        c = np.clip(d @ d0, -1.0 + 1e-9, None)  # cos(angle)
+        for k, (origin, drop) in enumerate(((ankle, HEEL_DROP[side]), (foot, TOE_DROP))):
+            v = np.array([0.0, -drop * s, 0.0])
+            uv = np.cross(u, v)
+            rv = v + uv + np.cross(u, uv) / (1.0 + c)[:, None]  # Rodrigues, R v
+            pts[:, 2 * side + k] = j[:, origin] + rv
     return pts
 
 

@@ -549,9 +549,13 @@ def _samples(
     contacts: Any,
     window: int,
     n_fit: int = 2,
+    pred_feet: Any = None,
+    gt_feet: Any = None,
 ) -> dict[str, np.ndarray]:
     """Per-frame (per-sample) values of every metric, keyed as in METRIC_KEYS."""
     p, g = _pair(pred, gt)
+    pf = p if pred_feet is None else _feet(pred_feet, "pred_feet", p.shape[0])
+    gf = g if gt_feet is None else _feet(gt_feet, "gt_feet", g.shape[0])
     fps = _fps(fps)
     window = _positive_int(window, "window")
     T = p.shape[0]
@@ -564,9 +568,9 @@ def _samples(
         "RTE": _rte_frames(p[:, 0], g[:, 0]),
         "jitter": _jitter_frames(p, fps),
         "smoothness": _smooth_frames(p, g, fps),
-        "foot_sliding": _sliding_samples(_toes(p, "pred"), c, _toes(g, "gt")),
+        "foot_sliding": _sliding_samples(_toes(pf, "pred"), c, _toes(gf, "gt")),
     }
-    out.update(_scene_frames(p, scene))
+    out.update(_scene_frames(pf, scene))
     return out
 
 
@@ -577,6 +581,8 @@ def evaluate(
     scene: Any = None,
     contacts: Any = None,
     window: int = 100,
+    pred_feet: Any = None,
+    gt_feet: Any = None,
 ) -> dict[str, float]:
     """All benchmark metrics of one sequence.
 
@@ -590,6 +596,12 @@ def evaluate(
             left_toe, right_heel, right_toe) for foot sliding; without them,
             contact = ground-truth toe moving < 1 cm per frame.
         window: Window length [frames] of W-MPJPE / WA-MPJPE.
+        pred_feet: Optional (T, 4, 3) sole points of the prediction (left_heel,
+            left_toe, right_heel, right_toe) [m], e.g. ``body.point_positions(q)[:, 24:]``;
+            default approximated from the joints
+            (:func:`physdyn.contacts.foot_points_from_joints`). Used by foot
+            sliding and the scene metrics.
+        gt_feet: The same for the ground truth (foot sliding without labels).
 
     Returns:
         Floats keyed ``MPJPE``, ``PA-MPJPE``, ``W-MPJPE``, ``WA-MPJPE`` [mm],
@@ -602,7 +614,10 @@ def evaluate(
     """
     return {
         k: _mean(v)
-        for k, v in _samples(pred_joints, gt_joints, fps, scene, contacts, window).items()
+        for k, v in _samples(
+            pred_joints, gt_joints, fps, scene, contacts, window,
+            pred_feet=pred_feet, gt_feet=gt_feet,
+        ).items()
     }
 
 

@@ -36,13 +36,28 @@ def test_constants_match_smpl_neutral_rest_pose():
 
 
 def test_foot_points_from_joints():
-    j = RNG.normal(size=(5, 24, 3))
+    from scipy.spatial.transform import Rotation
+
+    from physdyn.skeleton import Skeleton
+
+    rest = Skeleton.neutral().rest_joints * 1.1
+    j = np.repeat(rest[None], 5, axis=0) + RNG.normal(size=(5, 1, 3))  # translated rest pose
     p = foot_points_from_joints(j, scale=1.1)
     assert p.shape == (5, 4, 3)
     np.testing.assert_allclose(p[:, 0], j[:, 7] - [0, HEEL_DROP[0] * 1.1, 0])
     np.testing.assert_allclose(p[:, 1], j[:, 10] - [0, TOE_DROP * 1.1, 0])
     np.testing.assert_allclose(p[:, 2], j[:, 8] - [0, HEEL_DROP[1] * 1.1, 0])
     np.testing.assert_allclose(p[:, 3], j[:, 11] - [0, TOE_DROP * 1.1, 0])
+    # A foot pitched about its ankle (toes up, heel strike) about an axis across the
+    # foot bone (no twist): the points pitch with it.
+    bone = rest[10] - rest[7]
+    axis = np.cross(bone, [0.0, 1.0, 0.0])
+    R = Rotation.from_rotvec(0.4 * axis / np.linalg.norm(axis)).as_matrix()
+    k = j.copy()
+    k[:, 10] = k[:, 7] + (j[:, 10] - j[:, 7]) @ R.T
+    pitched = foot_points_from_joints(k, scale=1.1)
+    np.testing.assert_allclose(pitched[:, 0], k[:, 7] + R @ [0, -HEEL_DROP[0] * 1.1, 0])
+    np.testing.assert_allclose(pitched[:, 1], k[:, 10] + R @ [0, -TOE_DROP * 1.1, 0])
     with pytest.raises(InputError, match="joints"):
         foot_points_from_joints(np.zeros((5, 22, 3)))
     with pytest.raises(InputError, match="scale"):

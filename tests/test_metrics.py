@@ -10,7 +10,8 @@ from scipy.spatial.transform import Rotation
 
 from physdyn import metrics
 from physdyn.cli import main
-from physdyn.contacts import HEEL_DROP
+from physdyn.contacts import HEEL_DROP, TOE_DROP
+from physdyn.skeleton import Skeleton
 from physdyn.errors import InputError
 from physdyn.metrics import (
     evaluate,
@@ -178,14 +179,23 @@ def test_smoothness_hand_case():
 
 
 # ------------------------------------------------------------------------- feet
+_REST = Skeleton.neutral().rest_joints
+LEFT_FOOT, RIGHT_FOOT = [7, 10], [8, 11]  # ankle and foot joint: one rigid foot
+
+
 def _standing(T: int) -> np.ndarray:
-    """Joints with static feet whose sole points (toes, heels) are all at y = 0."""
+    """Joints with static, flat feet (rest-pose geometry) whose lowest sole point is at y = 0.
+
+    In SMPL's rest pose the sole is level under the heels, and the toe points (2 cm
+    under the foot joints) sit 0.35 mm below it on the left, above it on the right.
+    """
     j = _gt(T)
-    j[:, [7, 8, 10, 11]] = j[0, [7, 8, 10, 11]]
-    j[:, 7, 1] = HEEL_DROP[0]
-    j[:, 8, 1] = HEEL_DROP[1]
-    j[:, 10, 1] = 0.02
-    j[:, 11, 1] = 0.02
+    for ankle, foot, side in ((7, 10, 0), (8, 11, 1)):
+        rise = _REST[foot, 1] - _REST[ankle, 1]  # foot joint above the ankle (< 0)
+        low = min(-HEEL_DROP[side], rise - TOE_DROP)  # lowest sole point below the ankle
+        j[:, ankle] = j[0, ankle]
+        j[:, ankle, 1] = -low
+        j[:, foot] = j[:, ankle] + (_REST[foot] - _REST[ankle])
     return j
 
 
@@ -193,7 +203,9 @@ def test_foot_points_helper():
     j = _standing(3)
     pts = metrics._foot_points(j)
     assert pts.shape == (3, 4, 3)
-    np.testing.assert_allclose(pts[..., 1], 0.0, atol=1e-12)
+    np.testing.assert_allclose(pts[..., 1].min(axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(pts[:, [0, 2], 1], j[:, [7, 8], 1] - HEEL_DROP, atol=1e-12)
+    np.testing.assert_allclose(pts[:, [1, 3], 1], j[:, [10, 11], 1] - TOE_DROP, atol=1e-12)
     np.testing.assert_allclose(pts[:, 1, [0, 2]], j[:, 10][:, [0, 2]])
     np.testing.assert_allclose(pts[:, 2, [0, 2]], j[:, 8][:, [0, 2]])
 
@@ -201,16 +213,15 @@ def test_foot_points_helper():
 def test_foot_sliding_labels_and_gt_displacement():
     T = 10
     gt = _standing(T)
-    gt[:, [10, 11], :] = gt[0, [10, 11], :]  # gt toes static
-    pred = gt.copy()
-    pred[:, 10, 0] += 0.001 * np.arange(T)  # left toe slides 1 mm/frame
-    pred[:, 11, 2] -= 0.001 * np.arange(T)  # right toe too
+    pred = gt.copy()  # gt feet static
+    pred[:, LEFT_FOOT, 0] += 0.001 * np.arange(T)[:, None]  # left foot slides 1 mm/frame
+    pred[:, RIGHT_FOOT, 2] -= 0.001 * np.arange(T)[:, None]  # right foot too
     contacts = np.ones((T, 4))
     assert foot_sliding(pred, contacts=contacts) == pytest.approx(1.0)
     assert foot_sliding(pred, gt=gt) == pytest.approx(1.0)
     # right foot in the air: only the left toe counts, still 1 mm
     contacts[:, 3] = 0.0
-    pred[:, 11, 2] -= 0.005 * np.arange(T)
+    pred[:, RIGHT_FOOT, 2] -= 0.005 * np.arange(T)[:, None]
     assert foot_sliding(pred, contacts=contacts) == pytest.approx(1.0)
     # heel labels are ignored
     contacts[:, 0] = 0.0
@@ -226,10 +237,9 @@ def test_foot_sliding_labels_and_gt_displacement():
 def test_foot_sliding_gt_moving_toe_excluded():
     T = 5
     gt = _standing(T)
-    gt[:, [10, 11], :] = gt[0, [10, 11], :]
-    gt[:, 11, 0] += 0.05 * np.arange(T)  # right toe swings (5 cm/frame): not contact
+    gt[:, RIGHT_FOOT, 0] += 0.05 * np.arange(T)[:, None]  # right foot swings (5 cm/frame)
     pred = gt.copy()
-    pred[:, 10, 0] += 0.002 * np.arange(T)
+    pred[:, LEFT_FOOT, 0] += 0.002 * np.arange(T)[:, None]
     assert foot_sliding(pred, gt=gt) == pytest.approx(2.0)
 
 
@@ -255,16 +265,16 @@ def test_penetration_uses_scene_height_and_min_point():
 
     T = 4
     pred = _standing(T)
-    pred[:, :, 2] = -1.0  # everything at z < 0: floor height 0
-    pred[:, 11, 2] = 1.0  # right toe over the 20 cm step: 20 cm inside it
+    pred[:, :, 2] -= pred[:, :, 2].max() + 1.0  # everything at z < 0: floor height 0
+    pred[:, RIGHT_FOOT, 2] += 3.0  # right foot over the 20 cm step: 20 cm inside it
     res = scene_metrics(pred, Step())
     assert res["penetration_pct"] == pytest.approx(100.0)
     assert res["penetration_mm"] == pytest.approx(200.0)
     assert res["above_mm"] == 0.0
-    # only the lowest point counts for floating: heels 3 cm up, toes 1 cm up
+    # only the lowest point counts for floating: left foot 3 cm up, right foot 1 cm up
     pred = _standing(T)
-    pred[:, [7, 8], 1] += 0.03
-    pred[:, [10, 11], 1] += 0.01
+    pred[:, LEFT_FOOT, 1] += 0.03
+    pred[:, RIGHT_FOOT, 1] += 0.01
     assert scene_metrics(pred)["above_mm"] == pytest.approx(10.0)
 
 
@@ -411,7 +421,7 @@ def test_cli_eval_contacts_and_bad_input(tmp_path, capsys):
     gt = _standing(12)
     g = _write(tmp_path / "gt.npz", gt)
     pred = gt.copy()
-    pred[:, 10, 0] += 0.001 * np.arange(12)
+    pred[:, LEFT_FOOT, 0] += 0.001 * np.arange(12)[:, None]  # the left foot slides rigidly
     p = _write(tmp_path / "pred.npz", pred)
     lab = tmp_path / "labels.npy"
     np.save(lab, np.ones((12, 4)))
@@ -432,3 +442,17 @@ def test_cli_eval_contacts_and_bad_input(tmp_path, capsys):
     other = _write(tmp_path / "fps.npz", gt, fps=60.0)
     assert main(["eval", other, g]) == 2
     assert "fps" in capsys.readouterr().err
+
+
+def test_evaluate_with_exact_sole_points():
+    """Given sole points, foot sliding and the scene metrics use them, not the joints."""
+    gt = _standing(12)
+    feet = metrics._foot_points(gt)
+    low = feet.copy()
+    low[..., 1] -= 0.01  # the soles 1 cm in the floor, the joints unchanged
+    res = evaluate(gt, gt, fps=30.0, pred_feet=low, gt_feet=feet)
+    assert res["penetration_pct"] == pytest.approx(100.0)
+    assert res["penetration_mm"] == pytest.approx(10.0)
+    assert res["MPJPE"] == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(InputError, match="pred_feet"):
+        evaluate(gt, gt, pred_feet=low[:5])
