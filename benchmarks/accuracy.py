@@ -171,15 +171,18 @@ def run_sequence(
     rows: dict[str, Any] = {}
     seqs: dict[str, dict[str, Any]] = {}
 
-    def add(row: str, joints: np.ndarray, extra: dict[str, Any] | None = None) -> None:
-        rows[row] = {
-            "metrics": _clean(evaluate(joints, gt_joints, fps, scene=scene, contacts=gt_labels)),
-            **(extra or {}),
-        }
-        seqs[row] = {"pred": joints, "gt": gt_joints, "contacts": gt_labels, "scene": scene}
+    def add(
+        row: str, joints: np.ndarray, feet: np.ndarray, extra: dict[str, Any] | None = None
+    ) -> None:
+        # Exact sole points of the body (not approximated from the joints).
+        metrics = evaluate(joints, gt_joints, fps, scene=scene, contacts=gt_labels,
+                           pred_feet=feet, gt_feet=Pg[:, 24:])
+        rows[row] = {"metrics": _clean(metrics), **(extra or {})}
+        seqs[row] = {"pred": joints, "gt": gt_joints, "contacts": gt_labels, "scene": scene,
+                     "pred_feet": feet, "gt_feet": Pg[:, 24:]}
 
-    add("ground truth", gt_joints)
-    add("input", Pe[:, :24])
+    add("ground truth", gt_joints, Pg[:, 24:])
+    add("input", Pe[:, :24], Pe[:, 24:])
     runs = [(c, c, est_labels) for c in configs]
     if "default" in configs:  # what better contact labels would buy (not the paper's setting)
         runs.append(("default (GT contacts)", "default", gt_labels))
@@ -199,6 +202,7 @@ def run_sequence(
         add(
             row_name,
             res.joints,
+            pts,
             {
                 "physics": _clean(diag),
                 "status_counts": {str(int(k)): int(v) for k, v in zip(codes, counts, strict=True)},

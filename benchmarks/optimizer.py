@@ -242,6 +242,13 @@ def baseline_problem(
     A_root[:, :3] = R
     if cfg.root == "soft" and cfg.w_drift > 0:
         rows.append((A_root, root_target, cfg.w_drift))
+    # Touchdown of labelled feet hovering above the surface.
+    d_feet = surf.distance[:N_CONTACT]
+    hover = ref.contact & (d_feet > 0) & (d_feet < cfg.touch_range)
+    if cfg.w_touch > 0 and hover.any():
+        k = np.flatnonzero(hover)
+        Jn = np.einsum("ki,kij->kj", surf.normal[k], J_pts[24 + k])
+        rows.append((Jn, (-d_feet[k] / cfg.touch_time - Jn @ v) / dt, cfg.w_touch))
     for A_, b_, w in rows:
         P[ia, ia] += w * w * (A_.T @ A_)
         g[ia] -= w * w * (A_.T @ b_)

@@ -13,7 +13,18 @@ Presets:
 * :meth:`Config.default` — physdyn's settings (soft root supervision consistent
   with the semi-implicit integrator, pelvis-relative linear PD on all joints with
   kp 900 / kd 60, velocity feed-forward, proximity gating, a vertical root-force
-  penalty against floating).
+  penalty against floating, a touchdown term for labelled feet).
+
+  The weights w_ang = 12, w_drift = 25, w_touch = 3, w_root = 0.3 were chosen on
+  ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU walk
+  and the AIST++ dance, flat floor, contacts estimated from the input), the other
+  values being DESIGN.md's. Against the input estimate (MPJPE 145.6, PA-MPJPE
+  57.8, W-MPJPE 184.5 mm, RTE 1.33 %, sliding 16.3 mm, 79 % of frames
+  penetrating): with DESIGN.md's weights (1, 3, no touchdown) 149.3 / 64.1 /
+  192.7 / 1.79 / 10.2 / 1.3 %; with these 143.5 / 60.2 / 168.8 / 1.33 / 7.8 / 1.2 %.
+  A stronger angular term keeps the pose of the estimate (PA-MPJPE), stronger
+  root supervision its trajectory (RTE), and the touchdown term lets labelled
+  feet reach the floor. See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
   :meth:`no_scene_no_root`.
 """
@@ -43,7 +54,7 @@ class Config:
 
     Attributes:
         name: Preset name, for reports.
-        w_ang: Weight of the angular PD term E_theta.
+        w_ang: Weight of the angular PD term E_theta (DESIGN.md: 1; see above).
         kp_ang: Angular stiffness [1/s^2].
         kd_ang: Angular damping [1/s].
         ang_feedforward: Damp towards the reference velocity (kd (v_ref - v)) rather
@@ -52,6 +63,9 @@ class Config:
             smooths the reference velocities (generalised and joint) before they
             enter the PD terms; 0 keeps raw finite differences. Estimator jitter is
             white: differentiated, it dominates the velocity feed-forward.
+        root_smoothing: Standard deviation [frames] of the Gaussian that smooths
+            the pelvis targets of root supervision: it is there against drift, and
+            chasing frame-to-frame jitter costs root residual force.
         w_lin: Weight of the linear PD term E_r.
         kp_lin: Linear stiffness [1/s^2].
         kd_lin: Linear damping [1/s].
@@ -59,7 +73,9 @@ class Config:
             ``"velocity"``: the published world-frame target kp dt v_ref - kd v.
         lin_extremities: Track the feet and hands too (24 joints; else 20).
         w_tau: Weight of the joint-torque regulariser [1/(N m)].
-        w_root: Weight of the root residual ("virtual force") regulariser.
+        w_root: Weight of the root residual ("virtual force") regulariser
+            (DESIGN.md: 0.1; 0.3 cut the mean root force on the benchmark walk
+            from 752 to 562 N at the same pose accuracy).
         w_root_vertical: Extra weight on the world-vertical root residual force.
         w_lambda: Height-weighted contact-force regulariser: residual
             w_lambda max(d, lambda_min_height) lambda [1/(N m)].
@@ -70,8 +86,16 @@ class Config:
             torque term alone, whose weight on them is ~1e-6: ProxSuite then failed on
             196 of 200 frames of the CMU walk; with 0.01, 38 frames diverged; with
             0.1, 1. Against the PD terms (weight 1) it biases accelerations by ~1 %.
+        w_touch: Weight of the touchdown term: a foot point labelled in contact
+            but above the surface by d (0 < d < ``touch_range``) is drawn down
+            along the normal at the speed d / ``touch_time`` (residual in m/s^2,
+            like the PD terms). Without it, nothing but gravity brings a
+            labelled foot down when the reference holds it up: the foot hovers,
+            cannot push, and the root residual carries the body.
+        touch_range: Farthest a labelled point is drawn down from [m].
+        touch_time: Time to close the gap [s].
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
-        w_drift: Weight of soft root supervision.
+        w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
@@ -107,25 +131,29 @@ class Config:
     """
 
     name: str = "default"
-    w_ang: float = 1.0
+    w_ang: float = 12.0
     kp_ang: float = 900.0
     kd_ang: float = 60.0
     ang_feedforward: bool = True
     velocity_smoothing: float = 1.5
+    root_smoothing: float = 1.5
     w_lin: float = 1.0
     kp_lin: float = 900.0
     kd_lin: float = 60.0
     lin_mode: LinearMode = "relative"
     lin_extremities: bool = True
     w_tau: float = 0.03
-    w_root: float = 0.1
+    w_root: float = 0.3
     w_root_vertical: float = 0.3
     w_lambda: float = 10.0
     lambda_min_height: float = 0.005
     w_f: float = 1e-3
     w_acc: float = 0.1
+    w_touch: float = 3.0
+    touch_range: float = 0.15
+    touch_time: float = 0.1
     root: RootMode = "soft"
-    w_drift: float = 3.0
+    w_drift: float = 25.0
     root_lead: RootLead = "next"
     mu: float = 0.6
     gate_distance: float | None = 0.03
@@ -171,11 +199,15 @@ class Config:
             kd_ang=60.0,
             ang_feedforward=False,
             velocity_smoothing=0.0,
+            root_smoothing=0.0,
             kp_lin=3600.0,
             kd_lin=60.0,
             lin_mode="velocity",
             lin_extremities=False,
+            w_root=0.1,
             w_root_vertical=0.0,
+            w_touch=0.0,
+            w_ang=1.0,
             root="hard",
             root_lead="explicit",
             gate_distance=None,

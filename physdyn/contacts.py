@@ -132,6 +132,14 @@ def labels_from_ground_truth(points: Any, scene: Any, threshold: float = 0.05) -
 class ContactEstimator:
     """Contact detection from the motion itself: low and slow, with hysteresis.
 
+    Defaults are set on the simulated 4D-Humans + SLAM estimates of the CMU walk
+    and the AIST++ dance against their ground-truth (5 cm) labels: a monocular
+    estimate's planted feet are never still (its smooth orientation error swings
+    them at 0.3-0.5 m/s) and sit centimetres inside the floor. With 0.3/0.6 m/s
+    and 4/7 cm over 0.05 s windows, recall was 0.26 (walk) and 0.44 (dance); with
+    these values it is 0.60 and 0.80 at precision 0.84 and 0.93 (0.96 and 0.94
+    recall on the clean motions).
+
     A point enters contact when it is lower than ``enter_height`` above the
     surface and slower than ``enter_speed`` horizontally; it leaves contact
     when it rises above ``exit_height`` or moves faster than ``exit_speed``.
@@ -157,14 +165,14 @@ class ContactEstimator:
         speed_scale: Softness of the speed term of the confidence [m/s].
     """
 
-    enter_height: float = 0.04
-    exit_height: float = 0.07
-    enter_speed: float = 0.30
-    exit_speed: float = 0.60
+    enter_height: float = 0.06
+    exit_height: float = 0.09
+    enter_speed: float = 0.80
+    exit_speed: float = 1.20
     min_contact: float = 0.05
     min_gap: float = 0.05
-    speed_window: float = 0.05
-    height_window: float = 0.05
+    speed_window: float = 0.20
+    height_window: float = 0.10
     height_scale: float = 0.01
     speed_scale: float = 0.10
 

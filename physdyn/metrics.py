@@ -636,8 +636,8 @@ def evaluate_many(
     Args:
         sequences: Items ``(pred, gt)``, ``(pred, gt, contacts)``, or mappings
             with keys ``pred``, ``gt`` and optionally ``fps``, ``scene``,
-            ``contacts`` overriding the shared arguments. Shapes as in
-            :func:`evaluate`.
+            ``contacts``, ``pred_feet``, ``gt_feet`` overriding the shared
+            arguments. Shapes as in :func:`evaluate`.
         fps: Frame rate [1/s] shared by the sequences (unless overridden).
         scene: Scene shared by the sequences (unless overridden).
         window: Window length [frames] of W-MPJPE / WA-MPJPE.
@@ -660,6 +660,8 @@ def evaluate_many(
                 "fps": item.get("fps", fps),
                 "scene": item.get("scene", scene),
                 "contacts": item.get("contacts"),
+                "pred_feet": item.get("pred_feet"),
+                "gt_feet": item.get("gt_feet"),
             }
             pred, gt = item["pred"], item["gt"]
         else:

@@ -231,7 +231,7 @@ class FrameQP:
         self._order = np.concatenate([np.arange(24, 24 + N_CONTACT), np.arange(24)])
         self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
         # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision.
-        n_rows = nv + 1 + 3 * len(self.lin_joints) + 3
+        n_rows = nv + 1 + 3 * len(self.lin_joints) + 3 + N_CONTACT
         self._X = np.zeros((n_rows, self.n))
         self._y = np.zeros(n_rows)
         # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
@@ -319,6 +319,18 @@ class FrameQP:
             X[r : r + 3, :3] = cfg.w_drift * R
             y[r : r + 3] = cfg.w_drift * root_target
             r += 3
+        d = surf.distance[:N_CONTACT]
+        if cfg.w_touch > 0:
+            # Touchdown: n . (J a) = (-d / touch_time - n . J v) / dt for labelled points above.
+            hover = ref.contact & (d > 0) & (d < cfg.touch_range)
+            if hover.any():
+                k = np.flatnonzero(hover)
+                Jn = np.einsum("ki,kij->kj", n_foot[k], J_pts[24 + k])
+                target = (-d[k] / cfg.touch_time - Jn @ v) / dt
+                X[r : r + k.size, :nv] = cfg.w_touch * Jn
+                X[r : r + k.size, nv:] = 0.0
+                y[r : r + k.size] = cfg.w_touch * target
+                r += k.size
         Xr = X[:r]
         H = Xr.T @ Xr
         g = -(Xr.T @ y[:r])
@@ -333,7 +345,6 @@ class FrameQP:
             g[self.rot] -= w2 * target
 
         # Contact-force regularisers: height-weighted on lambda_k = G_k f_k, tiny on f.
-        d = surf.distance[:N_CONTACT]
         wl2 = (cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)) ** 2
         GtG = np.einsum("kie,kif->kef", edges, edges) * wl2[:, None, None]  # (4, 4, 4)
         H[self._f_rows, self._f_cols] += GtG.ravel()

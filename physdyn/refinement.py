@@ -167,12 +167,16 @@ def _fill_missing(poses: np.ndarray, pelvis: np.ndarray, missing: np.ndarray) ->
     return out, pel
 
 
-def reference_motion(motion: Motion, body: Humanoid, smoothing: float = 0.0) -> dict[str, np.ndarray]:
+def reference_motion(
+    motion: Motion, body: Humanoid, smoothing: float = 0.0, root_smoothing: float | None = None
+) -> dict[str, np.ndarray]:
     """The reference of a motion on a body.
 
     Args:
         motion: The kinematic reference.
         body: The humanoid.
+        root_smoothing: Gaussian standard deviation [frames] of the root
+            supervision targets (default: ``smoothing``).
         smoothing: Gaussian standard deviation [frames] applied to the velocities
             (0 = none). Each v[t] lives in the tangent space at q[t]; neighbours'
             spaces differ by one frame's motion, which is negligible at this width.
@@ -193,13 +197,16 @@ def reference_motion(motion: Motion, body: Humanoid, smoothing: float = 0.0) -> 
     if len(q) > 1:
         pv[1:] = (points[1:] - points[:-1]) * motion.fps
         pv[0] = pv[1]
-    root = q[:, :3].copy()
-    if smoothing > 0 and len(q) > 1:
-        from scipy.ndimage import gaussian_filter1d
+    from scipy.ndimage import gaussian_filter1d
 
-        v = gaussian_filter1d(v, smoothing, axis=0, mode="nearest")
-        pv = gaussian_filter1d(pv, smoothing, axis=0, mode="nearest")
-        root = gaussian_filter1d(root, smoothing, axis=0, mode="nearest")
+    root = q[:, :3].copy()
+    root_sigma = smoothing if root_smoothing is None else root_smoothing
+    if len(q) > 1:
+        if smoothing > 0:
+            v = gaussian_filter1d(v, smoothing, axis=0, mode="nearest")
+            pv = gaussian_filter1d(pv, smoothing, axis=0, mode="nearest")
+        if root_sigma > 0:
+            root = gaussian_filter1d(root, root_sigma, axis=0, mode="nearest")
     return {"q": q, "v": v, "points": points, "point_vel": pv, "root": root, "missing": missing}
 
 
@@ -339,7 +346,7 @@ def _refine(
             body = Humanoid.from_height(motion.height, mass=mass)
         else:
             body = Humanoid.default(mass=mass)
-    ref = reference_motion(motion, body, cfg.velocity_smoothing)
+    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
     foot_ref = ref["points"][:, 24:]
     if scene is None:
         scene = Scene.flat()

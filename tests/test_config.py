@@ -25,7 +25,8 @@ def test_presets_are_what_they_claim() -> None:
     assert paper.gate_distance is None and paper.root_lead == "explicit"
     assert not paper.lin_extremities
     default = Config.default()
-    assert default.root == "soft" and default.w_drift == 3.0 and default.lin_mode == "relative"
+    assert default.root == "soft" and default.lin_mode == "relative"
+    assert default.w_drift > 0 and default.w_touch > 0 and paper.w_touch == 0
     assert (default.kp_ang, default.kd_ang) == (900, 60) and default.gate_distance == 0.03
     assert Config.only_angular().w_lin == 0 and Config.only_angular().w_ang == 1
     assert Config.only_linear().w_ang == 0 and Config.only_linear().w_lin == 1
