@@ -175,11 +175,24 @@ def run_sequence(
         row: str, joints: np.ndarray, feet: np.ndarray, extra: dict[str, Any] | None = None
     ) -> None:
         # Exact sole points of the body (not approximated from the joints).
-        metrics = evaluate(joints, gt_joints, fps, scene=scene, contacts=gt_labels,
-                           pred_feet=feet, gt_feet=Pg[:, 24:])
+        metrics = evaluate(
+            joints,
+            gt_joints,
+            fps,
+            scene=scene,
+            contacts=gt_labels,
+            pred_feet=feet,
+            gt_feet=Pg[:, 24:],
+        )
         rows[row] = {"metrics": _clean(metrics), **(extra or {})}
-        seqs[row] = {"pred": joints, "gt": gt_joints, "contacts": gt_labels, "scene": scene,
-                     "pred_feet": feet, "gt_feet": Pg[:, 24:]}
+        seqs[row] = {
+            "pred": joints,
+            "gt": gt_joints,
+            "contacts": gt_labels,
+            "scene": scene,
+            "pred_feet": feet,
+            "gt_feet": Pg[:, 24:],
+        }
 
     add("ground truth", gt_joints, Pg[:, 24:])
     add("input", Pe[:, :24], Pe[:, 24:])

@@ -625,7 +625,8 @@ def report(
             f"(CSC) matrices; clarabel default settings via `qpsolvers.solve_problem`; statuses "
             f"{base['statuses']}; {base_wall:.1f} s wall for the {n} frames including their "
             f"dynamics passes and the untimed check below. physdyn's QP: n = "
-            f"{result.v.shape[1] + 16} ([a; f]), 36 inequality rows always present, f in a box.",
+            f"{result.v.shape[1] + 16} ([a; f]), 52 inequality rows always present "
+            "(16 of them f >= 0).",
             "",
             f"Agreement on the {int(ok.sum())} frames both solved: max over the 75 coordinates of "
             f"|a_baseline - a_physdyn|: median {np.median(dmax):.2g}, 90th pct "

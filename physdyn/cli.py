@@ -21,7 +21,12 @@ Runner = Callable[[argparse.Namespace], int]
 # --------------------------------------------------------------------------- urdf
 def _add_urdf(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("urdf", help="write the humanoid as a standard URDF file")
-    p.add_argument("--height", type=float, default=None, help="subject height [m] (default: SMPL neutral, 1.70)")
+    p.add_argument(
+        "--height",
+        type=float,
+        default=None,
+        help="subject height [m] (default: SMPL neutral, 1.70)",
+    )
     p.add_argument("--mass", type=float, default=70.0, help="subject mass [kg] (default 70)")
     p.add_argument("--gender", choices=["neutral", "male", "female"], default="neutral")
     p.add_argument("--out", required=True, help="output .urdf path")
@@ -265,7 +270,10 @@ def _run_view(args: argparse.Namespace) -> int:
         body = Humanoid.from_height(args.height, mass=mass)
     elif "body_rest_joints" in raw:  # a physdyn result: the very body it was refined on
         body = Humanoid.from_rest_joints(
-            raw["body_rest_joints"], float(raw["body_scale"]), mass, str(raw.get("gender", "neutral"))
+            raw["body_rest_joints"],
+            float(raw["body_scale"]),
+            mass,
+            str(raw.get("gender", "neutral")),
         )
     elif "height" in raw:
         body = Humanoid.from_height(float(raw["height"]), mass=mass)
@@ -323,24 +331,46 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("input", metavar="INPUT", help="motion file or folder")
     p.add_argument("--format", choices=FORMATS, default=None, help="input format (default: detect)")
-    p.add_argument("--camera", default=None, metavar="TRAJ",
-                   help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy")
-    p.add_argument("--focal", default=None,
-                   help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels")
+    p.add_argument(
+        "--camera",
+        default=None,
+        metavar="TRAJ",
+        help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy",
+    )
+    p.add_argument(
+        "--focal",
+        default=None,
+        help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels",
+    )
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
-    p.add_argument("--scene", default="flat",
-                   help="flat | stairs | auto (fit the floor to the feet) | MESH file")
+    p.add_argument(
+        "--scene",
+        default="flat",
+        help="flat | stairs | auto (fit the floor to the feet) | MESH file",
+    )
     p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
     p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
-    p.add_argument("--contacts", default=None, metavar="LABELS",
-                   help="contact labels: .npy (T,4) or .csv (default: the input's, else estimated)")
+    p.add_argument(
+        "--contacts",
+        default=None,
+        metavar="LABELS",
+        help="contact labels: .npy (T,4) or .csv (default: the input's, else estimated)",
+    )
     p.add_argument("--preset", choices=PRESETS, default="default", help="optimizer preset")
-    p.add_argument("--config", default=None, metavar="FILE",
-                   help="a .json or .toml Config (overrides --preset)")
+    p.add_argument(
+        "--config",
+        default=None,
+        metavar="FILE",
+        help="a .json or .toml Config (overrides --preset)",
+    )
     p.add_argument("--height", type=float, default=None, help="subject height [m]")
     p.add_argument("--mass", type=float, default=None, help="subject mass [kg] (default 70)")
-    p.add_argument("--dump-failures", default=None, metavar="DIR",
-                   help="save the QP of every frame that needed the fallback")
+    p.add_argument(
+        "--dump-failures",
+        default=None,
+        metavar="DIR",
+        help="save the QP of every frame that needed the fallback",
+    )
     p.add_argument("--out", required=True, metavar="OUT.npz", help="result file")
 
 
@@ -384,8 +414,10 @@ def _run_refine(args: argparse.Namespace) -> int:
 
         fit = fit_floor(foot_points(motion), motion.fps)
         motion = level_to_floor(motion, fit)
-        print(f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
-              f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points")
+        print(
+            f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
+            f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points"
+        )
         scene = Scene.flat()
     else:
         scene = Scene.from_spec(args.scene, up=args.up, scale=args.scale)
@@ -394,8 +426,12 @@ def _run_refine(args: argparse.Namespace) -> int:
     if args.contacts is not None:
         contacts = np.asarray(_read_labels(args.contacts), dtype=np.float64)
         if contacts.shape != (motion.n_frames, 4):
-            raise InputError(args.contacts, "contacts", f"an array of shape ({motion.n_frames}, "
-                             f"4) (one row per frame of {args.input})", f"{contacts.shape}")
+            raise InputError(
+                args.contacts,
+                "contacts",
+                f"an array of shape ({motion.n_frames}, 4) (one row per frame of {args.input})",
+                f"{contacts.shape}",
+            )
     mass = args.mass if args.mass is not None else (motion.mass or 70.0)
     if args.height is not None:
         body = Humanoid.from_height(args.height, mass=mass)
@@ -404,13 +440,21 @@ def _run_refine(args: argparse.Namespace) -> int:
     else:
         body = Humanoid.from_height(motion.height or 1.70, mass=mass)
     t0 = time.perf_counter()
-    result = refine(motion, body=body, scene=scene, config=config, contacts=contacts,
-                    dump_failures=args.dump_failures)
+    result = refine(
+        motion,
+        body=body,
+        scene=scene,
+        config=config,
+        contacts=contacts,
+        dump_failures=args.dump_failures,
+    )
     elapsed = time.perf_counter() - t0
     out = result.save(args.out)
     codes, counts = np.unique(result.status, return_counts=True)
-    print(f"refined {result.n_frames} frames at {result.fps:g} fps on {scene.name} with preset "
-          f"'{config.name}' in {elapsed:.2f} s ({result.n_frames / elapsed:.0f} frames/s)")
+    print(
+        f"refined {result.n_frames} frames at {result.fps:g} fps on {scene.name} with preset "
+        f"'{config.name}' in {elapsed:.2f} s ({result.n_frames / elapsed:.0f} frames/s)"
+    )
     for code, count in zip(codes, counts, strict=True):
         name = QPStatus.NAMES.get(int(code) & 15, "?")
         flag = " (reference interpolated)" if int(code) & 16 else ""

@@ -176,8 +176,11 @@ class Config:
             val = getattr(self, f.name)
             if isinstance(val, float) and val < 0:
                 raise InputError("Config", f.name, "a non-negative number", repr(val))
-        choices = {"lin_mode": ("relative", "velocity"), "root": ("soft", "hard", "off"),
-                   "root_lead": ("next", "explicit")}
+        choices = {
+            "lin_mode": ("relative", "velocity"),
+            "root": ("soft", "hard", "off"),
+            "root_lead": ("next", "explicit"),
+        }
         for key, ok in choices.items():
             if getattr(self, key) not in ok:
                 raise InputError("Config", key, f"one of {ok}", repr(getattr(self, key)))
@@ -187,7 +190,7 @@ class Config:
     # ----------------------------------------------------------------- presets
     @classmethod
     def default(cls) -> Config:
-        """physdyn's best settings (see the module docstring)."""
+        """Physdyn's best settings (see the module docstring)."""
         return cls()
 
     @classmethod
@@ -251,8 +254,9 @@ class Config:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise InputError(source, unknown[0], f"one of the Config fields {sorted(known)}",
-                             "an unknown key")
+            raise InputError(
+                source, unknown[0], f"one of the Config fields {sorted(known)}", "an unknown key"
+            )
         return cls(**data)
 
     def to_json(self) -> str:

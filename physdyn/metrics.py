@@ -615,8 +615,14 @@ def evaluate(
     return {
         k: _mean(v)
         for k, v in _samples(
-            pred_joints, gt_joints, fps, scene, contacts, window,
-            pred_feet=pred_feet, gt_feet=gt_feet,
+            pred_joints,
+            gt_joints,
+            fps,
+            scene,
+            contacts,
+            window,
+            pred_feet=pred_feet,
+            gt_feet=gt_feet,
         ).items()
     }
 

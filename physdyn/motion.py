@@ -148,27 +148,40 @@ class Motion:
         if not np.isfinite(fps) or fps <= 0:
             raise InputError(self.source, "fps", "a positive frame rate", repr(fps))
         if self.missing.any():
-            raise InputError(self.source, "poses", "no missing (NaN) frames to resample",
-                             f"{int(self.missing.sum())} missing frames")
+            raise InputError(
+                self.source,
+                "poses",
+                "no missing (NaN) frames to resample",
+                f"{int(self.missing.sum())} missing frames",
+            )
         T = self.n_frames
         k = np.arange(int(np.floor((T - 1) * fps / self.fps + 1e-9)) + 1)
         tn = k * (self.fps / fps)  # new sample times in old frame units
         if T == 1:
             return replace(self, fps=float(fps))
         told = np.arange(T)
-        poses = np.stack([Slerp(told, Rotation.from_rotvec(self.poses[:, j]))(tn).as_rotvec()
-                          for j in range(self.poses.shape[1])], axis=1)
+        poses = np.stack(
+            [
+                Slerp(told, Rotation.from_rotvec(self.poses[:, j]))(tn).as_rotvec()
+                for j in range(self.poses.shape[1])
+            ],
+            axis=1,
+        )
 
         def lerp(a: np.ndarray) -> np.ndarray:
             flat = a.reshape(T, -1)
             return np.stack([np.interp(tn, told, c) for c in flat.T], axis=1).reshape(
-                (len(tn), *a.shape[1:]))
+                (len(tn), *a.shape[1:])
+            )
 
         nearest = np.clip(np.round(tn).astype(int), 0, T - 1)
         exact = np.abs(tn - np.round(tn)) < 1e-9
         poses[exact] = self.poses[nearest[exact]]
         return replace(
-            self, poses=poses, pelvis=lerp(self.pelvis), fps=float(fps),
+            self,
+            poses=poses,
+            pelvis=lerp(self.pelvis),
+            fps=float(fps),
             contacts=None if self.contacts is None else self.contacts[nearest],
             joints=None if self.joints is None else lerp(self.joints),
             confidence=None if self.confidence is None else self.confidence[nearest],

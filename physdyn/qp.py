@@ -47,6 +47,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -74,7 +75,7 @@ class QPStatus:
     RELAXED_NO_EQUALITIES = 3
     FALLBACK_REFERENCE = 4
     RESET_DIVERGED = 5
-    NAMES = {
+    NAMES: ClassVar[dict[int, str]] = {
         0: "solved",
         1: "solved without no-sliding rows",
         2: "solved without inequality rows",
@@ -134,13 +135,21 @@ class FrameProblem:
     A: np.ndarray
     b: np.ndarray
     C: np.ndarray
-    l: np.ndarray
+    l: np.ndarray  # noqa: E741  (ProxSuite's name for the lower bound)
     u: np.ndarray
 
     def save(self, path: str | os.PathLike[str], **extra: np.ndarray) -> Path:
         """Write the problem (and any extra arrays) to an ``.npz`` file, atomically."""
         return atomic_savez(
-            path, H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u, **extra,
+            path,
+            H=self.H,
+            g=self.g,
+            A=self.A,
+            b=self.b,
+            C=self.C,
+            l=self.l,
+            u=self.u,
+            **extra,
         )
 
 
@@ -226,8 +235,9 @@ class FrameQP:
         self._C0 = np.zeros((self.n_in, self.n))
         self._C0[self._f_row0 :, nv:] = np.eye(self.nf)
         # Residual weights of the torque rows: root (6), joints, world-vertical root force.
-        self._w_tau = np.concatenate([np.full(6, config.w_root), np.full(nv - 6, config.w_tau),
-                                      [config.w_root_vertical]])
+        self._w_tau = np.concatenate(
+            [np.full(6, config.w_root), np.full(nv - 6, config.w_tau), [config.w_root_vertical]]
+        )
         self._order = np.concatenate([np.arange(24, 24 + N_CONTACT), np.arange(24)])
         self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
         # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision.
@@ -237,8 +247,9 @@ class FrameQP:
         # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
         k, i, e = np.meshgrid(np.arange(N_CONTACT), np.arange(3), np.arange(N_EDGES), indexing="ij")
         self._g_rows, self._g_cols = (3 * k + i).ravel(), (N_EDGES * k + e).ravel()
-        k, e, f = np.meshgrid(np.arange(N_CONTACT), np.arange(N_EDGES), np.arange(N_EDGES),
-                              indexing="ij")
+        k, e, f = np.meshgrid(
+            np.arange(N_CONTACT), np.arange(N_EDGES), np.arange(N_EDGES), indexing="ij"
+        )
         self._f_rows = (nv + N_EDGES * k + e).ravel()
         self._f_cols = (nv + N_EDGES * k + f).ravel()
         self._f_diag = np.arange(nv, self.n)
@@ -391,7 +402,9 @@ class FrameQP:
             A_eq, b_eq = self._no_rows, self._no_rhs
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi), G
 
-    def _root_target(self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray) -> np.ndarray:
+    def _root_target(
+        self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray
+    ) -> np.ndarray:
         dt = self.dt
         if self.cfg.root_lead == "explicit":
             v_target = (ref.root_next2 - ref.root_next) / dt
@@ -400,8 +413,9 @@ class FrameQP:
         return (v_target - R @ v[:3]) / dt
 
     # ------------------------------------------------------------------ solve
-    def solve(self, problem: FrameProblem, G: np.ndarray, h: np.ndarray, M: np.ndarray,
-              Jc: np.ndarray) -> FrameSolution | None:
+    def solve(
+        self, problem: FrameProblem, G: np.ndarray, h: np.ndarray, M: np.ndarray, Jc: np.ndarray
+    ) -> FrameSolution | None:
         """Solve, relaxing on failure; ``None`` if every attempt failed.
 
         Attempts: the full problem; without the no-sliding rows; without any
@@ -422,12 +436,12 @@ class FrameQP:
         if self.n_eq:
             attempts.append((lo, hi, np.zeros_like(P.A), np.zeros_like(P.b)))
         ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-        for level, (l, u, A, b) in enumerate(attempts):
+        for level, (lo, hi, A, b) in enumerate(attempts):
             if self._qp is None:
                 self._qp = self._new_solver()
-                self._qp.init(P.H, P.g, A, b, P.C, l, u)
+                self._qp.init(P.H, P.g, A, b, P.C, lo, hi)
             else:
-                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=l, u=u)
+                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=lo, u=hi)
             self._qp.solve()
             info = self._qp.results.info
             iters += int(info.iter)
@@ -438,8 +452,9 @@ class FrameQP:
                 f = np.clip(x[self.nv :], P.l[f_rows], P.u[f_rows])
                 lam = G @ f
                 tau = M @ a + h - Jc.T @ lam
-                return FrameSolution(a, lam.reshape(N_CONTACT, 3), tau, level, iters,
-                                     time.perf_counter() - t0)
+                return FrameSolution(
+                    a, lam.reshape(N_CONTACT, 3), tau, level, iters, time.perf_counter() - t0
+                )
             # A failed solve must not warm-start the next attempt.
             self._qp = None
         return None

@@ -96,20 +96,38 @@ class RefinedMotion:
 
     def to_motion(self) -> Motion:
         """The refined motion as a :class:`physdyn.Motion` (with labels and joints)."""
-        return Motion(poses=self.poses, pelvis=self.pelvis, fps=self.fps,
-                      contacts=self.contact_labels, joints=self.joints, source="refined")
+        return Motion(
+            poses=self.poses,
+            pelvis=self.pelvis,
+            fps=self.fps,
+            contacts=self.contact_labels,
+            joints=self.joints,
+            source="refined",
+        )
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the result file of DESIGN.md §9 (``.npz``), atomically."""
         return atomic_savez(
             path,
-            fps=np.asarray(self.fps), poses=self.poses, pelvis=self.pelvis, joints=self.joints,
-            q=self.q, v=self.v, contact_forces=self.contact_forces,
-            contact_labels=self.contact_labels, contacts=self.contact_labels, tau=self.tau,
-            status=self.status, iterations=self.iterations, solve_time=self.solve_time,
-            config=np.asarray(self.config.to_json()), timings=np.asarray(json.dumps(self.timings)),
-            body_rest_joints=self.body.skeleton.rest_joints, body_scale=np.asarray(self.body.skeleton.scale),
-            mass=np.asarray(self.body.mass), gender=np.asarray(self.body.gender),
+            fps=np.asarray(self.fps),
+            poses=self.poses,
+            pelvis=self.pelvis,
+            joints=self.joints,
+            q=self.q,
+            v=self.v,
+            contact_forces=self.contact_forces,
+            contact_labels=self.contact_labels,
+            contacts=self.contact_labels,
+            tau=self.tau,
+            status=self.status,
+            iterations=self.iterations,
+            solve_time=self.solve_time,
+            config=np.asarray(self.config.to_json()),
+            timings=np.asarray(json.dumps(self.timings)),
+            body_rest_joints=self.body.skeleton.rest_joints,
+            body_scale=np.asarray(self.body.skeleton.scale),
+            mass=np.asarray(self.body.mass),
+            gender=np.asarray(self.body.gender),
             height=np.asarray(self.body.height),
         )
 
@@ -124,28 +142,66 @@ class RefinedMotion:
         if not path.is_file():
             raise InputError(str(path), "(file)", "an existing result .npz", "no such file")
         with np.load(path, allow_pickle=False) as data:
-            keys = ("q", "v", "poses", "pelvis", "joints", "contact_forces", "contact_labels",
-                    "tau", "status", "solve_time", "fps", "config", "body_rest_joints",
-                    "body_scale", "mass", "gender")
+            keys = (
+                "q",
+                "v",
+                "poses",
+                "pelvis",
+                "joints",
+                "contact_forces",
+                "contact_labels",
+                "tau",
+                "status",
+                "solve_time",
+                "fps",
+                "config",
+                "body_rest_joints",
+                "body_scale",
+                "mass",
+                "gender",
+            )
             for k in keys:
                 if k not in data.files:
-                    raise InputError(str(path), k, "a physdyn result file (physdyn refine --out)",
-                                     f"keys {sorted(data.files)}")
+                    raise InputError(
+                        str(path),
+                        k,
+                        "a physdyn result file (physdyn refine --out)",
+                        f"keys {sorted(data.files)}",
+                    )
             arrays = {k: data[k] for k in keys}
-            iters = data["iterations"] if "iterations" in data.files else np.zeros(len(arrays["q"]), int)
+            iters = (
+                data["iterations"]
+                if "iterations" in data.files
+                else np.zeros(len(arrays["q"]), int)
+            )
             timings = json.loads(str(data["timings"])) if "timings" in data.files else {}
         return cls(
-            q=arrays["q"], v=arrays["v"], poses=arrays["poses"], pelvis=arrays["pelvis"],
-            joints=arrays["joints"], contact_forces=arrays["contact_forces"],
-            contact_labels=arrays["contact_labels"], tau=arrays["tau"], status=arrays["status"],
-            iterations=iters, solve_time=arrays["solve_time"], fps=float(arrays["fps"]),
-            config=Config.from_json(str(arrays["config"]), str(path)), timings=timings,
-            body=Humanoid.from_rest_joints(arrays["body_rest_joints"], float(arrays["body_scale"]),
-                                           float(arrays["mass"]), str(arrays["gender"])),
+            q=arrays["q"],
+            v=arrays["v"],
+            poses=arrays["poses"],
+            pelvis=arrays["pelvis"],
+            joints=arrays["joints"],
+            contact_forces=arrays["contact_forces"],
+            contact_labels=arrays["contact_labels"],
+            tau=arrays["tau"],
+            status=arrays["status"],
+            iterations=iters,
+            solve_time=arrays["solve_time"],
+            fps=float(arrays["fps"]),
+            config=Config.from_json(str(arrays["config"]), str(path)),
+            timings=timings,
+            body=Humanoid.from_rest_joints(
+                arrays["body_rest_joints"],
+                float(arrays["body_scale"]),
+                float(arrays["mass"]),
+                str(arrays["gender"]),
+            ),
         )
 
 
-def _fill_missing(poses: np.ndarray, pelvis: np.ndarray, missing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _fill_missing(
+    poses: np.ndarray, pelvis: np.ndarray, missing: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Interpolate missing frames: pelvis linearly, rotations by normalised quaternion lerp."""
     if not missing.any():
         return poses, pelvis
@@ -241,7 +297,7 @@ class _SceneQuery:
         return Surface(d, n)
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
-        """q shifted up so no point is below the surface (clearance along y)."""
+        """Q shifted up so no point is below the surface (clearance along y)."""
         p = body.point_positions(q)
         surf = self(p)
         p2 = np.concatenate([p[24:], p[:24]])
@@ -295,16 +351,26 @@ def refine(
 
 
 def _refine_upsampled(
-    motion: Motion, k: int, body: Humanoid | None, scene: Scene | None, cfg: Config,
-    contacts: np.ndarray | None, progress: bool | None, dump_failures: str | os.PathLike[str] | None,
+    motion: Motion,
+    k: int,
+    body: Humanoid | None,
+    scene: Scene | None,
+    cfg: Config,
+    contacts: np.ndarray | None,
+    progress: bool | None,
+    dump_failures: str | os.PathLike[str] | None,
 ) -> RefinedMotion:
     """Refine at k times the input rate and keep every k-th frame (the input's frames)."""
     T = motion.n_frames
     if contacts is not None:
         contacts = np.asarray(contacts, dtype=np.float64)
         if contacts.shape != (T, N_CONTACT):
-            raise InputError("contacts", "contacts", f"an array of shape ({T}, 4) matching the "
-                             f"{T} frames of {motion.source}", f"{contacts.shape}")
+            raise InputError(
+                "contacts",
+                "contacts",
+                f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
+                f"{contacts.shape}",
+            )
         contacts = np.repeat(contacts, k, axis=0)[: (T - 1) * k + 1]
     missing = motion.missing
     filled = motion
@@ -322,17 +388,32 @@ def _refine_upsampled(
     iters = np.add.reduceat(r.iterations, keep)
     solve_time = np.add.reduceat(r.solve_time, keep)
     return RefinedMotion(
-        q=r.q[keep], v=r.v[keep], poses=r.poses[keep], pelvis=r.pelvis[keep],
-        joints=r.joints[keep], contact_forces=r.contact_forces[keep],
-        contact_labels=r.contact_labels[keep], tau=r.tau[keep], status=status,
-        iterations=iters, solve_time=solve_time, fps=motion.fps, config=cfg, body=r.body,
+        q=r.q[keep],
+        v=r.v[keep],
+        poses=r.poses[keep],
+        pelvis=r.pelvis[keep],
+        joints=r.joints[keep],
+        contact_forces=r.contact_forces[keep],
+        contact_labels=r.contact_labels[keep],
+        tau=r.tau[keep],
+        status=status,
+        iterations=iters,
+        solve_time=solve_time,
+        fps=motion.fps,
+        config=cfg,
+        body=r.body,
         timings=r.timings,
     )
 
 
 def _refine(
-    motion: Motion, body: Humanoid | None, scene: Scene | None, cfg: Config,
-    contacts: np.ndarray | None, progress: bool | None, dump_failures: str | os.PathLike[str] | None,
+    motion: Motion,
+    body: Humanoid | None,
+    scene: Scene | None,
+    cfg: Config,
+    contacts: np.ndarray | None,
+    progress: bool | None,
+    dump_failures: str | os.PathLike[str] | None,
 ) -> RefinedMotion:
     """The loop at the motion's own rate."""
     from physdyn.contacts import estimate_contacts
@@ -358,8 +439,12 @@ def _refine(
         labels = estimate_contacts(foot_ref, fps, scene)
     labels = np.asarray(labels, dtype=np.float64)
     if labels.shape != (T, N_CONTACT):
-        raise InputError("contacts", "contacts", f"an array of shape ({T}, 4) matching the "
-                         f"{T} frames of {motion.source}", f"{labels.shape}")
+        raise InputError(
+            "contacts",
+            "contacts",
+            f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
+            f"{labels.shape}",
+        )
     in_contact = labels >= cfg.contact_threshold
 
     model = body.model
@@ -389,7 +474,8 @@ def _refine(
             c0 = time.perf_counter()
             s = dyn.compute(q, v)
             reset = cfg.reset_distance is not None and bool(
-                np.max(np.linalg.norm(s.positions[:24] - ref["points"][t, :24], axis=1)) > cfg.reset_distance
+                np.max(np.linalg.norm(s.positions[:24] - ref["points"][t, :24], axis=1))
+                > cfg.reset_distance
             )
             if reset:
                 # A diverged state (a joint metres away) is restarted from the reference.
@@ -398,9 +484,13 @@ def _refine(
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
             frame_ref = FrameReference(
-                q=ref["q"][t], v=ref["v"][t], joints=ref["points"][t, :24],
-                joint_vel=ref["point_vel"][t, :24], root_next=ref["root"][t_next],
-                root_next2=ref["root"][t_next2], contact=in_contact[t],
+                q=ref["q"][t],
+                v=ref["v"][t],
+                joints=ref["points"][t, :24],
+                joint_vel=ref["point_vel"][t, :24],
+                root_next=ref["root"][t_next],
+                root_next2=ref["root"][t_next2],
+                contact=in_contact[t],
             )
             problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
             c2 = time.perf_counter()
@@ -443,7 +533,19 @@ def _refine(
     poses, pelvis = body.smpl_from_q(q_out)
     joints = body.joint_positions(q_out)
     return RefinedMotion(
-        q=q_out, v=v_out, poses=poses, pelvis=pelvis, joints=joints, contact_forces=forces,
-        contact_labels=labels, tau=tau, status=status, iterations=iters, solve_time=solve_time,
-        fps=fps, config=cfg, body=body, timings=timings,
+        q=q_out,
+        v=v_out,
+        poses=poses,
+        pelvis=pelvis,
+        joints=joints,
+        contact_forces=forces,
+        contact_labels=labels,
+        tau=tau,
+        status=status,
+        iterations=iters,
+        solve_time=solve_time,
+        fps=fps,
+        config=cfg,
+        body=body,
+        timings=timings,
     )

@@ -676,7 +676,9 @@ class Scene:
         if spec == "stairs":
             return cls.stairs(**kw)
         if not Path(spec).is_file():
-            raise InputError(spec, "(file)", "flat, stairs or an existing mesh file", "no such file")
+            raise InputError(
+                spec, "(file)", "flat, stairs or an existing mesh file", "no such file"
+            )
         return cls.from_mesh(spec, up=up, scale=scale, **kw)
 
     @classmethod

@@ -58,8 +58,9 @@ def cmu_walk():
     from physdyn.contacts import labels_from_ground_truth
 
     raw = physdyn.formats.read(shared_file("motion/cmu_131_01_walk.bvh"))
-    half = replace(raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2],
-                   fps=raw.fps / 2)
+    half = replace(
+        raw, poses=raw.poses[::2], pelvis=raw.pelvis[::2], joints=raw.joints[::2], fps=raw.fps / 2
+    )
     body = physdyn.Humanoid.from_joints(half.joints)
     clean = _grounded(half, body)
     q = body.q_from_smpl(clean.poses, clean.pelvis)
@@ -77,6 +78,8 @@ def corrupt(motion, seed: int = 0, rot_deg: float = 2.0, jitter: float = 0.01, s
     rng = np.random.default_rng(seed)
     T = motion.n_frames
     noise = Rotation.from_rotvec(np.radians(rot_deg) * rng.normal(size=(T * 24, 3)) / np.sqrt(3))
-    poses = (Rotation.from_rotvec(motion.poses.reshape(-1, 3)) * noise).as_rotvec().reshape(T, 24, 3)
+    poses = (
+        (Rotation.from_rotvec(motion.poses.reshape(-1, 3)) * noise).as_rotvec().reshape(T, 24, 3)
+    )
     pelvis = motion.pelvis + rng.normal(0.0, jitter, (T, 3)) - [0.0, sink, 0.0]
     return replace(motion, poses=poses, pelvis=pelvis, joints=None, source="corrupted")

@@ -11,7 +11,6 @@ from scipy.spatial.transform import Rotation
 from physdyn import metrics
 from physdyn.cli import main
 from physdyn.contacts import HEEL_DROP, TOE_DROP
-from physdyn.skeleton import Skeleton
 from physdyn.errors import InputError
 from physdyn.metrics import (
     evaluate,
@@ -29,6 +28,7 @@ from physdyn.metrics import (
     w_mpjpe,
     wa_mpjpe,
 )
+from physdyn.skeleton import Skeleton
 
 
 def _gt(T: int = 30, seed: int = 0) -> np.ndarray:

@@ -24,14 +24,22 @@ def _standing(
     slope that climbs along +z, the lowest sole point on the surface."""
     q = body.rest_q(floor=0.0)
     for ankle in (7, 8):  # toes up by the slope angle: rotation about +x by -slope
-        q[body.q_slices[ankle]] = [np.sin(np.radians(-slope_deg) / 2), 0, 0,
-                                   np.cos(np.radians(-slope_deg) / 2)]
+        q[body.q_slices[ankle]] = [
+            np.sin(np.radians(-slope_deg) / 2),
+            0,
+            0,
+            np.cos(np.radians(-slope_deg) / 2),
+        ]
     feet = body.point_positions(q)[24:]
     h = scene.height(feet[:, 0], feet[:, 2])
     q[1] += float(np.max(h - feet[:, 1]))
     poses, pelvis = body.smpl_from_q(q)
-    return physdyn.Motion(poses=np.repeat(poses[None], T, 0), pelvis=np.repeat(pelvis[None], T, 0),
-                          fps=60.0, contacts=np.ones((T, 4)))
+    return physdyn.Motion(
+        poses=np.repeat(poses[None], T, 0),
+        pelvis=np.repeat(pelvis[None], T, 0),
+        fps=60.0,
+        contacts=np.ones((T, 4)),
+    )
 
 
 def _in_cone(forces: np.ndarray, normals: np.ndarray, mu: float) -> np.ndarray:
@@ -99,7 +107,7 @@ def test_walk_planted_feet_do_not_slide(noisy_walk) -> None:
 
 
 def test_walk_no_penetration_after_first_frame(noisy_walk) -> None:
-    clean, bad, body, r = noisy_walk
+    _, bad, body, r = noisy_walk
     sunk = body.point_positions(body.q_from_smpl(bad.poses, bad.pelvis))[:, 24:, 1]
     assert np.mean(sunk.min(axis=1) < 0) > 0.5  # the input does sink
     feet = body.point_positions(r.q)[1:, 24:, 1]
@@ -146,8 +154,18 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
     r = physdyn.refine(clean.slice(0, 60), body=body, progress=False)
     path = r.save(tmp_path / "out.npz")
     back = RefinedMotion.load(path)
-    for key in ("q", "v", "poses", "pelvis", "joints", "contact_forces", "contact_labels", "tau",
-                "status", "solve_time"):
+    for key in (
+        "q",
+        "v",
+        "poses",
+        "pelvis",
+        "joints",
+        "contact_forces",
+        "contact_labels",
+        "tau",
+        "status",
+        "solve_time",
+    ):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert back.config == r.config and back.fps == r.fps
     np.testing.assert_array_equal(back.body.skeleton.rest_joints, body.skeleton.rest_joints)
@@ -208,8 +226,9 @@ def test_a_second_in_the_air(short_walk) -> None:
     pelvis[60:120, 1] += lift
     labels = motion.contacts.copy()
     labels[60:120] = 0.0
-    r = physdyn.refine(replace(motion, pelvis=pelvis, contacts=labels, joints=None), body=body,
-                       progress=False)
+    r = physdyn.refine(
+        replace(motion, pelvis=pelvis, contacts=labels, joints=None), body=body, progress=False
+    )
     _sane(r)
     assert np.all(r.contact_forces[60:120] == 0.0)
     assert np.all(r.status != QPStatus.FALLBACK_REFERENCE)
@@ -228,8 +247,9 @@ def test_scene_starts_above_the_feet(short_walk) -> None:
 def test_failing_frames_fall_back_and_are_dumped(short_walk, tmp_path) -> None:
     motion, body = short_walk
     cfg = replace(Config.default(), max_iter=1)  # no solve can converge in one iteration
-    r = physdyn.refine(motion.slice(0, 20), body=body, config=cfg, progress=False,
-                       dump_failures=tmp_path)
+    r = physdyn.refine(
+        motion.slice(0, 20), body=body, config=cfg, progress=False, dump_failures=tmp_path
+    )
     _sane(r)
     failed = np.flatnonzero(r.status == QPStatus.FALLBACK_REFERENCE)
     assert failed.size > 0
@@ -246,7 +266,9 @@ def test_cli_refine(short_walk, tmp_path) -> None:
     motion, _ = short_walk
     src = motion.slice(0, 60).save(tmp_path / "in.npz")
     out = tmp_path / "out.npz"
-    assert main(["refine", str(src), "--scene", "stairs", "--preset", "paper", "--out", str(out)]) == 0
+    assert (
+        main(["refine", str(src), "--scene", "stairs", "--preset", "paper", "--out", str(out)]) == 0
+    )
     r = RefinedMotion.load(out)
     assert r.n_frames == 60 and r.config.name == "paper"
     labels = tmp_path / "labels.npy"
@@ -264,8 +286,9 @@ def test_low_frame_rate_is_upsampled_and_returned_at_its_own_rate(short_walk) ->
     assert r.n_frames == slow.n_frames and r.fps == slow.fps
     _sane(r)
     assert np.all(r.status == QPStatus.SOLVED)
-    own = physdyn.refine(slow, body=body, config=replace(Config.default(), min_fps=0.0),
-                         progress=False)
+    own = physdyn.refine(
+        slow, body=body, config=replace(Config.default(), min_fps=0.0), progress=False
+    )
     assert own.fps == slow.fps and own.n_frames == slow.n_frames
 
 
@@ -275,5 +298,6 @@ def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
     assert fine.n_frames == 2 * motion.n_frames - 1
     np.testing.assert_array_equal(fine.poses[::2], motion.poses)
     np.testing.assert_allclose(fine.pelvis[::2], motion.pelvis, atol=1e-12)
-    np.testing.assert_allclose(fine.pelvis[1::2], 0.5 * (motion.pelvis[1:] + motion.pelvis[:-1]),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        fine.pelvis[1::2], 0.5 * (motion.pelvis[1:] + motion.pelvis[:-1]), atol=1e-12
+    )
