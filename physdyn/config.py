@@ -99,6 +99,15 @@ class Config:
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
+        max_force: Largest normal force of one contact point, in body weights;
+            ``None`` for no cap (the paper). Human ground reaction forces peak
+            near 2.5 body weights in running and 5 in hard landings. Without a
+            cap, strong tracking terms can buy a kinematic target with any force:
+            one toe pushed 27.8 kN on a stair of the demo and launched the body.
+        max_root_force: Largest component of the root residual ("virtual")
+            force [body weights]; ``None`` for no cap (the paper). Capped at
+            5 body weights per foot point alone, the demo's root residual still
+            spiked to 21 kN for one frame to buy the same launch.
         gate_distance: A point farther than this from the surface may not push [m];
             ``None`` gates by the label only.
         contact_threshold: A label >= this is "in contact".
@@ -156,6 +165,8 @@ class Config:
     w_drift: float = 25.0
     root_lead: RootLead = "next"
     mu: float = 0.6
+    max_force: float | None = 5.0
+    max_root_force: float | None = 2.0
     gate_distance: float | None = 0.03
     contact_threshold: float = 0.5
     no_sliding: bool = True
@@ -215,6 +226,8 @@ class Config:
             root_lead="explicit",
             gate_distance=None,
             slide_gate=None,
+            max_force=None,
+            max_root_force=None,
         )
 
     @classmethod

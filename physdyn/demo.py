@@ -139,12 +139,24 @@ def run_demo(
         rate[name] = T / dt if dt > 0 else float("inf")
         _say(f"refined with preset '{name}' in {dt:.2f} s ({rate[name]:.0f} frames/s)", quiet)
 
-    def score(joints: np.ndarray) -> dict[str, float]:
-        return metrics.evaluate(joints, gt.joints, fps=fps, scene=scene, contacts=gt.contacts)
+    gt_points = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
 
-    rows = {"input": score(est.joints)}
-    rows.update({name: score(results[name].joints) for name in names})
-    floor_gt = score(gt.joints)
+    def score(q: np.ndarray) -> dict[str, float]:
+        # The body's own joints and sole points, for every row alike.
+        points = body.point_positions(q)
+        return metrics.evaluate(
+            points[:, :24],
+            gt_points[:, :24],
+            fps=fps,
+            scene=scene,
+            contacts=gt.contacts,
+            pred_feet=points[:, 24:],
+            gt_feet=gt_points[:, 24:],
+        )
+
+    rows = {"input": score(body.q_from_smpl(est.poses, est.pelvis))}
+    rows.update({name: score(results[name].q) for name in names})
+    floor_gt = score(body.q_from_smpl(gt.poses, gt.pelvis))
     table = metrics.format_table(rows, markdown=True)
 
     files: dict[str, Path] = {}
@@ -169,7 +181,13 @@ def run_demo(
         for name, path in plot_all(main, body, scene, out / "plots").items():
             files[f"plot:{name}"] = path
 
-    phys = metrics.physics_diagnostics(main.contact_forces, main.tau, mass=body.total_mass)
+    feet = body.point_positions(main.q)[:, 24:]
+    phys = metrics.physics_diagnostics(
+        main.contact_forces,
+        main.tau,
+        normals=scene.normal(feet[..., 0], feet[..., 2]),
+        mass=body.total_mass,
+    )
     lines = [
         "# physdyn demo",
         "",
@@ -185,8 +203,8 @@ def run_demo(
         "",
         "For scale, the ground truth scored against itself has penetration "
         f"{floor_gt['penetration_pct']:.1f} % / {floor_gt['penetration_mm']:.1f} mm and "
-        f"foot sliding {floor_gt['foot_sliding']:.1f} mm: the metric's sole points "
-        "(a fixed drop below the ankle and foot joints) are not the body's.",
+        f"foot sliding {floor_gt['foot_sliding']:.1f} mm: the walk puts the soles exactly on "
+        "the surface, and in SMPL's rest pose the left toe point sits 0.35 mm under the sole.",
         "",
         "Run:",
         "",

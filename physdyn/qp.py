@@ -30,6 +30,9 @@ is what the semi-implicit step q_{t+1} = q (+) dt v_{t+1} produces. (The point's
 velocity *at* t+1 adds dt Jdot v; bounding that instead, as DESIGN.md §5 words it,
 left planted toes sliding by dt^2 Jdot v, up to 27 mm in one frame on the CMU
 walk when the foot turned fast.)
+* force caps (4 + 3 rows): the normal force of each point n . lambda_k = sum_i f_ki
+  is at most ``max_force`` body weights, each component of the root residual force
+  at most ``max_root_force``;
 * unilateral contact (16 rows): 0 <= f, and f = 0 for a point that may not push
   (label says no contact, or it is farther than the gate distance). These are
   rows of C rather than ProxSuite box constraints: a box spans all 91 variables
@@ -125,7 +128,8 @@ class Surface:
 class FrameProblem:
     """One frame's QP in ProxSuite form: min 1/2 x'Hx + g'x, A x = b, l <= C x <= u.
 
-    Rows of C: no sliding (8), non-penetration (4 foot points, 24 joints), f >= 0 (16).
+    Rows of C: no sliding (8), non-penetration (4 foot points, 24 joints), f >= 0 (16),
+    contact-force caps (4), root-force caps (3).
 
     Kept so a failing frame can be saved and investigated (:meth:`save`).
     """
@@ -222,8 +226,13 @@ class FrameQP:
         self.nv, self.nf = nv, N_CONTACT * N_EDGES
         self.n = nv + self.nf
         self.n_eq = 3 if config.root == "hard" else 0
-        self.n_in = 2 * N_CONTACT + N_CONTACT + 24 + self.nf
-        self._f_row0 = self.n_in - self.nf  # first row of f >= 0
+        self.n_in = 2 * N_CONTACT + N_CONTACT + 24 + self.nf + N_CONTACT + 3
+        self._f_row0 = self.n_in - self.nf - N_CONTACT - 3  # first row of f >= 0
+        self._cap_row0 = self._f_row0 + self.nf  # first row of the contact-force caps
+        self._root_row0 = self._cap_row0 + N_CONTACT  # the 3 root-force caps
+        weight = pin.computeTotalMass(model) * float(np.linalg.norm(model.gravity.linear))
+        self._force_cap = INF if config.max_force is None else config.max_force * weight
+        self._root_cap = INF if config.max_root_force is None else config.max_root_force * weight
         self.radius = np.concatenate([np.zeros(N_CONTACT), np.asarray(joint_radius, float)])
         self.rot = np.asarray(rot_index)
         lin = range(1, 24) if config.lin_mode == "relative" else range(24)
@@ -233,7 +242,9 @@ class FrameQP:
         self._qp: proxsuite.proxqp.dense.QP | None = None
         # Constant part of C: the identity rows of f >= 0.
         self._C0 = np.zeros((self.n_in, self.n))
-        self._C0[self._f_row0 :, nv:] = np.eye(self.nf)
+        self._C0[self._f_row0 : self._cap_row0, nv:] = np.eye(self.nf)
+        for k in range(N_CONTACT):  # n . lambda_k = sum of its edge coefficients (n . g = 1)
+            self._C0[self._cap_row0 + k, nv + N_EDGES * k : nv + N_EDGES * (k + 1)] = 1.0
         # Residual weights of the torque rows: root (6), joints, world-vertical root force.
         self._w_tau = np.concatenate(
             [np.full(6, config.w_root), np.full(nv - 6, config.w_tau), [config.w_root_vertical]]
@@ -391,8 +402,13 @@ class FrameQP:
         push = ref.contact.copy()
         if cfg.gate_distance is not None:
             push &= d <= cfg.gate_distance
-        lo[self._f_row0 :] = 0.0
-        hi[self._f_row0 :] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
+        lo[self._f_row0 : self._cap_row0] = 0.0
+        hi[self._f_row0 : self._cap_row0] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
+        hi[self._cap_row0 : self._root_row0] = self._force_cap
+        # Root residual force (base frame), tau_root,lin = T[:3] x + h[:3], within +-cap.
+        C[self._root_row0 :] = X[:3] / wt[:3, None]
+        lo[self._root_row0 :] = -self._root_cap - s.h[:3]
+        hi[self._root_row0 :] = self._root_cap - s.h[:3]
 
         if self.n_eq:
             A_eq = np.zeros((3, n))
@@ -425,12 +441,12 @@ class FrameQP:
         t0 = time.perf_counter()
         iters = 0
         P = problem
-        f_rows = slice(self._f_row0, None)
+        f_rows = slice(self._f_row0, self._cap_row0)
         attempts = [(P.l, P.u, P.A, P.b)]
         lo, hi = P.l.copy(), P.u.copy()
         lo[:8], hi[:8] = -INF, INF
         attempts.append((lo, hi, P.A, P.b))
-        lo, hi = lo.copy(), hi.copy()  # the contact rows f >= 0 always stay
+        lo, hi = lo.copy(), hi.copy()  # the contact rows (f >= 0, caps) always stay
         lo[: self._f_row0], hi[: self._f_row0] = -INF, INF
         attempts.append((lo, hi, P.A, P.b))
         if self.n_eq:

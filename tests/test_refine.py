@@ -138,15 +138,18 @@ def test_walk_tracks_clean_motion(noisy_walk) -> None:
 def test_identical_input_gives_identical_output(cmu_walk) -> None:
     """Same input, same output: every assembled QP is bitwise identical; ProxSuite's
     vectorised kernels may round differently with the alignment of their own
-    buffers; ProxSuite then stops at a different point inside its 1e-5 tolerance,
-    which shows as < 1e-7 in q and < 0.03 N in the forces (measured)."""
+    buffers; ProxSuite then stops at a different point inside its 1e-5 tolerance.
+    Measured: q within 1e-12 and forces within 0.4 N (how the load is shared
+    between heel and toe is nearly free: only the 1e-6 ||f||^2 term fixes it)."""
     clean, body = cmu_walk
     motion = corrupt(clean.slice(0, 120), seed=3)
     runs = [physdyn.refine(motion, body=body, progress=False) for _ in range(3)]
     for b in runs[1:]:
         np.testing.assert_array_equal(runs[0].status, b.status)
         np.testing.assert_allclose(runs[0].q, b.q, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(runs[0].contact_forces, b.contact_forces, rtol=0, atol=0.1)
+        np.testing.assert_allclose(
+            runs[0].contact_forces, b.contact_forces, rtol=0, atol=0.01 * body.total_mass * G
+        )
 
 
 def test_result_round_trip(cmu_walk, tmp_path) -> None:
@@ -301,3 +304,21 @@ def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
     np.testing.assert_allclose(
         fine.pelvis[1::2], 0.5 * (motion.pelvis[1:] + motion.pelvis[:-1]), atol=1e-12
     )
+
+
+def test_cli_refine_on_a_real_4dhumans_output(tmp_path) -> None:
+    """A PHALP pickle straight into `physdyn refine`, the floor fitted to the feet."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    out = tmp_path / "walk.npz"
+    code = main(["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--out", str(out)])
+    assert code == 0
+    r = RefinedMotion.load(out)
+    _sane(r)
+    assert r.fps == 30.0 and r.n_frames == 67
+    feet = r.body.point_positions(r.q)[:, 24:, 1]
+    assert feet.min() > -0.005  # on the fitted floor, not in it
+    assert np.mean(r.status == QPStatus.SOLVED) > 0.9
