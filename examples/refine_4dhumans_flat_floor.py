@@ -39,7 +39,7 @@ from physdyn import frontend, metrics, synthetic
 from physdyn.formats.csv import read_contact_labels
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import resample, shared_data
+from _common import shared_data
 
 
 def synthetic_tilted(body: physdyn.Humanoid) -> physdyn.Motion:
@@ -107,7 +107,8 @@ def main() -> int:
     scene = physdyn.Scene.flat()
     if motion.fps != args.rate:
         print(f"resampled {motion.n_frames} frames at {motion.fps:g} fps to {args.rate:g} fps")
-        motion, labels = resample(motion, args.rate, labels)
+        motion = motion.with_contacts(labels).resample(args.rate)
+        labels = motion.contacts
 
     result = physdyn.refine(
         motion, body=body, scene=scene, config=physdyn.Config.default(), contacts=labels

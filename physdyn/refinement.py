@@ -350,6 +350,20 @@ def refine(
     return _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
 
 
+def _checked_labels(labels: np.ndarray, motion: Motion) -> np.ndarray:
+    """(T, 4) float labels, or InputError naming the expected shape."""
+    labels = np.asarray(labels, dtype=np.float64)
+    T = motion.n_frames
+    if labels.shape != (T, N_CONTACT):
+        raise InputError(
+            "contacts",
+            "contacts",
+            f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
+            f"{labels.shape}",
+        )
+    return labels
+
+
 def _refine_upsampled(
     motion: Motion,
     k: int,
@@ -363,15 +377,7 @@ def _refine_upsampled(
     """Refine at k times the input rate and keep every k-th frame (the input's frames)."""
     T = motion.n_frames
     if contacts is not None:
-        contacts = np.asarray(contacts, dtype=np.float64)
-        if contacts.shape != (T, N_CONTACT):
-            raise InputError(
-                "contacts",
-                "contacts",
-                f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
-                f"{contacts.shape}",
-            )
-        contacts = np.repeat(contacts, k, axis=0)[: (T - 1) * k + 1]
+        contacts = np.repeat(_checked_labels(contacts, motion), k, axis=0)[: (T - 1) * k + 1]
     missing = motion.missing
     filled = motion
     if missing.any():
@@ -437,14 +443,7 @@ def _refine(
     labels = motion.contacts if contacts is None else contacts
     if labels is None:
         labels = estimate_contacts(foot_ref, fps, scene)
-    labels = np.asarray(labels, dtype=np.float64)
-    if labels.shape != (T, N_CONTACT):
-        raise InputError(
-            "contacts",
-            "contacts",
-            f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
-            f"{labels.shape}",
-        )
+    labels = _checked_labels(labels, motion)
     in_contact = labels >= cfg.contact_threshold
 
     model = body.model
