@@ -411,7 +411,8 @@ body, seed={SEED})` with the default `EstimatorErrors()` (TUM fr1_xyz hand-held 
 {params.camera_distance} m from the path, ORB-SLAM mono key frames aligned on 2 frames).
 `refine(estimate, body, scene, config, contacts=estimate_contacts(estimate's foot points))`:
 the contact labels are **predicted from the input**, as in the paper, not the ground
-truth's. Metrics: `physdyn.metrics.evaluate(pred, gt, 60, scene, contacts=gt_labels)`
+truth's. Metrics: `physdyn.metrics.evaluate(pred, gt, 60, scene, contacts=gt_labels,
+pred_feet=, gt_feet=)` on the body's own joints and sole points (`body.point_positions`),
 with `gt_labels = labels_from_ground_truth(gt sole points, scene)`, pooled over
 both motions frame-weighted (`evaluate_many`). Per-sequence numbers, physics
 diagnostics, solver statuses and timings: `benchmarks/accuracy/*.json`.
@@ -424,9 +425,9 @@ checked: h(x, z) = 0 under all of them):
 Row "default (GT contacts)" is `default` given the ground-truth labels instead of
 the predicted ones (not the paper's setting; it shows what better contact labels buy).
 The "ground truth" row scores the clean motion itself: it shows the floor of each
-metric (e.g. the metric's foot points are the joints moved straight down by
-fixed SMPL-neutral offsets, not the body's sole points, so the scaled CMU body's
-ground truth already "penetrates" by that measure).
+metric. Its foot sliding (4.4 mm) is the ground truth's own toe motion in frames the
+5 cm rule labels as contact (heel strike and toe-off), so the -75 % target (4.1 mm
+from the input's 16.3) asks for less sliding than the ground truth has.
 
 #### Estimator-error model vs the paper's 4D-Humans row (flat scene, seed {SEED}; ✗ = outside ±30 %)
 
