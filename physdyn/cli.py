@@ -410,9 +410,13 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
     if args.scene == "auto":
-        from physdyn.frontend import fit_floor, foot_points, level_to_floor
+        from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
 
-        fit = fit_floor(foot_points(motion), motion.fps)
+        # The torso's median direction bounds the floor's tilt (a walk up stairs
+        # has no single floor plane under its feet).
+        fit = fit_floor(
+            foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0
+        )
         motion = level_to_floor(motion, fit)
         print(
             f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "

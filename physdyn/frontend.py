@@ -44,6 +44,7 @@ __all__ = [
     "level_to_floor",
     "reject_outliers",
     "smooth_motion",
+    "torso_up",
     "world_rotation",
 ]
 
@@ -291,6 +292,22 @@ def _plane(pts: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
     if n @ up < 0:
         n = -n
     return n, float(n @ c)
+
+
+def torso_up(motion: Motion) -> np.ndarray:
+    """(3,) unit median direction from the pelvis to the neck over the motion.
+
+    People stand and walk upright, so this is a good prior for the floor normal
+    when the feet alone do not define one plane (stairs: RANSAC then finds a single
+    tread, whose few points give a noisy normal).
+    """
+    from physdyn.formats._smpl import fk
+
+    J = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
+    d = J[:, 12] - J[:, 0]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    up = np.median(d, axis=0)
+    return up / np.linalg.norm(up)
 
 
 def fit_floor(

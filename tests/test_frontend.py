@@ -169,3 +169,24 @@ def test_reject_outliers():
     P[[3, 11], :3, 3] += [0.2, 0.0, 0.0]
     mask = fe.reject_outliers(P)
     assert not mask[3] and not mask[11] and mask.sum() >= 16
+
+
+def test_torso_prior_for_the_floor_on_real_clips():
+    """The torso-up prior changes nothing on a walk and halves the tilt on stairs."""
+    import physdyn
+    from physdyn import frontend
+
+    fits = {}
+    for clip in ("phalp_walk", "phalp_stair_up"):
+        from conftest import shared_file
+
+        path = shared_file(f"estimator/{clip}.pkl")
+        m = physdyn.formats.read(path, focal=1500.0)
+        up = frontend.torso_up(m)
+        plain = frontend.fit_floor(frontend.foot_points(m), m.fps)
+        hinted = frontend.fit_floor(frontend.foot_points(m), m.fps, up_hint=up, max_tilt_deg=20.0)
+        fits[clip] = [np.degrees(np.arccos(np.clip(f.normal @ up, -1, 1))) for f in (plain, hinted)]
+        if clip == "phalp_walk":
+            assert np.degrees(np.arccos(plain.normal @ hinted.normal)) < 5.0
+    assert fits["phalp_stair_up"][1] < 0.6 * fits["phalp_stair_up"][0]
+    assert fits["phalp_stair_up"][1] <= 20.0 + 1e-6
