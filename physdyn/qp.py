@@ -250,6 +250,8 @@ class FrameQP:
             [np.full(6, config.w_root), np.full(nv - 6, config.w_tau), [config.w_root_vertical]]
         )
         self._order = np.concatenate([np.arange(24, 24 + N_CONTACT), np.arange(24)])
+        self._to_points = np.argsort(self._order)  # surf order -> dynamics point order
+        self._up4 = np.tile([0.0, 1.0, 0.0], (N_CONTACT, 1))
         self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
         # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision.
         n_rows = nv + 1 + 3 * len(self.lin_joints) + 3 + N_CONTACT
@@ -265,8 +267,23 @@ class FrameQP:
         self._f_cols = (nv + N_EDGES * k + f).ravel()
         self._f_diag = np.arange(nv, self.n)
         self._a_diag = np.arange(nv)
+        self._flat_pyramids = self._pyramids(self._up4)
 
     # ----------------------------------------------------------------- solver
+    def _pyramids(
+        self, normals: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Tangents, edges (4, 3, 4), G (12, 16) and G_k'G_k (4, 4, 4) for (4, 3) normals.
+
+        Edges g_ki = n + mu t_i over t in (t1, -t1, t2, -t2); lambda_k = G_k f_k.
+        """
+        t1, t2 = tangents(normals)
+        mt1, mt2 = self.cfg.mu * t1, self.cfg.mu * t2
+        edges = np.stack([normals + mt1, normals - mt1, normals + mt2, normals - mt2], axis=2)
+        G = np.zeros((3 * N_CONTACT, self.nf))
+        G[self._g_rows, self._g_cols] = edges.ravel()
+        return t1, t2, edges, G, np.einsum("kie,kif->kef", edges, edges)
+
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         s = qp.settings
@@ -294,12 +311,10 @@ class FrameQP:
         """The frame's QP and the (12, 16) force map G (lambda = G f, stacked)."""
         cfg, dt, nv, nf, n = self.cfg, self.dt, self.nv, self.nf, self.n
         n_foot = surf.normal[:N_CONTACT]
-        t1, t2 = tangents(n_foot)
-        mt1, mt2 = cfg.mu * t1, cfg.mu * t2
-        # Pyramid edges G_k = [n + mu t1, n - mu t1, n + mu t2, n - mu t2] (3 x 4) per point.
-        edges = np.stack([n_foot + mt1, n_foot - mt1, n_foot + mt2, n_foot - mt2], axis=2)
-        G = np.zeros((3 * N_CONTACT, nf))
-        G[self._g_rows, self._g_cols] = edges.ravel()
+        if np.array_equal(n_foot, self._up4):  # floors and treads: the constant pyramids
+            t1, t2, edges, G, GtG1 = self._flat_pyramids
+        else:
+            t1, t2, edges, G, GtG1 = self._pyramids(n_foot)
         J_pts = s.jacobians  # (28, 3, nv): 24 joints then 4 foot points
         Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
         R = pin.XYZQUATToSE3(q[:7]).rotation
@@ -311,13 +326,13 @@ class FrameQP:
         # soft root supervision rows, which act on a only.
         X, y = self._X, self._y
         wt = self._w_tau
-        X[:nv, :nv] = s.M
-        X[:nv, nv:] = -(Jc.T @ G)
-        X[nv] = R[1] @ X[:3]
-        y[:nv] = -s.h
-        y[nv] = -(R[1] @ s.h[:3])
-        X[: nv + 1] *= wt[:, None]
-        y[: nv + 1] *= wt
+        T_f = -(Jc.T @ G)  # (nv, 16): the torque of the contact forces
+        np.multiply(s.M, wt[:nv, None], out=X[:nv, :nv])
+        np.multiply(T_f, wt[:nv, None], out=X[:nv, nv:])
+        X[nv, :nv] = (wt[nv] * R[1]) @ s.M[:3]
+        X[nv, nv:] = (wt[nv] * R[1]) @ T_f[:3]
+        y[:nv] = -wt[:nv] * s.h
+        y[nv] = -wt[nv] * (R[1] @ s.h[:3])
         r = nv + 1
         if cfg.w_lin > 0:
             idx = self.lin_joints
@@ -368,19 +383,17 @@ class FrameQP:
 
         # Contact-force regularisers: height-weighted on lambda_k = G_k f_k, tiny on f.
         wl2 = (cfg.w_lambda * np.maximum(d, cfg.lambda_min_height)) ** 2
-        GtG = np.einsum("kie,kif->kef", edges, edges) * wl2[:, None, None]  # (4, 4, 4)
-        H[self._f_rows, self._f_cols] += GtG.ravel()
+        H[self._f_rows, self._f_cols] += (GtG1 * wl2[:, None, None]).ravel()
         H[self._f_diag, self._f_diag] += cfg.w_f**2
         H[self._a_diag, self._a_diag] += cfg.w_acc**2
 
         # Inequalities on a: no sliding (8 rows), non-penetration (4 + 24 rows).
-        J_all = J_pts[self._order]  # foot points first, like surf
-        free = J_all @ v  # (28, 3) displacement rate of this step at a = 0
+        free = (J_pts @ v)[self._order]  # (28, 3) displacement rate at a = 0, surf order
         C = self._C0.copy()
         lo = np.full(self.n_in, -INF)
         hi = np.full(self.n_in, INF)
         tang = np.concatenate([t1, t2])  # (8, 3): t1 of the 4 points, then t2
-        Jf = J_all[:N_CONTACT]
+        Jf = J_pts[24:]
         C[: 2 * N_CONTACT, :nv] = dt * np.concatenate(
             [np.einsum("ki,kij->kj", t1, Jf), np.einsum("ki,kij->kj", t2, Jf)]
         )
@@ -393,7 +406,8 @@ class FrameQP:
             lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
             hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
         pen = slice(2 * N_CONTACT, self._f_row0)
-        C[pen, :nv] = dt * np.einsum("ki,kij->kj", surf.normal, J_all)
+        nrm = surf.normal[self._to_points]  # normals in the dynamics' point order
+        C[pen, :nv] = (dt * np.einsum("ki,kij->kj", nrm, J_pts))[self._order]
         if cfg.non_penetration:
             fn = np.einsum("ki,ki->k", surf.normal, free)
             lo[pen] = -surf.distance / dt - fn
@@ -406,7 +420,8 @@ class FrameQP:
         hi[self._f_row0 : self._cap_row0] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
         hi[self._cap_row0 : self._root_row0] = self._force_cap
         # Root residual force (base frame), tau_root,lin = T[:3] x + h[:3], within +-cap.
-        C[self._root_row0 :] = X[:3] / wt[:3, None]
+        C[self._root_row0 :, :nv] = s.M[:3]
+        C[self._root_row0 :, nv:] = T_f[:3]
         lo[self._root_row0 :] = -self._root_cap - s.h[:3]
         hi[self._root_row0 :] = self._root_cap - s.h[:3]
 
