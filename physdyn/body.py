@@ -442,26 +442,19 @@ class Humanoid:
     @cached_property
     def q_slices(self) -> np.ndarray:
         """(24, 4) indices into q of each SMPL joint's quaternion (xyzw); row 0 is the root's."""
-        model = self.model
-        idx = [model.joints[model.getJointId(n)].idx_q for n in JOINT_NAMES]
-        return np.array(
-            [
-                [i + 3 + k for k in range(4)] if j == 0 else [i + k for k in range(4)]
-                for j, i in enumerate(idx)
-            ]
-        )
+        return self._rotation_indices("idx_q", 4)
 
     @cached_property
     def v_slices(self) -> np.ndarray:
         """(24, 3) indices into v of each SMPL joint's local angular velocity; row 0: root."""
+        return self._rotation_indices("idx_v", 3)
+
+    def _rotation_indices(self, attr: str, size: int) -> np.ndarray:
+        # The free-flyer's rotation follows its 3 translation coordinates.
         model = self.model
-        idx = [model.joints[model.getJointId(n)].idx_v for n in JOINT_NAMES]
-        return np.array(
-            [
-                [i + 3 + k for k in range(3)] if j == 0 else [i + k for k in range(3)]
-                for j, i in enumerate(idx)
-            ]
-        )
+        start = [getattr(model.joints[model.getJointId(n)], attr) for n in JOINT_NAMES]
+        start[0] += 3
+        return np.array(start)[:, None] + np.arange(size)
 
     def dynamics(self) -> Dynamics:
         """A :class:`~physdyn.dynamics.Dynamics` on this body's 28 named points."""
