@@ -470,9 +470,10 @@ class FrameQP:
         for level, (lo, hi, A, b) in enumerate(attempts):
             if self._qp is None:
                 self._qp = self._new_solver()
-                self._qp.init(P.H, P.g, A, b, P.C, lo, hi)
+                self._qp.init(P.H, P.g, A, b, P.C, lo, hi, mu_in=self.cfg.mu_in)
             else:
-                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=lo, u=hi)
+                # mu_in must be passed on every update: ProxSuite resets it otherwise.
+                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=lo, u=hi, mu_in=self.cfg.mu_in)
             self._qp.solve()
             info = self._qp.results.info
             iters += int(info.iter)
