@@ -322,3 +322,24 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path) -> None:
     feet = r.body.point_positions(r.q)[:, 24:, 1]
     assert feet.min() > -0.005  # on the fitted floor, not in it
     assert np.mean(r.status == QPStatus.SOLVED) > 0.9
+
+
+@pytest.mark.parametrize(
+    ("fmt", "suffix"), [("physdyn", ".npz"), ("amass", ".npz"), ("bvh", ".bvh")]
+)
+def test_cli_refine_reads_every_written_format(short_walk, tmp_path, fmt: str, suffix: str) -> None:
+    """What physdyn writes, `physdyn refine` reads back (format detected from content)."""
+    from physdyn.cli import main
+
+    motion, _ = short_walk
+    src = physdyn.formats.write(tmp_path / f"in{suffix}", motion.slice(0, 40), format=fmt)
+    assert physdyn.formats.detect_format(src) == fmt
+    out = tmp_path / "out.npz"
+    if fmt == "amass":  # AMASS files are SMPL-H: the reader says which hand joints it drops
+        with pytest.warns(UserWarning, match="hand"):
+            assert main(["refine", str(src), "--out", str(out)]) == 0
+    else:
+        assert main(["refine", str(src), "--out", str(out)]) == 0
+    r = RefinedMotion.load(out)
+    assert r.n_frames == 40
+    _sane(r)
