@@ -15,21 +15,21 @@ so every term is an analytic least-squares residual ``w (A x - b)``:
   (``lin_mode="relative"``) or the published world velocity target kp dt v_ref - kd v;
 * torque regulariser w_tau tau_joints, root residual w_root tau_root and
   w_root_vertical (R tau_root,lin)_y;
-* contact forces w_lambda max(d_k, d_min) lambda_k and w_f f;
-* soft root supervision w_drift (R a_lin - ((r_next - p) / dt - R v_lin) / dt).
+* contact forces w_lambda max(d_k, d_min) lambda_k and w_f f; accelerations w_acc a;
+* soft root supervision w_drift (R a_lin - ((r_next - p) / dt - R v_lin) / dt);
+* touchdown w_touch (n . J_k a - (-d_k / touch_time - n . J_k v) / dt) for foot
+  points labelled in contact that hover above the surface.
 
 Constraints (rows present every frame so the QP keeps its dimensions):
 
 * no sliding (2 rows per foot point): |t . J (v + dt a)| <= eps for points
   labelled in contact and near the surface;
 * non-penetration (foot points and the 24 joints with their radii):
-  n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface.
-
-Both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which
-is what the semi-implicit step q_{t+1} = q (+) dt v_{t+1} produces. (The point's
-velocity *at* t+1 adds dt Jdot v; bounding that instead, as DESIGN.md §5 words it,
-left planted toes sliding by dt^2 Jdot v, up to 27 mm in one frame on the CMU
-walk when the foot turned fast.)
+  n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface
+  (both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which
+  is what the semi-implicit step q_{t+1} = q (+) dt v_{t+1} produces; bounding the
+  velocity *at* t+1 instead, as DESIGN.md §5 words it, adds dt Jdot v and left
+  planted toes sliding by dt^2 Jdot v, up to 27 mm in one frame on the CMU walk);
 * force caps (4 + 3 rows): the normal force of each point n . lambda_k = sum_i f_ki
   is at most ``max_force`` body weights, each component of the root residual force
   at most ``max_root_force``;
