@@ -50,7 +50,9 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
         "eval",
         help="benchmark metrics of predicted motions against ground truth (DESIGN.md §8)",
         description="Compare one or more predicted motion/result files (.npz with 'joints' "
-        "(T,24,3) and 'fps') with a ground-truth file; one table row per PRED.",
+        "(T,24,3) and 'fps') with a ground-truth file; one table row per PRED. Foot "
+        "metrics use a physdyn result's own sole points (its q on its body), other files' "
+        "sole points are approximated from their joints.",
     )
     p.add_argument("pred", nargs="+", metavar="PRED", help="predicted .npz (motion or result file)")
     p.add_argument("gt", metavar="GT", help="ground-truth .npz with 'joints' and 'fps'")
@@ -79,6 +81,22 @@ def _run_eval(args: argparse.Namespace) -> int:
 
     from physdyn import metrics
 
+    def sole_points(path: str) -> np.ndarray | None:
+        """(T, 4, 3) exact sole points of a physdyn result file (its q on its own body)."""
+        keys = ("q", "body_rest_joints", "body_scale", "mass", "gender")
+        with np.load(path, allow_pickle=False) as data:
+            if not all(k in data.files for k in keys):
+                return None
+            from physdyn.body import Humanoid
+
+            body = Humanoid.from_rest_joints(
+                data["body_rest_joints"],
+                float(data["body_scale"]),
+                float(data["mass"]),
+                str(data["gender"]),
+            )
+            return body.point_positions(data["q"])[:, 24:]
+
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None]:
         if not Path(path).is_file():
             raise InputError(path, "(file)", "an existing .npz file", "no such file")
@@ -106,6 +124,7 @@ def _run_eval(args: argparse.Namespace) -> int:
         return joints, fps, contacts
 
     gt, fps, gt_contacts = load(args.gt)
+    gt_feet = sole_points(args.gt)
     if fps is None or not math.isfinite(fps) or fps <= 0:
         raise InputError(
             args.gt, "fps", "a positive frame rate", "missing" if fps is None else str(fps)
@@ -161,8 +180,17 @@ def _run_eval(args: argparse.Namespace) -> int:
         name = Path(path).stem
         if name in rows:
             name = str(path)
+        # A physdyn result carries its body: score its own soles, not the joint
+        # approximation (which puts them a few millimetres off).
         rows[name] = metrics.evaluate(
-            joints, gt, fps=fps, scene=scene, contacts=contacts, window=args.window
+            joints,
+            gt,
+            fps=fps,
+            scene=scene,
+            contacts=contacts,
+            window=args.window,
+            pred_feet=sole_points(path),
+            gt_feet=gt_feet,
         )
 
     if args.json:

@@ -343,3 +343,22 @@ def test_cli_refine_reads_every_written_format(short_walk, tmp_path, fmt: str, s
     r = RefinedMotion.load(out)
     assert r.n_frames == 40
     _sane(r)
+
+
+def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys) -> None:
+    """`physdyn eval` on a result uses the body's soles: a refined walk on the floor does
+    not penetrate it, whatever the joint approximation would say."""
+    import json
+
+    from physdyn.cli import main
+
+    motion, body = short_walk
+    r = physdyn.refine(corrupt(motion, seed=2), body=body, progress=False)
+    pred = r.save(tmp_path / "pred.npz")
+    gt = motion.save(tmp_path / "gt.npz")
+    assert main(["eval", str(pred), str(gt), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)["pred"]
+    soles = body.point_positions(r.q)[:, 24:, 1].min(axis=1)
+    expected = 100.0 * np.mean(soles < 0)
+    assert res["penetration_pct"] == pytest.approx(expected)
+    assert res["penetration_mm"] == pytest.approx(1000 * np.mean(np.maximum(0, -soles)))
