@@ -272,8 +272,8 @@ class FrameQP:
     # ----------------------------------------------------------------- solver
     def _pyramids(
         self, normals: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Tangents, edges (4, 3, 4), G (12, 16) and G_k'G_k (4, 4, 4) for (4, 3) normals.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Tangents t1, t2 (4, 3), G (12, 16) and G_k'G_k (4, 4, 4) for (4, 3) normals.
 
         Edges g_ki = n + mu t_i over t in (t1, -t1, t2, -t2); lambda_k = G_k f_k.
         """
@@ -282,7 +282,7 @@ class FrameQP:
         edges = np.stack([normals + mt1, normals - mt1, normals + mt2, normals - mt2], axis=2)
         G = np.zeros((3 * N_CONTACT, self.nf))
         G[self._g_rows, self._g_cols] = edges.ravel()
-        return t1, t2, edges, G, np.einsum("kie,kif->kef", edges, edges)
+        return t1, t2, G, np.einsum("kie,kif->kef", edges, edges)
 
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
@@ -309,12 +309,12 @@ class FrameQP:
         surf: Surface,
     ) -> tuple[FrameProblem, np.ndarray]:
         """The frame's QP and the (12, 16) force map G (lambda = G f, stacked)."""
-        cfg, dt, nv, nf, n = self.cfg, self.dt, self.nv, self.nf, self.n
+        cfg, dt, nv, n = self.cfg, self.dt, self.nv, self.n
         n_foot = surf.normal[:N_CONTACT]
         if np.array_equal(n_foot, self._up4):  # floors and treads: the constant pyramids
-            t1, t2, edges, G, GtG1 = self._flat_pyramids
+            t1, t2, G, GtG1 = self._flat_pyramids
         else:
-            t1, t2, edges, G, GtG1 = self._pyramids(n_foot)
+            t1, t2, G, GtG1 = self._pyramids(n_foot)
         J_pts = s.jacobians  # (28, 3, nv): 24 joints then 4 foot points
         Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
         R = pin.XYZQUATToSE3(q[:7]).rotation
