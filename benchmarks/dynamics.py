@@ -27,7 +27,7 @@ import _report
 import numpy as np
 import pinocchio as pin
 
-from physdyn import Humanoid
+from physdyn import Dynamics, Humanoid
 
 
 def per_call(fn, number: int, repeat: int) -> float:
@@ -44,7 +44,8 @@ def main(argv: list[str] | None = None) -> int:
 
     body = Humanoid.default()
     model, data = body.model, body.model.createData()
-    dyn = body.dynamics()
+    dyn = body.dynamics()  # the compiled (numba) point pass when available
+    dyn_np = Dynamics(model, body.point_names, backend="numpy")
     rng = np.random.default_rng(0)
     states = []
     for _ in range(args.states):
@@ -60,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     def physdyn_pass() -> None:
         q, v = states[next(it) % len(states)]
         dyn.compute(q, v)
+
+    def numpy_pass() -> None:
+        q, v = states[next(it) % len(states)]
+        dyn_np.compute(q, v)
 
     fids = [model.getFrameId(n) for n in body.point_names]
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -79,22 +84,25 @@ def main(argv: list[str] | None = None) -> int:
             out[1, k] = pin.getFrameVelocity(model, data, f, lwa).linear
             out[2, k] = data.oMf[f].translation
 
-    rows = {"bare": [], "physdyn": [], "naive": []}
+    physdyn_pass()  # compile (or load from numba's cache) outside the timing
+    rows = {"bare": [], "physdyn": [], "numpy": [], "naive": []}
     for _ in range(args.rounds):  # interleave so load changes hit all three alike
         rows["bare"].append(per_call(bare, 2000, 5))
         rows["physdyn"].append(per_call(physdyn_pass, 2000, 5))
+        rows["numpy"].append(per_call(numpy_pass, 2000, 5))
         rows["naive"].append(per_call(naive, 500, 5))
     best = {k: min(v) for k, v in rows.items()}
     ratios = [p / b for p, b in zip(rows["physdyn"], rows["bare"], strict=True)]
     ratio = min(ratios)
     median = float(np.median(ratios))
+    np_median = float(np.median([n / b for n, b in zip(rows["numpy"], rows["bare"], strict=True)]))
     met = "met" if ratio < 4.0 else "NOT met"
     cmd = "python benchmarks/dynamics.py" + (" " + " ".join(argv) if argv else " --write")
     text = "\n".join(
         [
             f"Command: `{cmd}` ({datetime.date.today().isoformat()})",
             "",
-            "Machine: " + _report.machine(("numpy", "pin")),
+            "Machine: " + _report.machine(("numpy", "pin", "numba")),
             "",
             f"Model: `Humanoid.default()`, nq {model.nq}, nv {model.nv}; {len(fids)} points "
             f"(24 SMPL joints + 4 foot points); {args.states} random states cycled; best of "
@@ -103,15 +111,17 @@ def main(argv: list[str] | None = None) -> int:
             "| per call | time |",
             "| --- | --- |",
             f"| `pinocchio.crba` + `nonLinearEffects` (bare) | {best['bare'] * 1e6:.1f} µs |",
-            f"| `Dynamics.compute`: M (symmetric), h, 28 Jacobians, drifts, positions, "
-            f"velocities | {best['physdyn'] * 1e6:.1f} µs |",
+            f"| `Dynamics.compute` (backend `{dyn.backend}`): M (symmetric), h, 28 Jacobians, "
+            f"drifts, positions, velocities | {best['physdyn'] * 1e6:.1f} µs |",
+            f"| the same with `backend='numpy'` (no numba) | {best['numpy'] * 1e6:.1f} µs "
+            f"(median {np_median:.2f}x bare) |",
             f"| same quantities with `getFrameJacobian`, `getFrameClassicalAcceleration`, "
             f"`getFrameVelocity` per point | {best['naive'] * 1e6:.1f} µs |",
             "",
             f"Ratio physdyn / bare, per round: {', '.join(f'{r:.2f}' for r in ratios)}; best "
             f"**{ratio:.2f}x**, median {median:.2f}x (target < 4x: {met} for the best round, "
             f"{'met' if median < 4.0 else 'NOT met'} for the median). The per-point calls cost "
-            f"{best['naive'] / best['physdyn']:.1f}x the bulk pass.",
+            f"{best['naive'] / best['physdyn']:.1f}x the compiled pass.",
         ]
     )
     print(text)

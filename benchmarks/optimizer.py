@@ -502,7 +502,7 @@ def machine() -> list[str]:
     """Machine and package versions."""
     return [
         "Machine: "
-        + _report.machine(("numpy", "pin", "proxsuite", "clarabel", "qpsolvers"))
+        + _report.machine(("numpy", "pin", "proxsuite", "numba", "clarabel", "qpsolvers"))
         + "; single process"
     ]
 

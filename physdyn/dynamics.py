@@ -94,12 +94,16 @@ class Dynamics:
             loaded from a URDF with :func:`load_urdf`).
         points: Names of frames whose Jacobians, drifts, positions and velocities
             each :meth:`compute` returns, in that order.
+        backend: ``"auto"`` (the compiled kernel of :mod:`physdyn._points_kernel`
+            when numba is installed and every point's joint is spherical or a
+            free-flyer, else numpy), ``"numba"`` or ``"numpy"``.
 
     Raises:
-        InputError: For a point name that is not a frame of the model.
+        InputError: For a point name that is not a frame of the model, or a
+            backend that cannot serve this model.
     """
 
-    def __init__(self, model: pin.Model, points: Sequence[str]) -> None:
+    def __init__(self, model: pin.Model, points: Sequence[str], backend: str = "auto") -> None:
         self.model = model
         self.data = model.createData()
         self.names = tuple(points)
@@ -128,10 +132,11 @@ class Dynamics:
         self._mask = mask
         self._unique_joints = np.unique(self._joints)
         self._upper = np.triu(np.ones((model.nv, model.nv), dtype=bool))
-        # Pinocchio 3+ returns crba's M symmetric; older versions fill the upper
-        # triangle only. Check once instead of mirroring every frame.
+        # Pinocchio 3+ returns M symmetric; older versions fill the upper triangle
+        # only. Check once instead of mirroring every frame.
         q0 = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
-        M0 = pin.crba(model, self.data, q0)
+        pin.computeAllTerms(model, self.data, q0, np.zeros(model.nv))
+        M0 = self.data.M
         self._crba_symmetric = bool(np.array_equal(M0, M0.T))
         # Joints whose three angular world-Jacobian columns are their rotation
         # (spherical and free-flyer): placements are read from J_w in bulk.
@@ -159,6 +164,22 @@ class Dynamics:
             # R_j[r, c] = J_ang[r, col_c]: flat index (3 + r) nv + col.
             ck = cols[self._slot[self._off_k]]  # (K_off, 3)
             self._rot_idx = (3 + np.arange(3))[None, :, None] * nv + ck[:, None, :]
+            self._point_cols = np.ascontiguousarray(cols[self._slot], dtype=np.int64)  # (K, 3)
+        from physdyn import _points_kernel
+
+        if backend not in ("auto", "numba", "numpy"):
+            raise InputError("Dynamics", "backend", "'auto', 'numba' or 'numpy'", repr(backend))
+        usable = _points_kernel.AVAILABLE and self._vee_idx is not None
+        if backend == "numba" and not usable:
+            why = (
+                "numba is not installed"
+                if not _points_kernel.AVAILABLE
+                else ("a point hangs off a joint that is neither spherical nor a free-flyer")
+            )
+            raise InputError("Dynamics", "backend", "a model the numba kernel serves", why)
+        self.backend = "numba" if usable and backend != "numpy" else "numpy"
+        self._mask_u8 = np.ascontiguousarray(self._mask, dtype=np.uint8)
+        self._offsets_c = np.ascontiguousarray(self._offsets, dtype=np.float64)
 
     @property
     def nq(self) -> int:
@@ -190,12 +211,24 @@ class Dynamics:
                 f"shapes ({model.nq},) and ({model.nv},)",
                 f"{q.shape} and {v.shape}",
             )
-        M = pin.crba(model, data, q).copy()
+        # computeAllTerms: M (crba) and h in one traversal, cheaper than the two calls.
+        pin.computeAllTerms(model, data, q, v)
+        M = data.M.copy()
         if not self._crba_symmetric:
             np.copyto(M, M.T, where=~self._upper)
-        h = pin.nonLinearEffects(model, data, q, v).copy()
+        h = data.nle.copy()
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         Jw, dJw = data.J, data.dJ  # no Pinocchio call follows: no copy needed
+        if self.backend == "numba":
+            from physdyn._points_kernel import point_pass
+
+            K = len(self.names)
+            pos, vel, drift = np.empty((K, 3)), np.empty((K, 3)), np.empty((K, 3))
+            jac = np.empty((K, 3, model.nv))
+            point_pass(
+                Jw, dJw, v, self._mask_u8, self._point_cols, self._offsets_c, pos, jac, vel, drift
+            )
+            return DynamicsState(M, h, pos, vel, jac, drift, self.names)
         pos = self._point_positions(Jw)
         Sp = _skew(pos)  # (K, 3, 3)
         # Column c of a point Jacobian: J_lin[:, c] + J_ang[:, c] x p = (J_lin - [p]x J_ang)[:, c].

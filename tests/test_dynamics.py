@@ -45,10 +45,15 @@ def _check_against_pinocchio(dyn: Dynamics, q: np.ndarray, v: np.ndarray) -> Non
         np.testing.assert_allclose(s.drift(name), s.drifts[k])
 
 
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_humanoid_pass_matches_pinocchio(seed: int) -> None:
+def test_humanoid_pass_matches_pinocchio(seed: int, backend: str) -> None:
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
     body = Humanoid.from_height(1.8, 77.0)
-    _check_against_pinocchio(body.dynamics(), *_random_state(body.model, seed))
+    dyn = Dynamics(body.model, body.point_names, backend=backend)
+    assert dyn.backend == backend
+    _check_against_pinocchio(dyn, *_random_state(body.model, seed))
 
 
 def test_jacobian_and_drift_by_finite_differences() -> None:
@@ -99,6 +104,19 @@ def test_any_urdf_example_robot_data_human() -> None:
     dyn = Dynamics(model, names)
     for seed in (0, 1):
         _check_against_pinocchio(dyn, *_random_state(model, seed))
+
+
+def test_backends() -> None:
+    body = Humanoid.default()
+    assert Dynamics(body.model, body.point_names, backend="numpy").backend == "numpy"
+    with pytest.raises(InputError, match="backend"):
+        Dynamics(body.model, body.point_names, backend="cuda")
+    # example-robot-data's human has revolute joints: the numba kernel cannot serve it.
+    model = load_urdf(human_urdf_path(), gravity=(0.0, 0.0, -9.81))
+    names = [f.name for f in model.frames if f.type == pin.FrameType.BODY][1:4]
+    assert Dynamics(model, names).backend == "numpy"
+    with pytest.raises(InputError, match="backend"):
+        Dynamics(model, names, backend="numba")
 
 
 def test_bad_inputs() -> None:
