@@ -21,7 +21,9 @@ Presets:
   values being DESIGN.md's. Against the input estimate (MPJPE 145.6, PA-MPJPE
   57.8, W-MPJPE 184.5 mm, RTE 1.33 %, sliding 16.3 mm, 79 % of frames
   penetrating): with DESIGN.md's weights (1, 3, no touchdown) 149.3 / 64.1 /
-  192.7 / 1.79 / 10.2 / 1.3 %; with these 143.5 / 60.2 / 168.8 / 1.33 / 7.8 / 1.2 %.
+  192.7 / 1.79 / 10.2 / 1.3 %; with these (and the force caps) 143.2 / 60.2 /
+  169.4 / 1.35 / 7.9 / 1.4 %. On the demo's synthetic corruption DESIGN.md's
+  weights score better (MPJPE 42.3 against 46.7 mm): these fit one error model.
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), stronger
   root supervision its trajectory (RTE), and the touchdown term lets labelled
   feet reach the floor. See benchmarks/RESULTS.md for the full tables.
