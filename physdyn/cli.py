@@ -18,6 +18,24 @@ __all__ = ["main"]
 Runner = Callable[[argparse.Namespace], int]
 
 
+def _load_npz(path: str) -> dict:
+    """All arrays of an .npz file, or InputError naming the file and the problem."""
+    from pathlib import Path
+
+    import numpy as np
+
+    if not Path(path).is_file():
+        raise InputError(path, "(file)", "an existing .npz file", "no such file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:
+        raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
+    if not hasattr(data, "files"):
+        raise InputError(path, "(file)", "an .npz archive", "a single array")
+    with data:
+        return {k: data[k] for k in data.files}
+
+
 # --------------------------------------------------------------------------- urdf
 def _add_urdf(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("urdf", help="write the humanoid as a standard URDF file")
@@ -80,43 +98,26 @@ def _run_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn import metrics
+    from physdyn.refinement import result_body
 
     def sole_points(path: str) -> np.ndarray | None:
         """(T, 4, 3) exact sole points of a physdyn result file (its q on its own body)."""
-        keys = ("q", "body_rest_joints", "body_scale", "mass", "gender")
-        with np.load(path, allow_pickle=False) as data:
-            if not all(k in data.files for k in keys):
-                return None
-            from physdyn.body import Humanoid
-
-            body = Humanoid.from_rest_joints(
-                data["body_rest_joints"],
-                float(data["body_scale"]),
-                float(data["mass"]),
-                str(data["gender"]),
-            )
-            return body.point_positions(data["q"])[:, 24:]
+        data = _load_npz(path)
+        body = result_body(data) if "q" in data else None
+        return None if body is None else body.point_positions(data["q"])[:, 24:]
 
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None]:
-        if not Path(path).is_file():
-            raise InputError(path, "(file)", "an existing .npz file", "no such file")
-        try:
-            data = np.load(path, allow_pickle=False)
-        except Exception as exc:
-            raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
-        with data:
-            if not hasattr(data, "files"):
-                raise InputError(path, "(file)", "an .npz archive", "a single array")
-            if "joints" not in data.files:
-                raise InputError(
-                    path,
-                    "joints",
-                    "an array (T, 24, 3) [m]",
-                    f"no such key (keys {sorted(data.files)})",
-                )
-            joints = np.asarray(data["joints"], dtype=np.float64)
-            fps = float(data["fps"]) if "fps" in data.files else None
-            contacts = np.asarray(data["contacts"]) if "contacts" in data.files else None
+        data = _load_npz(path)
+        if "joints" not in data:
+            raise InputError(
+                path,
+                "joints",
+                "an array (T, 24, 3) [m]",
+                f"no such key (keys {sorted(data)})",
+            )
+        joints = np.asarray(data["joints"], dtype=np.float64)
+        fps = float(data["fps"]) if "fps" in data else None
+        contacts = np.asarray(data["contacts"]) if "contacts" in data else None
         if joints.ndim != 3 or joints.shape[1:] != (24, 3) or joints.shape[0] < 1:
             raise InputError(path, "joints", "an array (T, 24, 3) [m]", f"{joints.shape}")
         if not np.all(np.isfinite(joints)):
@@ -274,35 +275,19 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_view(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     import numpy as np
 
     from physdyn.body import Humanoid
+    from physdyn.refinement import result_body
 
-    def load(path: str) -> dict[str, np.ndarray]:
-        if not Path(path).is_file():
-            raise InputError(path, "(file)", "an existing .npz file", "no such file")
-        try:
-            data = np.load(path, allow_pickle=False)
-        except Exception as exc:
-            raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
-        if not hasattr(data, "files"):
-            raise InputError(path, "(file)", "an .npz archive", "a single array")
-        with data:
-            return {k: data[k] for k in data.files}
-
-    raw = load(args.result)
+    raw = _load_npz(args.result)
     mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
+    stored = result_body(raw, mass=mass)  # a physdyn result: the very body it was refined on
     if args.height is not None:
         body = Humanoid.from_height(args.height, mass=mass)
-    elif "body_rest_joints" in raw:  # a physdyn result: the very body it was refined on
-        body = Humanoid.from_rest_joints(
-            raw["body_rest_joints"],
-            float(raw["body_scale"]),
-            mass,
-            str(raw.get("gender", "neutral")),
-        )
+    elif stored is not None:
+        body = stored
     elif "height" in raw:
         body = Humanoid.from_height(float(raw["height"]), mass=mass)
     elif "joints" in raw and np.shape(raw["joints"])[1:] == (24, 3):
@@ -316,7 +301,7 @@ def _run_view(args: argparse.Namespace) -> int:
     extra = {}
     for key, path in (("reference", args.reference), ("gt", args.gt)):
         if path is not None:
-            extra[key] = result_arrays(load(path), body, source=path)
+            extra[key] = result_arrays(_load_npz(path), body, source=path)
 
     scene = None
     if args.scene is not None:
@@ -425,10 +410,9 @@ def _run_refine(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn import formats
-    from physdyn.body import Humanoid
     from physdyn.config import Config
     from physdyn.qp import QPStatus
-    from physdyn.refinement import refine
+    from physdyn.refinement import refine, subject_body
     from physdyn.scene import Scene
 
     options: dict[str, object] = {}
@@ -464,13 +448,7 @@ def _run_refine(args: argparse.Namespace) -> int:
                 f"an array of shape ({motion.n_frames}, 4) (one row per frame of {args.input})",
                 f"{contacts.shape}",
             )
-    mass = args.mass if args.mass is not None else (motion.mass or 70.0)
-    if args.height is not None:
-        body = Humanoid.from_height(args.height, mass=mass)
-    elif motion.joints is not None and np.isfinite(motion.joints).all():
-        body = Humanoid.from_joints(motion.joints, mass=mass, source=args.input)
-    else:
-        body = Humanoid.from_height(motion.height or 1.70, mass=mass)
+    body = subject_body(motion, mass=args.mass, height=args.height)
     t0 = time.perf_counter()
     result = refine(
         motion,

@@ -39,13 +39,62 @@ from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface
 from physdyn.scene import Scene
 
-__all__ = ["REFERENCE_FILLED", "RefinedMotion", "reference_motion", "refine"]
+__all__ = [
+    "BODY_KEYS",
+    "REFERENCE_FILLED",
+    "RefinedMotion",
+    "reference_motion",
+    "refine",
+    "result_body",
+    "subject_body",
+]
 
 #: Flag OR-ed into a frame's status when its reference was missing and interpolated.
 REFERENCE_FILLED = 16
 
 # Joints whose height-map distance is below this are checked against the mesh (overhangs).
 _OVERHANG_CHECK = 0.15
+
+
+#: Keys of a result file that describe the body it was refined on.
+BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
+
+
+def result_body(data: Any, mass: float | None = None) -> Humanoid | None:
+    """The body a result file was refined on, or None if ``data`` lacks :data:`BODY_KEYS`.
+
+    Args:
+        data: A mapping or an open ``.npz`` with the result-file keys.
+        mass: Replace the stored mass [kg].
+    """
+    keys = data.files if hasattr(data, "files") else data
+    if not all(k in keys for k in BODY_KEYS):
+        return None
+    return Humanoid.from_rest_joints(
+        data["body_rest_joints"],
+        float(data["body_scale"]),
+        float(data["mass"]) if mass is None else mass,
+        str(data["gender"]),
+    )
+
+
+def subject_body(
+    motion: Motion, mass: float | None = None, height: float | None = None
+) -> Humanoid:
+    """The body of the subject of a motion: what :func:`refine` uses when given none.
+
+    In order: ``height`` [m] if given; else bone lengths from ``motion.joints``
+    when they are all finite; else ``motion.height``; else the SMPL neutral
+    skeleton. The mass is ``mass``, else ``motion.mass``, else 70 kg.
+    """
+    mass = mass if mass is not None else (motion.mass or 70.0)
+    if height is not None:
+        return Humanoid.from_height(height, mass=mass)
+    if motion.joints is not None and np.isfinite(motion.joints).all():
+        return Humanoid.from_joints(motion.joints, mass=mass, source=motion.source)
+    if motion.height:
+        return Humanoid.from_height(motion.height, mass=mass)
+    return Humanoid.default(mass=mass)
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,10 +204,7 @@ class RefinedMotion:
                 "solve_time",
                 "fps",
                 "config",
-                "body_rest_joints",
-                "body_scale",
-                "mass",
-                "gender",
+                *BODY_KEYS,
             )
             for k in keys:
                 if k not in data.files:
@@ -190,12 +236,7 @@ class RefinedMotion:
             fps=float(arrays["fps"]),
             config=Config.from_json(str(arrays["config"]), str(path)),
             timings=timings,
-            body=Humanoid.from_rest_joints(
-                arrays["body_rest_joints"],
-                float(arrays["body_scale"]),
-                float(arrays["mass"]),
-                str(arrays["gender"]),
-            ),
+            body=result_body(arrays),
         )
 
 
@@ -426,13 +467,7 @@ def _refine(
 
     T, fps, dt = motion.n_frames, motion.fps, motion.dt
     if body is None:
-        mass = motion.mass or 70.0
-        if motion.joints is not None and np.isfinite(motion.joints).all():
-            body = Humanoid.from_joints(motion.joints, mass=mass, source=motion.source)
-        elif motion.height:
-            body = Humanoid.from_height(motion.height, mass=mass)
-        else:
-            body = Humanoid.default(mass=mass)
+        body = subject_body(motion)
     ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
     foot_ref = ref["points"][:, 24:]
     if scene is None:
