@@ -325,6 +325,11 @@ class _SceneQuery:
         self.radius = radius  # (28,) foot points 0, then joint radii
 
     def __call__(self, points: np.ndarray) -> Surface:
+        _, _, n, d = self._measure(points)
+        return Surface(d, n)
+
+    def _measure(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Points (28, 3) reordered feet first, surface heights, normals, distances."""
         p = np.concatenate([points[24:], points[:24]])
         h, n = self.scene.surface(p[:, 0], p[:, 2])
         d = n[:, 1] * (p[:, 1] - h) - self.radius
@@ -335,15 +340,13 @@ class _SceneQuery:
             if near.size:
                 sd = self.scene.signed_distance(p[near]) - self.radius[near]
                 d[near] = np.where(sd > d[near] + 0.02, 1e6, d[near])
-        return Surface(d, n)
+        return p, h, n, d
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
         """Q shifted up so no point is below the surface (clearance along y)."""
-        p = body.point_positions(q)
-        surf = self(p)
-        p2 = np.concatenate([p[24:], p[:24]])
-        h, _ = self.scene.surface(p2[:, 0], p2[:, 2])
-        clear = np.where(surf.distance > 1e5, np.inf, p2[:, 1] - h - self.radius)
+        p, h, _, d = self._measure(body.point_positions(q))
+        # Points under an overhang (d dropped to 1e6) do not lift the body.
+        clear = np.where(d > 1e5, np.inf, p[:, 1] - h - self.radius)
         low = float(clear.min())
         if low < 0:
             q = q.copy()

@@ -1050,7 +1050,7 @@ class Scene:
         """
         if self.is_flat:
             x, z = _xz(x, z)
-            h = np.full(x.shape, max(f.height for f in self.floors))
+            h = np.full(x.shape, self._top_floor)
             return (h, np.zeros(x.shape, dtype=bool)) if return_outside else h
         return self.heightmap().height(x, z, return_outside)
 
