@@ -6,16 +6,10 @@ All functions are numpy-only and vectorised over leading axes where noted.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from physdyn.errors import InputError
 
-__all__ = [
-    "Similarity",
-    "apply_similarity",
-    "as_rotvec",
-    "umeyama",
-]
+__all__ = ["Similarity", "apply_similarity", "umeyama"]
 
 
 class Similarity:
@@ -81,16 +75,3 @@ def apply_similarity(sim: Similarity, x: np.ndarray) -> np.ndarray:
     """S R x + t for points x (..., 3)."""
     x = np.asarray(x, dtype=np.float64)
     return sim.s * x @ sim.R.T + sim.t
-
-
-def as_rotvec(rot: np.ndarray) -> np.ndarray:
-    """Axis-angle (..., 3) from axis-angle (..., 3) or rotation matrices (..., 3, 3)."""
-    rot = np.asarray(rot, dtype=np.float64)
-    if rot.shape[-2:] == (3, 3):
-        lead = rot.shape[:-2]
-        return Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_rotvec().reshape(*lead, 3)
-    if rot.shape[-1] != 3:
-        raise InputError(
-            "rotation", "rot", "axis-angle (..., 3) or matrices (..., 3, 3)", f"shape {rot.shape}"
-        )
-    return rot
