@@ -376,8 +376,8 @@ def frame_reference(ref: dict[str, np.ndarray], in_contact: np.ndarray, t: int) 
         v=ref["v"][t],
         joints=ref["points"][t, :24],
         joint_vel=ref["point_vel"][t, :24],
-        root_next=ref["q"][t1, :3],
-        root_next2=ref["q"][t2, :3],
+        root_next=ref["root"][t1],
+        root_next2=ref["root"][t2],
         contact=in_contact[t],
     )
 
@@ -404,14 +404,30 @@ def run_refine(
     return walls, timings, result
 
 
-def replay_physdyn(
+def replay(
     result: RefinedMotion,
     ref: dict[str, np.ndarray],
     labels: np.ndarray,
     body: Humanoid,
     cfg: Config,
-) -> dict[str, np.ndarray]:
-    """Replay physdyn's QP (assemble + warm solve) on the refined states: per-frame times, a."""
+    frames: np.ndarray,
+    root_residual: str,
+    check: bool = False,
+) -> tuple[dict[str, np.ndarray], dict[str, object]]:
+    """physdyn's QP replayed on the refined states, with the published QP interleaved.
+
+    physdyn's ``FrameQP.assemble`` + ``FrameQP.solve`` run on every frame (the warm
+    start chain of ``refine``); on the frames in ``frames`` the published
+    formulation is built and solved with clarabel right after, on the same state,
+    so both timings of a frame see the same machine load (these machines are
+    shared). ``check`` adds an untimed solve of the published formulation with
+    physdyn's edge pyramid, to separate the cone's effect in the agreement check.
+
+    Returns:
+        (physdyn per-frame arrays ``dyn``, ``asm``, ``sol``, ``a``, ``status``;
+        baseline arrays over ``frames``: ``build``, ``solve``, ``a``, ``a_edges``,
+        ``eom``, ``cone``, ``statuses``, ``sizes``).
+    """
     model, dt = body.model, 1.0 / result.fps
     dyn = body.dynamics()
     rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
@@ -422,6 +438,14 @@ def replay_physdyn(
     t_dyn, t_asm, t_sol = np.zeros(T), np.zeros(T), np.zeros(T)
     acc = np.full((T, model.nv), np.nan)
     status = np.full(T, -1)
+    n = len(frames)
+    slot = {int(t): i for i, t in enumerate(frames)}
+    t_build, t_solve = np.zeros(n), np.zeros(n)
+    b_acc = np.full((n, model.nv), np.nan)
+    acc_edges = np.full((n, model.nv), np.nan)
+    eom, cone = np.full(n, np.nan), np.full(n, np.nan)
+    statuses: dict[str, int] = {}
+    sizes = set()
     for t in range(T):
         q, v = result.q[t], result.v[t]
         c0 = time.perf_counter()
@@ -436,37 +460,9 @@ def replay_physdyn(
         t_dyn[t], t_asm[t], t_sol[t] = c1 - c0, c2 - c1, c3 - c2
         if sol is not None:
             acc[t], status[t] = sol.a, sol.status
-    return {"dyn": t_dyn, "asm": t_asm, "sol": t_sol, "a": acc, "status": status}
-
-
-def run_baseline(
-    result: RefinedMotion,
-    ref: dict[str, np.ndarray],
-    labels: np.ndarray,
-    body: Humanoid,
-    cfg: Config,
-    frames: np.ndarray,
-    root_residual: str,
-) -> dict[str, object]:
-    """The published formulation with clarabel on the refined states of the given frames."""
-    model, dt = body.model, 1.0 / result.fps
-    dyn = body.dynamics()
-    rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
-    qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
-    scene = Scene.flat()
-    in_contact = labels >= cfg.contact_threshold
-    n = len(frames)
-    t_build, t_solve = np.zeros(n), np.zeros(n)
-    acc = np.full((n, model.nv), np.nan)
-    acc_edges = np.full((n, model.nv), np.nan)
-    eom, cone = np.full(n, np.nan), np.full(n, np.nan)
-    statuses: dict[str, int] = {}
-    sizes = set()
-    for i, t in enumerate(frames):
-        q, v = result.q[t], result.v[t]
-        s = dyn.compute(q, v)
-        surf = flat_surface(s.positions, scene, qp.radius)
-        fr = frame_reference(ref, in_contact, int(t))
+        i = slot.get(t)
+        if i is None:
+            continue
         c0 = time.perf_counter()
         prob = baseline_problem(s, q, v, fr, surf, qp, root_residual=root_residual, cone="box")
         c1 = time.perf_counter()
@@ -476,25 +472,26 @@ def run_baseline(
         statuses[st] = statuses.get(st, 0) + 1
         sizes.add((prob.P.shape[0], prob.A.shape[0], prob.G.shape[0]))
         if x is not None:
-            acc[i] = prob.split(x)[0]
+            b_acc[i] = prob.split(x)[0]
             eom[i], cone[i] = baseline_residuals(prob, x, s, cfg.mu)
-        # Untimed: the same formulation with physdyn's edge pyramid, to separate the
-        # cone's effect from any other difference in the agreement check.
-        xe, _ = solve_baseline(
-            baseline_problem(s, q, v, fr, surf, qp, root_residual=root_residual, cone="edges")
-        )
-        if xe is not None:
-            acc_edges[i] = xe[: model.nv]
-    return {
+        if check:
+            xe, _ = solve_baseline(
+                baseline_problem(s, q, v, fr, surf, qp, root_residual=root_residual, cone="edges")
+            )
+            if xe is not None:
+                acc_edges[i] = xe[: model.nv]
+    physdyn_times = {"dyn": t_dyn, "asm": t_asm, "sol": t_sol, "a": acc, "status": status}
+    base = {
         "build": t_build,
         "solve": t_solve,
-        "a": acc,
+        "a": b_acc,
         "a_edges": acc_edges,
         "eom": eom,
         "cone": cone,
         "statuses": statuses,
         "sizes": sorted(sizes),
     }
+    return physdyn_times, base
 
 
 # ------------------------------------------------------------------------ report
@@ -517,6 +514,15 @@ def _cmd(argv: list[str] | None) -> str:
     return " ".join(["python", "benchmarks/optimizer.py", *map(shlex.quote, args)])
 
 
+def _ratio(rep: dict[str, np.ndarray], base: dict[str, object], frames: np.ndarray) -> float:
+    """Mean baseline build + solve over mean physdyn build + solve, on the paired frames."""
+    if not len(frames):
+        return float("nan")
+    pd = rep["asm"][frames] + rep["sol"][frames]
+    b = np.asarray(base["build"]) + np.asarray(base["solve"])
+    return float(b.mean() / pd.mean())
+
+
 def report(
     args: argparse.Namespace,
     argv: list[str] | None,
@@ -526,10 +532,11 @@ def report(
     timings: list[dict[str, float]],
     result: RefinedMotion,
     rep: dict[str, np.ndarray],
-    same_a: bool,
+    same_a: str,
     frames: np.ndarray,
     base: dict[str, object] | None,
     base_wall: float,
+    ratios: list[float],
 ) -> str:
     """The Markdown text of the Optimizer section."""
     T = result.n_frames
@@ -575,9 +582,12 @@ def report(
         L += [
             f"Per-frame QP on the same states: physdyn's refined q[t], v[t] replayed through "
             f"`FrameQP.assemble` + `FrameQP.solve` (warm start chain over all {T} frames, as in "
-            f"`refine`; best of {args.repeat} replays; accelerations identical to the run's: "
-            f"{same_a}) and through the published formulation on {n} frames spread uniformly "
-            f"(every ~{T / n:.0f}th). Means over those {n} frames:",
+            f"`refine`; accelerations against the run's: {same_a}), and on {n} frames "
+            f"spread uniformly (every ~{T / n:.0f}th) the published formulation built and "
+            f"solved right after physdyn's solve of the same frame, so that each pair of "
+            f"timings sees the same load on this shared machine. {args.repeat} replays; ratio "
+            f"of the means per replay: {', '.join(f'{r:.1f}x' for r in ratios)}; the replay "
+            f"with the median ratio is shown. Means over its {n} frames:",
             "",
             "| per frame | physdyn (ProxSuite, warm) | published (clarabel, cold) | ratio |",
             "| --- | --- | --- | --- |",
@@ -682,21 +692,46 @@ def main(argv: list[str] | None = None) -> int:
 
     walls, timings, result = run_refine(motion, labels, args.repeat)
     print("end-to-end frames/s:", ", ".join(f"{T / w:.0f}" for w in walls), flush=True)
-    ref = reference_motion(motion, body)
-    reps = [replay_physdyn(result, ref, labels, body, cfg) for _ in range(args.repeat)]
-    rep = reps[int(np.argmin([float(np.sum(r["asm"] + r["sol"])) for r in reps]))]
-    a_run = (result.v[1:] - result.v[:-1]) * result.fps
-    same_a = bool(np.allclose(rep["a"][:-1], a_run, atol=1e-6))
-
+    # The reference exactly as refine builds it (smoothed velocities and root targets).
+    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
     nb = min(args.baseline_frames, T)
-    frames = np.unique(np.linspace(0, T - 1, max(nb, 1)).round().astype(int))
+    frames = np.unique(np.linspace(0, T - 1, max(nb, 1)).round().astype(int)) if nb else []
+    frames = np.asarray(frames, dtype=int)
     t0 = time.perf_counter()
-    base = None
-    if nb > 0:
-        base = run_baseline(result, ref, labels, body, cfg, frames, args.root_residual)
+    reps = [
+        replay(result, ref, labels, body, cfg, frames, args.root_residual, check=(k == 0))
+        for k in range(args.repeat)
+    ]
     base_wall = time.perf_counter() - t0
+    ratios = [_ratio(rep, base, frames) for rep, base in reps]
+    # The replay of median ratio is reported; every replay's ratio is listed.
+    k = int(np.argsort(ratios)[len(ratios) // 2]) if nb else 0
+    rep, base = reps[k]
+    base["a_edges"] = reps[0][1]["a_edges"]
+    a_run = (result.v[1:] - result.v[:-1]) * result.fps
+    dev = np.abs(rep["a"][:-1] - a_run).max(axis=1)
+    n_off = int((dev > 1e-6).sum())
+    same_a = f"within 1e-6 on {len(dev) - n_off} of {len(dev)} frames" + (
+        f", up to {dev.max():.2g} on the others: ProxSuite's iterates change at rounding "
+        "level once other code (the clarabel solves) has run in the process, and the "
+        "loosely determined directions of the QP (inside eps_abs) amplify that"
+        if n_off
+        else ""
+    )
     text = report(
-        args, argv, desc, labels, walls, timings, result, rep, same_a, frames, base, base_wall
+        args,
+        argv,
+        desc,
+        labels,
+        walls,
+        timings,
+        result,
+        rep,
+        same_a,
+        frames,
+        base if nb else None,
+        base_wall,
+        ratios,
     )
     print(text)
     if args.write:

@@ -56,14 +56,18 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 
+from physdyn import _qp_kernel
 from physdyn.config import Config
 from physdyn.dynamics import DynamicsState
+from physdyn.errors import InputError
 from physdyn.io import atomic_savez
 
 __all__ = ["FrameProblem", "FrameQP", "FrameReference", "FrameSolution", "QPStatus", "Surface"]
 
 #: Infinite bound for ProxSuite rows that are present but inactive.
 INF = 1e20
+#: Frames between two recomputations of ProxSuite's preconditioner (and on every new solver).
+PRECONDITIONER_INTERVAL = 100
 
 N_CONTACT = 4
 N_EDGES = 4
@@ -129,7 +133,9 @@ class FrameProblem:
     """One frame's QP in ProxSuite form: min 1/2 x'Hx + g'x, A x = b, l <= C x <= u.
 
     Rows of C: no sliding (8), non-penetration (4 foot points, 24 joints), f >= 0 (16),
-    contact-force caps (4), root-force caps (3).
+    contact-force caps (4), root-force caps (3). ``push`` (4,) bool marks the
+    points that may push; the force coefficients of the others are decoupled
+    (identity block of H, zero in g and in every row of C), so they solve to 0.
 
     Kept so a failing frame can be saved and investigated (:meth:`save`).
     """
@@ -141,6 +147,7 @@ class FrameProblem:
     C: np.ndarray
     l: np.ndarray  # noqa: E741  (ProxSuite's name for the lower bound)
     u: np.ndarray
+    push: np.ndarray
 
     def save(self, path: str | os.PathLike[str], **extra: np.ndarray) -> Path:
         """Write the problem (and any extra arrays) to an ``.npz`` file, atomically."""
@@ -153,6 +160,7 @@ class FrameProblem:
             C=self.C,
             l=self.l,
             u=self.u,
+            push=self.push,
             **extra,
         )
 
@@ -208,6 +216,8 @@ class FrameQP:
         joint_radius: (24,) body radius at each joint [m].
         rot_index: (72,) indices of the rotational velocity coordinates (root
             orientation and the 23 joints).
+        backend: ``"auto"`` (the compiled assembly of :mod:`physdyn._qp_kernel`
+            when numba is installed), ``"numba"`` or ``"numpy"`` (the reference).
 
     The dynamics state must hold 28 points: the 24 SMPL joints, then the 4 foot
     points (:attr:`physdyn.Humanoid.point_names` order).
@@ -220,7 +230,13 @@ class FrameQP:
         dt: float,
         joint_radius: np.ndarray,
         rot_index: np.ndarray,
+        backend: str = "auto",
     ) -> None:
+        if backend not in ("auto", "numba", "numpy"):
+            raise InputError("FrameQP", "backend", "'auto', 'numba' or 'numpy'", repr(backend))
+        if backend == "numba" and not _qp_kernel.AVAILABLE:
+            raise InputError("FrameQP", "backend", "numba installed", "numba missing")
+        self.backend = "numba" if _qp_kernel.AVAILABLE and backend != "numpy" else "numpy"
         self.model, self.cfg, self.dt = model, config, float(dt)
         nv = model.nv
         self.nv, self.nf = nv, N_CONTACT * N_EDGES
@@ -268,6 +284,39 @@ class FrameQP:
         self._f_diag = np.arange(nv, self.n)
         self._a_diag = np.arange(nv)
         self._flat_pyramids = self._pyramids(self._up4)
+        inf_or = lambda x: INF if x is None else float(x)  # noqa: E731
+        c = config
+        self._par = np.array(
+            [
+                self.dt,
+                c.w_lin,
+                c.kp_lin,
+                c.kd_lin,
+                float(c.lin_mode == "relative"),
+                c.w_drift if c.root == "soft" else 0.0,
+                c.w_touch,
+                c.touch_range,
+                c.touch_time,
+                c.w_ang,
+                c.w_lambda,
+                c.lambda_min_height,
+                c.w_f,
+                c.w_acc,
+                float(c.no_sliding),
+                inf_or(c.slide_gate),
+                c.slide_eps,
+                float(c.non_penetration),
+                inf_or(c.gate_distance),
+                self._force_cap,
+                self._root_cap,
+                INF,
+            ]
+        )
+        assert len(self._par) == len(_qp_kernel.PAR)
+        self._lin_i64 = self.lin_joints.astype(np.int64)
+        self._rot_i64 = self.rot.astype(np.int64)
+        self._since_preconditioner = 0
+        self._f_rows_in = slice(self._f_row0, self._cap_row0)
 
     # ----------------------------------------------------------------- solver
     def _pyramids(
@@ -283,6 +332,21 @@ class FrameQP:
         G = np.zeros((3 * N_CONTACT, self.nf))
         G[self._g_rows, self._g_cols] = edges.ravel()
         return t1, t2, G, np.einsum("kie,kif->kef", edges, edges)
+
+    def _attempt(
+        self, P: FrameProblem, level: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Bounds and equality rows of relaxation ``level`` (see :meth:`solve`)."""
+        if level == 0:
+            return P.l, P.u, P.A, P.b
+        lo, hi = P.l.copy(), P.u.copy()
+        # Level 1 frees the no-sliding rows, level 2 every row on a; the contact
+        # rows (f >= 0, caps) always stay.
+        stop = 2 * N_CONTACT if level == 1 else self._f_row0
+        lo[:stop], hi[:stop] = -INF, INF
+        if level == 3:
+            return lo, hi, np.zeros_like(P.A), np.zeros_like(P.b)
+        return lo, hi, P.A, P.b
 
     def _new_solver(self) -> proxsuite.proxqp.dense.QP:
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
@@ -309,12 +373,97 @@ class FrameQP:
         surf: Surface,
     ) -> tuple[FrameProblem, np.ndarray]:
         """The frame's QP and the (12, 16) force map G (lambda = G f, stacked)."""
-        cfg, dt, nv, n = self.cfg, self.dt, self.nv, self.n
         n_foot = surf.normal[:N_CONTACT]
         if np.array_equal(n_foot, self._up4):  # floors and treads: the constant pyramids
-            t1, t2, G, GtG1 = self._flat_pyramids
+            pyramids = self._flat_pyramids
         else:
-            t1, t2, G, GtG1 = self._pyramids(n_foot)
+            pyramids = self._pyramids(n_foot)
+        if self.backend == "numba":
+            return self._assemble_numba(s, q, v, ref, surf, pyramids)
+        return self._assemble_numpy(s, q, v, ref, surf, pyramids)
+
+    def _ang_target(self, q: np.ndarray, v: np.ndarray, ref: FrameReference) -> np.ndarray:
+        dq = pin.difference(self.model, q, ref.q)
+        damp = (ref.v - v) if self.cfg.ang_feedforward else -v
+        return self.cfg.kp_ang * dq[self.rot] + self.cfg.kd_ang * damp[self.rot]
+
+    def _assemble_numba(
+        self,
+        s: DynamicsState,
+        q: np.ndarray,
+        v: np.ndarray,
+        ref: FrameReference,
+        surf: Surface,
+        pyramids: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[FrameProblem, np.ndarray]:
+        t1, t2, G, GtG1 = pyramids
+        R = pin.XYZQUATToSE3(q[:7]).rotation
+        ang = self._ang_target(q, v, ref) if self.cfg.w_ang > 0 else self._no_rhs
+        n_in = self.n_in
+        C, lo, hi = np.empty((n_in, self.n)), np.empty(n_in), np.empty(n_in)
+        T_f = np.empty((self.nv, self.nf))
+        push = np.empty(N_CONTACT, dtype=np.bool_)
+        r = _qp_kernel.fill_rows(
+            s.M,
+            s.h,
+            s.jacobians,
+            s.drifts,
+            s.positions,
+            s.velocities,
+            v,
+            np.ascontiguousarray(R),
+            ref.joints,
+            ref.joint_vel,
+            self._root_target(q, v, ref, R),
+            ref.contact,
+            surf.distance,
+            surf.normal,
+            G,
+            t1,
+            t2,
+            self._w_tau,
+            self._lin_i64,
+            self._par,
+            self._X,
+            self._y,
+            C,
+            lo,
+            hi,
+            T_f,
+            push,
+        )
+        Xr = self._X[:r]
+        H = Xr.T @ Xr
+        g = Xr.T @ self._y[:r]
+        np.negative(g, out=g)
+        _qp_kernel.add_diagonal_terms(
+            H, g, ang, self._rot_i64, surf.distance, GtG1, push, self._par
+        )
+        A_eq, b_eq = self._equality(R, q, v, ref)
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
+
+    def _equality(
+        self, R: np.ndarray, q: np.ndarray, v: np.ndarray, ref: FrameReference
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Hard root supervision R a_lin = target (``root="hard"``), else no rows."""
+        if not self.n_eq:
+            return self._no_rows, self._no_rhs
+        A_eq = np.zeros((3, self.n))
+        A_eq[:, :3] = R
+        return A_eq, self._root_target(q, v, ref, R)
+
+    def _assemble_numpy(
+        self,
+        s: DynamicsState,
+        q: np.ndarray,
+        v: np.ndarray,
+        ref: FrameReference,
+        surf: Surface,
+        pyramids: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[FrameProblem, np.ndarray]:
+        cfg, dt, nv = self.cfg, self.dt, self.nv
+        t1, t2, G, GtG1 = pyramids
+        n_foot = surf.normal[:N_CONTACT]
         J_pts = s.jacobians  # (28, 3, nv): 24 joints then 4 foot points
         Jc = J_pts[24:].reshape(3 * N_CONTACT, nv)
         R = pin.XYZQUATToSE3(q[:7]).rotation
@@ -350,8 +499,6 @@ class FrameQP:
             y[r : r + m] = cfg.w_lin * (target - drift).ravel()
             r += m
         root_target = self._root_target(q, v, ref, R)
-        A_root = np.zeros((3, nv))
-        A_root[:, :3] = R
         if cfg.root == "soft" and cfg.w_drift > 0:
             X[r : r + 3, :3] = cfg.w_drift * R
             y[r : r + 3] = cfg.w_drift * root_target
@@ -374,9 +521,7 @@ class FrameQP:
 
         # Angular PD on the rotational coordinates (identity rows of a).
         if cfg.w_ang > 0:
-            dq = pin.difference(self.model, q, ref.q)
-            damp = (ref.v - v) if cfg.ang_feedforward else -v
-            target = cfg.kp_ang * dq[self.rot] + cfg.kd_ang * damp[self.rot]
+            target = self._ang_target(q, v, ref)
             w2 = cfg.w_ang**2
             H[self.rot, self.rot] += w2
             g[self.rot] -= w2 * target
@@ -412,26 +557,31 @@ class FrameQP:
             fn = np.einsum("ki,ki->k", surf.normal, free)
             lo[pen] = -surf.distance / dt - fn
 
-        # Pyramid coefficients f >= 0; zero for points that may not push.
+        # Pyramid coefficients f >= 0 for the points that may push.
         push = ref.contact.copy()
         if cfg.gate_distance is not None:
             push &= d <= cfg.gate_distance
         lo[self._f_row0 : self._cap_row0] = 0.0
-        hi[self._f_row0 : self._cap_row0] = np.repeat(np.where(push, INF, 0.0), N_EDGES)
         hi[self._cap_row0 : self._root_row0] = self._force_cap
         # Root residual force (base frame), tau_root,lin = T[:3] x + h[:3], within +-cap.
         C[self._root_row0 :, :nv] = s.M[:3]
         C[self._root_row0 :, nv:] = T_f[:3]
         lo[self._root_row0 :] = -self._root_cap - s.h[:3]
         hi[self._root_row0 :] = self._root_cap - s.h[:3]
+        # The others' f_k = 0 is imposed by elimination, not by active rows: their
+        # columns are decoupled (identity block, zero gradient, zero in every row).
+        # Same solution; measured 30 % faster, as the KKT system loses 4 rows per point.
+        for k in np.flatnonzero(~push):
+            cols = slice(nv + N_EDGES * k, nv + N_EDGES * (k + 1))
+            H[cols, :] = 0.0
+            H[:, cols] = 0.0
+            H[cols, cols] = np.eye(N_EDGES)
+            g[cols] = 0.0
+            C[:, cols] = 0.0
+            lo[self._f_row0 + N_EDGES * k : self._f_row0 + N_EDGES * (k + 1)] = -INF
 
-        if self.n_eq:
-            A_eq = np.zeros((3, n))
-            A_eq[:, :nv] = A_root
-            b_eq = root_target
-        else:
-            A_eq, b_eq = self._no_rows, self._no_rhs
-        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi), G
+        A_eq, b_eq = self._equality(R, q, v, ref)
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
 
     def _root_target(
         self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray
@@ -456,32 +606,40 @@ class FrameQP:
         t0 = time.perf_counter()
         iters = 0
         P = problem
-        f_rows = slice(self._f_row0, self._cap_row0)
-        attempts = [(P.l, P.u, P.A, P.b)]
-        lo, hi = P.l.copy(), P.u.copy()
-        lo[:8], hi[:8] = -INF, INF
-        attempts.append((lo, hi, P.A, P.b))
-        lo, hi = lo.copy(), hi.copy()  # the contact rows (f >= 0, caps) always stay
-        lo[: self._f_row0], hi[: self._f_row0] = -INF, INF
-        attempts.append((lo, hi, P.A, P.b))
-        if self.n_eq:
-            attempts.append((lo, hi, np.zeros_like(P.A), np.zeros_like(P.b)))
         ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-        for level, (lo, hi, A, b) in enumerate(attempts):
+        for level in range(4 if self.n_eq else 3):
+            lo, hi, A, b = self._attempt(P, level)
             if self._qp is None:
                 self._qp = self._new_solver()
                 self._qp.init(P.H, P.g, A, b, P.C, lo, hi, mu_in=self.cfg.mu_in)
+                self._since_preconditioner = 0
             else:
+                # Ruiz equilibration costs more than a solve (~450 µs against ~200 µs)
+                # and the problem's scales change slowly: same body, weights and rows.
+                refresh = self._since_preconditioner >= PRECONDITIONER_INTERVAL
+                self._since_preconditioner = 0 if refresh else self._since_preconditioner + 1
                 # mu_in must be passed on every update: ProxSuite resets it otherwise.
-                self._qp.update(H=P.H, g=P.g, A=A, b=b, C=P.C, l=lo, u=hi, mu_in=self.cfg.mu_in)
+                self._qp.update(
+                    H=P.H,
+                    g=P.g,
+                    A=A,
+                    b=b,
+                    C=P.C,
+                    l=lo,
+                    u=hi,
+                    mu_in=self.cfg.mu_in,
+                    update_preconditioner=refresh,
+                )
             self._qp.solve()
             info = self._qp.results.info
             iters += int(info.iter)
             x = self._qp.results.x
             if info.status == ok and np.all(np.isfinite(x)):
                 a = x[: self.nv].copy()
-                # Project the solver's 1e-5 tolerance away: forces never pull.
-                f = np.clip(x[self.nv :], P.l[f_rows], P.u[f_rows])
+                # Project the solver's 1e-5 tolerance away: forces never pull, and
+                # points that may not push have none.
+                f = np.maximum(x[self.nv :], 0.0)
+                f *= np.repeat(P.push, N_EDGES)
                 lam = G @ f
                 tau = M @ a + h - Jc.T @ lam
                 return FrameSolution(

@@ -67,7 +67,7 @@ def setup() -> dict[str, object]:
         "result": result,
         "cfg": cfg,
         "rot": rot,
-        "ref": reference_motion(motion, body),
+        "ref": reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing),
         "dyn": body.dynamics(),
     }
 

@@ -1,0 +1,95 @@
+"""The compiled QP assembly (physdyn._qp_kernel) against the numpy reference of FrameQP.
+
+Every preset, on a floor and on a ramp (tilted pyramids), with hovering and
+planted feet and random states: H, g, A, b, C, l, u and the force map agree to
+rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import physdyn
+from physdyn import _qp_kernel
+from physdyn.config import Config
+from physdyn.errors import InputError
+from physdyn.qp import FrameQP, FrameReference
+from physdyn.refinement import _SceneQuery, reference_motion
+from physdyn.scene import Scene
+from physdyn.synthetic import walk
+
+needs_numba = pytest.mark.skipif(not _qp_kernel.AVAILABLE, reason="numba is not installed")
+PRESETS = ["default", "paper", "only_angular", "only_linear", "no_scene_no_root"]
+
+
+@pytest.fixture(scope="module")
+def frames() -> list[tuple]:
+    """(q, v, dynamics state, reference, scene) of 12 perturbed frames of a walk."""
+    body = physdyn.Humanoid.default()
+    motion = walk(n_steps=4, fps=60.0)
+    ref = reference_motion(motion, body)
+    dyn = body.dynamics()
+    rng = np.random.default_rng(3)
+    out = []
+    for i, t in enumerate(range(5, 55, 4)):
+        q = ref["q"][t].copy()
+        q[1] += rng.uniform(-0.03, 0.08)  # some feet below, some hovering
+        v = ref["v"][t] + 0.3 * rng.standard_normal(body.model.nv)
+        contact = rng.random(4) < 0.7
+        fr = FrameReference(
+            q=ref["q"][t],
+            v=ref["v"][t],
+            joints=ref["points"][t, :24],
+            joint_vel=ref["point_vel"][t, :24],
+            root_next=ref["q"][t + 1, :3],
+            root_next2=ref["q"][t + 2, :3],
+            contact=contact,
+        )
+        scene = Scene.flat() if i % 2 else Scene.ramp(rise=0.4, length=2.0, origin=(-1.0, 0, -1.0))
+        out.append((q, v, dyn.compute(q, v), fr, scene))
+    return out
+
+
+@needs_numba
+@pytest.mark.parametrize("preset", PRESETS + ["hard_root", "absolute_lin"])
+def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> None:
+    body = physdyn.Humanoid.default()
+    if preset == "hard_root":
+        cfg = replace(Config.default(), root="hard")
+    elif preset == "absolute_lin":
+        cfg = replace(Config.default(), lin_mode="velocity", lin_extremities=False)
+    else:
+        cfg = getattr(Config, preset)()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    ref_qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numpy")
+    fast_qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numba")
+    tilted = hovering = 0
+    for q, v, s, fr, scene in frames:
+        surf = _SceneQuery(scene, ref_qp.radius)(s.positions)
+        tilted += int(not np.allclose(surf.normal[:4], [0, 1, 0]))
+        hovering += int(np.any(fr.contact & (surf.distance[:4] > 0)))
+        P, G = ref_qp.assemble(s, q, v, fr, surf)
+        Q, G2 = fast_qp.assemble(s, q, v, fr, surf)
+        np.testing.assert_array_equal(G, G2)
+        np.testing.assert_array_equal(P.push, Q.push)
+        for name in ("H", "g", "A", "b", "C", "l", "u"):
+            a, b = getattr(P, name), getattr(Q, name)
+            assert a.shape == b.shape, name
+            finite = np.abs(a[np.abs(a) < 1e19])
+            scale = max(1.0, float(finite.max())) if finite.size else 1.0
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * scale, err_msg=name)
+    assert tilted > 0 and hovering > 0, "the frames should cover tilted and hovering feet"
+
+
+def test_backend_choice() -> None:
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    qp = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend="numpy")
+    assert qp.backend == "numpy"
+    auto = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot)
+    assert auto.backend == ("numba" if _qp_kernel.AVAILABLE else "numpy")
+    with pytest.raises(InputError, match="backend"):
+        FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend="gpu")
