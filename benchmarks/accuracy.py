@@ -2,19 +2,27 @@
 
 Run: ``python benchmarks/accuracy.py [--write] [--quick]``.
 
-For each real motion of ``../shared/data`` (CMU 131_01 walk decimated to 60 fps,
-AIST++ gWA dance) and each scene (flat; stairs beside the path; a room with a
-step stool and a step), the clean motion is grounded on the scene, turned into
-a 4D-Humans + SLAM-like estimate by :func:`physdyn.estimate.simulate_estimate`
-(seed 0), and refined with the presets ``paper``, ``default`` and the paper's
-ablations. Contact labels given to ``refine`` are *estimated from the input*
+For each real motion of ``../shared/data`` (CMU 131_01 walk and AIST++ gWA
+dance, both decimated to 30 fps, the video rate of the paper's inputs) and each
+scene (flat; stairs beside the path; a room with a step stool and a step), the
+clean motion is grounded on the scene, turned into 4D-Humans + SLAM-like
+estimates by :func:`physdyn.estimate.simulate_estimate` (seeds 0, 1, 2), and
+refined with the presets ``paper``, ``default`` and the paper's ablations.
+Tables pool the two motions and the three seeds, frame-weighted.
+
+Why 30 fps: jitter (a third difference times fps^3), foot sliding (per frame)
+and W-MPJPE (100-frame windows) all depend on the frame rate; the paper's
+numbers are on video-rate estimates. ``refine`` up-samples a 30 fps input to
+60 Hz internally (``Config.min_fps``) and returns it at 30 fps.
+
+Contact labels given to ``refine`` are *estimated from the input*
 (:func:`physdyn.contacts.estimate_contacts` on the estimate's foot points), as
 the paper predicts them; the metrics' foot-sliding labels are the ground truth's
 (:func:`physdyn.contacts.labels_from_ground_truth`, 5 cm rule).
 
 ``--write`` writes one JSON per (motion, scene) to ``benchmarks/accuracy/`` and
 replaces the "## Accuracy" section of ``benchmarks/RESULTS.md``; ``--quick``
-uses the first 240 frames of each motion (a smoke run, nothing is written
+uses the first 4 s of each motion and seed 0 (a smoke run, nothing is written
 unless ``--write`` is given too, and then to ``benchmarks/accuracy/quick/``).
 """
 
@@ -41,31 +49,40 @@ from physdyn.metrics import evaluate, evaluate_many, format_table, physics_diagn
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
 CONFIGS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
-SEED = 0
+SEEDS = (0, 1, 2)
+FPS = 30.0
 GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and an object
 
 
 # ------------------------------------------------------------------ motions
 def load_motions(quick: bool) -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]]:
     """The real motions, each with its body, on a floor at y = 0."""
-    raw = physdyn.formats.read(DATA / "motion" / "cmu_131_01_walk.bvh")
-    walk = replace(
-        raw,
-        poses=raw.poses[::2],
-        pelvis=raw.pelvis[::2],
-        joints=raw.joints[::2],
-        fps=raw.fps / 2,
-        source="cmu_131_01_walk (60 fps)",
+    walk = _decimate(
+        physdyn.formats.read(DATA / "motion" / "cmu_131_01_walk.bvh"), "cmu_131_01_walk"
     )
     dance = physdyn.formats.read(DATA / "motion" / "aistpp_gWA_dance_smpl.pkl")
-    dance = replace(dance, source="aistpp_gWA_dance")
+    dance = _decimate(dance, "aistpp_gWA_dance")
     out = [
         ("cmu_walk", walk, physdyn.Humanoid.from_joints(walk.joints)),
         ("aistpp_dance", dance, physdyn.Humanoid.default()),
     ]
     if quick:
-        out = [(n, m.slice(0, 240), b) for n, m, b in out]
+        out = [(n, m.slice(0, 120), b) for n, m, b in out]
     return [(n, ground_motion(m, b), b) for n, m, b in out]
+
+
+def _decimate(m: physdyn.Motion, name: str) -> physdyn.Motion:
+    """Every k-th frame, k = fps / FPS (the recordings are at 120 and 60 fps)."""
+    k = round(m.fps / FPS)
+    joints = None if m.joints is None else m.joints[::k]
+    return replace(
+        m,
+        poses=m.poses[::k],
+        pelvis=m.pelvis[::k],
+        joints=joints,
+        fps=m.fps / k,
+        source=f"{name} ({m.fps / k:g} fps)",
+    )
 
 
 # ------------------------------------------------------------------- scenes
@@ -261,7 +278,13 @@ def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
     return out
 
 
-def diag_table(per_scene: dict[str, dict[str, Any]], motions: list[str]) -> str:
+def _mean_or_none(vals: list[float | None]) -> float | None:
+    v = [x for x in vals if x is not None]
+    return float(np.mean(v)) if v else None
+
+
+def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[str]) -> str:
+    """Physics diagnostics of ``paper`` and ``default``, means over the seeds."""
     keys = (
         "root_force_mean",
         "root_force_max",
@@ -271,107 +294,186 @@ def diag_table(per_scene: dict[str, dict[str, Any]], motions: list[str]) -> str:
         "weight_share_max",
     )
     lines = [
-        "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses |",
+        "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses (all seeds) |",
         "|" + "---|" * (len(keys) + 4),
     ]
-    for sc, by_motion in per_scene.items():
+    for sc, runs in per_scene.items():
         for m in motions:
             for cfg in ("paper", "default"):
-                r = by_motion[m]["rows"][cfg]
-                vals = [r["physics"][k] for k in keys]
-                cells = ["n/a" if v is None else f"{v:.3g}" for v in vals]
-                lines.append(
-                    f"| {sc} | {m} | {cfg} | " + " | ".join(cells) + f" | {r['status_counts']} |"
-                )
+                rs = [r["rows"][cfg] for (mm, _), r in runs.items() if mm == m]
+                cells = []
+                for k in keys:
+                    v = _mean_or_none([r["physics"][k] for r in rs])
+                    cells.append("n/a" if v is None else f"{v:.3g}")
+                counts: dict[str, int] = {}
+                for r in rs:
+                    for code, n in r["status_counts"].items():
+                        counts[code] = counts.get(code, 0) + n
+                lines.append(f"| {sc} | {m} | {cfg} | " + " | ".join(cells) + f" | {counts} |")
     return "\n".join(lines)
 
 
-def calibration_table(flat: dict[str, Any], motions: list[str]) -> str:
-    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
-    lines = ["| | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
+CAL_KEYS = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
+
+
+def _cal_row(label: str, v: dict[str, float]) -> str:
+    cells = []
+    for k in CAL_KEYS:
+        inside = 0.7 * PAPER_4DH[k] <= v[k] <= 1.3 * PAPER_4DH[k]
+        cells.append(f"{v[k]:.3g}" + ("" if inside else " ✗"))
+    return f"| {label} | " + " | ".join(cells) + " |"
+
+
+def calibration_table(rows: list[tuple[str, dict[str, float]]]) -> str:
+    """The error model's statistics against the paper's 4D-Humans row (✗ = outside ±30 %)."""
+    lines = ["| | " + " | ".join(CAL_KEYS) + " |", "|" + "---|" * (len(CAL_KEYS) + 1)]
     lines.append(
-        "| paper's 4D-Humans (MoviCam) | " + " | ".join(f"{PAPER_4DH[k]:g}" for k in keys) + " |"
+        "| paper's 4D-Humans (MoviCam) | "
+        + " | ".join(f"{PAPER_4DH[k]:g}" for k in CAL_KEYS)
+        + " |"
     )
     lines.append(
         "| ±30 % band | "
-        + " | ".join(f"{0.7 * PAPER_4DH[k]:.3g}–{1.3 * PAPER_4DH[k]:.3g}" for k in keys)
+        + " | ".join(f"{0.7 * PAPER_4DH[k]:.3g}–{1.3 * PAPER_4DH[k]:.3g}" for k in CAL_KEYS)
         + " |"
     )
-    for m in motions:
-        v = flat[m]["rows"]["input"]["metrics"]
-        cells = []
-        for k in keys:
-            inside = 0.7 * PAPER_4DH[k] <= v[k] <= 1.3 * PAPER_4DH[k]
-            cells.append(f"{v[k]:.3g}" + ("" if inside else " ✗"))
-        lines.append(f"| estimate of {m} | " + " | ".join(cells) + " |")
+    lines += [_cal_row(label, v) for label, v in rows]
     return "\n".join(lines)
+
+
+#: Error-model variants of the trade-off table: each raises W-MPJPE one way.
+SWEEP = (
+    ("default `EstimatorErrors()`", {}),
+    ("depth_drift 0.05", {"depth_drift": 0.05}),
+    ("depth_drift 0.10", {"depth_drift": 0.10}),
+    ("depth_drift 0.20", {"depth_drift": 0.20}),
+    ("depth_drift 0.10, depth_drift_time 1 s", {"depth_drift": 0.10, "depth_drift_time": 1.0}),
+    ("root_rot_corr_deg 25", {"root_rot_corr_deg": 25.0}),
+    ("root_rot_corr_deg 35", {"root_rot_corr_deg": 35.0}),
+    ("camera_motion_scale 4", {"camera_motion_scale": 4.0}),
+    ("slam_tracking off (key frames only)", {"slam_tracking": False}),
+)
+
+
+def input_metrics(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
+    params: EstimatorErrors,
+    seeds: tuple[int, ...],
+) -> dict[str, float]:
+    """The estimates' metrics on the flat floor, pooled over motions and seeds."""
+    scene = physdyn.Scene.flat()
+    seqs = []
+    for _, gt, body in motions:
+        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
+        labels = labels_from_ground_truth(Pg[:, 24:], scene)
+        for seed in seeds:
+            est = simulate(gt, body, seed=seed, params=params).motion
+            Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
+            seqs.append(
+                {
+                    "pred": Pe[:, :24],
+                    "gt": Pg[:, :24],
+                    "contacts": labels,
+                    "scene": scene,
+                    "pred_feet": Pe[:, 24:],
+                    "gt_feet": Pg[:, 24:],
+                }
+            )
+    return evaluate_many(seqs, fps=FPS)
+
+
+def sweep_table(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
+) -> str:
+    """W-MPJPE against RTE and MPJPE as the error model's knobs are turned (inputs only)."""
+    rows = [
+        (label, input_metrics(motions, replace(EstimatorErrors(), **kw), seeds))
+        for label, kw in SWEEP
+    ]
+    return calibration_table(rows)
+
+
+def path_lengths(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
+    out = []
+    for name, gt, _ in motions:
+        length = float(np.linalg.norm(np.diff(gt.pelvis, axis=0), axis=1).sum())
+        out.append(f"{name} {gt.n_frames / gt.fps:.1f} s, pelvis path {length:.1f} m")
+    return "; ".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="write JSON and the RESULTS.md section")
-    ap.add_argument("--quick", action="store_true", help="first 240 frames of each motion")
+    ap.add_argument("--quick", action="store_true", help="first 4 s of each motion, seed 0")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"accuracy: real data not available: {DATA} is missing", file=sys.stderr)
         return 2
     t_start = time.perf_counter()
     params = EstimatorErrors()
+    seeds = SEEDS[:1] if args.quick else SEEDS
     motions = load_motions(args.quick)
     names = [n for n, _, _ in motions]
-    per_scene: dict[str, dict[str, Any]] = {}
+    per_scene: dict[str, dict[tuple[str, int], Any]] = {}
     placements: dict[str, dict[str, str]] = {}
     out_dir = OUT / "quick" if args.quick else OUT
     for mname, gt, body in motions:
         qg = body.q_from_smpl(gt.poses, gt.pelvis)
         feet = body.point_positions(qg)[:, 24:]
-        sim = simulate(gt, body, seed=SEED, params=params)
-        for sname, (scene, desc) in make_scenes(feet).items():
-            h_max = check_consistent(scene, feet)
-            assert h_max < 1e-6, f"{sname}: ground truth of {mname} steps on an object ({h_max} m)"
-            placements.setdefault(sname, {})[mname] = desc
-            t0 = time.perf_counter()
-            res = run_sequence(mname, gt, body, scene, sim.motion, CONFIGS)
-            print(
-                f"{mname:13s} {sname:7s} {time.perf_counter() - t0:6.1f} s  "
-                + "  ".join(
-                    f"{k}: MPJPE {v['metrics']['MPJPE']:.0f} slide "
-                    f"{v['metrics']['foot_sliding']:.1f} pen "
-                    f"{v['metrics']['penetration_pct']:.0f}%"
-                    for k, v in res["rows"].items()
-                    if k in ("input", "default")
-                ),
-                flush=True,
-            )
-            per_scene.setdefault(sname, {})[mname] = res
-            if args.write:
-                out_dir.mkdir(parents=True, exist_ok=True)
-                doc = {
-                    "motion": mname,
-                    "source": gt.source,
-                    "scene": sname,
-                    "placement": desc,
-                    "frames": gt.n_frames,
-                    "fps": gt.fps,
-                    "seed": SEED,
-                    "gt_max_height_under_feet_m": h_max,
+        docs: dict[str, dict[str, Any]] = {}
+        for seed in seeds:
+            sim = simulate(gt, body, seed=seed, params=params)
+            for sname, (scene, desc) in make_scenes(feet).items():
+                h_max = check_consistent(scene, feet)
+                assert h_max < 1e-6, f"{sname}: ground truth of {mname} steps on an object"
+                placements.setdefault(sname, {})[mname] = desc
+                t0 = time.perf_counter()
+                res = run_sequence(mname, gt, body, scene, sim.motion, CONFIGS)
+                print(
+                    f"{mname:13s} seed {seed} {sname:7s} {time.perf_counter() - t0:5.1f} s  "
+                    + "  ".join(
+                        f"{k}: MPJPE {v['metrics']['MPJPE']:.0f} slide "
+                        f"{v['metrics']['foot_sliding']:.1f} pen "
+                        f"{v['metrics']['penetration_pct']:.0f}%"
+                        for k, v in res["rows"].items()
+                        if k in ("input", "default")
+                    ),
+                    flush=True,
+                )
+                per_scene.setdefault(sname, {})[(mname, seed)] = res
+                doc = docs.setdefault(
+                    sname,
+                    {
+                        "motion": mname,
+                        "source": gt.source,
+                        "scene": sname,
+                        "placement": desc,
+                        "frames": gt.n_frames,
+                        "fps": gt.fps,
+                        "gt_max_height_under_feet_m": h_max,
+                        "estimator_errors": asdict(params),
+                        "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
+                        "seeds": {},
+                    },
+                )
+                doc["seeds"][str(seed)] = {
                     "slam_scale": sim.slam_scale,
-                    "estimator_errors": asdict(params),
-                    "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
                     "labels_in_contact_pct": res["labels_in_contact_pct"],
                     "rows": res["rows"],
                 }
+        if args.write:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            for sname, doc in docs.items():
                 (out_dir / f"{mname}_{sname}.json").write_text(json.dumps(doc, indent=1) + "\n")
-    wall = time.perf_counter() - t_start
 
     aggs: dict[str, dict[str, dict[str, float]]] = {}
     parts = []
-    for sname, by_motion in per_scene.items():
-        rows = {}
-        for row in by_motion[names[0]]["rows"]:
-            rows[row] = evaluate_many(
-                [by_motion[m]["seqs"][row] for m in names], fps=motions[0][1].fps
-            )
+    for sname, runs in per_scene.items():
+        first = next(iter(runs.values()))
+        rows = {
+            row: evaluate_many([r["seqs"][row] for r in runs.values()], fps=FPS)
+            for row in first["rows"]
+        }
         aggs[sname] = rows
         table = format_table(rows, markdown=True)
         print(f"\n{sname}\n{format_table(rows)}")
@@ -380,9 +482,31 @@ def main(argv: list[str] | None = None) -> int:
         parts.append(
             f"### {sname}\n\n{table}\n\nTargets for `default` vs input: " + "; ".join(lines) + "."
         )
+    flat = per_scene["flat"]
+    cal_rows = []
+    for m in names:
+        seqs = [r["seqs"]["input"] for (mm, _), r in flat.items() if mm == m]
+        cal_rows.append((f"estimate of {m}", evaluate_many(seqs, fps=FPS)))
+    cal_rows.append(("estimates, pooled", aggs["flat"]["input"]))
+    calibration = calibration_table(cal_rows)
+    print("\n" + calibration)
+    sweep = "" if args.quick else sweep_table(motions, seeds)
+    wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and not args.quick:
-        _report.write_section("Accuracy", report(parts, per_scene, names, placements, wall, params))
+        text = report(
+            parts,
+            per_scene,
+            names,
+            placements,
+            wall,
+            params,
+            aggs,
+            calibration,
+            sweep,
+            path_lengths(motions),
+        )
+        _report.write_section("Accuracy", text)
     return 0
 
 
@@ -393,29 +517,39 @@ def report(
     placements: dict[str, dict[str, str]],
     wall: float,
     params: EstimatorErrors,
+    aggs: dict[str, dict[str, dict[str, float]]],
+    calibration: str,
+    sweep: str,
+    lengths: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
     place = "\n".join(f"- {s}, {m}: {d}" for s, by in placements.items() for m, d in by.items())
+    flat = aggs["flat"]
+    gt_slide, in_slide = flat["ground truth"]["foot_sliding"], flat["input"]["foot_sliding"]
+    seeds = ", ".join(str(s) for s in SEEDS)
     return f"""
 Command: `OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py --write` ({today}, {wall:.0f} s wall)
 
 Machine: {mach}; single process
 
-Motions (real motion capture in `../shared/data`): CMU 131_01 "start, walk, stop"
-(every other frame: 497 frames at 60 fps, body `Humanoid.from_joints` of its BVH
-joints) and AIST++ gWA dance (720 frames at 60 fps, `Humanoid.default()`), each
-grounded on the floor by `physdyn.estimate.ground_motion` (5th percentile of the
-lowest of the body's sole points at y = 0). Input = `physdyn.estimate.simulate_estimate(motion,
-body, seed={SEED})` with the default `EstimatorErrors()` (TUM fr1_xyz hand-held camera
-{params.camera_distance} m from the path, ORB-SLAM mono key frames aligned on 2 frames).
+Motions (real motion capture in `../shared/data`), both at 30 fps, the video rate of
+the paper's inputs: CMU 131_01 "start, walk, stop" (every 4th frame of the 120 fps BVH,
+body `Humanoid.from_joints` of its joints) and AIST++ gWA dance (every other frame,
+`Humanoid.default()`); {lengths}. Each is grounded on the floor by
+`physdyn.estimate.ground_motion` (5th percentile of the lowest of the body's sole points at
+y = 0). Inputs = `physdyn.estimate.simulate_estimate(motion, body, seed)` for seeds {seeds}
+with the default `EstimatorErrors()` (TUM fr1_xyz hand-held camera
+{params.camera_distance} m from the path, ORB-SLAM mono key frames aligned on 2 frames,
+the world estimate low-passed with a {params.output_smoothing} s Gaussian).
 `refine(estimate, body, scene, config, contacts=estimate_contacts(estimate's foot points))`:
 the contact labels are **predicted from the input**, as in the paper, not the ground
-truth's. Metrics: `physdyn.metrics.evaluate(pred, gt, 60, scene, contacts=gt_labels,
-pred_feet=, gt_feet=)` on the body's own joints and sole points (`body.point_positions`),
-with `gt_labels = labels_from_ground_truth(gt sole points, scene)`, pooled over
-both motions frame-weighted (`evaluate_many`). Per-sequence numbers, physics
-diagnostics, solver statuses and timings: `benchmarks/accuracy/*.json`.
+truth's; `refine` runs a 30 fps input at 60 Hz (`Config.min_fps`) and returns 30 fps.
+Metrics: `physdyn.metrics.evaluate(pred, gt, 30, scene, contacts=gt_labels, pred_feet=,
+gt_feet=)` on the body's own joints and sole points (`body.point_positions`), with
+`gt_labels = labels_from_ground_truth(gt sole points, scene)` (the 5 cm rule), pooled over
+both motions and the {len(SEEDS)} seeds, frame-weighted (`evaluate_many`). Per-sequence
+numbers, physics diagnostics, solver statuses and timings: `benchmarks/accuracy/*.json`.
 
 Scene placements (chosen so that the ground-truth motion itself is consistent with the
 scene: every object is at least {GAP} m horizontally from every ground-truth foot point,
@@ -425,17 +559,33 @@ checked: h(x, z) = 0 under all of them):
 Row "default (GT contacts)" is `default` given the ground-truth labels instead of
 the predicted ones (not the paper's setting; it shows what better contact labels buy).
 The "ground truth" row scores the clean motion itself: it shows the floor of each
-metric. Its foot sliding (4.4 mm) is the ground truth's own toe motion in frames the
-5 cm rule labels as contact (heel strike and toe-off), so the -75 % target (4.1 mm
-from the input's 16.3) asks for less sliding than the ground truth has.
+metric. Its foot sliding ({gt_slide:.1f} mm) is the ground truth's own toe motion in frames
+the 5 cm rule labels as contact (heel strike and toe-off), so the -75 % target
+({0.25 * in_slide:.1f} mm from the input's {in_slide:.1f}) asks for less sliding than the
+ground truth has.
 
-#### Estimator-error model vs the paper's 4D-Humans row (flat scene, seed {SEED}; ✗ = outside ±30 %)
+#### Estimator-error model vs the paper's 4D-Humans row
 
-{calibration_table(per_scene["flat"], names)}
+Flat scene, seeds {seeds}; ✗ = outside ±30 %.
+
+{calibration}
+
+W-MPJPE is the one statistic outside the band, and on these clips it cannot be brought
+into it without pushing RTE or MPJPE out. Every knob that raises W-MPJPE raises one of
+them faster (inputs only, flat scene, same seeds):
+
+{sweep}
+
+W-MPJPE aligns each 100-frame window on its first 2 frames, so it grows with the
+distance travelled within a window; RTE divides the error by the whole path's length.
+The paper's MoviCam sequences are long walks, where 830 mm and 1.2 % can hold together;
+on an 8 s walk and a 12 s dance in place they cannot.
 
 {chr(10).join(parts)}
 
-#### Physics diagnostics (`physics_diagnostics` of the refined motions; forces N, torques N m)
+#### Physics diagnostics
+
+`physics_diagnostics` of the refined motions, means over the seeds; forces N, torques N m.
 
 {diag_table(per_scene, names)}
 """

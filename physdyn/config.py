@@ -58,7 +58,10 @@ class Config:
         name: Preset name, for reports.
         w_ang: Weight of the angular PD term E_theta (DESIGN.md: 1; see above).
         kp_ang: Angular stiffness [1/s^2].
-        kd_ang: Angular damping [1/s].
+        kd_ang: Angular damping [1/s]. The semi-implicit step damps by
+            (1 - kd dt) per step, so kd dt must stay well below 2: kd 120 at the
+            60 Hz internal rate made the accuracy benchmark ring (jitter 200,
+            foot sliding 48 mm against 11).
         ang_feedforward: Damp towards the reference velocity (kd (v_ref - v)) rather
             than towards zero (-kd v).
         velocity_smoothing: Standard deviation [frames] of the Gaussian that
@@ -98,6 +101,9 @@ class Config:
         touch_time: Time to close the gap [s].
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
+        ground_reference: Raise the root targets where the reference's feet are
+            inside the scene (:func:`physdyn.refinement.ground_reference`), so root
+            supervision does not pull the body into the floor; False = the paper.
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
@@ -168,6 +174,7 @@ class Config:
     touch_time: float = 0.1
     root: RootMode = "soft"
     w_drift: float = 25.0
+    ground_reference: bool = True
     root_lead: RootLead = "next"
     mu: float = 0.6
     max_force: float | None = 5.0
@@ -227,6 +234,7 @@ class Config:
             w_root=0.1,
             w_root_vertical=0.0,
             w_touch=0.0,
+            ground_reference=False,
             w_ang=1.0,
             root="hard",
             root_lead="explicit",

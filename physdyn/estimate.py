@@ -62,6 +62,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation, Slerp
 
 from physdyn.errors import InputError
@@ -126,6 +127,9 @@ class EstimatorErrors:
             image-plane axis (camera x and y).
         sink: Systematic displacement [m] of the whole body along gravity, down
             (monocular estimates sit inside the floor).
+        output_smoothing: Standard deviation [s] of the Gaussian temporal filter
+            applied to the world estimate (rotations and pelvis), the temporal
+            smoothing of the tracker and of the lift to the world; 0 = none.
         slam: Lift through the ORB-SLAM trajectory aligned on two frames; False
             lifts through the true camera (camera errors off, for tests).
         slam_tracking: Model a per-frame tracker between the ORB key frames
@@ -151,6 +155,7 @@ class EstimatorErrors:
     depth_jitter: float = 0.004
     lateral_jitter: float = 0.002
     sink: float = 0.03
+    output_smoothing: float = 0.06
     slam: bool = True
     slam_tracking: bool = True
 
@@ -174,6 +179,7 @@ class EstimatorErrors:
             "depth_drift",
             "depth_jitter",
             "lateral_jitter",
+            "output_smoothing",
         ):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
@@ -222,8 +228,6 @@ def _lowpass(
     an AR(1) process (whose per-frame increments grow as sqrt(dt / tau)) the
     result is smooth, so frame-to-frame jitter comes only from the white terms.
     """
-    from scipy.ndimage import gaussian_filter1d
-
     s = tau / dt  # kernel std [frames]
     pad = int(np.ceil(4.0 * s)) + 1
     T = shape[0]
@@ -250,6 +254,19 @@ def _rot_noise(
     corr = _lowpass(rng, full, np.radians(corr_deg) / np.sqrt(3.0), tau, dt)
     white = rng.standard_normal(full) * (np.radians(white_deg) / np.sqrt(3.0))
     return corr + white
+
+
+def _smooth_rotations(R: np.ndarray, sigma: float) -> np.ndarray:
+    """Rotation matrices (T, ..., 3, 3) low-passed over time.
+
+    A Gaussian (std ``sigma`` frames) on the matrix entries, projected back onto
+    SO(3) by SVD: the chordal mean of the neighbouring rotations.
+    """
+    M = gaussian_filter1d(R, sigma, axis=0, mode="nearest")
+    U, _, Vt = np.linalg.svd(M)
+    D = np.ones(M.shape[:-1])
+    D[..., -1] = np.sign(np.linalg.det(U @ Vt))
+    return (U * D[..., None, :]) @ Vt
 
 
 def _interpolate_poses(times: np.ndarray, poses: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -455,6 +472,15 @@ def simulate(
     R_w_est, p_w_est = camera_to_world_pose(
         R_c_est, p_c_est, E_est[:, :3, :3], E_est[:, :3, 3], world="y_up"
     )
+    if p.output_smoothing > 0:
+        # In the world, after the lift: smoothing in the camera frame would leave the
+        # hand-held camera's shake in the world estimate (the lift is per frame).
+        sigma = p.output_smoothing / dt
+        p_w_est = gaussian_filter1d(p_w_est, sigma, axis=0, mode="nearest")
+        R_w_est = _smooth_rotations(R_w_est, sigma)
+        R_local = Rotation.from_rotvec(local.reshape(-1, 3)).as_matrix().reshape(T, 23, 3, 3)
+        R_local = _smooth_rotations(R_local, sigma)
+        local = Rotation.from_matrix(R_local.reshape(-1, 3, 3)).as_rotvec().reshape(T, 23, 3)
     poses = np.concatenate([Rotation.from_matrix(R_w_est).as_rotvec()[:, None], local], axis=1)
     est = Motion(
         poses=poses,

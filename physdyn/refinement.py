@@ -307,6 +307,40 @@ def reference_motion(
     return {"q": q, "v": v, "points": points, "point_vel": pv, "root": root, "missing": missing}
 
 
+def ground_reference(
+    ref: dict[str, np.ndarray], scene: Scene, fps: float, sigma: float = 0.1
+) -> dict[str, np.ndarray]:
+    """The reference with its root targets raised where its feet are inside the scene.
+
+    A monocular estimate sinks into the floor by centimetres. Soft root
+    supervision towards a sunk pelvis pulls the body down while the floor holds
+    it up: on the CMU walk sunk by 3 cm the ground then carried 1.38 body weights
+    on average and the root residual pulled down with 257 N. The lift is the
+    depth of the lowest foot point below the surface, ``max(0, -min_k c_k(t))``
+    with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s];
+    it is never negative (a reference above the floor may be jumping).
+
+    Args:
+        ref: The output of :func:`reference_motion`.
+        scene: The scene.
+        fps: Frame rate of the reference [1/s].
+        sigma: Smoothing of the lift [s].
+
+    Returns:
+        A copy of ``ref`` with ``root`` (T, 3) raised along y [m].
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    feet = ref["points"][:, 24:]
+    clearance = (feet[..., 1] - scene.height(feet[..., 0], feet[..., 2])).min(axis=1)
+    lift = np.maximum(-clearance, 0.0)
+    if len(lift) > 1 and sigma > 0:
+        lift = gaussian_filter1d(lift, sigma * fps, mode="nearest")
+    root = ref["root"].copy()
+    root[:, 1] += lift
+    return {**ref, "root": root}
+
+
 def _progress(total: int, enabled: bool | None) -> Any:
     if enabled is None:
         enabled = sys.stderr.isatty()
@@ -477,6 +511,8 @@ def _refine(
         scene = Scene.flat()
     if not cfg.use_scene:
         scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
+    if cfg.ground_reference:
+        ref = ground_reference(ref, scene, fps)
 
     labels = motion.contacts if contacts is None else contacts
     if labels is None:

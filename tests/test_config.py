@@ -28,6 +28,7 @@ def test_presets_are_what_they_claim() -> None:
     assert default.root == "soft" and default.lin_mode == "relative"
     assert default.w_drift > 0 and default.w_touch > 0 and paper.w_touch == 0
     assert (default.kp_ang, default.kd_ang) == (900, 60) and default.gate_distance == 0.03
+    assert default.kd_ang / 60.0 < 1.5  # stable damping at the 60 Hz internal rate
     assert Config.only_angular().w_lin == 0 and Config.only_angular().w_ang == 1
     assert Config.only_linear().w_ang == 0 and Config.only_linear().w_lin == 1
     ns = Config.no_scene_no_root()

@@ -134,6 +134,7 @@ def test_no_noise_reproduces_the_motion(walk_clip):
         depth_jitter=0,
         lateral_jitter=0,
         sink=0,
+        output_smoothing=0,
     )
     est = simulate_estimate(clip, body, params=zero)
     np.testing.assert_allclose(est.pelvis, clip.pelvis, atol=1e-9)
@@ -150,3 +151,32 @@ def test_bad_parameters_and_too_long_motion(walk_clip):
     with pytest.raises(InputError):
         simulate_estimate(long, body)
     assert DEFAULT_CAMERA_DIR.name == "camera"
+
+
+def test_output_smoothing_lowers_jitter_not_pose_accuracy(walk_clip):
+    clip, body = walk_clip
+    rough = simulate_estimate(clip, body, seed=0, params=EstimatorErrors(output_smoothing=0.0))
+    smooth = simulate_estimate(clip, body, seed=0)
+    gt = _joints(body, clip)
+    m_rough = evaluate(_joints(body, rough), gt, clip.fps)
+    m_smooth = evaluate(_joints(body, smooth), gt, clip.fps)
+    assert EstimatorErrors().output_smoothing > 0
+    assert m_smooth["jitter"] < 0.2 * m_rough["jitter"]
+    assert m_smooth["MPJPE"] < 1.1 * m_rough["MPJPE"]
+    # Poses stay rotations: the smoothed rotation vectors map to proper rotations.
+    assert np.isfinite(smooth.poses).all()
+
+
+def test_smoothed_rotations_are_rotations():
+    from scipy.spatial.transform import Rotation
+
+    from physdyn.estimate import _smooth_rotations
+
+    R = Rotation.from_rotvec(np.random.default_rng(0).normal(size=(50, 3))).as_matrix()
+    S = _smooth_rotations(R, 2.0)
+    np.testing.assert_allclose(
+        S @ np.swapaxes(S, -1, -2), np.broadcast_to(np.eye(3), S.shape), atol=1e-12
+    )
+    np.testing.assert_allclose(np.linalg.det(S), 1.0, atol=1e-12)
+    const = np.broadcast_to(R[0], (20, 3, 3))
+    np.testing.assert_allclose(_smooth_rotations(const, 3.0), const, atol=1e-12)

@@ -362,3 +362,23 @@ def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys)
     expected = 100.0 * np.mean(soles < 0)
     assert res["penetration_pct"] == pytest.approx(expected)
     assert res["penetration_mm"] == pytest.approx(1000 * np.mean(np.maximum(0, -soles)))
+
+
+def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
+    from physdyn.refinement import ground_reference, reference_motion
+    from physdyn.scene import Scene
+
+    clean, body = cmu_walk
+    scene = Scene.flat()
+    ref = reference_motion(clean, body)
+    sunk = reference_motion(corrupt(clean, seed=0, rot_deg=0.0, jitter=0.0, sink=0.03), body)
+    lifted = ground_reference(sunk, scene, clean.fps)
+    lift = lifted["root"][:, 1] - sunk["root"][:, 1]
+    assert np.all(lift >= 0) and np.allclose(lifted["root"][:, [0, 2]], sunk["root"][:, [0, 2]])
+    # Raised by (a smoothed) depth of the lowest sole point below the floor, never more.
+    depth = np.maximum(-sunk["points"][:, 24:, 1].min(axis=1), 0.0)
+    assert lift.max() <= depth.max() + 1e-9 and lift.max() > 0.02
+    deep = depth > 0.015
+    assert deep.sum() > 50 and np.all(lift[deep] > 0.5 * depth[deep])
+    high = ground_reference(ref, Scene.flat(height=-0.5), clean.fps)  # floor far below
+    np.testing.assert_array_equal(high["root"], ref["root"])
