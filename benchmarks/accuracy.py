@@ -527,6 +527,11 @@ def report(
     place = "\n".join(f"- {s}, {m}: {d}" for s, by in placements.items() for m, d in by.items())
     flat = aggs["flat"]
     gt_slide, in_slide = flat["ground truth"]["foot_sliding"], flat["input"]["foot_sliding"]
+    pooled = flat["input"]
+    outside = (
+        ", ".join(k for k in CAL_KEYS if not 0.7 * PAPER_4DH[k] <= pooled[k] <= 1.3 * PAPER_4DH[k])
+        or "none"
+    )
     seeds = ", ".join(str(s) for s in SEEDS)
     return f"""
 Command: `OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py --write` ({today}, {wall:.0f} s wall)
@@ -570,9 +575,9 @@ Flat scene, seeds {seeds}; ✗ = outside ±30 %.
 
 {calibration}
 
-W-MPJPE is the one statistic outside the band, and on these clips it cannot be brought
-into it without pushing RTE or MPJPE out. Every knob that raises W-MPJPE raises one of
-them faster (inputs only, flat scene, same seeds):
+Pooled over the motions and seeds, outside the band: {outside}. W-MPJPE cannot be brought
+into it on these clips without pushing RTE or MPJPE out: every knob that raises W-MPJPE
+raises one of them faster (inputs only, flat scene, same seeds):
 
 {sweep}
 

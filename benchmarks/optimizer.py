@@ -221,17 +221,7 @@ def baseline_problem(
     rows: list[tuple[np.ndarray, np.ndarray, float]] = []
     # Linear PD.
     if cfg.w_lin > 0:
-        idx = frame_qp.lin_joints
-        J, drift = J_pts[idx], s.drifts[idx]
-        if cfg.lin_mode == "relative":
-            J = J - J_pts[0]
-            drift = drift - s.drifts[0]
-            dp = (ref.joints[idx] - ref.joints[0]) - (s.positions[idx] - s.positions[0])
-            dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (s.velocities[idx] - s.velocities[0])
-            target = cfg.kp_lin * dp + cfg.kd_lin * dv
-        else:
-            target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
-        rows.append((J.reshape(-1, nv), (target - drift).ravel(), cfg.w_lin))
+        rows.append((*frame_qp.linear_pd_rows(s, ref), cfg.w_lin))
     # Root supervision.
     if cfg.root_lead == "explicit":
         v_target = (ref.root_next2 - ref.root_next) / dt

@@ -17,16 +17,22 @@ Presets:
 
   The weights w_ang = 12, w_drift = 25, w_touch = 3, w_root = 0.3 were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU walk
-  and the AIST++ dance, flat floor, contacts estimated from the input), the other
-  values being DESIGN.md's. Against the input estimate (MPJPE 145.6, PA-MPJPE
-  57.8, W-MPJPE 184.5 mm, RTE 1.33 %, sliding 16.3 mm, 79 % of frames
-  penetrating): with DESIGN.md's weights (1, 3, no touchdown) 149.3 / 64.1 /
-  192.7 / 1.79 / 10.2 / 1.3 %; with these (and the force caps) 143.2 / 60.2 /
-  169.4 / 1.35 / 7.9 / 1.4 %. On the demo's synthetic corruption DESIGN.md's
-  weights score better (MPJPE 42.3 against 46.7 mm): these fit one error model.
-  A stronger angular term keeps the pose of the estimate (PA-MPJPE), stronger
-  root supervision its trajectory (RTE), and the touchdown term lets labelled
-  feet reach the floor. See benchmarks/RESULTS.md for the full tables.
+  and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated from
+  the input), the other values being DESIGN.md's. Against the input estimate
+  (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE 1.20 %, sliding 15.3 mm,
+  77 % of frames penetrating): with DESIGN.md's weights (1, 3, no touchdown,
+  0.1) 127.2 / 55.0 / 194.4 / 1.62 / 12.9 / 1.2 %; with these 122.8 / 51.8 /
+  171.0 / 1.37 / 11.7 / 1.0 %; the same without ``ground_reference`` 127.1 /
+  53.3 / 181.3 / 1.34 / 10.7 / 1.3 %. A stronger angular term keeps the pose of
+  the estimate (PA-MPJPE), stronger root supervision its trajectory (RTE), and
+  the touchdown term lets labelled feet reach the floor. Stronger still
+  (w_ang 20, kp_ang 2000, w_drift 35) made the ground carry 1.37 body weights
+  on average on the noisy CMU walk of the tests, the root residual pulling down
+  with 252 N (with these: 1.07 and 44 N): the tracking was paid for with
+  opposing virtual and contact forces. On the demo's synthetic corruption
+  DESIGN.md's weights score better in MPJPE (40.6 against 42.1 mm) and W-MPJPE
+  (117.7 against 128.0), worse in PA-MPJPE (32.0 against 30.9): these weights
+  fit one error model. See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
   :meth:`no_scene_no_root`.
 """

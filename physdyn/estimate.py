@@ -45,14 +45,26 @@ ground truth:
    key-frame interpolation errors thus become world-trajectory errors, growing
    with the distance from the camera.
 
+4. **Smoothed in the world.** The lifted estimate (rotations and pelvis) is
+   low-passed with a Gaussian of :attr:`EstimatorErrors.output_smoothing`
+   seconds, the temporal smoothing of the tracker and of the lift: the paper's
+   jitter (7.3 in units of 10 m/s^3) is below what the clean motion capture
+   itself scores at 30 fps (about 19), so the estimate must be smoother than the
+   ground truth. Smoothing in the camera frame instead would leave the hand-held
+   camera's shake in the world (measured: jitter rose from 78 to 102).
+
 Everything is seeded (:func:`numpy.random.default_rng`) and deterministic.
 
-The default parameters are calibrated (``benchmarks/accuracy.py``) so that, on
-the real CMU walk and AIST++ dance of ``../shared/data``, the errors against the
-clean motion are close to the paper's 4D-Humans row on MoviCam (MPJPE ≈ 128 mm,
-PA-MPJPE ≈ 52 mm, W-MPJPE ≈ 830 mm, RTE ≈ 1.2 %, foot sliding ≈ 14 mm, feet in
-the scene in ≈ 85 % of frames); see the "Accuracy" section of
-``benchmarks/RESULTS.md`` for the numbers actually reached.
+The default parameters are calibrated (``benchmarks/accuracy.py``, 30 fps,
+seeds 0-2) against the paper's 4D-Humans row on MoviCam (MPJPE ≈ 128 mm,
+PA-MPJPE ≈ 52 mm, W-MPJPE ≈ 830 mm, RTE ≈ 1.2 %, jitter ≈ 7.3, foot sliding
+≈ 14 mm, feet in the scene in ≈ 85 % of frames). Pooled over the CMU walk and
+the AIST++ dance of ``../shared/data`` they give 123 / 50.3 / 176 mm / 1.20 % /
+7.28 / 15.3 mm / 77 %: all within ±30 % but W-MPJPE. On clips this short
+(8 s and 12 s) W-MPJPE cannot reach the band without pushing RTE or MPJPE out
+of theirs: the benchmark's sweep table shows every knob that raises it (depth
+drift, orientation error, camera motion, SLAM without tracking) raising one of
+them faster. See the "Accuracy" section of ``benchmarks/RESULTS.md``.
 """
 
 from __future__ import annotations

@@ -33,15 +33,24 @@ Constraints (rows present every frame so the QP keeps its dimensions):
 * force caps (4 + 3 rows): the normal force of each point n . lambda_k = sum_i f_ki
   is at most ``max_force`` body weights, each component of the root residual force
   at most ``max_root_force``;
-* unilateral contact (16 rows): 0 <= f, and f = 0 for a point that may not push
-  (label says no contact, or it is farther than the gate distance). These are
-  rows of C rather than ProxSuite box constraints: a box spans all 91 variables
-  (75 of them unbounded) and measured 10 % slower per solve; it also stays clear
-  of ProxSuite 0.8's heap corruption with box constraints and explicit warm starts;
+* unilateral contact (16 rows): 0 <= f for the points that may push. A point
+  that may not (label says no contact, or it is farther than the gate distance)
+  has f_k = 0 by elimination: its 4 columns are decoupled (identity block of H,
+  zero gradient, zero in every row of C), so the KKT system does not carry 4
+  active rows for it (measured 30 % faster than pinning f_k with l = u = 0).
+  The rows are rows of C rather than ProxSuite box constraints: a box spans all
+  91 variables (75 of them unbounded) and measured 10 % slower per solve; it
+  also stays clear of ProxSuite 0.8's heap corruption with box constraints and
+  explicit warm starts;
 * hard root supervision (``root="hard"``, the paper): the root row as an equality.
 
 The QP is one persistent :class:`proxsuite.proxqp.dense.QP` per sequence,
-updated each frame and warm-started from the previous solution.
+updated each frame and warm-started from the previous solution; its Ruiz
+preconditioner is computed when the solver is created and every
+:data:`PRECONDITIONER_INTERVAL` frames (recomputing it on every update cost
+~450 µs, twice the solve, for the same iterations). The assembly runs in the
+compiled kernel of :mod:`physdyn._qp_kernel` when numba is installed; the numpy
+code here is the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -442,6 +451,30 @@ class FrameQP:
         A_eq, b_eq = self._equality(R, q, v, ref)
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
 
+    def linear_pd_rows(
+        self, s: DynamicsState, ref: FrameReference
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The linear PD task J a = rhs of the tracked joints (numpy; no weight).
+
+        ``lin_mode="relative"``: J = J_i - J_pelvis and rhs = kp dp + kd dv - (Jdot v)_rel
+        with dp, dv the reference-minus-state positions and velocities relative to
+        the pelvis; ``"velocity"``: J = J_i, rhs = kp dt v_ref,i - kd v_i - (Jdot v)_i.
+
+        Returns:
+            ``(J (3 m, nv), rhs (3 m,))`` for the m joints of :attr:`lin_joints`.
+        """
+        cfg, idx, J_pts = self.cfg, self.lin_joints, s.jacobians
+        J, drift = J_pts[idx], s.drifts[idx]
+        if cfg.lin_mode == "relative":
+            J = J - J_pts[0]
+            drift = drift - s.drifts[0]
+            dp = (ref.joints[idx] - ref.joints[0]) - (s.positions[idx] - s.positions[0])
+            dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (s.velocities[idx] - s.velocities[0])
+            target = cfg.kp_lin * dp + cfg.kd_lin * dv
+        else:
+            target = cfg.kp_lin * self.dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
+        return J.reshape(-1, self.nv), (target - drift).ravel()
+
     def _equality(
         self, R: np.ndarray, q: np.ndarray, v: np.ndarray, ref: FrameReference
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -484,19 +517,10 @@ class FrameQP:
         y[nv] = -wt[nv] * (R[1] @ s.h[:3])
         r = nv + 1
         if cfg.w_lin > 0:
-            idx = self.lin_joints
-            J, drift = J_pts[idx], s.drifts[idx]
-            if cfg.lin_mode == "relative":
-                J = J - J_pts[0]
-                drift = drift - s.drifts[0]
-                dp = (ref.joints[idx] - ref.joints[0]) - (s.positions[idx] - s.positions[0])
-                dv = (ref.joint_vel[idx] - ref.joint_vel[0]) - (s.velocities[idx] - s.velocities[0])
-                target = cfg.kp_lin * dp + cfg.kd_lin * dv
-            else:
-                target = cfg.kp_lin * dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
-            m = 3 * len(idx)
-            X[r : r + m, :nv] = cfg.w_lin * J.reshape(m, nv)
-            y[r : r + m] = cfg.w_lin * (target - drift).ravel()
+            J_lin, rhs = self.linear_pd_rows(s, ref)
+            m = len(rhs)
+            X[r : r + m, :nv] = cfg.w_lin * J_lin
+            y[r : r + m] = cfg.w_lin * rhs
             r += m
         root_target = self._root_target(q, v, ref, R)
         if cfg.root == "soft" and cfg.w_drift > 0:
