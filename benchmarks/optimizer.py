@@ -223,11 +223,7 @@ def baseline_problem(
     if cfg.w_lin > 0:
         rows.append((*frame_qp.linear_pd_rows(s, ref), cfg.w_lin))
     # Root supervision.
-    if cfg.root_lead == "explicit":
-        v_target = (ref.root_next2 - ref.root_next) / dt
-    else:
-        v_target = (ref.root_next - q[:3]) / dt
-    root_target = (v_target - R @ v[:3]) / dt
+    root_target = frame_qp.root_target(q, v, ref, R)
     A_root = np.zeros((3, nv))
     A_root[:, :3] = R
     if cfg.root == "soft" and cfg.w_drift > 0:

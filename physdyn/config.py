@@ -15,24 +15,35 @@ Presets:
   kp 900 / kd 60, velocity feed-forward, proximity gating, a vertical root-force
   penalty against floating, a touchdown term for labelled feet).
 
-  The weights w_ang = 12, w_drift = 25, w_touch = 3, w_root = 0.3 were chosen on
+  The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
+  ``root_kd`` 40), w_touch = 3, w_root = 0.3 were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU walk
   and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated from
   the input), the other values being DESIGN.md's. Against the input estimate
-  (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE 1.20 %, sliding 15.3 mm,
-  77 % of frames penetrating): with DESIGN.md's weights (1, 3, no touchdown,
-  0.1) 127.2 / 55.0 / 194.4 / 1.62 / 12.9 / 1.2 %; with these 122.8 / 51.8 /
-  171.0 / 1.37 / 11.7 / 1.0 %; the same without ``ground_reference`` 127.1 /
-  53.3 / 181.3 / 1.34 / 10.7 / 1.3 %. A stronger angular term keeps the pose of
-  the estimate (PA-MPJPE), stronger root supervision its trajectory (RTE), and
-  the touchdown term lets labelled feet reach the floor. Stronger still
-  (w_ang 20, kp_ang 2000, w_drift 35) made the ground carry 1.37 body weights
-  on average on the noisy CMU walk of the tests, the root residual pulling down
-  with 252 N (with these: 1.07 and 44 N): the tracking was paid for with
-  opposing virtual and contact forces. On the demo's synthetic corruption
-  DESIGN.md's weights score better in MPJPE (40.6 against 42.1 mm) and W-MPJPE
-  (117.7 against 128.0), worse in PA-MPJPE (32.0 against 30.9): these weights
-  fit one error model. See benchmarks/RESULTS.md for the full tables.
+  (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE 1.20 %, jitter 7.3,
+  sliding 15.3 mm, 77 % of frames penetrating):
+
+  ========================================  =====  ====  =====  ====  ====  ====  =====
+  variant                                   MPJPE  PA    W      RTE   jit.  sl.   pen.
+  ========================================  =====  ====  =====  ====  ====  ====  =====
+  DESIGN.md's weights (1, 3, no touchdown)  127.2  55.0  194.4  1.62  24.4  12.9  1.2 %
+  one-step root target, w_drift 25          122.8  51.8  171.0  1.37  19.9  11.7  1.0 %
+  these (default)                           123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
+  these without ``ground_reference``        129.3  54.1  190.2  1.29  16.9  10.5  1.3 %
+  ========================================  =====  ====  =====  ====  ====  ====  =====
+
+  A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
+  supervision its trajectory (RTE), the touchdown term lets labelled feet reach
+  the floor, and the PD root target keeps the forces physical (``root_kp``).
+  Stronger tracking still (w_ang 20, kp_ang 2000, w_drift 35 on the one-step
+  target) made the ground carry 1.37 body weights on average on the noisy CMU
+  walk of the tests, the root residual pulling down with 252 N (1.07 and 44 N
+  with the weights above it): the tracking was paid for with opposing virtual
+  and contact forces. On the demo's synthetic corruption DESIGN.md's weights
+  score better in MPJPE (40.6 against 43.3 mm) and W-MPJPE (117.7 against
+  130.3), worse in PA-MPJPE (32.0 against 30.8) and in forces (99th percentile
+  of the ground reaction 3.0 against 1.9 body weights): these weights fit one
+  error model. See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
   :meth:`no_scene_no_root`.
 """
@@ -107,6 +118,18 @@ class Config:
         touch_time: Time to close the gap [s].
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
+        root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
+            a = root_kp (r_{t+1} - p - dt v) + root_kd (v_ref - v); ``None`` = the
+            one-step target of ``root_lead`` (kp = 1/dt^2: 3600 at 60 Hz, the
+            paper). The one-step target asks for 36 m/s^2 per centimetre of
+            error, which the QP buys with root residual and contact forces: on
+            the accuracy benchmark (30 fps, seed 0) the PD 400 / 40 with
+            w_drift 100 instead of the one-step target with w_drift 25 took the
+            99th percentile of the total ground reaction force on the walk from
+            3.9 to 1.5 body weights and the mean root residual force from 0.48
+            to 0.27 body weights, jitter from 18.9 to 13.4, at MPJPE 139.7
+            against 139.8 and PA-MPJPE 55.7 against 55.4 mm.
+        root_kd: Damping [1/s] of that PD (40 = critically damped with 400).
         ground_reference: Raise the root targets where the reference's feet are
             inside the scene (:func:`physdyn.refinement.ground_reference`), so root
             supervision does not pull the body into the floor; False = the paper.
@@ -179,7 +202,9 @@ class Config:
     touch_range: float = 0.15
     touch_time: float = 0.1
     root: RootMode = "soft"
-    w_drift: float = 25.0
+    w_drift: float = 100.0
+    root_kp: float | None = 400.0
+    root_kd: float = 40.0
     ground_reference: bool = True
     root_lead: RootLead = "next"
     mu: float = 0.6
@@ -244,6 +269,7 @@ class Config:
             w_ang=1.0,
             root="hard",
             root_lead="explicit",
+            root_kp=None,
             gate_distance=None,
             slide_gate=None,
             max_force=None,

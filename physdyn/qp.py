@@ -423,7 +423,7 @@ class FrameQP:
             np.ascontiguousarray(R),
             ref.joints,
             ref.joint_vel,
-            self._root_target(q, v, ref, R),
+            self.root_target(q, v, ref, R),
             ref.contact,
             surf.distance,
             surf.normal,
@@ -483,7 +483,7 @@ class FrameQP:
             return self._no_rows, self._no_rhs
         A_eq = np.zeros((3, self.n))
         A_eq[:, :3] = R
-        return A_eq, self._root_target(q, v, ref, R)
+        return A_eq, self.root_target(q, v, ref, R)
 
     def _assemble_numpy(
         self,
@@ -522,7 +522,7 @@ class FrameQP:
             X[r : r + m, :nv] = cfg.w_lin * J_lin
             y[r : r + m] = cfg.w_lin * rhs
             r += m
-        root_target = self._root_target(q, v, ref, R)
+        root_target = self.root_target(q, v, ref, R)
         if cfg.root == "soft" and cfg.w_drift > 0:
             X[r : r + 3, :3] = cfg.w_drift * R
             y[r : r + 3] = cfg.w_drift * root_target
@@ -607,15 +607,29 @@ class FrameQP:
         A_eq, b_eq = self._equality(R, q, v, ref)
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
 
-    def _root_target(
+    def root_target(
         self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray
     ) -> np.ndarray:
-        dt = self.dt
-        if self.cfg.root_lead == "explicit":
+        """World-frame pelvis acceleration (3,) that root supervision asks for [m/s^2].
+
+        With ``root_kp`` set: the PD a = kp (r_{t+1} - p - dt v) + kd (v_ref - v),
+        v_ref = (r_{t+2} - r_{t+1}) / dt, on the pelvis position p and velocity v.
+        With ``root_kp=None``, the one-step (deadbeat) targets: ``root_lead="next"``
+        reaches r_{t+1} after this step, a = (r_{t+1} - p - dt v) / dt^2 (kp = 1/dt^2,
+        kd = 0 above); ``"explicit"`` is the paper's ((r_{t+2} - r_{t+1}) / dt - v) / dt.
+        """
+        dt, cfg = self.dt, self.cfg
+        v_world = R @ v[:3]
+        if cfg.root_kp is not None:
+            v_ref = (ref.root_next2 - ref.root_next) / dt
+            return cfg.root_kp * (ref.root_next - q[:3] - dt * v_world) + cfg.root_kd * (
+                v_ref - v_world
+            )
+        if cfg.root_lead == "explicit":
             v_target = (ref.root_next2 - ref.root_next) / dt
         else:
             v_target = (ref.root_next - q[:3]) / dt
-        return (v_target - R @ v[:3]) / dt
+        return (v_target - v_world) / dt
 
     # ------------------------------------------------------------------ solve
     def solve(
