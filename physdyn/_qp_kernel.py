@@ -5,8 +5,8 @@ rows (C, l, u) and the force map's torque T_f = -Jc^T G from the dynamics pass;
 the caller forms H = X^T X and g = -X^T y with numpy (a BLAS syrk: numpy's
 product measured 40 µs where numba's ``np.dot`` inside the kernel took 60-85 µs);
 :func:`add_diagonal_terms` adds the identity-like cost terms. Together they
-replace about a hundred small numpy calls (~200 µs of interpreter overhead per
-frame).
+replace about a hundred small numpy calls: the numpy assembly measured 235 µs per
+frame, this one 74-88 µs (standalone, on the benchmark's states).
 
 ``par`` packs the configuration's scalars (built once by :class:`FrameQP`, see
 :data:`PAR` for the layout): weights, gains, switches as 0/1 and thresholds,
