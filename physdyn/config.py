@@ -16,7 +16,7 @@ Presets:
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
-  ``root_kd`` 40), w_touch = 3, w_root = 0.3 were chosen on
+  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s), w_root = 0.3 were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU walk
   and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated from
   the input), the other values being DESIGN.md's. Against the input estimate
@@ -27,9 +27,11 @@ Presets:
   variant                                   MPJPE  PA    W      RTE   jit.  sl.   pen.
   ========================================  =====  ====  =====  ====  ====  ====  =====
   DESIGN.md's weights (1, 3, no touchdown)  127.2  55.0  194.4  1.62  24.4  12.9  1.2 %
-  one-step root target, w_drift 25          122.8  51.8  171.0  1.37  19.9  11.7  1.0 %
-  these (default)                           123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
-  these without ``ground_reference``        129.3  54.1  190.2  1.29  16.9  10.5  1.3 %
+  one-step root target, w_drift 25,         122.8  51.8  171.0  1.37  19.9  11.7  1.0 %
+  w_touch 3 / 0.1 s
+  PD root target, w_touch 3 / 0.1 s         123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
+  these (default)                           121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
+  these without ``ground_reference``        128.6  54.1  185.9  1.29  17.8  10.2  1.4 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -40,9 +42,10 @@ Presets:
   walk of the tests, the root residual pulling down with 252 N (1.07 and 44 N
   with the weights above it): the tracking was paid for with opposing virtual
   and contact forces. On the demo's synthetic corruption DESIGN.md's weights
-  score better in MPJPE (40.6 against 43.3 mm) and W-MPJPE (117.7 against
-  130.3), worse in PA-MPJPE (32.0 against 30.8) and in forces (99th percentile
-  of the ground reaction 3.0 against 1.9 body weights): these weights fit one
+  score better in MPJPE (40.6 against 43.0 mm) and W-MPJPE (117.7 against
+  129.5), worse in PA-MPJPE (32.0 against 30.7), sliding (1.4 against 1.2 mm)
+  and forces (99th percentile of the ground reaction 3.0 against 1.9 body
+  weights): these weights fit one
   error model. See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
   :meth:`no_scene_no_root`.
@@ -198,9 +201,9 @@ class Config:
     lambda_min_height: float = 0.005
     w_f: float = 1e-3
     w_acc: float = 0.1
-    w_touch: float = 3.0
+    w_touch: float = 10.0
     touch_range: float = 0.15
-    touch_time: float = 0.1
+    touch_time: float = 0.05
     root: RootMode = "soft"
     w_drift: float = 100.0
     root_kp: float | None = 400.0
