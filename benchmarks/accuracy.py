@@ -225,8 +225,14 @@ def run_sequence(
         wall = time.perf_counter() - t0
         pts = body.point_positions(res.q)[:, 24:]
         normals = scene.normal(pts[..., 0], pts[..., 2])
+        clearance = pts[..., 1] - scene.height(pts[..., 0], pts[..., 2])
         diag = physics_diagnostics(
-            res.contact_forces, res.tau, normals=normals, mass=body.total_mass, mu=cfg.mu
+            res.contact_forces,
+            res.tau,
+            normals=normals,
+            mass=body.total_mass,
+            mu=cfg.mu,
+            clearance=clearance,
         )
         codes, counts = np.unique(res.status, return_counts=True)
         add(
@@ -292,6 +298,7 @@ def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[s
         "friction_violation",
         "weight_share_mean",
         "weight_share_max",
+        "force_above_1cm",
     )
     lines = [
         "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses (all seeds) |",
@@ -590,7 +597,10 @@ on an 8 s walk and a 12 s dance in place they cannot.
 
 #### Physics diagnostics
 
-`physics_diagnostics` of the refined motions, means over the seeds; forces N, torques N m.
+`physics_diagnostics` of the refined motions, means over the seeds; forces N, torques N m;
+`force_above_1cm` is the share of the normal contact impulse applied at foot points more
+than 1 cm above the surface (the QP lets a labelled point within `gate_distance`, 3 cm,
+push; `paper` gates by the label alone).
 
 {diag_table(per_scene, names)}
 """

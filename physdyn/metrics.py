@@ -702,6 +702,7 @@ def physics_diagnostics(
     normals: Any = None,
     mass: float = 70.0,
     mu: float = 0.6,
+    clearance: Any = None,
 ) -> dict[str, float]:
     """Physical plausibility of a refined motion (a :class:`RefinedMotion`'s forces).
 
@@ -713,7 +714,11 @@ def physics_diagnostics(
     - friction-cone violation: fraction of (t, k) with ||f_t|| > mu f_n + 1e-6
       or f_n < -1e-6 (pulling);
     - weight share W_t = sum_k f_tk,y / (m g), g = 9.81 m/s^2 (1 = the feet carry
-      the body weight, as in quiet standing).
+      the body weight, as in quiet standing);
+    - with ``clearance`` c_tk (the point's height above the surface at frame t):
+      the share of the normal impulse applied at points more than 1 cm above
+      the surface, sum_{c > 0.01} f_n / sum f_n (a force at a distance: the QP's
+      gate lets a point within ``Config.gate_distance`` push).
 
     Args:
         contact_forces: (T, 4, 3) contact forces in world [N].
@@ -722,11 +727,13 @@ def physics_diagnostics(
         normals: (T, 4, 3) surface normals under the points, or None for +y.
         mass: Body mass m [kg].
         mu: Friction coefficient.
+        clearance: Optional (T, 4) heights of the points above the surface [m].
 
     Returns:
         ``root_force_mean``, ``root_force_max`` [N], ``root_torque_mean``,
         ``root_torque_max`` [N m], ``friction_violation`` [fraction in 0..1],
-        ``weight_share_mean``, ``weight_share_max`` [body weights].
+        ``weight_share_mean``, ``weight_share_max`` [body weights], and with
+        ``clearance`` ``force_above_1cm`` [fraction in 0..1; nan without force].
 
     Raises:
         InputError: Wrong shapes, NaN, zero normals, mass <= 0 or mu < 0.
@@ -767,7 +774,18 @@ def physics_diagnostics(
         "friction_violation": float(bad.mean()),
         "weight_share_mean": float(share.mean()),
         "weight_share_max": float(share.max()),
+        **_force_above(fn, clearance, T),
     }
+
+
+def _force_above(fn: np.ndarray, clearance: Any, T: int) -> dict[str, float]:
+    if clearance is None:
+        return {}
+    c = check_shape(clearance, (T, 4), "clearance", "physics_diagnostics")
+    push = np.maximum(fn, 0.0)
+    total = float(push.sum())
+    share = float(push[c > 0.01].sum() / total) if total > 0 else float("nan")
+    return {"force_above_1cm": share}
 
 
 # ------------------------------------------------------------------------ table

@@ -351,6 +351,14 @@ def test_physics_diagnostics_hand_case():
     assert d["friction_violation"] == pytest.approx(2 / 8)
     assert d["weight_share_mean"] == pytest.approx((1.0 + 99.0 / (mass * 9.81)) / 2)
     assert d["weight_share_max"] == pytest.approx(1.0)
+    assert "force_above_1cm" not in d
+    # Heights: the frame-0 heels on the floor, frame 1's toe (100 N) 2 cm up and
+    # the pulling toe (-1 N, not a push) anywhere: 100 N of 100 + 490.5 N is above 1 cm.
+    clearance = np.array([[0.0, 0.5, 0.005, 0.5], [0.5, 0.02, 0.5, 0.5]])
+    d = physics_diagnostics(f, tau, mass=mass, clearance=clearance)
+    assert d["force_above_1cm"] == pytest.approx(100.0 / (100.0 + mass * 9.81))
+    with pytest.raises(InputError):
+        physics_diagnostics(f, tau, mass=mass, clearance=clearance[:1])
 
 
 def test_physics_diagnostics_tilted_normal():
