@@ -560,6 +560,9 @@ def report(
         "",
     ]
     summary: dict[str, float] = {}
+    body = Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    pd_qp = FrameQP(body.model, Config.default(), 1.0 / FPS, body.joint_radius, rot)
     if base is not None:
         pd_b, pd_s = rep["asm"][frames], rep["sol"][frames]
         b_b, b_s = np.asarray(base["build"]), np.asarray(base["solve"])
@@ -619,10 +622,11 @@ def report(
             f"non-penetration; only rows with a finite bound); root residual "
             f"{args.root_residual}; same cost terms and weights as `Config.default()`; sparse "
             f"(CSC) matrices; clarabel default settings via `qpsolvers.solve_problem`; statuses "
-            f"{base['statuses']}; {base_wall:.1f} s wall for the {n} frames including their "
-            f"dynamics passes and the untimed check below. physdyn's QP: n = "
-            f"{result.v.shape[1] + 16} ([a; f]), 52 inequality rows always present "
-            "(16 of them f >= 0).",
+            f"{base['statuses']}; {base_wall:.1f} s wall for the {args.repeat} replays (physdyn "
+            f"on every frame, the published formulation on the {n} frames, and the untimed "
+            f"check below in the first). physdyn's QP: n = {pd_qp.n} ([a; f]), "
+            f"{pd_qp.n_in} inequality rows always present (8 no sliding, 28 non-penetration, "
+            f"16 f >= 0, 4 + 3 force caps; rows of points that may not push are left free).",
             "",
             f"Agreement on the {int(ok.sum())} frames both solved: max over the 75 coordinates of "
             f"|a_baseline - a_physdyn|: median {np.median(dmax):.2g}, 90th pct "
