@@ -135,10 +135,13 @@ class ContactEstimator:
     Defaults are set on the simulated 4D-Humans + SLAM estimates of the CMU walk
     and the AIST++ dance against their ground-truth (5 cm) labels: a monocular
     estimate's planted feet are never still (its smooth orientation error swings
-    them at 0.3-0.5 m/s) and sit centimetres inside the floor. With 0.3/0.6 m/s
-    and 4/7 cm over 0.05 s windows, recall was 0.26 (walk) and 0.44 (dance); with
-    these values it is 0.60 and 0.80 at precision 0.84 and 0.93 (0.96 and 0.94
-    recall on the clean motions).
+    them at 0.3-0.5 m/s) and sit centimetres inside the floor. On the accuracy
+    benchmark's estimates (30 fps, seeds 0-2), 0.3/0.6 m/s and 4/7 cm over 0.05 s
+    windows give recall 0.51 (walk) and 0.47 (dance); these values give 0.77
+    and 0.82 at precision 0.85 and 0.93 (0.95 and 0.94 recall on the clean
+    motions). Raising the height thresholds to 10/14 cm lifts the walk's recall
+    to 0.89 but left the refined motion's foot sliding unchanged (11.3 -> 11.0 mm):
+    the sliding that remains is not from missed labels.
 
     A point enters contact when it is lower than ``enter_height`` above the
     surface and slower than ``enter_speed`` horizontally; it leaves contact
