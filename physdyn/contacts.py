@@ -140,7 +140,7 @@ class ContactEstimator:
     windows give recall 0.51 (walk) and 0.47 (dance); these values give 0.77
     and 0.82 at precision 0.85 and 0.93 (0.95 and 0.94 recall on the clean
     motions). Raising the height thresholds to 10/14 cm lifts the walk's recall
-    to 0.89 but left the refined motion's foot sliding unchanged (11.3 -> 11.0 mm):
+    to 0.89 but left the refined motion's foot sliding unchanged (seed 0: 11.3 -> 11.0 mm):
     the sliding that remains is not from missed labels.
 
     A point enters contact when it is lower than ``enter_height`` above the
