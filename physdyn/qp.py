@@ -16,7 +16,10 @@ so every term is an analytic least-squares residual ``w (A x - b)``:
 * torque regulariser w_tau tau_joints, root residual w_root tau_root and
   w_root_vertical (R tau_root,lin)_y;
 * contact forces w_lambda max(d_k, d_min) lambda_k and w_f f; accelerations w_acc a;
-* soft root supervision w_drift (R a_lin - ((r_next - p) / dt - R v_lin) / dt);
+* soft root supervision w_drift (R a_lin - a_root) with the PD target
+  a_root = root_kp (r_next - p - dt R v_lin) + root_kd (v_ref - R v_lin), or the
+  one-step target ((r_next - p) / dt - R v_lin) / dt (``root_kp=None``; see
+  :meth:`FrameQP.root_target`);
 * touchdown w_touch (n . J_k a - (-d_k / touch_time - n . J_k v) / dt) for foot
   points labelled in contact that hover above the surface.
 
