@@ -328,7 +328,6 @@ class FrameQP:
         self._lin_i64 = self.lin_joints.astype(np.int64)
         self._rot_i64 = self.rot.astype(np.int64)
         self._since_preconditioner = 0
-        self._f_rows_in = slice(self._f_row0, self._cap_row0)
 
     # ----------------------------------------------------------------- solver
     def _pyramids(

@@ -314,8 +314,9 @@ def ground_reference(
 
     A monocular estimate sinks into the floor by centimetres. Soft root
     supervision towards a sunk pelvis pulls the body down while the floor holds
-    it up: on the CMU walk sunk by 3 cm the ground then carried 1.38 body weights
-    on average and the root residual pulled down with 257 N. The lift is the
+    it up. On the accuracy benchmark (30 fps, 3 seeds) grounding took MPJPE from
+    128.6 to 121.3 mm, PA-MPJPE from 54.1 to 52.1 and W-MPJPE from 185.9 to 166.0
+    (foot sliding from 10.2 to 11.2 mm). The lift is the
     depth of the lowest foot point below the surface, ``max(0, -min_k c_k(t))``
     with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s];
     it is never negative (a reference above the floor may be jumping).
