@@ -26,7 +26,8 @@ Presets:
   ========================================  =====  ====  =====  ====  ====  ====  =====
   variant                                   MPJPE  PA    W      RTE   jit.  sl.   pen.
   ========================================  =====  ====  =====  ====  ====  ====  =====
-  DESIGN.md's weights (1, 3, no touchdown)  127.2  55.0  194.4  1.62  24.4  12.9  1.2 %
+  DESIGN.md's weights (1, 3, 0.1, no       127.2  55.0  194.4  1.62  24.4  12.9  1.2 %
+  touchdown, one-step root target)
   one-step root target, w_drift 25,         122.8  51.8  171.0  1.37  19.9  11.7  1.0 %
   w_touch 3 / 0.1 s
   PD root target, w_touch 3 / 0.1 s         123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
@@ -39,9 +40,10 @@ Presets:
   the floor, and the PD root target keeps the forces physical (``root_kp``).
   Stronger tracking still (w_ang 20, kp_ang 2000, w_drift 35 on the one-step
   target) made the ground carry 1.37 body weights on average on the noisy CMU
-  walk of the tests, the root residual pulling down with 252 N (1.07 and 44 N
-  with the weights above it): the tracking was paid for with opposing virtual
-  and contact forces. On the demo's synthetic corruption DESIGN.md's weights
+  walk of the tests, the root residual pulling down with 252 N (w_ang 12,
+  kp_ang 900 and w_drift 25 on the same target: 1.07 and 44 N; the default:
+  0.97 and 22 N up): the tracking was paid for with opposing virtual and
+  contact forces. On the demo's synthetic corruption DESIGN.md's weights
   score better in MPJPE (40.6 against 43.0 mm) and W-MPJPE (117.7 against
   129.5), worse in PA-MPJPE (32.0 against 30.7), sliding (1.4 against 1.2 mm)
   and forces (99th percentile of the ground reaction 3.0 against 1.9 body
@@ -79,9 +81,9 @@ class Config:
         w_ang: Weight of the angular PD term E_theta (DESIGN.md: 1; see above).
         kp_ang: Angular stiffness [1/s^2].
         kd_ang: Angular damping [1/s]. The semi-implicit step damps by
-            (1 - kd dt) per step, so kd dt must stay well below 2: kd 120 at the
-            60 Hz internal rate made the accuracy benchmark ring (jitter 200,
-            foot sliding 48 mm against 11).
+            (1 - kd dt) per step, so kd dt must stay well below 2: kd 120 (with
+            kp_ang 1500-2000) at the 60 Hz internal rate made the accuracy
+            benchmark ring (jitter 150-220, foot sliding 40-50 mm against 11).
         ang_feedforward: Damp towards the reference velocity (kd (v_ref - v)) rather
             than towards zero (-kd v).
         velocity_smoothing: Standard deviation [frames] of the Gaussian that
@@ -127,7 +129,8 @@ class Config:
             paper). The one-step target asks for 36 m/s^2 per centimetre of
             error, which the QP buys with root residual and contact forces: on
             the accuracy benchmark (30 fps, seed 0) the PD 400 / 40 with
-            w_drift 100 instead of the one-step target with w_drift 25 took the
+            w_drift 100 instead of the one-step target with w_drift 25 (both with
+            w_touch 3 / 0.1 s) took the
             99th percentile of the total ground reaction force on the walk from
             3.9 to 1.5 body weights and the mean root residual force from 0.48
             to 0.27 body weights, jitter from 18.9 to 13.4, at MPJPE 139.7
