@@ -428,9 +428,10 @@ def main(argv: list[str] | None = None) -> int:
         qg = body.q_from_smpl(gt.poses, gt.pelvis)
         feet = body.point_positions(qg)[:, 24:]
         docs: dict[str, dict[str, Any]] = {}
+        scenes = make_scenes(feet)
         for seed in seeds:
             sim = simulate(gt, body, seed=seed, params=params)
-            for sname, (scene, desc) in make_scenes(feet).items():
+            for sname, (scene, desc) in scenes.items():
                 h_max = check_consistent(scene, feet)
                 assert h_max < 1e-6, f"{sname}: ground truth of {mname} steps on an object"
                 placements.setdefault(sname, {})[mname] = desc
