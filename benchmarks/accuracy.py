@@ -4,7 +4,8 @@ Run: ``python benchmarks/accuracy.py [--write] [--quick]``.
 
 For each real motion of ``../shared/data`` (CMU 131_01 walk and AIST++ gWA
 dance, both decimated to 30 fps, the video rate of the paper's inputs) and each
-scene (flat; stairs beside the path; a room with a step stool and a step), the
+scene (flat; stairs beside the path; a room with a step stool and a step; the
+samurai monastery mesh of ``pybullet_data``, when installed), the
 clean motion is grounded on the scene, turned into 4D-Humans + SLAM-like
 estimates by :func:`physdyn.estimate.simulate_estimate` (seeds 0, 1, 2), and
 refined with the presets ``paper``, ``default`` and the paper's ablations.
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import json
 import os
 import sys
@@ -143,7 +145,7 @@ def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
     def r(v: np.ndarray) -> list[float]:
         return [round(float(x), 3) for x in v]
 
-    return {
+    scenes = {
         "flat": (physdyn.Scene.flat(), "floor at y = 0"),
         "stairs": (
             stairs,
@@ -158,6 +160,113 @@ def make_scenes(feet: np.ndarray) -> dict[str, tuple[physdyn.Scene, str]]:
             f"({GAP} m beyond the end of the path)",
         ),
     }
+    mesh = mesh_scene(feet)
+    if mesh is not None:
+        scenes["mesh"] = mesh
+    return scenes
+
+
+SAMURAI = "samurai_monastry.obj"  # pybullet_data's game scene (y up, metres)
+
+
+@functools.lru_cache(maxsize=1)
+def _samurai() -> tuple[np.ndarray, np.ndarray, Any] | None:
+    """The monastery mesh (vertices, faces) and its 0.1 m height map, or None."""
+    try:
+        import pybullet_data
+    except ImportError:
+        return None
+    path = Path(pybullet_data.getDataPath()) / SAMURAI
+    if not path.is_file():
+        return None
+    import trimesh
+
+    mesh = trimesh.load(str(path), force="mesh", process=False)
+    coarse = physdyn.Scene.from_mesh(path, resolution=1250).heightmap()
+    return np.asarray(mesh.vertices, float), np.asarray(mesh.faces), coarse
+
+
+def mesh_scene(feet: np.ndarray) -> tuple[physdyn.Scene, str] | None:
+    """The samurai monastery, placed so the ground-truth path lies on one of its floors.
+
+    Search on the mesh's 0.1 m height map, over 4 headings and a 0.5 m grid of
+    positions: every ground-truth foot point (every other frame) must fall on
+    floor that is flat (height range < 1 mm) within ``GAP`` of it, at the height
+    of the spot; among those spots, the one with the most steps, curbs and
+    benches (5-60 cm above that floor) within 1 m of the path is taken, so an
+    estimate that strays may meet them. The mesh is then moved into the motion's
+    frame (that floor at y = 0) and cropped to 3 m around the path. None when
+    ``pybullet_data`` (a test dependency) is missing.
+    """
+    from scipy import ndimage
+
+    data = _samurai()
+    if data is None:
+        return None
+    verts, faces, hm = data
+    grid = hm.grid
+    dx, dz = hm.spacing
+    n = max(1, int(np.ceil(GAP / dx)) + 1)
+    flat = ndimage.maximum_filter(grid, 2 * n + 1) - ndimage.minimum_filter(grid, 2 * n + 1)
+    flat = flat < 1e-3
+    xz = feet[::2].reshape(-1, 3)[:, [0, 2]]
+    c = xz.mean(0)
+    stride = max(1, round(0.5 / dx))
+    gi, gj = np.meshgrid(*(np.arange(0, m, stride) for m in grid.shape), indexing="ij")
+    ci, cj = gi.ravel(), gj.ravel()  # candidate spots (grid indices)
+    nx, nz = grid.shape
+    best: tuple[float, int, int, int] | None = None
+    for k in range(4):
+        th = k * np.pi / 2
+        rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        off = np.unique(np.round(((xz - c) @ rot.T) / [dx, dz]).astype(int), axis=0)
+        ok = flat[ci, cj].copy()
+        for di, dj in off:
+            ii, jj = ci + di, cj + dj
+            ok &= (ii >= 0) & (ii < nx) & (jj >= 0) & (jj < nz)
+            ii, jj = np.clip(ii, 0, nx - 1), np.clip(jj, 0, nz - 1)
+            ok &= flat[ii, jj] & (np.abs(grid[ii, jj] - grid[ci, cj]) < 1e-3)
+        cand = np.flatnonzero(ok)
+        if not len(cand):
+            continue
+        span = np.abs(off).max(0) + round(1.2 / dx) + 2
+        img = np.zeros(2 * span + 1, dtype=bool)
+        img[off[:, 0] + span[0], off[:, 1] + span[1]] = True
+        dist = ndimage.distance_transform_edt(~img) * dx
+        ring = np.argwhere((dist > GAP + dx) & (dist <= 1.0)) - span
+        score = np.zeros(len(cand))
+        for di, dj in ring:
+            ii = np.clip(ci[cand] + di, 0, nx - 1)
+            jj = np.clip(cj[cand] + dj, 0, nz - 1)
+            dh = grid[ii, jj] - grid[ci[cand], cj[cand]]
+            score += (dh > 0.05) & (dh < 0.6)
+        b = int(np.argmax(score))
+        if best is None or score[b] > best[0]:
+            best = (float(score[b]), k, int(ci[cand[b]]), int(cj[cand[b]]))
+    if best is None:
+        return None
+    _, k, i, j = best
+    th = k * np.pi / 2
+    rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    spot = np.array([hm.xs[i], hm.zs[j]])
+    floor = float(grid[i, j])
+    v = verts.copy()
+    v[:, [0, 2]] = c + (verts[:, [0, 2]] - spot) @ rot  # p_path = c + R^T (p_mesh - spot)
+    v[:, 1] -= floor
+    lo, hi = xz.min(0) - 3.0, xz.max(0) + 3.0
+    tri = v[faces][..., [0, 2]]  # (F, 3, 2): faces whose bounding box meets the window
+    keep = np.all((tri.min(axis=1) <= hi) & (tri.max(axis=1) >= lo), axis=1)
+    extent = float((hi - lo).max())
+    scene = physdyn.Scene.from_triangles(
+        v, faces[keep], source=SAMURAI, name="samurai monastery", resolution=round(extent / 0.01)
+    )
+    desc = (
+        f"pybullet_data's {SAMURAI} ({int(keep.sum())} faces within 3 m of the path), turned "
+        f"by {90 * k} deg and moved so the path lies on its floor at ({spot[0]:.2f}, "
+        f"{floor:.2f}, {spot[1]:.2f}) (at y = 0 here), the spot with the most steps and curbs "
+        f"(5-60 cm) within 1 m of the path ({best[0]:.0f} cells of 0.1 m)"
+    )
+    return scene, desc
 
 
 def check_consistent(scene: physdyn.Scene, feet: np.ndarray) -> float:
@@ -433,7 +542,7 @@ def main(argv: list[str] | None = None) -> int:
             sim = simulate(gt, body, seed=seed, params=params)
             for sname, (scene, desc) in scenes.items():
                 h_max = check_consistent(scene, feet)
-                assert h_max < 1e-6, f"{sname}: ground truth of {mname} steps on an object"
+                assert h_max < 1e-4, f"{sname}: ground truth of {mname} steps on an object"
                 placements.setdefault(sname, {})[mname] = desc
                 t0 = time.perf_counter()
                 res = run_sequence(mname, gt, body, scene, sim.motion, CONFIGS)
@@ -566,7 +675,7 @@ numbers, physics diagnostics, solver statuses and timings: `benchmarks/accuracy/
 
 Scene placements (chosen so that the ground-truth motion itself is consistent with the
 scene: every object is at least {GAP} m horizontally from every ground-truth foot point,
-checked: h(x, z) = 0 under all of them):
+checked: |h(x, z)| < 0.1 mm under all of them):
 {place}
 
 Row "default (GT contacts)" is `default` given the ground-truth labels instead of

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_finite
+from physdyn.errors import InputError, check_finite, check_shape
 from physdyn.io import atomic_savez
 
 __all__ = [
@@ -860,14 +860,44 @@ class Scene:
         check_finite(verts, "vertices", src)
         if up == "z":
             verts = verts @ Z_UP_TO_Y_UP.T
-        verts = verts * s
+        kw.setdefault("name", p.name)
+        return cls.from_triangles(verts * s, faces, source=src, **kw)
+
+    @classmethod
+    def from_triangles(
+        cls, vertices: Any, faces: Any, source: str = "triangles", **kw: Any
+    ) -> Scene:
+        """A scene from an in-memory triangle mesh (world frame: y up, metres).
+
+        Args:
+            vertices: (V, 3) vertex positions [m].
+            faces: (F, 3) vertex indices of the triangles.
+            source: Name for messages.
+            **kw: ``resolution``, ``margin``, ``name``.
+
+        Raises:
+            InputError: Wrong shapes, NaN vertices, indices out of range, or no
+                non-degenerate face.
+        """
+        import trimesh
+
+        verts = check_shape(vertices, (None, 3), "vertices", source)
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
+            raise InputError(source, "faces", "an (F, 3) array of triangles", f"shape {f.shape}")
+        if not np.issubdtype(f.dtype, np.integer) or f.min() < 0 or f.max() >= len(verts):
+            raise InputError(
+                source, "faces", f"vertex indices in 0..{len(verts) - 1}", "out-of-range indices"
+            )
         # Rebuilt from vertices and faces only: merged by position, no UV seams,
         # so edges are shared and the edge pseudo-normals are right.
-        mesh = trimesh.Trimesh(verts, faces, process=True)
+        mesh = trimesh.Trimesh(verts, f.astype(np.int64), process=True)
         if len(mesh.faces) == 0:
-            raise InputError(src, "faces", "non-degenerate triangle faces", "only degenerate faces")
-        name = kw.pop("name", p.name)
-        return cls((_MeshSolid(mesh, "mesh", src),), name=name, **kw)
+            raise InputError(
+                source, "faces", "non-degenerate triangle faces", "only degenerate faces"
+            )
+        name = kw.pop("name", "mesh")
+        return cls((_MeshSolid(mesh, "mesh", source),), name=name, **kw)
 
     # ------------------------------------------------------------- properties
     @property

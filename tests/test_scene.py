@@ -413,3 +413,18 @@ def test_samurai_monastery_staircases():
     # Per-flight consistency: the west flight's rises agree within 3 cm.
     west = rises[:5]
     assert np.ptp(west[1:]) < 0.03
+
+
+def test_scene_from_triangles():
+    # A 2 m x 2 m square at y = 0.5: the height map reads 0.5 on it.
+    v = np.array([[-1, 0.5, -1], [1, 0.5, -1], [1, 0.5, 1], [-1, 0.5, 1]], float)
+    f = np.array([[0, 2, 1], [0, 3, 2]])
+    s = Scene.from_triangles(v, f, name="square")
+    assert s.name == "square"
+    assert s.height(np.array([0.0, 0.5]), np.array([0.0, -0.5])) == pytest.approx(0.5)
+    with pytest.raises(InputError, match="faces"):
+        Scene.from_triangles(v, np.array([[0, 1, 9]]))
+    with pytest.raises(InputError, match="faces"):
+        Scene.from_triangles(v, np.zeros((0, 3), int))
+    with pytest.raises(InputError, match="vertices"):
+        Scene.from_triangles(np.full((4, 3), np.nan), f)
