@@ -61,7 +61,12 @@ from physdyn.contacts import labels_from_ground_truth  # noqa: E402
 from physdyn.dynamics import DynamicsState  # noqa: E402
 from physdyn.motion import Motion  # noqa: E402
 from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface, tangents  # noqa: E402
-from physdyn.refinement import RefinedMotion, reference_motion  # noqa: E402
+from physdyn.refinement import (  # noqa: E402
+    RefinedMotion,
+    ground_reference,
+    reference_motion,
+    root_lookahead,
+)
 from physdyn.scene import Scene  # noqa: E402
 
 RESULTS = _report.RESULTS
@@ -354,18 +359,26 @@ def baseline_residuals(
 
 # ------------------------------------------------------------------------- runs
 def frame_reference(ref: dict[str, np.ndarray], in_contact: np.ndarray, t: int) -> FrameReference:
-    """The FrameReference of frame t, exactly as ``refine`` builds it."""
-    T = len(ref["q"])
-    t1, t2 = min(t + 1, T - 1), min(t + 2, T - 1)
+    """The FrameReference of frame t, exactly as ``refine`` builds it (``ref`` from
+    :func:`replay_reference`)."""
     return FrameReference(
         q=ref["q"][t],
         v=ref["v"][t],
         joints=ref["points"][t, :24],
         joint_vel=ref["point_vel"][t, :24],
-        root_next=ref["root"][t1],
-        root_next2=ref["root"][t2],
+        root_next=ref["ahead"][t + 1],
+        root_next2=ref["ahead"][t + 2],
         contact=in_contact[t],
     )
+
+
+def replay_reference(motion: Motion, body: Humanoid, cfg: Config) -> dict[str, np.ndarray]:
+    """The reference exactly as ``refine`` builds it on a flat floor: smoothed
+    velocities and root targets, grounded, with the root look-ahead ``ahead``."""
+    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
+    if cfg.ground_reference:
+        ref = ground_reference(ref, Scene.flat(), motion.fps)
+    return {**ref, "ahead": root_lookahead(ref["root"])}
 
 
 def run_refine(
@@ -682,8 +695,7 @@ def main(argv: list[str] | None = None) -> int:
 
     walls, timings, result = run_refine(motion, labels, args.repeat)
     print("end-to-end frames/s:", ", ".join(f"{T / w:.0f}" for w in walls), flush=True)
-    # The reference exactly as refine builds it (smoothed velocities and root targets).
-    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
+    ref = replay_reference(motion, body, cfg)
     nb = min(args.baseline_frames, T)
     frames = np.unique(np.linspace(0, T - 1, max(nb, 1)).round().astype(int)) if nb else []
     frames = np.asarray(frames, dtype=int)

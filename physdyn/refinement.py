@@ -307,6 +307,22 @@ def reference_motion(
     return {"q": q, "v": v, "points": points, "point_vel": pv, "root": root, "missing": missing}
 
 
+def root_lookahead(root: np.ndarray) -> np.ndarray:
+    """Pelvis targets (T, 3) followed by two frames extrapolated at the last velocity.
+
+    Root supervision at frame t looks at r_{t+1} and r_{t+2}. Clamping them to the
+    last frame asked the body to stop dead at the end of every sequence (a 2.3
+    body-weight root residual spike on the demo's last frame); the extrapolation
+    keeps the last velocity instead.
+
+    Returns:
+        (T + 2, 3): ``out[t + 1]``, ``out[t + 2]`` are the targets of frame t [m].
+    """
+    root = np.asarray(root, dtype=np.float64)
+    step = root[-1] - root[-2] if len(root) > 1 else np.zeros(3)
+    return np.concatenate([root, [root[-1] + step, root[-1] + 2.0 * step]])
+
+
 def ground_reference(
     ref: dict[str, np.ndarray], scene: Scene, fps: float, sigma: float = 0.1
 ) -> dict[str, np.ndarray]:
@@ -514,6 +530,7 @@ def _refine(
         scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
     if cfg.ground_reference:
         ref = ground_reference(ref, scene, fps)
+    ahead = root_lookahead(ref["root"])
 
     labels = motion.contacts if contacts is None else contacts
     if labels is None:
@@ -544,7 +561,7 @@ def _refine(
     # core (20x slower on a loaded 2-core machine), so run the loop on one thread.
     with threadpool_limits(1, user_api="blas"):
         for t in range(T):
-            t_next, t_next2 = min(t + 1, T - 1), min(t + 2, T - 1)
+            t_next = min(t + 1, T - 1)
             c0 = time.perf_counter()
             s = dyn.compute(q, v)
             reset = cfg.reset_distance is not None and bool(
@@ -562,8 +579,8 @@ def _refine(
                 v=ref["v"][t],
                 joints=ref["points"][t, :24],
                 joint_vel=ref["point_vel"][t, :24],
-                root_next=ref["root"][t_next],
-                root_next2=ref["root"][t_next2],
+                root_next=ahead[t + 1],
+                root_next2=ahead[t + 2],
                 contact=in_contact[t],
             )
             problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))

@@ -26,7 +26,6 @@ pytest.importorskip(
 import physdyn
 from physdyn.config import Config
 from physdyn.qp import N_CONTACT, FrameQP, QPStatus
-from physdyn.refinement import reference_motion
 from physdyn.scene import Scene
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "optimizer.py"
@@ -67,7 +66,7 @@ def setup() -> dict[str, object]:
         "result": result,
         "cfg": cfg,
         "rot": rot,
-        "ref": reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing),
+        "ref": bench.replay_reference(motion, body, cfg),
         "dyn": body.dynamics(),
     }
 

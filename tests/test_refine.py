@@ -382,3 +382,15 @@ def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
     assert deep.sum() > 50 and np.all(lift[deep] > 0.5 * depth[deep])
     high = ground_reference(ref, Scene.flat(height=-0.5), clean.fps)  # floor far below
     np.testing.assert_array_equal(high["root"], ref["root"])
+
+
+def test_root_lookahead_keeps_the_last_velocity() -> None:
+    from physdyn.refinement import root_lookahead
+
+    t = np.arange(5.0)[:, None]
+    line = np.hstack([0.02 * t, np.full_like(t, 0.9), -0.01 * t])
+    ahead = root_lookahead(line)
+    assert ahead.shape == (7, 3)
+    np.testing.assert_allclose(ahead[:5], line)
+    np.testing.assert_allclose(ahead[5:], [[0.1, 0.9, -0.05], [0.12, 0.9, -0.06]])
+    np.testing.assert_allclose(root_lookahead(line[:1]), np.repeat(line[:1], 3, axis=0))
