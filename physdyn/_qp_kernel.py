@@ -67,6 +67,7 @@ def _fill_rows(
     ref_joint_vel: np.ndarray,
     root_target: np.ndarray,
     contact: np.ndarray,
+    approach: np.ndarray,
     dist: np.ndarray,
     normal: np.ndarray,
     G: np.ndarray,
@@ -164,7 +165,7 @@ def _fill_rows(
     if w_touch > 0.0:
         for k in range(K):
             d = dist[k]
-            if contact[k] and d > 0.0 and d < touch_range:
+            if approach[k] and d > 0.0 and d < touch_range:
                 nvel = 0.0
                 for c in range(nv):
                     jn = normal[k, 0] * J[24 + k, 0, c]

@@ -16,12 +16,12 @@ Presets:
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
-  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s), w_root = 0.3 were chosen on
-  ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU walk
-  and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated from
-  the input), the other values being DESIGN.md's. Against the input estimate
-  (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE 1.20 %, jitter 7.3,
-  sliding 15.3 mm, 77 % of frames penetrating):
+  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s, touch_lead 0.2 s) and
+  w_root = 0.3 were chosen on ``benchmarks/accuracy.py`` (simulated 4D-Humans +
+  SLAM estimates of the CMU walk and the AIST++ dance at 30 fps, 3 seeds, flat
+  floor, contacts estimated from the input), the other values being DESIGN.md's.
+  Against the input estimate (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE
+  1.20 %, jitter 7.3, sliding 15.3 mm, 77 % of frames penetrating):
 
   ========================================  =====  ====  =====  ====  ====  ====  =====
   variant                                   MPJPE  PA    W      RTE   jit.  sl.   pen.
@@ -31,8 +31,9 @@ Presets:
   one-step root target, w_drift 25,         122.8  51.8  171.0  1.37  19.9  11.7  1.0 %
   w_touch 3 / 0.1 s
   PD root target, w_touch 3 / 0.1 s         123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
-  these (default)                           121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
-  these without ``ground_reference``        128.6  54.1  185.9  1.29  17.8  10.2  1.4 %
+  touchdown 10 / 0.05 s, no lead            121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
+  these (default)                           119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
+  these without ``ground_reference``        127.1  54.0  184.1  1.29  18.0  10.0  1.3 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -121,6 +122,14 @@ class Config:
             cannot push, and the root residual carries the body.
         touch_range: Farthest a labelled point is drawn down from [m].
         touch_time: Time to close the gap [s].
+        touch_lead: The touchdown term also draws down a point whose label
+            turns on within this time [s] (the labels of the whole sequence are
+            known), so it lands before it must push; 0 = from the label on (the
+            paper has no touchdown term). On the accuracy benchmark (3 seeds
+            pooled) 0.2 s against 0 took MPJPE from 121.3 to 119.8, W-MPJPE from
+            166.0 to 164.5, foot sliding from 11.2 to 10.8 mm and the mean root
+            residual from 182 to 175 N; longer leads gained less and less (0.5 s:
+            118.9 / 164.3 / 10.7 / 175).
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
@@ -207,6 +216,7 @@ class Config:
     w_touch: float = 10.0
     touch_range: float = 0.15
     touch_time: float = 0.05
+    touch_lead: float = 0.2
     root: RootMode = "soft"
     w_drift: float = 100.0
     root_kp: float | None = 400.0

@@ -116,6 +116,8 @@ class FrameReference:
         root_next: (3,) reference pelvis at t + 1 [m].
         root_next2: (3,) reference pelvis at t + 2 [m] (the paper's explicit-Euler lead).
         contact: (4,) bool, points labelled in contact.
+        approach: (4,) bool, points labelled in contact now or within
+            ``Config.touch_lead``: the touchdown term draws them down; None = ``contact``.
     """
 
     q: np.ndarray
@@ -125,6 +127,7 @@ class FrameReference:
     root_next: np.ndarray
     root_next2: np.ndarray
     contact: np.ndarray
+    approach: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -427,6 +430,7 @@ class FrameQP:
             ref.joint_vel,
             self.root_target(q, v, ref, R),
             ref.contact,
+            ref.contact if ref.approach is None else ref.approach,
             surf.distance,
             surf.normal,
             G,
@@ -532,7 +536,8 @@ class FrameQP:
         d = surf.distance[:N_CONTACT]
         if cfg.w_touch > 0:
             # Touchdown: n . (J a) = (-d / touch_time - n . J v) / dt for labelled points above.
-            hover = ref.contact & (d > 0) & (d < cfg.touch_range)
+            near = ref.contact if ref.approach is None else ref.approach
+            hover = near & (d > 0) & (d < cfg.touch_range)
             if hover.any():
                 k = np.flatnonzero(hover)
                 Jn = np.einsum("ki,kij->kj", n_foot[k], J_pts[24 + k])

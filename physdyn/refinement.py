@@ -331,8 +331,8 @@ def ground_reference(
     A monocular estimate sinks into the floor by centimetres. Soft root
     supervision towards a sunk pelvis pulls the body down while the floor holds
     it up. On the accuracy benchmark (30 fps, 3 seeds) grounding took MPJPE from
-    128.6 to 121.3 mm, PA-MPJPE from 54.1 to 52.1 and W-MPJPE from 185.9 to 166.0
-    (foot sliding from 10.2 to 11.2 mm). The lift is the
+    127.1 to 119.8 mm, PA-MPJPE from 54.0 to 52.0 and W-MPJPE from 184.1 to 164.5
+    (foot sliding from 10.0 to 10.8 mm). The lift is the
     depth of the lowest foot point below the surface, ``max(0, -min_k c_k(t))``
     with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s];
     it is never negative (a reference above the floor may be jumping).
@@ -537,6 +537,9 @@ def _refine(
         labels = estimate_contacts(foot_ref, fps, scene)
     labels = _checked_labels(labels, motion)
     in_contact = labels >= cfg.contact_threshold
+    approach = in_contact.copy()
+    for k in range(1, round(cfg.touch_lead * fps) + 1):  # labelled within the lead time
+        approach[:-k] |= in_contact[k:]
 
     model = body.model
     dyn = body.dynamics()
@@ -582,6 +585,7 @@ def _refine(
                 root_next=ahead[t + 1],
                 root_next2=ahead[t + 2],
                 contact=in_contact[t],
+                approach=approach[t],
             )
             problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
             c2 = time.perf_counter()

@@ -93,3 +93,34 @@ def test_backend_choice() -> None:
     assert auto.backend == ("numba" if _qp_kernel.AVAILABLE else "numpy")
     with pytest.raises(InputError, match="backend"):
         FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend="gpu")
+
+
+@needs_numba
+def test_touchdown_lead_draws_an_approaching_point_down(frames: list[tuple]) -> None:
+    """A hovering point not yet labelled gets the touchdown row when ``approach`` says so."""
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    cfg = Config.default()
+    qps = [
+        FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend=b)
+        for b in ("numpy", "numba")
+    ]
+    q, v, s, fr, scene = frames[1]
+    surf = _SceneQuery(scene, qps[0].radius)(s.positions)
+    hovering = (surf.distance[:4] > 0) & (surf.distance[:4] < cfg.touch_range)
+    assert hovering.any()
+    k = int(np.flatnonzero(hovering)[0])
+    unlabelled = fr.contact.copy()
+    unlabelled[k] = False
+    soon = unlabelled.copy()
+    soon[k] = True
+    now = replace(fr, contact=unlabelled)
+    later = replace(fr, contact=unlabelled, approach=soon)
+    for qp in qps:
+        P_now, _ = qp.assemble(s, q, v, now, surf)
+        P_later, _ = qp.assemble(s, q, v, later, surf)
+        assert not np.allclose(P_now.H, P_later.H)  # the extra touchdown row
+        np.testing.assert_array_equal(P_now.u, P_later.u)  # pushing stays with the label
+    a = qps[0].assemble(s, q, v, later, surf)[0]
+    b = qps[1].assemble(s, q, v, later, surf)[0]
+    np.testing.assert_allclose(b.H, a.H, rtol=0, atol=1e-12 * np.abs(a.H).max())
