@@ -301,33 +301,32 @@ class FrameQP:
         self._flat_pyramids = self._pyramids(self._up4)
         inf_or = lambda x: INF if x is None else float(x)  # noqa: E731
         c = config
-        self._par = np.array(
-            [
-                self.dt,
-                c.w_lin,
-                c.kp_lin,
-                c.kd_lin,
-                float(c.lin_mode == "relative"),
-                c.w_drift if c.root == "soft" else 0.0,
-                c.w_touch,
-                c.touch_range,
-                c.touch_time,
-                c.w_ang,
-                c.w_lambda,
-                c.lambda_min_height,
-                c.w_f,
-                c.w_acc,
-                float(c.no_sliding),
-                inf_or(c.slide_gate),
-                c.slide_eps,
-                float(c.non_penetration),
-                inf_or(c.gate_distance),
-                self._force_cap,
-                self._root_cap,
-                INF,
-            ]
-        )
-        assert len(self._par) == len(_qp_kernel.PAR)
+        par = {
+            "dt": self.dt,
+            "w_lin": c.w_lin,
+            "kp_lin": c.kp_lin,
+            "kd_lin": c.kd_lin,
+            "lin_relative": float(c.lin_mode == "relative"),
+            "w_drift_soft": c.w_drift if c.root == "soft" else 0.0,
+            "w_touch": c.w_touch,
+            "touch_range": c.touch_range,
+            "touch_time": c.touch_time,
+            "w_ang": c.w_ang,
+            "w_lambda": c.w_lambda,
+            "lambda_min_height": c.lambda_min_height,
+            "w_f": c.w_f,
+            "w_acc": c.w_acc,
+            "no_sliding": float(c.no_sliding),
+            "slide_gate": inf_or(c.slide_gate),
+            "slide_eps": c.slide_eps,
+            "non_penetration": float(c.non_penetration),
+            "gate_distance": inf_or(c.gate_distance),
+            "force_cap": self._force_cap,
+            "root_cap": self._root_cap,
+            "inf": INF,
+        }
+        # The kernel reads them by position: the order is _qp_kernel.PAR's.
+        self._par = np.array([par[name] for name in _qp_kernel.PAR])
         self._lin_i64 = self.lin_joints.astype(np.int64)
         self._rot_i64 = self.rot.astype(np.int64)
         self._since_preconditioner = 0
@@ -413,6 +412,7 @@ class FrameQP:
         t1, t2, G, GtG1 = pyramids
         R = pin.XYZQUATToSE3(q[:7]).rotation
         ang = self._ang_target(q, v, ref) if self.cfg.w_ang > 0 else self._no_rhs
+        root_target = self.root_target(q, v, ref, R)
         n_in = self.n_in
         C, lo, hi = np.empty((n_in, self.n)), np.empty(n_in), np.empty(n_in)
         T_f = np.empty((self.nv, self.nf))
@@ -428,7 +428,7 @@ class FrameQP:
             np.ascontiguousarray(R),
             ref.joints,
             ref.joint_vel,
-            self.root_target(q, v, ref, R),
+            root_target,
             ref.contact,
             ref.contact if ref.approach is None else ref.approach,
             surf.distance,
@@ -454,7 +454,7 @@ class FrameQP:
         _qp_kernel.add_diagonal_terms(
             H, g, ang, self._rot_i64, surf.distance, GtG1, push, self._par
         )
-        A_eq, b_eq = self._equality(R, q, v, ref)
+        A_eq, b_eq = self._equality(R, root_target)
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
 
     def linear_pd_rows(
@@ -481,15 +481,13 @@ class FrameQP:
             target = cfg.kp_lin * self.dt * ref.joint_vel[idx] - cfg.kd_lin * s.velocities[idx]
         return J.reshape(-1, self.nv), (target - drift).ravel()
 
-    def _equality(
-        self, R: np.ndarray, q: np.ndarray, v: np.ndarray, ref: FrameReference
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _equality(self, R: np.ndarray, root_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Hard root supervision R a_lin = target (``root="hard"``), else no rows."""
         if not self.n_eq:
             return self._no_rows, self._no_rhs
         A_eq = np.zeros((3, self.n))
         A_eq[:, :3] = R
-        return A_eq, self.root_target(q, v, ref, R)
+        return A_eq, root_target
 
     def _assemble_numpy(
         self,
@@ -611,7 +609,7 @@ class FrameQP:
             C[:, cols] = 0.0
             lo[self._f_row0 + N_EDGES * k : self._f_row0 + N_EDGES * (k + 1)] = -INF
 
-        A_eq, b_eq = self._equality(R, q, v, ref)
+        A_eq, b_eq = self._equality(R, root_target)
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
 
     def root_target(
