@@ -96,11 +96,11 @@ class Run:
     note: str = ""
 
 
-def record(frames: int) -> tuple[Chain, str]:
+def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
     """Run ``refine`` once on the optimizer benchmark's input and rebuild its QPs."""
     body = Humanoid.default()
     cfg = Config.default()
-    motion, labels, desc = build_reference(frames, body)
+    motion, labels, desc = build_reference(frames, body, procedural=procedural)
     _, _, result = run_refine(motion, labels, 1)
     ref = replay_reference(motion, body, cfg)
     model = body.model
@@ -188,18 +188,24 @@ def solve_chain(
     return Run(times, iters, xs)
 
 
-def solve_condensed(chain: Chain) -> Run:
-    """The chain with the upper-body accelerations eliminated (Schur complement of H)."""
+def solve_condensed(chain: Chain, **settings: object) -> Run:
+    """The chain with the upper-body accelerations eliminated (Schur complement of H).
+
+    With x = [x_c; x_u] and x_u in no kept row, minimising over x_u first gives
+    x_u = -H_uu^-1 (H_uc x_c + g_u) and the reduced QP in x_c with
+    H_r = H_cc - H_cu H_uu^-1 H_uc, g_r = g_c - H_cu H_uu^-1 g_u; with
+    H_uu = L L', W = L^-1 H_uc and w = L^-1 g_u: H_r = H_cc - W'W, g_r = g_c - W'w.
+    """
     P0 = chain.problems[0]
     n, T = P0.H.shape[0], len(chain.problems)
     u = chain.upper
     c = np.setdiff1d(np.arange(n), u)
     kept, dropped = chain.kept, np.setdiff1d(np.arange(P0.C.shape[0]), chain.kept)
-    qp = _solver(chain, len(c), len(kept))
+    qp = _solver(chain, len(c), len(kept), **settings)
     mu = chain.qp.cfg.mu_in
     times, iters, xs = np.zeros(T), np.zeros(T), np.zeros((T, n))
     since, violated = 0, 0
-    tol = chain.qp.cfg.eps_abs
+    tol = float(settings.get("eps_abs", chain.qp.cfg.eps_abs))  # type: ignore[arg-type]
     for t, P in enumerate(chain.problems):
         c0 = time.perf_counter()
         L = sl.cholesky(P.H[np.ix_(u, u)], lower=True, check_finite=False)
