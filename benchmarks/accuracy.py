@@ -47,6 +47,7 @@ import physdyn
 from physdyn.contacts import estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
 from physdyn.metrics import evaluate, evaluate_many, format_table, physics_diagnostics
+from physdyn.transforms import apply_similarity, umeyama
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
@@ -279,6 +280,60 @@ def _clean(d: dict[str, float]) -> dict[str, float | None]:
     return {k: (None if not np.isfinite(v) else round(float(v), 4)) for k, v in d.items()}
 
 
+#: Toe columns of the (T, 4) foot points and labels (left_toe, right_toe).
+TOES = (1, 3)
+SLIDE_CASES = ("labelled, toe <= slide_gate", "labelled, toe above slide_gate", "not labelled")
+
+
+def sliding_breakdown(
+    feet: np.ndarray,
+    labels: np.ndarray,
+    gt_feet: np.ndarray,
+    gt_labels: np.ndarray,
+    scene: physdyn.Scene,
+    gate: float,
+) -> dict[str, list[float]]:
+    """Where a row's foot sliding comes from: its toe steps in ground-truth contact, split.
+
+    Every step t -> t+1 of a toe labelled in contact by the ground truth at t and t+1
+    (the samples of ``metrics.foot_sliding``) falls in one case of ``SLIDE_CASES``: the
+    labels the row was refined with (``labels``) hold the toe in contact at t and t+1
+    and its clearance at t is at most ``gate`` (the QP's no-sliding rows apply), or
+    above it, or the labels do not hold it.
+
+    Returns:
+        case -> [steps, sum of the row's toe displacement, sum of the ground truth's] [m].
+    """
+    out = {case: [0.0, 0.0, 0.0] for case in SLIDE_CASES}
+    for k in TOES:
+        on = (gt_labels[:-1, k] >= 0.5) & (gt_labels[1:, k] >= 0.5)
+        held = (labels[:-1, k] >= 0.5) & (labels[1:, k] >= 0.5)
+        p = feet[:, k]
+        low = (p[:-1, 1] - scene.height(p[:-1, 0], p[:-1, 2])) <= gate
+        step = np.linalg.norm(np.diff(p, axis=0), axis=-1)
+        gt_step = np.linalg.norm(np.diff(gt_feet[:, k], axis=0), axis=-1)
+        for case, mask in zip(SLIDE_CASES, (held & low, held & ~low, ~held), strict=True):
+            m = on & mask
+            out[case][0] += float(m.sum())
+            out[case][1] += float(step[m].sum())
+            out[case][2] += float(gt_step[m].sum())
+    return out
+
+
+def rte_axes(root: np.ndarray, gt_root: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-frame RTE split into its vertical and horizontal parts [% of the path].
+
+    Same rigid alignment as ``metrics.rte`` (Umeyama, no scale, whole trajectory);
+    then |e_y| / L * 100 and ||(e_x, e_z)|| / L * 100 with e the aligned error.
+    """
+    length = float(np.linalg.norm(np.diff(gt_root, axis=0), axis=-1).sum())
+    e = apply_similarity(umeyama(root, gt_root, with_scale=False), root) - gt_root
+    return {
+        "vertical": np.abs(e[:, 1]) / length * 100.0,
+        "horizontal": np.linalg.norm(e[:, [0, 2]], axis=-1) / length * 100.0,
+    }
+
+
 def run_sequence(
     name: str,
     gt: physdyn.Motion,
@@ -296,9 +351,15 @@ def run_sequence(
     est_labels = estimate_contacts(Pe[:, 24:], fps, scene)
     rows: dict[str, Any] = {}
     seqs: dict[str, dict[str, Any]] = {}
+    diagnosis: dict[str, dict[str, Any]] = {}
+    gate = physdyn.Config.default().slide_gate or np.inf
 
     def add(
-        row: str, joints: np.ndarray, feet: np.ndarray, extra: dict[str, Any] | None = None
+        row: str,
+        joints: np.ndarray,
+        feet: np.ndarray,
+        extra: dict[str, Any] | None = None,
+        labels: np.ndarray = est_labels,
     ) -> None:
         # Exact sole points of the body (not approximated from the joints).
         metrics = evaluate(
@@ -319,8 +380,12 @@ def run_sequence(
             "pred_feet": feet,
             "gt_feet": Pg[:, 24:],
         }
+        diagnosis[row] = {
+            "sliding": sliding_breakdown(feet, labels, Pg[:, 24:], gt_labels, scene, gate),
+            "rte": rte_axes(joints[:, 0], gt_joints[:, 0]),
+        }
 
-    add("ground truth", gt_joints, Pg[:, 24:])
+    add("ground truth", gt_joints, Pg[:, 24:], labels=gt_labels)
     add("input", Pe[:, :24], Pe[:, 24:])
     runs = [(c, c, est_labels) for c in configs]
     if "default" in configs:  # what better contact labels would buy (not the paper's setting)
@@ -354,15 +419,54 @@ def run_sequence(
                 "wall_s": round(wall, 2),
                 "frames_per_s": round(len(res.q) / wall, 1),
             },
+            labels=labels,
         )
     return {
         "rows": rows,
         "seqs": seqs,
+        "diagnosis": diagnosis,
         "labels_in_contact_pct": {
             "estimated_from_input": (est_labels >= 0.5).mean(0).round(3).tolist(),
             "ground_truth": gt_labels.mean(0).round(3).tolist(),
         },
     }
+
+
+DIAG_ROWS = ("ground truth", "input", "paper", "default", "default (GT contacts)")
+
+
+def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
+    """Sliding by case and RTE by axis, pooled over the sequences of one scene."""
+    lines = [
+        "| row | toe steps in GT contact | share | row's mean step (mm) | "
+        "GT's mean step (mm) | contribution to sliding (mm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    rte_lines = ["| row | RTE | vertical part | horizontal part |", "|---|---|---|---|"]
+    for row in DIAG_ROWS:
+        diags = [r["diagnosis"][row] for r in runs.values() if row in r["diagnosis"]]
+        if not diags:
+            continue
+        total = sum(d["sliding"][SLIDE_CASES[0]][0] for d in diags) + sum(
+            d["sliding"][c][0] for d in diags for c in SLIDE_CASES[1:]
+        )
+        for case in SLIDE_CASES:
+            n, step, gt_step = (sum(d["sliding"][case][i] for d in diags) for i in range(3))
+            if n == 0:
+                continue
+            lines.append(
+                f"| {row} | {case} | {n / total * 100:.0f} % | {step / n * 1000:.1f} | "
+                f"{gt_step / n * 1000:.1f} | {step / total * 1000:.2f} |"
+            )
+        vert = np.concatenate([d["rte"]["vertical"] for d in diags])
+        hor = np.concatenate([d["rte"]["horizontal"] for d in diags])
+        if row != "ground truth":
+            full = np.concatenate([np.hypot(d["rte"]["vertical"], d["rte"]["horizontal"])
+                                   for d in diags])  # fmt: skip
+            rte_lines.append(
+                f"| {row} | {full.mean():.2f} | {vert.mean():.2f} | {hor.mean():.2f} |"
+            )
+    return "\n".join(lines) + "\n\n" + "\n".join(rte_lines)
 
 
 # ------------------------------------------------------------------ report
@@ -509,6 +613,61 @@ def sweep_table(
     return calibration_table(rows)
 
 
+#: Refinement knobs that move foot sliding or RTE, each from ``Config.default()``.
+CONFIG_SWEEP = (
+    ("`default`", {}),
+    ("slide_gate 0.05 m", {"slide_gate": 0.05}),
+    ("slide_gate 0.08 m", {"slide_gate": 0.08}),
+    ("slide_gate None (the label alone)", {"slide_gate": None}),
+    ("w_touch 30", {"w_touch": 30.0}),
+    ("touch_lead 0", {"touch_lead": 0.0}),
+    ("ground_reference off", {"ground_reference": False}),
+    ("w_drift 300", {"w_drift": 300.0}),
+)
+
+
+def config_sweep_table(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
+) -> str:
+    """`default` with one knob changed: its metrics and the targets it meets (flat floor)."""
+    scene = physdyn.Scene.flat()
+    cases = []
+    for _, gt, body in motions:
+        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
+        gt_labels = labels_from_ground_truth(Pg[:, 24:], scene)
+        for seed in seeds:
+            est = simulate(gt, body, seed=seed).motion
+            Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
+            labels = estimate_contacts(Pe[:, 24:], FPS, scene)
+            seq = {"gt": Pg[:, :24], "contacts": gt_labels, "scene": scene, "gt_feet": Pg[:, 24:]}
+            cases.append((body, est, labels, seq, Pe))
+    inp = evaluate_many(
+        [{**seq, "pred": Pe[:, :24], "pred_feet": Pe[:, 24:]} for *_, seq, Pe in cases], fps=FPS
+    )
+    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "foot_sliding", "penetration_pct")
+    lines = [
+        "| | " + " | ".join(keys) + " | targets met |",
+        "|---" * (len(keys) + 2) + "|",
+        "| input | " + " | ".join(f"{inp[k]:.3g}" for k in keys) + " | |",
+    ]
+    for label, kw in CONFIG_SWEEP:
+        cfg = replace(physdyn.Config.default(), **kw)
+        seqs = []
+        for body, est, labels, seq, _ in cases:
+            res = physdyn.refine(
+                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
+            )
+            pts = body.point_positions(res.q)[:, 24:]
+            seqs.append({**seq, "pred": res.joints, "pred_feet": pts})
+        m = evaluate_many(seqs, fps=FPS)
+        met = [name for name, ok in TARGETS if ok(inp, m)]
+        lines.append(
+            f"| {label} | " + " | ".join(f"{m[k]:.3g}" for k in keys) + f" | {len(met)} of "
+            f"{len(TARGETS)} |"
+        )
+    return "\n".join(lines)
+
+
 def path_lengths(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
     out = []
     for name, gt, _ in motions:
@@ -607,7 +766,11 @@ def main(argv: list[str] | None = None) -> int:
     cal_rows.append(("estimates, pooled", aggs["flat"]["input"]))
     calibration = calibration_table(cal_rows)
     print("\n" + calibration)
+    diagnosis = diagnosis_tables(flat)
+    print("\n" + diagnosis)
     sweep = "" if args.quick else sweep_table(motions, seeds)
+    knobs = "" if args.quick else config_sweep_table(motions, seeds)
+    print("\n" + knobs)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and not args.quick:
@@ -622,6 +785,8 @@ def main(argv: list[str] | None = None) -> int:
             calibration,
             sweep,
             path_lengths(motions),
+            diagnosis,
+            knobs,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -638,6 +803,8 @@ def report(
     calibration: str,
     sweep: str,
     lengths: str,
+    diagnosis: str,
+    knobs: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -704,6 +871,25 @@ The paper's MoviCam sequences are long walks, where 830 mm and 1.2 % can hold to
 on an 8 s walk and a 12 s dance in place they cannot.
 
 {chr(10).join(parts)}
+
+#### Where the two missed targets come from
+
+Flat scene, pooled over both motions and the seeds. **Foot sliding**: every toe step
+t -> t+1 that the ground-truth labels count (toe in contact at t and t+1), split by the
+labels the row was refined with (the input row: the labels predicted from it; ground
+truth: its own): held in contact with the toe at most `slide_gate`
+({physdyn.Config.default().slide_gate} m) above the surface at t (the no-sliding rows
+apply), held but higher, or not held. A row's sliding is the sum of its contributions.
+
+{diagnosis}
+
+**RTE** splits the aligned root error into its vertical and horizontal parts (each
+divided by the path length; RTE is the mean of their Euclidean combination).
+
+`default` with one refinement knob changed (flat scene, the same inputs and predicted
+labels; targets as above, against the input row):
+
+{knobs}
 
 #### Physics diagnostics
 
