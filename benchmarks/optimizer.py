@@ -377,7 +377,7 @@ def replay_reference(motion: Motion, body: Humanoid, cfg: Config) -> dict[str, n
     velocities and root targets, grounded, with the root look-ahead ``ahead``."""
     ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
     if cfg.ground_reference:
-        ref = ground_reference(ref, Scene.flat(), motion.fps)
+        ref = ground_reference(ref, Scene.flat(), motion.fps, cfg.ground_smoothing)
     return {**ref, "ahead": root_lookahead(ref["root"])}
 
 

@@ -16,10 +16,11 @@ Presets:
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
-  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s, touch_lead 0.2 s) and
-  w_root = 0.3 were chosen on ``benchmarks/accuracy.py`` (simulated 4D-Humans +
-  SLAM estimates of the CMU walk and the AIST++ dance at 30 fps, 3 seeds, flat
-  floor, contacts estimated from the input), the other values being DESIGN.md's.
+  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s, touch_lead 0.2 s),
+  w_root = 0.3 and the 1.0 s ``ground_smoothing`` were chosen on
+  ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU
+  walk and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated
+  from the input), the other values being DESIGN.md's.
   Against the input estimate (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE
   1.20 %, jitter 7.3, sliding 15.3 mm, 77 % of frames penetrating):
 
@@ -32,8 +33,9 @@ Presets:
   w_touch 3 / 0.1 s
   PD root target, w_touch 3 / 0.1 s         123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
   touchdown 10 / 0.05 s, no lead            121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
-  these (default)                           119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
-  these without ``ground_reference``        127.1  54.0  184.1  1.29  18.0  10.0  1.3 %
+  touchdown lead 0.2 s, ground lift 0.1 s   119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
+  these (default: ground lift 1.0 s)        119.3  52.1  161.4  1.28  15.3  10.8  1.3 %
+  these without ``ground_reference``        127    54.0  184    1.29  -     9.99  1.3 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -45,9 +47,9 @@ Presets:
   kp_ang 900 and w_drift 25 on the same target: 1.07 and 44 N; the default:
   0.97 and 22 N up): the tracking was paid for with opposing virtual and
   contact forces. On the demo's synthetic corruption DESIGN.md's weights
-  score better in MPJPE (40.6 against 43.0 mm) and W-MPJPE (117.7 against
-  129.5), worse in PA-MPJPE (32.0 against 30.7), sliding (1.4 against 1.2 mm)
-  and forces (99th percentile of the ground reaction 3.0 against 1.9 body
+  score better in MPJPE (40.1 against 41.0 mm) and W-MPJPE (114.6 against
+  122.1), worse in PA-MPJPE (31.5 against 30.3), sliding (1.5 against 1.2 mm)
+  and forces (99th percentile of the ground reaction 2.9 against 1.9 body
   weights): these weights fit one
   error model. See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
@@ -148,6 +150,17 @@ class Config:
         ground_reference: Raise the root targets where the reference's feet are
             inside the scene (:func:`physdyn.refinement.ground_reference`), so root
             supervision does not pull the body into the floor; False = the paper.
+        ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
+            reference's penetration depth, which is mostly its leg-pose error: a
+            slow lift corrects the sunk pelvis without copying that error into
+            the root's height. On the accuracy benchmark (3 seeds, flat floor)
+            1.0 s against 0.1 s took RTE from 1.34 to 1.28 %, W-MPJPE from 164.5
+            to 161.4 and MPJPE from 119.8 to 119.3 mm (PA-MPJPE 52.0 against
+            52.1, penetrating frames 0.8 against 1.3 %); 0.5 s and 2 s scored
+            RTE 1.29 and 1.27, W-MPJPE 162.5 and 165.4. The price is in the
+            forces: the mean root residual rose from 195 to 201 N (walk) and from
+            155 to 180 N (dance), the feet's mean share of the body weight fell
+            from 0.82 to 0.81 and from 0.86 to 0.83.
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
@@ -222,6 +235,7 @@ class Config:
     root_kp: float | None = 400.0
     root_kd: float = 40.0
     ground_reference: bool = True
+    ground_smoothing: float = 1.0
     root_lead: RootLead = "next"
     mu: float = 0.6
     max_force: float | None = 5.0
