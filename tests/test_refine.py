@@ -382,6 +382,12 @@ def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
     assert deep.sum() > 50 and np.all(lift[deep] > 0.5 * depth[deep])
     high = ground_reference(ref, Scene.flat(height=-0.5), clean.fps)  # floor far below
     np.testing.assert_array_equal(high["root"], ref["root"])
+    # sigma 0 lifts by the depth itself; a longer sigma smooths the lift, same mean.
+    exact = ground_reference(sunk, scene, clean.fps, sigma=0.0)["root"][:, 1] - sunk["root"][:, 1]
+    np.testing.assert_allclose(exact, depth, atol=1e-12)
+    fast = ground_reference(sunk, scene, clean.fps, sigma=0.1)["root"][:, 1] - sunk["root"][:, 1]
+    assert np.abs(np.diff(lift)).max() < np.abs(np.diff(fast)).max()
+    assert abs(lift.mean() - depth.mean()) < 0.1 * depth.mean()
 
 
 def test_root_lookahead_keeps_the_last_velocity() -> None:
