@@ -575,30 +575,45 @@ SWEEP = (
 )
 
 
+def flat_cases(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
+    seeds: tuple[int, ...],
+    params: EstimatorErrors | None = None,
+) -> list[tuple[physdyn.Humanoid, physdyn.Motion, np.ndarray, dict[str, Any]]]:
+    """The simulated estimates on the flat floor, one per motion and seed.
+
+    Returns:
+        (body, estimate, the estimate's 28 points (T, 28, 3), the ground-truth fields of
+        an ``evaluate_many`` item: gt, contacts, scene, gt_feet).
+    """
+    scene = physdyn.Scene.flat()
+    cases = []
+    for _, gt, body in motions:
+        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
+        truth = {
+            "gt": Pg[:, :24],
+            "contacts": labels_from_ground_truth(Pg[:, 24:], scene),
+            "scene": scene,
+            "gt_feet": Pg[:, 24:],
+        }
+        for seed in seeds:
+            est = simulate(gt, body, seed=seed, params=params or EstimatorErrors()).motion
+            Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
+            cases.append((body, est, Pe, truth))
+    return cases
+
+
 def input_metrics(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
     params: EstimatorErrors,
     seeds: tuple[int, ...],
 ) -> dict[str, float]:
     """The estimates' metrics on the flat floor, pooled over motions and seeds."""
-    scene = physdyn.Scene.flat()
-    seqs = []
-    for _, gt, body in motions:
-        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
-        labels = labels_from_ground_truth(Pg[:, 24:], scene)
-        for seed in seeds:
-            est = simulate(gt, body, seed=seed, params=params).motion
-            Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
-            seqs.append(
-                {
-                    "pred": Pe[:, :24],
-                    "gt": Pg[:, :24],
-                    "contacts": labels,
-                    "scene": scene,
-                    "pred_feet": Pe[:, 24:],
-                    "gt_feet": Pg[:, 24:],
-                }
-            )
+    return _inputs_pooled(flat_cases(motions, seeds, params))
+
+
+def _inputs_pooled(cases: list[tuple[Any, Any, np.ndarray, dict[str, Any]]]) -> dict[str, float]:
+    seqs = [{**truth, "pred": Pe[:, :24], "pred_feet": Pe[:, 24:]} for _, _, Pe, truth in cases]
     return evaluate_many(seqs, fps=FPS)
 
 
@@ -631,19 +646,9 @@ def config_sweep_table(
 ) -> str:
     """`default` with one knob changed: its metrics and the targets it meets (flat floor)."""
     scene = physdyn.Scene.flat()
-    cases = []
-    for _, gt, body in motions:
-        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
-        gt_labels = labels_from_ground_truth(Pg[:, 24:], scene)
-        for seed in seeds:
-            est = simulate(gt, body, seed=seed).motion
-            Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
-            labels = estimate_contacts(Pe[:, 24:], FPS, scene)
-            seq = {"gt": Pg[:, :24], "contacts": gt_labels, "scene": scene, "gt_feet": Pg[:, 24:]}
-            cases.append((body, est, labels, seq, Pe))
-    inp = evaluate_many(
-        [{**seq, "pred": Pe[:, :24], "pred_feet": Pe[:, 24:]} for *_, seq, Pe in cases], fps=FPS
-    )
+    cases = flat_cases(motions, seeds)
+    inp = _inputs_pooled(cases)
+    labels = [estimate_contacts(Pe[:, 24:], FPS, scene) for _, _, Pe, _ in cases]
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "foot_sliding", "penetration_pct")
     lines = [
         "| | " + " | ".join(keys) + " | targets met |",
@@ -653,12 +658,12 @@ def config_sweep_table(
     for label, kw in CONFIG_SWEEP:
         cfg = replace(physdyn.Config.default(), **kw)
         seqs = []
-        for body, est, labels, seq, _ in cases:
+        for (body, est, _, truth), lab in zip(cases, labels, strict=True):
             res = physdyn.refine(
-                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
+                est, body=body, scene=scene, config=cfg, contacts=lab, progress=False
             )
             pts = body.point_positions(res.q)[:, 24:]
-            seqs.append({**seq, "pred": res.joints, "pred_feet": pts})
+            seqs.append({**truth, "pred": res.joints, "pred_feet": pts})
         m = evaluate_many(seqs, fps=FPS)
         met = [name for name, ok in TARGETS if ok(inp, m)]
         lines.append(

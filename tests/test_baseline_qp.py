@@ -7,11 +7,7 @@ with the published +y pyramid, the solution satisfies its own constraints.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from dataclasses import replace
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pytest
@@ -23,29 +19,20 @@ pytest.importorskip(
     "clarabel", reason="clarabel is not installed (pip install 'qpsolvers[clarabel]')"
 )
 
+from conftest import load_benchmark
+
 import physdyn
 from physdyn.config import Config
 from physdyn.qp import N_CONTACT, FrameQP, QPStatus
 from physdyn.scene import Scene
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "optimizer.py"
 TIGHT = {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
-
-
-def _load_benchmark() -> ModuleType:
-    sys.path.insert(0, str(BENCH.parent))  # the script imports its sibling _report.py
-    spec = importlib.util.spec_from_file_location("physdyn_bench_optimizer", BENCH)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")
 def setup() -> dict[str, object]:
     """A 40-frame procedural motion refined with the default config, and its frame data."""
-    bench = _load_benchmark()
+    bench = load_benchmark("optimizer")
     body = physdyn.Humanoid.default()
     motion, labels, _ = bench.build_reference(40, body, procedural=True)
     result = physdyn.refine(

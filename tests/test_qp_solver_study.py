@@ -8,28 +8,12 @@ forces wherever no dropped row is violated.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
-
 import numpy as np
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "qp_solver.py"
-
-
-def _load() -> ModuleType:
-    sys.path.insert(0, str(BENCH.parent))  # the script imports its siblings
-    spec = importlib.util.spec_from_file_location("physdyn_bench_qp_solver", BENCH)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+from conftest import load_benchmark
 
 
 def test_condensed_qp_matches_full_qp() -> None:
-    study = _load()
+    study = load_benchmark("qp_solver")
     chain, desc = study.record(40, procedural=True)
     assert "PROCEDURAL" in desc
     assert list(chain.upper) == list(range(30, 75))  # spine, neck, head, arms
