@@ -160,7 +160,9 @@ class Config:
             RTE 1.29 and 1.27, W-MPJPE 162.5 and 165.4. The price is in the
             forces: the mean root residual rose from 195 to 201 N (walk) and from
             155 to 180 N (dance), the feet's mean share of the body weight fell
-            from 0.82 to 0.81 and from 0.86 to 0.83.
+            from 0.82 to 0.81 and from 0.86 to 0.83. On the demo, which climbs
+            stairs, W-MPJPE went from 125.3 to 122.1 mm and the feet's mean
+            height above the scene from 4.4 to 7.0 mm (MPJPE 41.0 both).
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
