@@ -637,6 +637,9 @@ CONFIG_SWEEP = (
     ("w_touch 30", {"w_touch": 30.0}),
     ("touch_lead 0", {"touch_lead": 0.0}),
     ("ground_reference off", {"ground_reference": False}),
+    ("ground_smoothing 0.1 s", {"ground_smoothing": 0.1}),
+    ("ground_smoothing 0.5 s", {"ground_smoothing": 0.5}),
+    ("ground_smoothing 2 s", {"ground_smoothing": 2.0}),
     ("w_drift 300", {"w_drift": 300.0}),
 )
 

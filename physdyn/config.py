@@ -153,7 +153,8 @@ class Config:
         ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
             reference's penetration depth, which is mostly its leg-pose error: a
             slow lift corrects the sunk pelvis without copying that error into
-            the root's height. On the accuracy benchmark (3 seeds, flat floor)
+            the root's height. On the accuracy benchmark (3 seeds, flat floor; its
+            table of knobs in benchmarks/RESULTS.md)
             1.0 s against 0.1 s took RTE from 1.34 to 1.28 %, W-MPJPE from 164.5
             to 161.4 and MPJPE from 119.8 to 119.3 mm (PA-MPJPE 52.0 against
             52.1, penetrating frames 0.8 against 1.3 %); 0.5 s and 2 s scored
