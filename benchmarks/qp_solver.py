@@ -19,9 +19,12 @@ Variants:
 * ``physdyn``: :class:`physdyn.qp.FrameQP`'s own solver (its settings, the
   preconditioner recomputed every ``PRECONDITIONER_INTERVAL`` frames).
 * ProxSuite settings: ``mu_in`` 1e-3 / 1e-5, ``rho`` 1e-6, ``eps_abs`` 1e-4, the
-  preconditioner on every update, no preconditioner, the ``PrimalLDLT`` backend.
-* ``joint rows removed``: the 24 joint non-penetration rows dropped (a smaller
-  problem, not an equivalent one; an upper bound on what gating them could buy).
+  preconditioner on every update, no preconditioner, the ``PrimalLDLT`` backend,
+  ``bcl_update`` off, the PDAL merit function.
+* ``joint rows removed``: the 24 joint non-penetration rows dropped, and with them
+  the 7 force caps (smaller problems, not equivalent ones: an upper bound on what
+  gating those rows could buy; the frames whose solution violates a dropped row,
+  which would need the full QP, are counted).
 * ``condensed``: the accelerations of the 45 upper-body coordinates, which appear
   in no constraint row but the 14 upper-body joint non-penetration rows and the 3
   root-force caps, eliminated by their Schur complement (Cholesky of their 45 x 45
@@ -137,20 +140,27 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
 def _solver(chain: Chain, n: int, n_in: int, **settings: object) -> proxsuite.proxqp.dense.QP:
     """A solver with physdyn's settings (FrameQP's own), then ``settings`` overrides."""
     backend = settings.pop("dense_backend", None)
+    physdyn_qp = chain.qp._new_solver()
     if backend is None and n == chain.qp.n and n_in == chain.qp.n_in:
-        qp = chain.qp._new_solver()
+        qp = physdyn_qp
     else:
         kw = {} if backend is None else {"dense_backend": backend}
         qp = proxsuite.proxqp.dense.QP(n, 0, n_in, **kw)
-        ref = chain.qp._new_solver().settings
-        for name in ("eps_abs", "eps_rel", "eps_primal_inf", "max_iter", "max_iter_in"):
-            setattr(qp.settings, name, getattr(ref, name))
-        qp.settings.default_rho = ref.default_rho
-        qp.settings.verbose = False
-        qp.settings.initial_guess = ref.initial_guess
+        for name in dir(physdyn_qp.settings):  # every setting FrameQP chose, whatever it is
+            if not name.startswith("_"):
+                setattr(qp.settings, name, getattr(physdyn_qp.settings, name))
     for name, value in settings.items():
         setattr(qp.settings, name, value)
     return qp
+
+
+def _violations(chain: Chain, x: np.ndarray, rows: np.ndarray, tol: float) -> int:
+    """Frames whose solution x (T, n) violates one of ``rows`` by more than ``tol``."""
+    count = 0
+    for P, xt in zip(chain.problems, x, strict=True):
+        Cx = P.C[rows] @ xt
+        count += bool(np.any(Cx < P.l[rows] - tol) or np.any(Cx > P.u[rows] + tol))
+    return count
 
 
 def solve_chain(
@@ -185,7 +195,13 @@ def solve_chain(
         qp.solve()
         times[t] = time.perf_counter() - c0
         iters[t], xs[t] = qp.results.info.iter, qp.results.x
-    return Run(times, iters, xs)
+    dropped = np.setdiff1d(np.arange(P0.C.shape[0]), rows)
+    if not len(dropped):
+        return Run(times, iters, xs)
+    tol = float(qp.settings.eps_abs)
+    return Run(
+        times, iters, xs, f"{_violations(chain, xs, dropped, tol)} frames violate a dropped row"
+    )
 
 
 def solve_condensed(chain: Chain, **settings: object) -> Run:
@@ -204,8 +220,7 @@ def solve_condensed(chain: Chain, **settings: object) -> Run:
     qp = _solver(chain, len(c), len(kept), **settings)
     mu = chain.qp.cfg.mu_in
     times, iters, xs = np.zeros(T), np.zeros(T), np.zeros((T, n))
-    since, violated = 0, 0
-    tol = float(settings.get("eps_abs", chain.qp.cfg.eps_abs))  # type: ignore[arg-type]
+    since = 0
     for t, P in enumerate(chain.problems):
         c0 = time.perf_counter()
         L = sl.cholesky(P.H[np.ix_(u, u)], lower=True, check_finite=False)
@@ -228,9 +243,8 @@ def solve_condensed(chain: Chain, **settings: object) -> Run:
         x[c] = xc
         x[u] = -sl.solve_triangular(L, W @ xc + w, lower=True, trans="T", check_finite=False)
         times[t] = time.perf_counter() - c0
-        Cx = P.C[dropped] @ x
-        violated += bool(np.any(Cx < P.l[dropped] - tol) or np.any(Cx > P.u[dropped] + tol))
         iters[t], xs[t] = qp.results.info.iter, x
+    violated = _violations(chain, xs, dropped, float(qp.settings.eps_abs))
     return Run(times, iters, xs, f"{violated} frames violate a dropped row")
 
 
@@ -238,7 +252,9 @@ def variants(chain: Chain) -> dict[str, Callable[[], Run]]:
     """Name -> one pass over the chain. The first is the reference of the ratios."""
     backend = proxsuite.proxqp.dense.DenseBackend.PrimalLDLT
     m = chain.problems[0].C.shape[0]
+    pdal = proxsuite.proxqp.MeritFunctionType.PDAL
     no_joints = np.r_[0:12, 36:m]  # rows 12..35 are the 24 joints' non-penetration
+    no_joints_caps = np.r_[0:12, 36 : m - 7]  # and the last 7: the force caps
     return {
         "physdyn (FrameQP settings)": lambda: solve_chain(chain),
         "mu_in 1e-3": lambda: solve_chain(chain, mu_in=1e-3),
@@ -248,7 +264,12 @@ def variants(chain: Chain) -> dict[str, Callable[[], Run]]:
         "preconditioner on every update": lambda: solve_chain(chain, interval=0),
         "no preconditioner": lambda: solve_chain(chain, interval=None),
         "PrimalLDLT backend": lambda: solve_chain(chain, dense_backend=backend),
+        "bcl_update off": lambda: solve_chain(chain, bcl_update=False),
+        "PDAL merit function": lambda: solve_chain(chain, merit_function_type=pdal),
         "joint rows removed (not equivalent)": lambda: solve_chain(chain, rows=no_joints),
+        "joint rows and force caps removed (not equivalent)": lambda: solve_chain(
+            chain, rows=no_joints_caps
+        ),
         "condensed (Schur complement, n = 46)": lambda: solve_condensed(chain),
         "unconstrained (no rows)": lambda: solve_chain(chain, rows=np.zeros(0, dtype=int)),
     }
