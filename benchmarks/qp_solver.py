@@ -306,11 +306,11 @@ def report(chain: Chain, desc: str, runs: dict[str, list[Run]], potrf: float, ar
         "and solved in order, each warm-started from the previous solution. Only "
         "`update` + `solve` is timed (the condensing too, for that variant). "
         f"{repeat} interleaved rounds; ratio = variant / physdyn in the same round, median "
-        "over rounds; |Δa| = max over the 75 coordinates of the difference to physdyn's "
+        "over rounds; Δa = max over the 75 coordinates of the absolute difference to physdyn's "
         "accelerations (first round).",
         "",
-        "| variant | mean per frame | ratio to physdyn | iterations (mean) | |Δa| median | "
-        "|Δa| max | note |",
+        "| variant | mean per frame | ratio to physdyn | iterations (mean) | "
+        "Δa, median over frames | Δa, max | note |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     ratios: dict[str, float] = {}
