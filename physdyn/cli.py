@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from physdyn.errors import InputError
 
@@ -469,8 +470,39 @@ def _run_refine(args: argparse.Namespace) -> int:
         name = QPStatus.NAMES.get(int(code) & 15, "?")
         flag = " (reference interpolated)" if int(code) & 16 else ""
         print(f"  status {int(code)}: {count} frames, {name}{flag}")
+    _print_support(result, scene)
     print(f"wrote {out}")
     return 0
+
+
+#: Below this mean share of the body weight on the feet, ``refine`` warns that the
+#: scene probably misses the support under them (the root residual carries the body).
+MIN_WEIGHT_SHARE = 0.5
+
+
+def _print_support(result: Any, scene: Any) -> None:
+    """One line of physics diagnostics; a warning when the feet do not carry the body."""
+    from physdyn.metrics import physics_diagnostics
+
+    pts = result.body.point_positions(result.q)[:, 24:]
+    normals = scene.normal(pts[..., 0], pts[..., 2])
+    d = physics_diagnostics(
+        result.contact_forces, result.tau, normals=normals, mass=result.body.total_mass
+    )
+    weight = result.body.total_mass * 9.81
+    print(
+        f"physics: the feet carry {d['weight_share_mean']:.0%} of the body weight on average, "
+        f"the root residual force averages {d['root_force_mean']:.0f} N "
+        f"({d['root_force_mean'] / weight:.2f} body weights)"
+    )
+    if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
+        print(
+            f"warning: the root residual, not the feet, carries most of the body weight "
+            f"(feet {d['weight_share_mean']:.0%}): the scene probably misses the support "
+            "under the feet (stairs, furniture, a slope); pass it with --scene stairs or "
+            "--scene MESH",
+            file=sys.stderr,
+        )
 
 
 # --------------------------------------------------------------------------- demo

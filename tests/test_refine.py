@@ -306,7 +306,7 @@ def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
     )
 
 
-def test_cli_refine_on_a_real_4dhumans_output(tmp_path) -> None:
+def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
     """A PHALP pickle straight into `physdyn refine`, the floor fitted to the feet."""
     from conftest import shared_file
 
@@ -316,12 +316,32 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path) -> None:
     out = tmp_path / "walk.npz"
     code = main(["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--out", str(out)])
     assert code == 0
+    printed = capsys.readouterr()
+    assert "physics: the feet carry" in printed.out and "warning" not in printed.err
     r = RefinedMotion.load(out)
     _sane(r)
     assert r.fps == 30.0 and r.n_frames == 67
     feet = r.body.point_positions(r.q)[:, 24:, 1]
     assert feet.min() > -0.005  # on the fitted floor, not in it
     assert np.mean(r.status == QPStatus.SOLVED) > 0.9
+
+
+def test_cli_refine_warns_when_the_scene_misses_the_support(tmp_path, capsys) -> None:
+    """A real climb up stairs on the one fitted floor: the root residual lifts the body."""
+    from conftest import shared_file
+
+    from physdyn.cli import MIN_WEIGHT_SHARE, main
+    from physdyn.metrics import physics_diagnostics
+
+    pkl = shared_file("estimator/phalp_stair_up.pkl")
+    out = tmp_path / "stairs.npz"
+    assert main(["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--out", str(out)]) == 0
+    r = RefinedMotion.load(out)
+    share = physics_diagnostics(r.contact_forces, r.tau, mass=r.body.total_mass)
+    assert share["weight_share_mean"] < MIN_WEIGHT_SHARE
+    err = capsys.readouterr().err
+    assert "warning: the root residual, not the feet, carries most of the body weight" in err
+    assert "--scene MESH" in err
 
 
 @pytest.mark.parametrize(
