@@ -438,7 +438,7 @@ DIAG_ROWS = ("ground truth", "input", "paper", "default", "default (GT contacts)
 def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
     """Sliding by case and RTE by axis, pooled over the sequences of one scene."""
     lines = [
-        "| row | toe steps in GT contact | share | row's mean step (mm) | "
+        "| row | case (toe steps in GT contact) | share | row's mean step (mm) | "
         "GT's mean step (mm) | contribution to sliding (mm) |",
         "|---|---|---|---|---|---|",
     ]
@@ -447,9 +447,7 @@ def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
         diags = [r["diagnosis"][row] for r in runs.values() if row in r["diagnosis"]]
         if not diags:
             continue
-        total = sum(d["sliding"][SLIDE_CASES[0]][0] for d in diags) + sum(
-            d["sliding"][c][0] for d in diags for c in SLIDE_CASES[1:]
-        )
+        total = sum(d["sliding"][case][0] for d in diags for case in SLIDE_CASES)
         for case in SLIDE_CASES:
             n, step, gt_step = (sum(d["sliding"][case][i] for d in diags) for i in range(3))
             if n == 0:
@@ -458,14 +456,13 @@ def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
                 f"| {row} | {case} | {n / total * 100:.0f} % | {step / n * 1000:.1f} | "
                 f"{gt_step / n * 1000:.1f} | {step / total * 1000:.2f} |"
             )
+        if row == "ground truth":  # its RTE is 0
+            continue
         vert = np.concatenate([d["rte"]["vertical"] for d in diags])
         hor = np.concatenate([d["rte"]["horizontal"] for d in diags])
-        if row != "ground truth":
-            full = np.concatenate([np.hypot(d["rte"]["vertical"], d["rte"]["horizontal"])
-                                   for d in diags])  # fmt: skip
-            rte_lines.append(
-                f"| {row} | {full.mean():.2f} | {vert.mean():.2f} | {hor.mean():.2f} |"
-            )
+        rte_lines.append(
+            f"| {row} | {np.hypot(vert, hor).mean():.2f} | {vert.mean():.2f} | {hor.mean():.2f} |"
+        )
     return "\n".join(lines) + "\n\n" + "\n".join(rte_lines)
 
 
