@@ -631,6 +631,7 @@ CONFIG_SWEEP = (
     ("slide_gate 0.05 m", {"slide_gate": 0.05}),
     ("slide_gate 0.08 m", {"slide_gate": 0.08}),
     ("slide_gate None (the label alone)", {"slide_gate": None}),
+    ("w_touch 10", {"w_touch": 10.0}),
     ("w_touch 30", {"w_touch": 30.0}),
     ("touch_lead 0", {"touch_lead": 0.0}),
     ("ground_reference off", {"ground_reference": False}),

@@ -328,10 +328,12 @@ def report(chain: Chain, desc: str, runs: dict[str, list[Run]], potrf: float, ar
         )
     base = ref[0]
     at_min = float((base.iters == base.iters.min()).mean())
-    fit = np.linalg.lstsq(np.c_[np.ones(T), base.iters], base.time, rcond=None)[0]
+    frame_time = np.median([r.time for r in ref], axis=0)  # per frame, over the rounds
+    fit = np.linalg.lstsq(np.c_[np.ones(T), base.iters], frame_time, rcond=None)[0]
     lines += [
         "",
-        f"Fit over physdyn's frames (first round): solve time = {fit[0] * 1e6:.0f} µs + "
+        "Fit over physdyn's frames (median time of each frame over the rounds): solve time "
+        f"= {fit[0] * 1e6:.0f} µs + "
         f"{fit[1] * 1e6:.0f} µs x iterations; one LAPACK `dpotrf` of H ({n} x {n}) takes "
         f"{potrf * 1e6:.0f} µs here. ProxSuite took at least "
         f"{int(base.iters.min())} iterations on every frame ({at_min * 100:.0f} % "

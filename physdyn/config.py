@@ -16,7 +16,7 @@ Presets:
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
-  ``root_kd`` 40), w_touch = 10 (touch_time 0.05 s, touch_lead 0.2 s),
+  ``root_kd`` 40), w_touch = 15 (touch_time 0.05 s, touch_lead 0.2 s),
   w_root = 0.3 and the 1.0 s ``ground_smoothing`` were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU
   walk and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated
@@ -34,8 +34,9 @@ Presets:
   PD root target, w_touch 3 / 0.1 s         123.1  52.0  171.8  1.34  14.9  11.7  0.7 %
   touchdown 10 / 0.05 s, no lead            121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
   touchdown lead 0.2 s, ground lift 0.1 s   119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
-  these (default: ground lift 1.0 s)        119.3  52.1  161.4  1.28  15.3  10.8  1.3 %
-  these without ``ground_reference``        127    54.0  184    1.29  -     9.99  1.3 %
+  ground lift 1.0 s                         119.3  52.1  161.4  1.28  15.3  10.8  1.3 %
+  these (default: w_touch 15)               117.4  52.0  163.9  1.28  17.5  10.2  0.9 %
+  these without ``ground_reference``        126    54.0  185    1.29  -     9.51  1.8 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -47,8 +48,8 @@ Presets:
   kp_ang 900 and w_drift 25 on the same target: 1.07 and 44 N; the default:
   0.97 and 22 N up): the tracking was paid for with opposing virtual and
   contact forces. On the demo's synthetic corruption DESIGN.md's weights
-  score better in MPJPE (40.1 against 41.0 mm) and W-MPJPE (114.6 against
-  122.1), worse in PA-MPJPE (31.5 against 30.3), sliding (1.5 against 1.2 mm)
+  score better in W-MPJPE (114.6 against 121.1 mm), worse in MPJPE (40.1
+  against 39.8), PA-MPJPE (31.5 against 30.2), sliding (1.5 against 0.9 mm)
   and forces (99th percentile of the ground reaction 2.9 against 1.9 body
   weights): these weights fit one
   error model. See benchmarks/RESULTS.md for the full tables.
@@ -121,7 +122,15 @@ class Config:
             along the normal at the speed d / ``touch_time`` (residual in m/s^2,
             like the PD terms). Without it, nothing but gravity brings a
             labelled foot down when the reference holds it up: the foot hovers,
-            cannot push, and the root residual carries the body.
+            cannot push, and the root residual carries the body. With the
+            1 s ``ground_smoothing``, 15 against 10 took, on the accuracy
+            benchmark (3 seeds pooled, flat floor), MPJPE from 119.3 to 117.4,
+            foot sliding from 10.8 to 10.2 mm, the mean root residual from 191 to
+            177 N and the feet's share of the body weight from 0.82 to 0.86, with
+            W-MPJPE from 161.4 to 163.9 and jitter from 15.3 to 17.5 (the ground
+            truth's own: 18.8); on the demo, MPJPE 41.0 -> 39.8, W-MPJPE
+            122.1 -> 121.1, sliding 1.2 -> 0.9 mm. 20 and 30 lowered sliding
+            further (9.6, 8.9 mm) but W-MPJPE rose to 169 and 174.
         touch_range: Farthest a labelled point is drawn down from [m].
         touch_time: Time to close the gap [s].
         touch_lead: The touchdown term also draws down a point whose label
@@ -153,15 +162,16 @@ class Config:
         ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
             reference's penetration depth, which is mostly its leg-pose error: a
             slow lift corrects the sunk pelvis without copying that error into
-            the root's height. On the accuracy benchmark (3 seeds, flat floor; its
-            table of knobs in benchmarks/RESULTS.md)
+            the root's height. On the accuracy benchmark (3 seeds, flat floor;
+            measured with w_touch 10; its table of knobs in benchmarks/RESULTS.md)
             1.0 s against 0.1 s took RTE from 1.34 to 1.28 %, W-MPJPE from 164.5
             to 161.4 and MPJPE from 119.8 to 119.3 mm (PA-MPJPE 52.0 against
             52.1, penetrating frames 0.8 against 1.3 %); 0.5 s and 2 s scored
             RTE 1.29 and 1.27, W-MPJPE 162.5 and 165.4. The price is in the
             forces: the mean root residual rose from 195 to 201 N (walk) and from
             155 to 180 N (dance), the feet's mean share of the body weight fell
-            from 0.82 to 0.81 and from 0.86 to 0.83. On the demo, which climbs
+            from 0.82 to 0.81 and from 0.86 to 0.83. On the demo (also with
+            w_touch 10), which climbs
             stairs, W-MPJPE went from 125.3 to 122.1 mm and the feet's mean
             height above the scene from 4.4 to 7.0 mm (MPJPE 41.0 both).
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
@@ -229,7 +239,7 @@ class Config:
     lambda_min_height: float = 0.005
     w_f: float = 1e-3
     w_acc: float = 0.1
-    w_touch: float = 10.0
+    w_touch: float = 15.0
     touch_range: float = 0.15
     touch_time: float = 0.05
     touch_lead: float = 0.2
