@@ -46,8 +46,7 @@ import numpy as np
 import physdyn
 from physdyn.contacts import estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
-from physdyn.metrics import evaluate, evaluate_many, format_table, physics_diagnostics
-from physdyn.transforms import apply_similarity, umeyama
+from physdyn.metrics import evaluate, evaluate_many, format_table, rte_errors
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
@@ -323,11 +322,10 @@ def sliding_breakdown(
 def rte_axes(root: np.ndarray, gt_root: np.ndarray) -> dict[str, np.ndarray]:
     """Per-frame RTE split into its vertical and horizontal parts [% of the path].
 
-    Same rigid alignment as ``metrics.rte`` (Umeyama, no scale, whole trajectory);
-    then |e_y| / L * 100 and ||(e_x, e_z)|| / L * 100 with e the aligned error.
+    With ``metrics.rte_errors``' aligned error e and path length L:
+    |e_y| / L * 100 and ||(e_x, e_z)|| / L * 100.
     """
-    length = float(np.linalg.norm(np.diff(gt_root, axis=0), axis=-1).sum())
-    e = apply_similarity(umeyama(root, gt_root, with_scale=False), root) - gt_root
+    e, length = rte_errors(root, gt_root)
     return {
         "vertical": np.abs(e[:, 1]) / length * 100.0,
         "horizontal": np.linalg.norm(e[:, [0, 2]], axis=-1) / length * 100.0,
@@ -398,16 +396,7 @@ def run_sequence(
         )
         wall = time.perf_counter() - t0
         pts = body.point_positions(res.q)[:, 24:]
-        normals = scene.normal(pts[..., 0], pts[..., 2])
-        clearance = pts[..., 1] - scene.height(pts[..., 0], pts[..., 2])
-        diag = physics_diagnostics(
-            res.contact_forces,
-            res.tau,
-            normals=normals,
-            mass=body.total_mass,
-            mu=cfg.mu,
-            clearance=clearance,
-        )
+        diag = res.physics(scene)
         codes, counts = np.unique(res.status, return_counts=True)
         add(
             row_name,

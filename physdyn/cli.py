@@ -482,13 +482,7 @@ MIN_WEIGHT_SHARE = 0.5
 
 def _print_support(result: Any, scene: Any) -> None:
     """One line of physics diagnostics; a warning when the feet do not carry the body."""
-    from physdyn.metrics import physics_diagnostics
-
-    pts = result.body.point_positions(result.q)[:, 24:]
-    normals = scene.normal(pts[..., 0], pts[..., 2])
-    d = physics_diagnostics(
-        result.contact_forces, result.tau, normals=normals, mass=result.body.total_mass
-    )
+    d = result.physics(scene)
     weight = result.body.total_mass * 9.81
     print(
         f"physics: the feet carry {d['weight_share_mean']:.0%} of the body weight on average, "

@@ -181,13 +181,7 @@ def run_demo(
         for name, path in plot_all(main, body, scene, out / "plots").items():
             files[f"plot:{name}"] = path
 
-    feet = body.point_positions(main.q)[:, 24:]
-    phys = metrics.physics_diagnostics(
-        main.contact_forces,
-        main.tau,
-        normals=scene.normal(feet[..., 0], feet[..., 2]),
-        mass=body.total_mass,
-    )
+    phys = main.physics(scene)
     lines = [
         "# physdyn demo",
         "",

@@ -52,6 +52,7 @@ __all__ = [
     "penetration_pct",
     "physics_diagnostics",
     "rte",
+    "rte_errors",
     "scene_metrics",
     "smoothness_error",
     "w_mpjpe",
@@ -276,13 +277,37 @@ def _root(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
     return arr
 
 
-def _rte_frames(pred_root: np.ndarray, gt_root: np.ndarray) -> np.ndarray:
+def rte_errors(pred_root: Any, gt_root: Any) -> tuple[np.ndarray, float]:
+    """The per-frame root errors behind :func:`rte`, as vectors.
+
+    Args:
+        pred_root: (T, 3) predicted root positions [m], or (T, 24, 3) joints.
+        gt_root: (T, 3) ground-truth root positions [m], or (T, 24, 3) joints.
+
+    Returns:
+        ``(e, L)``: e (T, 3) = R r^p_t + t - r^g_t after the rigid (Umeyama, no
+        scale) fit of the whole trajectory [m], and the ground-truth path length
+        L [m]; RTE = mean_t ||e_t|| / L * 100. e is NaN when L = 0.
+
+    Raises:
+        InputError: Wrong shapes, different lengths or non-finite values.
+    """
+    p = _root(pred_root, "pred")
+    g = _root(gt_root, "gt", p.shape[0])
+    return _rte_vectors(p, g)
+
+
+def _rte_vectors(pred_root: np.ndarray, gt_root: np.ndarray) -> tuple[np.ndarray, float]:
     length = float(np.linalg.norm(np.diff(gt_root, axis=0), axis=-1).sum())
     if not length > 0:
-        return np.full(gt_root.shape[0], np.nan)
+        return np.full(gt_root.shape, np.nan), length
     sim = umeyama(pred_root, gt_root, with_scale=False)
-    err = np.linalg.norm(apply_similarity(sim, pred_root) - gt_root, axis=-1)
-    return err / length * 100.0
+    return apply_similarity(sim, pred_root) - gt_root, length
+
+
+def _rte_frames(pred_root: np.ndarray, gt_root: np.ndarray) -> np.ndarray:
+    err, length = _rte_vectors(pred_root, gt_root)
+    return np.linalg.norm(err, axis=-1) / length * 100.0
 
 
 def rte(pred_root: Any, gt_root: Any) -> float:

@@ -143,6 +143,30 @@ class RefinedMotion:
         """Number of frames T."""
         return int(self.q.shape[0])
 
+    def physics(self, scene: Scene | None = None) -> dict[str, float]:
+        """:func:`physdyn.metrics.physics_diagnostics` of this motion on ``scene``.
+
+        The foot points are the body's own sole points; their surface normals and
+        clearances come from ``scene`` (None: the floor y = 0), the mass from the
+        body and the friction coefficient from the configuration.
+
+        Returns:
+            The diagnostics dict, ``force_above_1cm`` included.
+        """
+        from physdyn.metrics import physics_diagnostics
+
+        scene = Scene.flat() if scene is None else scene
+        feet = self.body.point_positions(self.q)[:, 24:]
+        x, z = feet[..., 0], feet[..., 2]
+        return physics_diagnostics(
+            self.contact_forces,
+            self.tau,
+            normals=scene.normal(x, z),
+            mass=self.body.total_mass,
+            mu=self.config.mu,
+            clearance=feet[..., 1] - scene.height(x, z),
+        )
+
     def to_motion(self) -> Motion:
         """The refined motion as a :class:`physdyn.Motion` (with labels and joints)."""
         return Motion(

@@ -23,6 +23,7 @@ from physdyn.metrics import (
     pa_mpjpe,
     physics_diagnostics,
     rte,
+    rte_errors,
     scene_metrics,
     smoothness_error,
     w_mpjpe,
@@ -144,6 +145,11 @@ def test_rte_hand_case():
     # the same error seen through a rigid motion of the prediction
     moved = _sim(pred, 1.0, [0.1, 0.7, -0.4], [3.0, -1.0, 2.0])
     assert rte(moved, gt) == pytest.approx(2 * e / L * 100)
+    # the error vectors behind it: purely vertical, e * (1, -3, 3, -1)
+    err, length = rte_errors(moved, gt)
+    assert length == pytest.approx(L)
+    np.testing.assert_allclose(err, np.c_[np.zeros(4), e * np.array([1, -3, 3, -1]), np.zeros(4)],
+                               atol=1e-12)  # fmt: skip
 
 
 def test_rte_zero_path_nan_and_joint_input():

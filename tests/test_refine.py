@@ -13,6 +13,7 @@ from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.qp import QPStatus
 from physdyn.refinement import REFERENCE_FILLED, RefinedMotion
+from physdyn.scene import Scene
 
 G = 9.81
 
@@ -150,6 +151,26 @@ def test_identical_input_gives_identical_output(cmu_walk) -> None:
         np.testing.assert_allclose(
             runs[0].contact_forces, b.contact_forces, rtol=0, atol=0.01 * body.total_mass * G
         )
+
+
+def test_result_physics_is_the_diagnostics_of_its_soles_on_the_scene(short_walk) -> None:
+    from physdyn.metrics import physics_diagnostics
+
+    motion, body = short_walk
+    scene = Scene.ramp(origin=(0.0, 0.0, float(motion.pelvis[0, 2])))
+    r = physdyn.refine(motion.slice(0, 40), body=body, progress=False)
+    feet = body.point_positions(r.q)[:, 24:]
+    x, z = feet[..., 0], feet[..., 2]
+    expected = physics_diagnostics(
+        r.contact_forces,
+        r.tau,
+        normals=scene.normal(x, z),
+        mass=body.total_mass,
+        mu=r.config.mu,
+        clearance=feet[..., 1] - scene.height(x, z),
+    )
+    assert r.physics(scene) == expected
+    assert r.physics() == r.physics(Scene.flat())
 
 
 def test_result_round_trip(cmu_walk, tmp_path) -> None:
@@ -331,14 +352,12 @@ def test_cli_refine_warns_when_the_scene_misses_the_support(tmp_path, capsys) ->
     from conftest import shared_file
 
     from physdyn.cli import MIN_WEIGHT_SHARE, main
-    from physdyn.metrics import physics_diagnostics
 
     pkl = shared_file("estimator/phalp_stair_up.pkl")
     out = tmp_path / "stairs.npz"
     assert main(["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--out", str(out)]) == 0
     r = RefinedMotion.load(out)
-    share = physics_diagnostics(r.contact_forces, r.tau, mass=r.body.total_mass)
-    assert share["weight_share_mean"] < MIN_WEIGHT_SHARE
+    assert r.physics()["weight_share_mean"] < MIN_WEIGHT_SHARE
     err = capsys.readouterr().err
     assert "warning: the root residual, not the feet, carries most of the body weight" in err
     assert "--scene MESH" in err
