@@ -46,7 +46,7 @@ import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import dataclass, replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import _report  # noqa: E402  (benchmarks/_report.py, beside this script)
@@ -423,7 +423,9 @@ def replay(
     physdyn's edge pyramid, to separate the cone's effect in the agreement check.
 
     Returns:
-        (physdyn per-frame arrays ``dyn``, ``asm``, ``sol``, ``a``, ``status``;
+        (physdyn per-frame arrays ``dyn``, ``asm``, ``sol``, ``proxsuite`` (the same
+        problem's solve by ProxSuite alone, right after), ``kkt`` (the hot start's
+        KKT solves, 0 where ProxSuite solved), ``a``, ``status``;
         baseline arrays over ``frames``: ``build``, ``solve``, ``a``, ``a_edges``,
         ``eom``, ``cone``, ``statuses``, ``sizes``).
     """
@@ -431,10 +433,13 @@ def replay(
     dyn = body.dynamics()
     rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
     qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
+    # The same problems solved by ProxSuite alone (no active-set hot start), paired.
+    qp_px = FrameQP(model, replace(cfg, active_set_trials=0), dt, body.joint_radius, rot)
     scene = Scene.flat()
     in_contact = labels >= cfg.contact_threshold
     T = result.n_frames
-    t_dyn, t_asm, t_sol = np.zeros(T), np.zeros(T), np.zeros(T)
+    t_dyn, t_asm, t_sol, t_px = np.zeros(T), np.zeros(T), np.zeros(T), np.zeros(T)
+    kkt = np.zeros(T, dtype=int)
     acc = np.full((T, model.nv), np.nan)
     status = np.full(T, -1)
     n = len(frames)
@@ -454,11 +459,14 @@ def replay(
         c1 = time.perf_counter()
         problem, G = qp.assemble(s, q, v, fr, surf)
         c2 = time.perf_counter()
-        sol = qp.solve(problem, G, s.h, s.M, s.jacobians[24:].reshape(3 * N_CONTACT, model.nv))
+        Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
+        sol = qp.solve(problem, G, s.h, s.M, Jc)
         c3 = time.perf_counter()
+        qp_px.solve(problem, G, s.h, s.M, Jc)
+        t_px[t] = time.perf_counter() - c3
         t_dyn[t], t_asm[t], t_sol[t] = c1 - c0, c2 - c1, c3 - c2
         if sol is not None:
-            acc[t], status[t] = sol.a, sol.status
+            acc[t], status[t], kkt[t] = sol.a, sol.status, sol.kkt_solves
         i = slot.get(t)
         if i is None:
             continue
@@ -479,7 +487,15 @@ def replay(
             )
             if xe is not None:
                 acc_edges[i] = xe[: model.nv]
-    physdyn_times = {"dyn": t_dyn, "asm": t_asm, "sol": t_sol, "a": acc, "status": status}
+    physdyn_times = {
+        "dyn": t_dyn,
+        "asm": t_asm,
+        "sol": t_sol,
+        "proxsuite": t_px,
+        "kkt": kkt,
+        "a": acc,
+        "status": status,
+    }
     base = {
         "build": t_build,
         "solve": t_solve,
@@ -563,13 +579,17 @@ def report(
             f"| `timings[{k!r}]` per frame | {us(min(vals))} | {us(statistics.median(vals))} | |"
         )
     it = result.iterations
+    px = result.kkt_solves == 0  # frames ProxSuite solved
+    it_px = it[px] if px.any() else np.zeros(1, int)
     L += [
         "",
-        f"Statuses (last run): {statuses}. ProxSuite iterations per frame: mean {it.mean():.1f}, "
-        f"median {np.median(it):.0f}, 99th pct {np.percentile(it, 99):.0f}, max {int(it.max())} "
-        f"(`info.iter` counts inner iterations: it can exceed `max_iter` = 200, which bounds "
-        f"the outer ones); {int((it > 200).sum())} frames above 200 take "
-        f"{result.solve_time[it > 200].sum() / result.solve_time.sum():.0%} of the solve time.",
+        f"Statuses (last run): {statuses}. The active-set hot start "
+        f"(`Config.active_set_trials` = {result.config.active_set_trials}) solved "
+        f"{(~px).mean():.1%} of the frames, with {result.kkt_solves[~px].mean():.2f} KKT "
+        f"solves each on average; ProxSuite solved the other {int(px.sum())}. ProxSuite "
+        f"iterations on those: mean {it_px.mean():.1f}, median {np.median(it_px):.0f}, 99th "
+        f"pct {np.percentile(it_px, 99):.0f}, max {int(it_px.max())} (`info.iter` counts "
+        f"inner iterations: it can exceed `max_iter` = 200, which bounds the outer ones).",
         "",
     ]
     summary: dict[str, float] = {}
@@ -591,7 +611,8 @@ def report(
             f"of the means per replay: {', '.join(f'{r:.1f}x' for r in ratios)}; the replay "
             f"with the median ratio is shown. Means over its {n} frames:",
             "",
-            "| per frame | physdyn (ProxSuite, warm) | published (clarabel, cold) | ratio |",
+            "| per frame | physdyn (hot start, then ProxSuite warm) | published (clarabel, "
+            "cold) | ratio |",
             "| --- | --- | --- | --- |",
         ]
         for name, x, y in (("QP build", pd_b, b_b), ("QP solve", pd_s, b_s)):
@@ -607,6 +628,11 @@ def report(
         L.append(
             f"| dynamics pass (both need it, not in the ratios) | {us(rep['dyn'].mean())} | "
             "same | |"
+        )
+        pd_px = pd_b + rep["proxsuite"][frames]
+        L.append(
+            f"| QP build + solve by ProxSuite alone (`active_set_trials=0`, the same problems, "
+            f"paired) | {us(pd_px.mean())} | {us(b_t.mean())} | {b_t.mean() / pd_px.mean():.1f}x |"
         )
         e2e = min(walls) / T
         ratio_e2e = float(b_t.mean() / e2e)

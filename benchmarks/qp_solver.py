@@ -11,13 +11,17 @@ refined states, and the problems are kept in memory. Every variant below then
 solves the whole chain of problems, warm-starting each from the previous
 solution as ``refine`` does, and only ``update`` + ``solve`` is timed. The
 variants run interleaved, ``--repeat`` rounds, and each variant's time is
-reported as a ratio to the physdyn settings *in the same round* (the machines
-are shared and noisy).
+reported as a ratio to ProxSuite alone with physdyn's settings *in the same
+round* (the machines are shared and noisy).
 
 Variants:
 
-* ``physdyn``: :class:`physdyn.qp.FrameQP`'s own solver (its settings, the
-  preconditioner recomputed every ``PRECONDITIONER_INTERVAL`` frames).
+* ``ProxSuite alone``: :class:`physdyn.qp.FrameQP`'s ProxSuite solver (its
+  settings, the preconditioner recomputed every ``PRECONDITIONER_INTERVAL``
+  frames) on every frame, ``Config.active_set_trials = 0``; the reference.
+* ``hot start, k trials``: what ``FrameQP.solve`` does: the
+  active-set hot start of :mod:`physdyn.active_set` first, ProxSuite on the frames
+  where it is not verified (k = 10 by default).
 * ProxSuite settings: ``mu_in`` 1e-3 / 1e-5, ``rho`` 1e-6, ``eps_abs`` 1e-4, the
   preconditioner on every update, no preconditioner, the ``PrimalLDLT`` backend,
   ``bcl_update`` off, the PDAL merit function.
@@ -34,8 +38,8 @@ Variants:
 * ``unconstrained``: the same H and g with no rows at all, the floor of a
   ProxSuite solve of this size.
 
-Also fitted: solve time = fixed + per-iteration x iterations over the physdyn
-variant's frames, and, for scale, one LAPACK Cholesky (``dpotrf``) of H.
+Also fitted: solve time = fixed + per-iteration x iterations over the ProxSuite
+alone variant's frames, and, for scale, one LAPACK Cholesky (``dpotrf``) of H.
 """
 
 from __future__ import annotations
@@ -66,9 +70,10 @@ from optimizer import (  # noqa: E402  (benchmarks/optimizer.py, beside this scr
     run_refine,
 )
 
+from physdyn.active_set import hot_start  # noqa: E402
 from physdyn.body import Humanoid  # noqa: E402
 from physdyn.config import Config  # noqa: E402
-from physdyn.qp import PRECONDITIONER_INTERVAL, FrameProblem, FrameQP  # noqa: E402
+from physdyn.qp import INF, PRECONDITIONER_INTERVAL, FrameProblem, FrameQP  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 
@@ -248,6 +253,49 @@ def solve_condensed(chain: Chain, **settings: object) -> Run:
     return Run(times, iters, xs, f"{violated} frames violate a dropped row")
 
 
+def solve_hot(chain: Chain, trials: int) -> Run:
+    """The chain as ``FrameQP.solve`` runs it: the active-set hot start, then ProxSuite.
+
+    Each frame first tries :func:`physdyn.active_set.hot_start` (up to ``trials``
+    KKT solves from the previous frame's tight rows); where it is not verified, the
+    persistent ProxSuite solver (physdyn's settings) is updated and solves, and its
+    multipliers give the next guess. ``iters`` counts ProxSuite iterations (0 on
+    accepted frames); the note gives the accepted share and the mean KKT solves.
+    """
+    P0 = chain.problems[0]
+    n, T = P0.H.shape[0], len(chain.problems)
+    mu, eps = chain.qp.cfg.mu_in, chain.qp.cfg.eps_abs
+    qp = _solver(chain, n, P0.C.shape[0])
+    times, iters, xs = np.zeros(T), np.zeros(T), np.zeros((T, n))
+    kkt = np.zeros(T, dtype=int)
+    side = np.zeros(P0.C.shape[0], np.int8)  # the first frame's guess: no row tight
+    started, since = False, 0
+    for t, P in enumerate(chain.problems):
+        c0 = time.perf_counter()
+        guess = side.copy()
+        hot = hot_start(P.H, P.g, P.A, P.b, P.C, P.l, P.u, guess, eps, INF, trials)
+        if hot is not None:
+            side, xs[t], kkt[t] = guess, hot[0], hot[3]
+        else:
+            if not started:
+                qp.init(P.H, P.g, None, None, P.C, P.l, P.u, mu_in=mu)
+                started = True
+            else:
+                refresh = since + 1 >= PRECONDITIONER_INTERVAL
+                since = 0 if refresh else since + 1
+                qp.update(H=P.H, g=P.g, C=P.C, l=P.l, u=P.u, mu_in=mu,
+                          update_preconditioner=refresh)  # fmt: skip
+            qp.solve()
+            iters[t], xs[t] = qp.results.info.iter, qp.results.x
+            side = np.sign(qp.results.z).astype(np.int8)
+        times[t] = time.perf_counter() - c0
+    hit = kkt > 0
+    note = (
+        f"hot start accepted on {hit.mean():.1%} of frames, {kkt[hit].mean():.2f} KKT solves each"
+    )
+    return Run(times, iters, xs, note)
+
+
 def variants(chain: Chain) -> dict[str, Callable[[], Run]]:
     """Name -> one pass over the chain. The first is the reference of the ratios."""
     backend = proxsuite.proxqp.dense.DenseBackend.PrimalLDLT
@@ -256,7 +304,11 @@ def variants(chain: Chain) -> dict[str, Callable[[], Run]]:
     no_joints = np.r_[0:12, 36:m]  # rows 12..35 are the 24 joints' non-penetration
     no_joints_caps = np.r_[0:12, 36 : m - 7]  # and the last 7: the force caps
     return {
-        "physdyn (FrameQP settings)": lambda: solve_chain(chain),
+        "ProxSuite alone (FrameQP settings)": lambda: solve_chain(chain),
+        "hot start, 3 trials, then ProxSuite": lambda: solve_hot(chain, 3),
+        "hot start, 5 trials, then ProxSuite": lambda: solve_hot(chain, 5),
+        "hot start, 10 trials, then ProxSuite (physdyn)": lambda: solve_hot(chain, 10),
+        "hot start, 20 trials, then ProxSuite": lambda: solve_hot(chain, 20),
         "mu_in 1e-3": lambda: solve_chain(chain, mu_in=1e-3),
         "mu_in 1e-5": lambda: solve_chain(chain, mu_in=1e-5),
         "rho 1e-6": lambda: solve_chain(chain, default_rho=1e-6),
@@ -305,11 +357,11 @@ def report(chain: Chain, desc: str, runs: dict[str, list[Run]], potrf: float, ar
         f"n = {n}, {m} inequality rows), rebuilt by `FrameQP.assemble` on the refined states "
         "and solved in order, each warm-started from the previous solution. Only "
         "`update` + `solve` is timed (the condensing too, for that variant). "
-        f"{repeat} interleaved rounds; ratio = variant / physdyn in the same round, median "
-        "over rounds; Δa = max over the 75 coordinates of the absolute difference to physdyn's "
-        "accelerations (first round).",
+        f"{repeat} interleaved rounds; ratio = variant / ProxSuite alone in the same round, "
+        "median over rounds; Δa = max over the 75 coordinates of the absolute difference to "
+        "ProxSuite alone's accelerations (first round).",
         "",
-        "| variant | mean per frame | ratio to physdyn | iterations (mean) | "
+        "| variant | mean per frame | ratio to ProxSuite alone | ProxSuite iterations (mean) | "
         "Δa, median over frames | Δa, max | note |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -332,7 +384,7 @@ def report(chain: Chain, desc: str, runs: dict[str, list[Run]], potrf: float, ar
     fit = np.linalg.lstsq(np.c_[np.ones(T), base.iters], frame_time, rcond=None)[0]
     lines += [
         "",
-        "Fit over physdyn's frames (median time of each frame over the rounds): solve time "
+        "Fit over ProxSuite alone's frames (median time of each frame over the rounds): solve time "
         f"= {fit[0] * 1e6:.0f} µs + "
         f"{fit[1] * 1e6:.0f} µs x iterations; one LAPACK `dpotrf` of H ({n} x {n}) takes "
         f"{potrf * 1e6:.0f} µs here. ProxSuite took at least "
@@ -345,7 +397,7 @@ def report(chain: Chain, desc: str, runs: dict[str, list[Run]], potrf: float, ar
     best = min(equivalent, key=equivalent.get)
     lines.append(
         f"Fastest variant that solves the same problem: {best}, {equivalent[best]:.2f}x "
-        f"physdyn's time; with no rows at all the same H and g take "
+        f"ProxSuite alone's time; with no rows at all the same H and g take "
         f"{ratios['unconstrained (no rows)']:.2f}x."
     )
     return "\n".join(lines)

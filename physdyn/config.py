@@ -209,6 +209,13 @@ class Config:
         mu_in: ProxSuite's initial proximal parameter of the inequalities, passed
             on every update (its default 0.1 is restarted each frame): 1e-4 cut the
             iterations from 14.9 to 10.2 and the solve time by 25 % on the same walk.
+        active_set_trials: KKT solves of the active-set hot start
+            (:mod:`physdyn.active_set`) tried before ProxSuite on each frame: the
+            previous frame's tight rows, corrected the primal-dual active-set way,
+            accepted only when the KKT conditions hold to ``eps_abs``. 0 solves
+            every frame with ProxSuite. On the optimizer benchmark's QPs, 3 / 5 / 8
+            trials were accepted on 81 / 97 / 99.5 % of frames (see
+            benchmarks/RESULTS.md).
         lift_margin: Clearance added when lifting a state out of the scene [m].
         min_fps: Inputs below this rate are up-sampled by the smallest integer
             factor that reaches it, refined, and returned at their own rate
@@ -265,6 +272,7 @@ class Config:
     max_iter: int = 200
     rho: float = 1e-8
     mu_in: float = 1e-4
+    active_set_trials: int = 10
     lift_margin: float = 0.0
     min_fps: float = 50.0
     reset_distance: float | None = 0.5
@@ -284,6 +292,10 @@ class Config:
                 raise InputError("Config", key, f"one of {ok}", repr(getattr(self, key)))
         if self.max_iter < 1:
             raise InputError("Config", "max_iter", "a positive integer", repr(self.max_iter))
+        if self.active_set_trials < 0:
+            raise InputError(
+                "Config", "active_set_trials", "0 (off) or more", repr(self.active_set_trials)
+            )
 
     # ----------------------------------------------------------------- presets
     @classmethod

@@ -47,8 +47,12 @@ Constraints (rows present every frame so the QP keeps its dimensions):
   explicit warm starts;
 * hard root supervision (``root="hard"``, the paper): the root row as an equality.
 
-The QP is one persistent :class:`proxsuite.proxqp.dense.QP` per sequence,
-updated each frame and warm-started from the previous solution; its Ruiz
+Each frame first tries the active-set hot start of :mod:`physdyn.active_set`:
+one KKT solve on the previous frame's tight rows, corrected a few times, accepted
+only when the QP's optimality conditions hold to ProxSuite's tolerance (it was on
+97 % of the optimizer benchmark's frames, at a quarter of ProxSuite's time).
+Otherwise the QP is solved by one persistent :class:`proxsuite.proxqp.dense.QP`
+per sequence, updated and warm-started from its previous solution; its Ruiz
 preconditioner is computed when the solver is created and every
 :data:`PRECONDITIONER_INTERVAL` frames (recomputing it on every update cost
 ~450 µs, twice the solve, for the same iterations). The assembly runs in the
@@ -69,6 +73,7 @@ import pinocchio as pin
 import proxsuite
 
 from physdyn import _qp_kernel
+from physdyn.active_set import hot_start
 from physdyn.config import Config
 from physdyn.dynamics import DynamicsState
 from physdyn.errors import InputError
@@ -189,8 +194,11 @@ class FrameSolution:
         forces: (4, 3) contact forces lambda_k in world [N].
         tau: (nv,) generalised forces (first 6: root residual, base frame) [N, N m].
         status: A :class:`QPStatus` code.
-        iterations: ProxSuite iterations summed over the attempts.
+        iterations: ProxSuite iterations summed over the attempts (0 when the
+            active-set hot start was accepted).
         solve_time: Wall time of the solve(s) [s].
+        kkt_solves: KKT solves of the accepted active-set hot start; 0 when
+            ProxSuite solved the frame.
     """
 
     a: np.ndarray
@@ -199,6 +207,7 @@ class FrameSolution:
     status: int
     iterations: int
     solve_time: float
+    kkt_solves: int = 0
 
 
 def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -330,6 +339,8 @@ class FrameQP:
         self._lin_i64 = self.lin_joints.astype(np.int64)
         self._rot_i64 = self.rot.astype(np.int64)
         self._since_preconditioner = 0
+        # The last solution's tight rows (+1 upper, -1 lower): the hot start's guess.
+        self._side: np.ndarray | None = None
 
     # ----------------------------------------------------------------- solver
     def _pyramids(
@@ -642,13 +653,25 @@ class FrameQP:
     ) -> FrameSolution | None:
         """Solve, relaxing on failure; ``None`` if every attempt failed.
 
-        Attempts: the full problem; without the no-sliding rows; without any
-        inequality rows; without the root equality. Each attempt is limited to
-        ``config.max_iter`` iterations.
+        First the active-set hot start (:func:`physdyn.active_set.hot_start`, up to
+        ``config.active_set_trials`` KKT solves from the previous frame's tight
+        rows, accepted only when the QP's KKT conditions hold to ``eps_abs``).
+        Then ProxSuite, warm-started, on: the full problem; without the
+        no-sliding rows; without any inequality rows; without the root equality.
+        Each ProxSuite attempt is limited to ``config.max_iter`` iterations.
         """
         t0 = time.perf_counter()
         iters = 0
         P = problem
+        if self.cfg.active_set_trials:
+            side = np.zeros(self.n_in, np.int8) if self._side is None else self._side.copy()
+            hot = hot_start(
+                P.H, P.g, P.A, P.b, P.C, P.l, P.u, side, self.cfg.eps_abs, INF,
+                self.cfg.active_set_trials,
+            )  # fmt: skip
+            if hot is not None:
+                self._side = side
+                return self._solution(P, G, h, M, Jc, hot[0], 0, 0, t0, hot[3])
         ok = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         for level in range(4 if self.n_eq else 3):
             lo, hi, A, b = self._attempt(P, level)
@@ -678,16 +701,33 @@ class FrameQP:
             iters += int(info.iter)
             x = self._qp.results.x
             if info.status == ok and np.all(np.isfinite(x)):
-                a = x[: self.nv].copy()
-                # Project the solver's 1e-5 tolerance away: forces never pull, and
-                # points that may not push have none.
-                f = np.maximum(x[self.nv :], 0.0)
-                f *= np.repeat(P.push, N_EDGES)
-                lam = G @ f
-                tau = M @ a + h - Jc.T @ lam
-                return FrameSolution(
-                    a, lam.reshape(N_CONTACT, 3), tau, level, iters, time.perf_counter() - t0
-                )
+                z = self._qp.results.z
+                self._side = np.sign(z).astype(np.int8)
+                return self._solution(P, G, h, M, Jc, x, level, iters, t0, 0)
             # A failed solve must not warm-start the next attempt.
             self._qp = None
         return None
+
+    def _solution(
+        self,
+        P: FrameProblem,
+        G: np.ndarray,
+        h: np.ndarray,
+        M: np.ndarray,
+        Jc: np.ndarray,
+        x: np.ndarray,
+        status: int,
+        iters: int,
+        t0: float,
+        kkt: int,
+    ) -> FrameSolution:
+        a = x[: self.nv].copy()
+        # Project the solver's 1e-5 tolerance away: forces never pull, and
+        # points that may not push have none.
+        f = np.maximum(x[self.nv :], 0.0)
+        f *= np.repeat(P.push, N_EDGES)
+        lam = G @ f
+        tau = M @ a + h - Jc.T @ lam
+        return FrameSolution(
+            a, lam.reshape(N_CONTACT, 3), tau, status, iters, time.perf_counter() - t0, kkt
+        )

@@ -114,8 +114,10 @@ class RefinedMotion:
             ("virtual force", base frame) [N, N m], the rest joint torques [N m].
         status: (T,) int: :class:`physdyn.qp.QPStatus` code, plus
             :data:`REFERENCE_FILLED` where the reference was interpolated.
-        iterations: (T,) ProxSuite iterations.
+        iterations: (T,) ProxSuite iterations (0 where the hot start solved the frame).
         solve_time: (T,) QP wall time per frame [s].
+        kkt_solves: (T,) KKT solves of the accepted active-set hot start
+            (:mod:`physdyn.active_set`); 0 where ProxSuite solved the frame.
         fps: Frame rate [1/s].
         config: The configuration used.
         timings: Total wall time per stage [s]: dynamics, assembly, solve, integration.
@@ -133,6 +135,7 @@ class RefinedMotion:
     status: np.ndarray
     iterations: np.ndarray
     solve_time: np.ndarray
+    kkt_solves: np.ndarray
     fps: float
     config: Config
     body: Humanoid
@@ -195,6 +198,7 @@ class RefinedMotion:
             status=self.status,
             iterations=self.iterations,
             solve_time=self.solve_time,
+            kkt_solves=self.kkt_solves,
             config=np.asarray(self.config.to_json()),
             timings=np.asarray(json.dumps(self.timings)),
             body_rest_joints=self.body.skeleton.rest_joints,
@@ -244,6 +248,7 @@ class RefinedMotion:
                 if "iterations" in data.files
                 else np.zeros(len(arrays["q"]), int)
             )
+            kkt = data["kkt_solves"] if "kkt_solves" in data.files else np.zeros_like(iters)
             timings = json.loads(str(data["timings"])) if "timings" in data.files else {}
         return cls(
             q=arrays["q"],
@@ -257,6 +262,7 @@ class RefinedMotion:
             status=arrays["status"],
             iterations=iters,
             solve_time=arrays["solve_time"],
+            kkt_solves=kkt,
             fps=float(arrays["fps"]),
             config=Config.from_json(str(arrays["config"]), str(path)),
             timings=timings,
@@ -514,6 +520,7 @@ def _refine_upsampled(
     status = (status & ~15) | np.maximum(status & 15, sub)
     iters = np.add.reduceat(r.iterations, keep)
     solve_time = np.add.reduceat(r.solve_time, keep)
+    kkt = np.add.reduceat(r.kkt_solves, keep)
     return RefinedMotion(
         q=r.q[keep],
         v=r.v[keep],
@@ -526,6 +533,7 @@ def _refine_upsampled(
         status=status,
         iterations=iters,
         solve_time=solve_time,
+        kkt_solves=kkt,
         fps=motion.fps,
         config=cfg,
         body=r.body,
@@ -581,6 +589,7 @@ def _refine(
     status = np.zeros(T, dtype=np.int64)
     iters = np.zeros(T, dtype=np.int64)
     solve_time = np.zeros(T)
+    kkt = np.zeros(T, dtype=np.int64)
     timings = {"dynamics": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
 
     q = query.lift(body, ref["q"][0], cfg.lift_margin)
@@ -627,6 +636,7 @@ def _refine(
             if ok:
                 forces[t], tau[t] = sol.forces, sol.tau
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
+                kkt[t] = sol.kkt_solves
             else:
                 # Fallback: the reference step, lifted out of the scene.
                 if dump is not None:
@@ -665,6 +675,7 @@ def _refine(
         status=status,
         iterations=iters,
         solve_time=solve_time,
+        kkt_solves=kkt,
         fps=fps,
         config=cfg,
         body=body,

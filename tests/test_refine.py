@@ -270,7 +270,8 @@ def test_scene_starts_above_the_feet(short_walk) -> None:
 
 def test_failing_frames_fall_back_and_are_dumped(short_walk, tmp_path) -> None:
     motion, body = short_walk
-    cfg = replace(Config.default(), max_iter=1)  # no solve can converge in one iteration
+    # No ProxSuite solve converges in one iteration (and no hot start may solve it).
+    cfg = replace(Config.default(), max_iter=1, active_set_trials=0)
     r = physdyn.refine(
         motion.slice(0, 20), body=body, config=cfg, progress=False, dump_failures=tmp_path
     )
