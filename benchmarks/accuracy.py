@@ -452,7 +452,35 @@ def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
         rte_lines.append(
             f"| {row} | {np.hypot(vert, hor).mean():.2f} | {vert.mean():.2f} | {hor.mean():.2f} |"
         )
-    return "\n".join(lines) + "\n\n" + "\n".join(rte_lines)
+    return "\n".join(lines) + "\n\n" + "\n".join(rte_lines) + "\n\n" + sliding_rules_table(runs)
+
+
+def sliding_rules_table(runs: dict[tuple[str, int], Any]) -> str:
+    """Foot sliding under DESIGN.md §8's two contact rules, pooled over the sequences.
+
+    With labels (the benchmark's: the 5 cm rule on the ground truth's sole points)
+    and without them, where a toe step counts as contact when the ground truth's
+    toe moves less than 1 cm over it.
+    """
+    out = [
+        "| row | foot sliding, GT labels (5 cm rule; the tables above) | "
+        "foot sliding, GT toe moving < 1 cm per frame (no labels) |",
+        "|---|---|---|",
+    ]
+    vals: dict[str, tuple[float, float]] = {}
+    for row in DIAG_ROWS:
+        seqs = [r["seqs"][row] for r in runs.values() if row in r["seqs"]]
+        if not seqs:
+            continue
+        labelled = evaluate_many(seqs, fps=FPS)["foot_sliding"]
+        still = evaluate_many([{**q, "contacts": None} for q in seqs], fps=FPS)["foot_sliding"]
+        vals[row] = (labelled, still)
+        out.append(f"| {row} | {labelled:.1f} | {still:.1f} |")
+    if "input" in vals and "default" in vals:
+        pairs = zip(vals["input"], vals["default"], strict=True)
+        change = [100.0 * (d / i - 1.0) for i, d in pairs]
+        out.append(f"| `default` vs input | {change[0]:+.0f} % | {change[1]:+.0f} % |")
+    return "\n".join(out)
 
 
 # ------------------------------------------------------------------ report
@@ -880,6 +908,12 @@ apply), held but higher, or not held. A row's sliding is the sum of its contribu
 
 **RTE** splits the aligned root error into its vertical and horizontal parts (each
 divided by the path length; RTE is the mean of their Euclidean combination).
+
+The last table scores the same motions' foot sliding under DESIGN.md §8's other
+contact rule, the one it uses without labels: a toe step counts when the ground truth's
+toe moves less than 1 cm over it (so the ground truth scores under 10 mm by
+construction). It counts planted feet only, not the heel strikes and toe-offs that the
+5 cm rule adds.
 
 `default` with one refinement knob changed (flat scene, the same inputs and predicted
 labels; targets as above, against the input row):

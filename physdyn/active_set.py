@@ -24,11 +24,13 @@ primal-dual active-set way (violated rows join W at the bound they cross,
 multipliers of the wrong sign leave it) and tried again, at most ``max_trials``
 times; the caller then solves with ProxSuite.
 
-On the optimizer benchmark's 1500 recorded QPs (60 fps dance) the previous
-frame's active set, corrected at most 4 times, was accepted on 97 % of frames, at
-2.0 KKT solves per accepted frame, and its accelerations matched ProxSuite's to
-2e-10 (median) and 2e-2 m/s^2 (worst, for accelerations up to 250 m/s^2, within
-ProxSuite's 1e-5 tolerance on a stiff problem).
+On the optimizer benchmark's 1500 recorded QPs (60 fps dance), with up to 10
+KKT solves, the previous frame's active set was accepted on 99.7 % of the frames
+at 2.1 solves each, in 0.31x the time of ProxSuite alone (benchmarks/RESULTS.md,
+"QP solver"). The accelerations differ from ProxSuite's by 2e-6 (median over
+frames of the largest coordinate difference): ProxSuite stops at its 1e-5
+tolerance, inside which this stiff problem leaves some directions loose (up to
+2 m/s^2 on one frame; changing ProxSuite's own mu_in moves them by up to 7).
 
 The kernel is compiled with numba when it is installed (one LAPACK Cholesky of
 the 91 x 91 H, then triangular solves written as loops); without numba the same
@@ -134,14 +136,20 @@ def _hot_start(
                 side[i] = 0
                 ok = False
         Cx = C @ x
-        for i in range(n_in):  # every row inside its bounds (W's at them)
+        for r in range(n_eq):  # the equalities and W's rows at their bounds, checked
+            if abs(A[r] @ x - b[r]) > eps:  # (S may be ill-conditioned)
+                return 0
+        for r in range(n_eq, m):
+            if abs(Cx[idx[r] - n_eq] - e[r]) > eps:
+                return 0
+        for i in range(n_in):  # every row inside its bounds
             if Cx[i] > hi[i] + eps:
                 side[i] = 1
                 ok = False
             elif Cx[i] < lo[i] - eps:
                 side[i] = -1
                 ok = False
-        if ok:  # stationarity, checked rather than trusted (S may be ill-conditioned)
+        if ok:  # stationarity, checked rather than trusted
             y[:] = nu[:n_eq]
             z[:] = 0.0
             for r in range(n_eq, m):

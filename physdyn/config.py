@@ -213,9 +213,11 @@ class Config:
             (:mod:`physdyn.active_set`) tried before ProxSuite on each frame: the
             previous frame's tight rows, corrected the primal-dual active-set way,
             accepted only when the KKT conditions hold to ``eps_abs``. 0 solves
-            every frame with ProxSuite. On the optimizer benchmark's QPs, 3 / 5 / 8
-            trials were accepted on 81 / 97 / 99.5 % of frames (see
-            benchmarks/RESULTS.md).
+            every frame with ProxSuite. On the optimizer benchmark's 1500 recorded
+            QPs, 3 / 5 / 10 / 20 trials were accepted on 81 / 96 / 99.7 / 99.7 % of
+            the frames and took 0.58 / 0.38 / 0.31 / 0.32x the time of ProxSuite
+            alone (benchmarks/RESULTS.md, "QP solver"): a refused hot start costs
+            its trials and then ProxSuite's solve.
         lift_margin: Clearance added when lifting a state out of the scene [m].
         min_fps: Inputs below this rate are up-sampled by the smallest integer
             factor that reaches it, refined, and returned at their own rate
