@@ -1,6 +1,6 @@
 """Accuracy benchmark: real motion + the estimator-error model -> refine -> metrics (DESIGN.md §11).
 
-Run: ``python benchmarks/accuracy.py [--write] [--quick]``.
+Run: ``python benchmarks/accuracy.py [--write] [--quick] [--motion FILE ...]``.
 
 For each real motion of ``../shared/data`` (CMU 131_01 walk and AIST++ gWA
 dance, both decimated to 30 fps, the video rate of the paper's inputs) and each
@@ -25,6 +25,16 @@ the paper predicts them; the metrics' foot-sliding labels are the ground truth's
 replaces the "## Accuracy" section of ``benchmarks/RESULTS.md``; ``--quick``
 uses the first 4 s of each motion and seed 0 (a smoke run, nothing is written
 unless ``--write`` is given too, and then to ``benchmarks/accuracy/quick/``).
+
+``--motion FILE`` (repeatable) adds a motion capture file of your own, any
+format :func:`physdyn.formats.read` reads (BVH, AMASS ``.npz``, AIST++ ``.pkl``,
+physdyn ``.npz``): it is brought to 30 fps (every k-th frame when its rate is a
+multiple of 30, else resampled), given its subject's body
+(:func:`physdyn.refinement.subject_body`: bone lengths from its joints when it has
+them) and grounded like the others. Long walks are what W-MPJPE's calibration
+needs (see RESULTS.md). With ``--motion``, ``--write`` writes the JSON files to
+``benchmarks/accuracy/user/`` and leaves RESULTS.md, whose numbers are those of
+``../shared/data``, alone.
 """
 
 from __future__ import annotations
@@ -47,6 +57,7 @@ import physdyn
 from physdyn.contacts import estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
 from physdyn.metrics import evaluate, evaluate_many, format_table, rte_errors
+from physdyn.refinement import subject_body
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
@@ -57,8 +68,10 @@ GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and a
 
 
 # ------------------------------------------------------------------ motions
-def load_motions(quick: bool) -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]]:
-    """The real motions, each with its body, on a floor at y = 0."""
+def load_motions(
+    quick: bool, extra: tuple[Path, ...] = ()
+) -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]]:
+    """The real motions, each with its body, on a floor at y = 0 (``extra``: files to add)."""
     walk = _decimate(
         physdyn.formats.read(DATA / "motion" / "cmu_131_01_walk.bvh"), "cmu_131_01_walk"
     )
@@ -68,14 +81,19 @@ def load_motions(quick: bool) -> list[tuple[str, physdyn.Motion, physdyn.Humanoi
         ("cmu_walk", walk, physdyn.Humanoid.from_joints(walk.joints)),
         ("aistpp_dance", dance, physdyn.Humanoid.default()),
     ]
+    for path in extra:
+        m = _decimate(physdyn.formats.read(path), path.stem)
+        out.append((path.stem, m, subject_body(m)))
     if quick:
         out = [(n, m.slice(0, 120), b) for n, m, b in out]
     return [(n, ground_motion(m, b), b) for n, m, b in out]
 
 
 def _decimate(m: physdyn.Motion, name: str) -> physdyn.Motion:
-    """Every k-th frame, k = fps / FPS (the recordings are at 120 and 60 fps)."""
+    """Every k-th frame, k = fps / FPS (the recordings are at 120 and 60 fps); else resampled."""
     k = round(m.fps / FPS)
+    if k < 1 or abs(m.fps / k - FPS) > 1e-6:
+        return replace(m.resample(FPS), source=f"{name} ({m.fps:g} fps resampled to {FPS:g})")
     joints = None if m.joints is None else m.joints[::k]
     return replace(
         m,
@@ -703,18 +721,34 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="write JSON and the RESULTS.md section")
     ap.add_argument("--quick", action="store_true", help="first 4 s of each motion, seed 0")
+    ap.add_argument(
+        "--motion",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="add a motion capture file of your own (BVH, AMASS .npz, ...); repeatable",
+    )
     args = ap.parse_args(argv)
+    for path in args.motion:
+        if not path.exists():
+            print(f"accuracy: --motion {path}: no such file", file=sys.stderr)
+            return 2
     if not DATA.is_dir():
         print(f"accuracy: real data not available: {DATA} is missing", file=sys.stderr)
         return 2
     t_start = time.perf_counter()
     params = EstimatorErrors()
     seeds = SEEDS[:1] if args.quick else SEEDS
-    motions = load_motions(args.quick)
+    try:
+        motions = load_motions(args.quick, tuple(args.motion))
+    except physdyn.InputError as exc:
+        print(f"accuracy: {exc}", file=sys.stderr)
+        return 2
     names = [n for n, _, _ in motions]
     per_scene: dict[str, dict[tuple[str, int], Any]] = {}
     placements: dict[str, dict[str, str]] = {}
-    out_dir = OUT / "quick" if args.quick else OUT
+    out_dir = OUT / "user" if args.motion else OUT / "quick" if args.quick else OUT
     for mname, gt, body in motions:
         qg = body.q_from_smpl(gt.poses, gt.pelvis)
         feet = body.point_positions(qg)[:, 24:]
@@ -796,7 +830,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + knobs)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
-    if args.write and not args.quick:
+    if args.write and args.motion:
+        print(f"--motion given: JSON written to {out_dir}, RESULTS.md left as it is")
+    if args.write and not args.quick and not args.motion:
         text = report(
             parts,
             per_scene,

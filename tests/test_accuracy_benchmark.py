@@ -1,0 +1,42 @@
+"""benchmarks/accuracy.py takes motion files of the user's own (``--motion``).
+
+DESIGN.md §11: the accuracy benchmark runs on the real motion in ../shared/data
+or "any AMASS or CMU sequence a user has". A given file is brought to the
+benchmark's 30 fps, gets its subject's body and is grounded like the others; a
+missing file is one clear error with exit code 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import load_benchmark, shared_file
+
+import physdyn
+from physdyn.synthetic import walk
+
+
+def test_a_given_motion_joins_the_benchmark_at_30_fps_on_the_floor(tmp_path: Path) -> None:
+    bench = load_benchmark("accuracy")
+    shared_file("motion/cmu_131_01_walk.bvh")  # the benchmark's own motions need the data
+    mine = walk(n_steps=6, fps=100.0)  # 100 fps: not a multiple of 30, so resampled
+    path = tmp_path / "my_walk.npz"
+    mine.save(path)
+    motions = bench.load_motions(quick=False, extra=(path,))
+    assert [name for name, _, _ in motions] == ["cmu_walk", "aistpp_dance", "my_walk"]
+    _, m, body = motions[-1]
+    assert m.fps == pytest.approx(30.0)
+    span = (m.n_frames - 1) / m.fps, (mine.n_frames - 1) / mine.fps
+    assert span[0] == pytest.approx(span[1], abs=1.0 / 30.0)
+    feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+    assert np.percentile(feet[..., 1].min(axis=1), 5) == pytest.approx(0.0, abs=1e-6)
+    assert body.mass == pytest.approx(physdyn.refinement.subject_body(m).mass)
+
+
+def test_a_missing_motion_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    bench = load_benchmark("accuracy")
+    missing = tmp_path / "nope.bvh"
+    assert bench.main(["--quick", "--motion", str(missing)]) == 2
+    assert f"--motion {missing}: no such file" in capsys.readouterr().err
