@@ -61,12 +61,7 @@ from physdyn.contacts import labels_from_ground_truth  # noqa: E402
 from physdyn.dynamics import DynamicsState  # noqa: E402
 from physdyn.motion import Motion  # noqa: E402
 from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface, tangents  # noqa: E402
-from physdyn.refinement import (  # noqa: E402
-    RefinedMotion,
-    ground_reference,
-    reference_motion,
-    root_lookahead,
-)
+from physdyn.refinement import RefinedMotion, frame_reference, tracked_reference  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 RESULTS = _report.RESULTS
@@ -358,27 +353,11 @@ def baseline_residuals(
 
 
 # ------------------------------------------------------------------------- runs
-def frame_reference(ref: dict[str, np.ndarray], in_contact: np.ndarray, t: int) -> FrameReference:
-    """The FrameReference of frame t, exactly as ``refine`` builds it (``ref`` from
-    :func:`replay_reference`)."""
-    return FrameReference(
-        q=ref["q"][t],
-        v=ref["v"][t],
-        joints=ref["points"][t, :24],
-        joint_vel=ref["point_vel"][t, :24],
-        root_next=ref["ahead"][t + 1],
-        root_next2=ref["ahead"][t + 2],
-        contact=in_contact[t],
-    )
-
-
-def replay_reference(motion: Motion, body: Humanoid, cfg: Config) -> dict[str, np.ndarray]:
-    """The reference exactly as ``refine`` builds it on a flat floor: smoothed
-    velocities and root targets, grounded, with the root look-ahead ``ahead``."""
-    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
-    if cfg.ground_reference:
-        ref = ground_reference(ref, Scene.flat(), motion.fps, cfg.ground_smoothing)
-    return {**ref, "ahead": root_lookahead(ref["root"])}
+def replay_reference(
+    motion: Motion, body: Humanoid, cfg: Config, labels: np.ndarray
+) -> dict[str, np.ndarray]:
+    """The reference exactly as ``refine`` builds it on a flat floor (its own function)."""
+    return tracked_reference(motion, body, Scene.flat(), cfg, labels)[0]
 
 
 def run_refine(
@@ -436,7 +415,6 @@ def replay(
     # The same problems solved by ProxSuite alone (no active-set hot start), paired.
     qp_px = FrameQP(model, replace(cfg, active_set_trials=0), dt, body.joint_radius, rot)
     scene = Scene.flat()
-    in_contact = labels >= cfg.contact_threshold
     T = result.n_frames
     t_dyn, t_asm, t_sol, t_px = np.zeros(T), np.zeros(T), np.zeros(T), np.zeros(T)
     kkt = np.zeros(T, dtype=int)
@@ -455,7 +433,7 @@ def replay(
         c0 = time.perf_counter()
         s = dyn.compute(q, v)
         surf = flat_surface(s.positions, scene, qp.radius)
-        fr = frame_reference(ref, in_contact, t)
+        fr = frame_reference(ref, t)
         c1 = time.perf_counter()
         problem, G = qp.assemble(s, q, v, fr, surf)
         c2 = time.perf_counter()
@@ -721,7 +699,7 @@ def main(argv: list[str] | None = None) -> int:
 
     walls, timings, result = run_refine(motion, labels, args.repeat)
     print("end-to-end frames/s:", ", ".join(f"{T / w:.0f}" for w in walls), flush=True)
-    ref = replay_reference(motion, body, cfg)
+    ref = replay_reference(motion, body, cfg, labels)
     nb = min(args.baseline_frames, T)
     frames = np.unique(np.linspace(0, T - 1, max(nb, 1)).round().astype(int)) if nb else []
     frames = np.asarray(frames, dtype=int)
@@ -740,9 +718,7 @@ def main(argv: list[str] | None = None) -> int:
     dev = np.abs(rep["a"][:-1] - a_run).max(axis=1)
     n_off = int((dev > 1e-6).sum())
     same_a = f"within 1e-6 on {len(dev) - n_off} of {len(dev)} frames" + (
-        f", up to {dev.max():.2g} on the others: ProxSuite's iterates change at rounding "
-        "level once other code (the clarabel solves) has run in the process, and the "
-        "loosely determined directions of the QP (inside eps_abs) amplify that"
+        f", up to {dev.max():.2g} on the others: the replayed problems are not all the run's"
         if n_off
         else ""
     )

@@ -65,7 +65,6 @@ import scipy.linalg as sl  # noqa: E402
 from optimizer import (  # noqa: E402  (benchmarks/optimizer.py, beside this script)
     build_reference,
     flat_surface,
-    frame_reference,
     replay_reference,
     run_refine,
 )
@@ -74,6 +73,7 @@ from physdyn.active_set import hot_start  # noqa: E402
 from physdyn.body import Humanoid  # noqa: E402
 from physdyn.config import Config  # noqa: E402
 from physdyn.qp import INF, PRECONDITIONER_INTERVAL, FrameProblem, FrameQP  # noqa: E402
+from physdyn.refinement import frame_reference  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 
@@ -110,12 +110,11 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
     cfg = Config.default()
     motion, labels, desc = build_reference(frames, body, procedural=procedural)
     _, _, result = run_refine(motion, labels, 1)
-    ref = replay_reference(motion, body, cfg)
+    ref = replay_reference(motion, body, cfg, labels)
     model = body.model
     rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
     qp = FrameQP(model, cfg, 1.0 / result.fps, body.joint_radius, rot)
     dyn, scene = body.dynamics(), Scene.flat()
-    in_contact = labels >= cfg.contact_threshold
     problems = []
     for t in range(result.n_frames):
         q, v = result.q[t], result.v[t]
@@ -124,7 +123,7 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
             s,
             q,
             v,
-            frame_reference(ref, in_contact, t),
+            frame_reference(ref, t),
             flat_surface(s.positions, scene, qp.radius),
         )
         problems.append(problem)

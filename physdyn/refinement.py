@@ -390,6 +390,73 @@ def ground_reference(
     return {**ref, "root": root}
 
 
+def tracked_reference(
+    motion: Motion,
+    body: Humanoid,
+    scene: Scene | None,
+    cfg: Config,
+    contacts: np.ndarray | None = None,
+) -> tuple[dict[str, np.ndarray], Scene]:
+    """Everything :func:`refine` tracks, per frame, and the scene it refines on.
+
+    :func:`reference_motion` (smoothed as ``cfg`` says), grounded on the scene
+    (:func:`ground_reference`, when ``cfg.ground_reference``), plus
+
+    * ``ahead`` (T + 2, 3): the root targets looked past the end (:func:`root_lookahead`);
+    * ``labels`` (T, 4): ``contacts``, else the motion's own, else estimated from the
+      reference's foot points (:func:`physdyn.contacts.estimate_contacts`);
+    * ``contact`` (T, 4) bool: labels >= ``cfg.contact_threshold``;
+    * ``approach`` (T, 4) bool: in contact now or within ``cfg.touch_lead`` seconds.
+
+    The scene is ``scene`` (None: the floor y = 0), or with ``cfg.use_scene`` off a
+    floor at the reference's lowest foot point.
+
+    Raises:
+        InputError: Labels of the wrong shape.
+    """
+    from physdyn.contacts import estimate_contacts
+
+    fps = motion.fps
+    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
+    foot_ref = ref["points"][:, 24:]
+    if scene is None:
+        scene = Scene.flat()
+    if not cfg.use_scene:
+        scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
+    if cfg.ground_reference:
+        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
+    labels = motion.contacts if contacts is None else contacts
+    if labels is None:
+        labels = estimate_contacts(foot_ref, fps, scene)
+    labels = _checked_labels(labels, motion)
+    in_contact = labels >= cfg.contact_threshold
+    approach = in_contact.copy()
+    for k in range(1, round(cfg.touch_lead * fps) + 1):  # labelled within the lead time
+        approach[:-k] |= in_contact[k:]
+    ahead = root_lookahead(ref["root"])
+    return {
+        **ref,
+        "ahead": ahead,
+        "labels": labels,
+        "contact": in_contact,
+        "approach": approach,
+    }, scene
+
+
+def frame_reference(ref: dict[str, np.ndarray], t: int) -> FrameReference:
+    """Frame t of a :func:`tracked_reference` as the QP reads it."""
+    return FrameReference(
+        q=ref["q"][t],
+        v=ref["v"][t],
+        joints=ref["points"][t, :24],
+        joint_vel=ref["point_vel"][t, :24],
+        root_next=ref["ahead"][t + 1],
+        root_next2=ref["ahead"][t + 2],
+        contact=ref["contact"][t],
+        approach=ref["approach"][t],
+    )
+
+
 def _progress(total: int, enabled: bool | None) -> Any:
     if enabled is None:
         enabled = sys.stderr.isatty()
@@ -551,29 +618,11 @@ def _refine(
     dump_failures: str | os.PathLike[str] | None,
 ) -> RefinedMotion:
     """The loop at the motion's own rate."""
-    from physdyn.contacts import estimate_contacts
-
     T, fps, dt = motion.n_frames, motion.fps, motion.dt
     if body is None:
         body = subject_body(motion)
-    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
-    foot_ref = ref["points"][:, 24:]
-    if scene is None:
-        scene = Scene.flat()
-    if not cfg.use_scene:
-        scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
-    if cfg.ground_reference:
-        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
-    ahead = root_lookahead(ref["root"])
-
-    labels = motion.contacts if contacts is None else contacts
-    if labels is None:
-        labels = estimate_contacts(foot_ref, fps, scene)
-    labels = _checked_labels(labels, motion)
-    in_contact = labels >= cfg.contact_threshold
-    approach = in_contact.copy()
-    for k in range(1, round(cfg.touch_lead * fps) + 1):  # labelled within the lead time
-        approach[:-k] |= in_contact[k:]
+    ref, scene = tracked_reference(motion, body, scene, cfg, contacts)
+    labels = ref["labels"]
 
     model = body.model
     dyn = body.dynamics()
@@ -612,17 +661,7 @@ def _refine(
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
-            frame_ref = FrameReference(
-                q=ref["q"][t],
-                v=ref["v"][t],
-                joints=ref["points"][t, :24],
-                joint_vel=ref["point_vel"][t, :24],
-                root_next=ahead[t + 1],
-                root_next2=ahead[t + 2],
-                contact=in_contact[t],
-                approach=approach[t],
-            )
-            problem, G = qp.assemble(s, q, v, frame_ref, query(s.positions))
+            problem, G = qp.assemble(s, q, v, frame_reference(ref, t), query(s.positions))
             c2 = time.perf_counter()
             Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
             sol = qp.solve(problem, G, s.h, s.M, Jc)

@@ -24,6 +24,7 @@ from conftest import load_benchmark
 import physdyn
 from physdyn.config import Config
 from physdyn.qp import N_CONTACT, FrameQP, QPStatus
+from physdyn.refinement import frame_reference
 from physdyn.scene import Scene
 
 TIGHT = {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
@@ -53,7 +54,7 @@ def setup() -> dict[str, object]:
         "result": result,
         "cfg": cfg,
         "rot": rot,
-        "ref": bench.replay_reference(motion, body, cfg),
+        "ref": bench.replay_reference(motion, body, cfg, labels),
         "dyn": body.dynamics(),
     }
 
@@ -64,7 +65,7 @@ def _frame(setup: dict, t: int) -> tuple:
     q, v = setup["result"].q[t], setup["result"].v[t]
     s = setup["dyn"].compute(q, v)
     surf = bench.flat_surface(s.positions, Scene.flat(), qp.radius)
-    fr = bench.frame_reference(setup["ref"], setup["labels"] >= cfg.contact_threshold, t)
+    fr = frame_reference(setup["ref"], t)
     return qp, q, v, s, surf, fr
 
 
