@@ -92,7 +92,7 @@ def load_motions(
 def _decimate(m: physdyn.Motion, name: str) -> physdyn.Motion:
     """Every k-th frame, k = fps / FPS (the recordings are at 120 and 60 fps); else resampled."""
     k = round(m.fps / FPS)
-    if k < 1 or abs(m.fps / k - FPS) > 1e-6:
+    if k < 1 or abs(m.fps / k - FPS) > 0.01 * FPS:  # (BVH frame times are rounded: 120.005 fps)
         return replace(m.resample(FPS), source=f"{name} ({m.fps:g} fps resampled to {FPS:g})")
     joints = None if m.joints is None else m.joints[::k]
     return replace(

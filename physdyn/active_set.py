@@ -17,16 +17,19 @@ rows and guessed rows stacked as E = [A; C_W], e = [b; b_W]:
 The guess is *accepted only if* (x, nu) satisfies the QP's KKT conditions: every
 row outside W inside [l - eps, u + eps], and every multiplier of W with the sign
 of its bound (nu >= 0 at an upper bound, <= 0 at a lower one, ProxSuite's
-convention), up to a dual residual of eps. Then x is the QP's minimiser to the
-same tolerance as ProxSuite's own stopping test (eps = ``Config.eps_abs``); the
-stationarity residual is exact to rounding. Otherwise the guess is corrected the
+convention), up to a dual residual of eps; the rows of W at their bounds and the
+stationarity residual ||Hx + g + A'y + C'z||_inf within eps are checked too
+(not trusted: S may be ill-conditioned). Then x is the QP's minimiser to the
+same tolerance as ProxSuite's own stopping test (eps = ``Config.eps_abs``).
+Otherwise the guess is corrected the
 primal-dual active-set way (violated rows join W at the bound they cross,
 multipliers of the wrong sign leave it) and tried again, at most ``max_trials``
-times; the caller then solves with ProxSuite.
+times; the caller then solves with ProxSuite. :class:`physdyn.qp.FrameQP` guesses
+the previous frame's tight rows, and no tight row on the first frame.
 
 On the optimizer benchmark's 1500 recorded QPs (60 fps dance), with up to 10
 KKT solves, the previous frame's active set was accepted on 99.7 % of the frames
-at 2.1 solves each, in 0.31x the time of ProxSuite alone (benchmarks/RESULTS.md,
+at 2.1 solves each, in 0.30x the time of ProxSuite alone (benchmarks/RESULTS.md,
 "QP solver"). The accelerations differ from ProxSuite's by 2e-6 (median over
 frames of the largest coordinate difference): ProxSuite stops at its 1e-5
 tolerance, inside which this stiff problem leaves some directions loose (up to
