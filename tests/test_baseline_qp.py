@@ -49,6 +49,7 @@ def setup() -> dict[str, object]:
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
     return {
         "bench": bench,
+        "motion": motion,
         "body": body,
         "labels": labels,
         "result": result,
@@ -104,3 +105,13 @@ def test_published_formulation_satisfies_its_constraints(setup: dict, root_resid
     assert float(np.max(prob.G @ x - prob.h)) < 1e-6
     if root_residual == "hard":
         assert np.abs(tau[:6]).max() < 1e-6
+
+
+def test_replay_rebuilds_refines_problems(setup: dict) -> None:
+    """The benchmark's replay solves exactly the QPs ``refine`` solved: same accelerations."""
+    bench, result, body, labels = setup["bench"], setup["result"], setup["body"], setup["labels"]
+    cfg = Config.default()
+    ref = bench.replay_reference(setup["motion"], body, cfg, labels)
+    rep, _ = bench.replay(result, ref, labels, body, cfg, np.zeros(0, int), "soft")
+    a_run = (result.v[1:] - result.v[:-1]) * result.fps
+    assert np.abs(rep["a"][:-1] - a_run).max() < 1e-9 * max(1.0, float(np.abs(a_run).max()))
