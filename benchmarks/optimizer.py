@@ -403,8 +403,7 @@ def replay(
 
     Returns:
         (physdyn per-frame arrays ``dyn``, ``asm``, ``sol``, ``proxsuite`` (the same
-        problem's solve by ProxSuite alone, right after), ``kkt`` (the hot start's
-        KKT solves, 0 where ProxSuite solved), ``a``, ``status``;
+        problem's solve by ProxSuite alone, right after), ``a``, ``status``;
         baseline arrays over ``frames``: ``build``, ``solve``, ``a``, ``a_edges``,
         ``eom``, ``cone``, ``statuses``, ``sizes``).
     """
@@ -417,7 +416,6 @@ def replay(
     scene = Scene.flat()
     T = result.n_frames
     t_dyn, t_asm, t_sol, t_px = np.zeros(T), np.zeros(T), np.zeros(T), np.zeros(T)
-    kkt = np.zeros(T, dtype=int)
     acc = np.full((T, model.nv), np.nan)
     status = np.full(T, -1)
     n = len(frames)
@@ -444,7 +442,7 @@ def replay(
         t_px[t] = time.perf_counter() - c3
         t_dyn[t], t_asm[t], t_sol[t] = c1 - c0, c2 - c1, c3 - c2
         if sol is not None:
-            acc[t], status[t], kkt[t] = sol.a, sol.status, sol.kkt_solves
+            acc[t], status[t] = sol.a, sol.status
         i = slot.get(t)
         if i is None:
             continue
@@ -470,7 +468,6 @@ def replay(
         "asm": t_asm,
         "sol": t_sol,
         "proxsuite": t_px,
-        "kkt": kkt,
         "a": acc,
         "status": status,
     }

@@ -185,7 +185,7 @@ def hot_start(
     side: np.ndarray,
     eps: float,
     inf: float,
-    max_trials: int = 5,
+    max_trials: int = 10,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
     """Solve the QP from a guessed active set, verified by its KKT conditions.
 

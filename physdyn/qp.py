@@ -721,6 +721,7 @@ class FrameQP:
         t0: float,
         kkt: int,
     ) -> FrameSolution:
+        """The frame's result from the QP's minimiser x (accelerations, forces, torques)."""
         a = x[: self.nv].copy()
         # Project the solver's 1e-5 tolerance away: forces never pull, and
         # points that may not push have none.

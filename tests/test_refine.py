@@ -188,9 +188,12 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
         "contact_labels",
         "tau",
         "status",
+        "iterations",
         "solve_time",
+        "kkt_solves",
     ):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
+    assert r.kkt_solves.any()  # the hot start solved frames, and that is kept
     assert back.config == r.config and back.fps == r.fps
     np.testing.assert_array_equal(back.body.skeleton.rest_joints, body.skeleton.rest_joints)
     assert back.body.total_mass == pytest.approx(body.total_mass)
