@@ -230,7 +230,8 @@ def baseline_problem(
         rows.append((A_root, root_target, cfg.w_drift))
     # Touchdown of labelled feet hovering above the surface.
     d_feet = surf.distance[:N_CONTACT]
-    hover = ref.contact & (d_feet > 0) & (d_feet < cfg.touch_range)
+    near = ref.contact if ref.approach is None else ref.approach  # as FrameQP: the touch lead
+    hover = near & (d_feet > 0) & (d_feet < cfg.touch_range)
     if cfg.w_touch > 0 and hover.any():
         k = np.flatnonzero(hover)
         Jn = np.einsum("ki,kij->kj", surf.normal[k], J_pts[24 + k])

@@ -70,12 +70,14 @@ def _frame(setup: dict, t: int) -> tuple:
     return qp, q, v, s, surf, fr
 
 
-@pytest.mark.parametrize("t", [10, 25])
+@pytest.mark.parametrize("t", [10, 18, 25])  # 18: a foot within its touch lead
 def test_same_cone_same_acceleration(setup: dict, t: int) -> None:
     """With physdyn's edge pyramid the [a; lambda; tau] QP gives physdyn's acceleration."""
     bench = setup["bench"]
     qp, q, v, s, surf, fr = _frame(setup, t)
     assert fr.contact.any(), "the frame should have a foot in contact"
+    if t == 18:
+        assert (fr.approach & ~fr.contact).any(), "a foot should be approaching contact"
     problem, G = qp.assemble(s, q, v, fr, surf)
     sol = qp.solve(problem, G, s.h, s.M, s.jacobians[24:].reshape(3 * N_CONTACT, -1))
     assert sol is not None and sol.status == QPStatus.SOLVED
