@@ -669,6 +669,8 @@ CONFIG_SWEEP = (
     ("w_touch 10", {"w_touch": 10.0}),
     ("w_touch 30", {"w_touch": 30.0}),
     ("touch_lead 0", {"touch_lead": 0.0}),
+    ("touch_range 0.15 m", {"touch_range": 0.15}),
+    ("touch_range 0.5 m", {"touch_range": 0.5}),
     ("ground_reference off", {"ground_reference": False}),
     ("ground_smoothing 0.1 s", {"ground_smoothing": 0.1}),
     ("ground_smoothing 0.5 s", {"ground_smoothing": 0.5}),

@@ -16,7 +16,8 @@ Presets:
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
-  ``root_kd`` 40), w_touch = 15 (touch_time 0.05 s, touch_lead 0.2 s),
+  ``root_kd`` 40), w_touch = 15 (touch_time 0.05 s, touch_lead 0.2 s,
+  touch_range 0.3 m),
   w_root = 0.3 and the 1.0 s ``ground_smoothing`` were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU
   walk and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated
@@ -35,8 +36,9 @@ Presets:
   touchdown 10 / 0.05 s, no lead            121.3  52.1  166.0  1.34  15.6  11.2  0.8 %
   touchdown lead 0.2 s, ground lift 0.1 s   119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
   ground lift 1.0 s                         119.3  52.1  161.4  1.28  15.3  10.8  1.3 %
-  these (default: w_touch 15)               117.4  52.0  163.9  1.28  17.5  10.2  0.9 %
-  these without ``ground_reference``        126    54.0  185    1.29  -     9.51  1.8 %
+  w_touch 15                                117.4  52.0  163.9  1.28  17.5  10.2  0.9 %
+  these (default: touch_range 0.3 m)        114.7  52.1  162.8  1.28  18.7   9.7  1.0 %
+  these without ``ground_reference``        123    54.0  183    1.29  -     9.15  1.8 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -131,7 +133,15 @@ class Config:
             truth's own: 18.8); on the demo, MPJPE 41.0 -> 39.8, W-MPJPE
             122.1 -> 121.1, sliding 1.2 -> 0.9 mm. 20 and 30 lowered sliding
             further (9.6, 8.9 mm) but W-MPJPE rose to 169 and 174.
-        touch_range: Farthest a labelled point is drawn down from [m].
+        touch_range: Farthest a labelled point is drawn down from [m]. 0.3
+            against 0.15 took, on the accuracy benchmark (3 seeds pooled, flat
+            floor), MPJPE from 117.4 to 114.7, W-MPJPE from 163.9 to 162.8 and foot
+            sliding from 10.2 to 9.7 mm, with PA-MPJPE 52.0 -> 52.1 and the same
+            RTE, and better on all four scenes; the feet's share of the body weight
+            on the real PHALP walk rose from 0.88 to 0.95, the demo was unchanged
+            (MPJPE 39.8 -> 39.9). 0.5 gave 114 / 163 / 9.5 mm. The range keeps a
+            labelled foot that the scene misses (a tread the scene does not have)
+            from being pulled metres down.
         touch_time: Time to close the gap [s].
         touch_lead: The touchdown term also draws down a point whose label
             turns on within this time [s] (the labels of the whole sequence are
@@ -249,7 +259,7 @@ class Config:
     w_f: float = 1e-3
     w_acc: float = 0.1
     w_touch: float = 15.0
-    touch_range: float = 0.15
+    touch_range: float = 0.3
     touch_time: float = 0.05
     touch_lead: float = 0.2
     root: RootMode = "soft"

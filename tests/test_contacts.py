@@ -162,3 +162,26 @@ def test_foot_points_from_joints_match_the_body() -> None:
         pts = body.point_positions(q)
         approx = foot_points_from_joints(pts[None, :24], scale=body.skeleton.scale)[0]
         np.testing.assert_allclose(approx, pts[24:], atol=1e-9)
+
+
+def test_estimated_contacts_agree_with_hand_annotation_on_a_real_walk() -> None:
+    """Real 4D-Humans output (PHALP walk), floor fitted to the feet, against the
+    hand-annotated contacts of the clip: what it labels is right, and it finds most."""
+    from conftest import shared_file
+
+    from physdyn.formats.csv import read_contact_labels
+    from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
+    from physdyn.refinement import subject_body
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    motion = physdyn.formats.read(pkl, focal=1500)
+    fit = fit_floor(foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0)
+    motion = level_to_floor(motion, fit)
+    body = subject_body(motion)
+    feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
+    labels = estimate_contacts(feet, motion.fps, Scene.flat()) >= 0.5
+    truth = read_contact_labels(shared_file("estimator/phalp_walk_labels.csv")) >= 0.5
+    assert labels.shape == truth.shape == (67, 4)
+    hits = (labels & truth).sum()
+    assert hits / labels.sum() > 0.95  # precision (measured 1.00)
+    assert hits / truth.sum() > 0.65  # recall (measured 0.74; the annotation counts whole stances)
