@@ -224,8 +224,8 @@ class Config:
             previous frame's tight rows, corrected the primal-dual active-set way,
             accepted only when the KKT conditions hold to ``eps_abs``. 0 solves
             every frame with ProxSuite. On the optimizer benchmark's 1500 recorded
-            QPs, 3 / 5 / 10 / 20 trials were accepted on 81 / 96 / 99.7 / 99.7 % of
-            the frames and took 0.55 / 0.35 / 0.30 / 0.30x the time of ProxSuite
+            QPs, 3 / 5 / 10 / 20 trials were accepted on 76 / 95 / 99.5 / 99.6 % of
+            the frames and took 0.64 / 0.38 / 0.30 / 0.30x the time of ProxSuite
             alone (benchmarks/RESULTS.md, "QP solver"): a refused hot start costs
             its trials and then ProxSuite's solve.
         lift_margin: Clearance added when lifting a state out of the scene [m].
