@@ -498,6 +498,13 @@ def sliding_rules_table(runs: dict[tuple[str, int], Any]) -> str:
         pairs = zip(vals["input"], vals["default"], strict=True)
         change = [100.0 * (d / i - 1.0) for i, d in pairs]
         out.append(f"| `default` vs input | {change[0]:+.0f} % | {change[1]:+.0f} % |")
+    if {"input", "default", "ground truth"} <= set(vals):
+        triples = zip(vals["input"], vals["default"], vals["ground truth"], strict=True)
+        removed = [100.0 * (i - d) / (i - g) for i, d, g in triples]
+        out.append(
+            f"| `default`: share of the input's excess over the ground truth removed | "
+            f"{removed[0]:.0f} % | {removed[1]:.0f} % |"
+        )
     return "\n".join(out)
 
 
@@ -607,6 +614,60 @@ SWEEP = (
 )
 
 
+#: Length of the chained walk of the calibration check [s] (the TUM camera allows 18.6 s).
+CHAIN_SECONDS = 16.0
+
+
+def steady_cycle(motion: physdyn.Motion) -> tuple[int, int]:
+    """Frames [a, b) of one gait cycle in the middle half of a walk.
+
+    Of the frame pairs 0.9-1.4 s apart, the one whose joint rotations (mean
+    geodesic angle over the 23 joints) and pelvis velocities match best, so that
+    b can follow b - 1 as a continues from a - 1.
+    """
+    from scipy.spatial.transform import Rotation
+
+    T, fps = motion.n_frames, motion.fps
+    R = Rotation.from_rotvec(motion.poses[:, 1:].reshape(-1, 3))
+    R = R.as_matrix().reshape(T, 23, 3, 3)
+    vel = np.diff(motion.pelvis, axis=0) * fps
+    best, pair = np.inf, (0, 0)
+    for a in range(T // 4, 3 * T // 4):
+        for b in range(a + round(0.9 * fps), min(a + round(1.4 * fps), 3 * T // 4)):
+            cos = (np.einsum("jik,jik->j", R[a], R[b]) - 1.0) / 2.0
+            angle = np.arccos(np.clip(cos, -1.0, 1.0)).mean()
+            score = angle + 0.2 * np.linalg.norm(vel[a] - vel[b])  # 5 m/s per rad
+            if score < best:
+                best, pair = score, (a, b)
+    return pair
+
+
+def chained_walk(motion: physdyn.Motion, seconds: float) -> physdyn.Motion:
+    """The steady gait cycle of a real walk (:func:`steady_cycle`) repeated to ``seconds``.
+
+    Each copy of frames [a, b) is placed where the previous one ended, its pelvis
+    height detrended so that the cycle closes; poses and headings are the
+    recording's own, so the walk goes straight on (each seam undoes the cycle's
+    small turn, 0.6 degrees on CMU 131_01). For the calibration check: the
+    recordings here are too short for W-MPJPE's 100-frame windows to travel as far
+    as the paper's walks do.
+    """
+    a, b = steady_cycle(motion)
+    step = (motion.pelvis[b] - motion.pelvis[a]) * np.array([1.0, 0.0, 1.0])
+    rel = motion.pelvis[a:b] - motion.pelvis[a] * np.array([1.0, 0.0, 1.0])
+    # The recording's pelvis ends the cycle higher than it starts it (5.7 cm on CMU 131_01):
+    # spread the difference over the cycle so that each copy closes on the next.
+    rel[:, 1] -= np.arange(b - a) / (b - a) * (motion.pelvis[b, 1] - motion.pelvis[a, 1])
+    copies = int(np.ceil(seconds * motion.fps / (b - a)))
+    n = round(seconds * motion.fps)
+    return physdyn.Motion(
+        poses=np.concatenate([motion.poses[a:b]] * copies)[:n],
+        pelvis=np.concatenate([rel + k * step for k in range(copies)])[:n],
+        fps=motion.fps,
+        source=f"{motion.source}: frames {a}-{b} chained to {seconds:g} s",
+    )
+
+
 def flat_cases(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
     seeds: tuple[int, ...],
@@ -642,6 +703,42 @@ def input_metrics(
 ) -> dict[str, float]:
     """The estimates' metrics on the flat floor, pooled over motions and seeds."""
     return _inputs_pooled(flat_cases(motions, seeds, params))
+
+
+def long_walk_table(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
+) -> str:
+    """The error model on the CMU walk's steady cycle chained to ``CHAIN_SECONDS``."""
+    name, walk, body = next(m for m in motions if m[0] == "cmu_walk")
+    chained = ground_motion(chained_walk(walk, CHAIN_SECONDS), body)
+    pelvis = chained.pelvis[:, [0, 2]]
+    path = np.linalg.norm(np.diff(pelvis, axis=0), axis=1).sum()
+    rows = [
+        (
+            f"chained walk, {label}",
+            input_metrics([(name, chained, body)], replace(EstimatorErrors(), **kw), seeds),
+        )
+        for label, kw in (
+            ("default `EstimatorErrors()`", {}),
+            ("depth_drift 0.05", {"depth_drift": 0.05}),
+        )
+    ]
+    (_, d), (_, drift) = rows
+    lo, hi = 0.7 * PAPER_4DH["foot_sliding"], 1.3 * PAPER_4DH["foot_sliding"]
+    where = (
+        "inside"
+        if lo <= d["foot_sliding"] <= hi
+        else "above"
+        if d["foot_sliding"] > hi
+        else "below"
+    )
+    summary = (
+        f"On it W-MPJPE is {d['W-MPJPE']:.0f} mm ({drift['W-MPJPE']:.0f} with depth_drift "
+        f"0.05; the band starts at {0.7 * PAPER_4DH['W-MPJPE']:.0f}) at RTE {d['RTE']:.2f} % "
+        f"({drift['RTE']:.2f}), and its input's foot sliding, {d['foot_sliding']:.1f} mm, is "
+        f"{where} the band ({lo:.1f}–{hi:.1f})."
+    )
+    return f"{chained.source}, {path:.1f} m of path:\n\n{calibration_table(rows)}\n\n{summary}"
 
 
 def _inputs_pooled(cases: list[tuple[Any, Any, np.ndarray, dict[str, Any]]]) -> dict[str, float]:
@@ -830,6 +927,8 @@ def main(argv: list[str] | None = None) -> int:
     sweep = "" if args.quick else sweep_table(motions, seeds)
     knobs = "" if args.quick else config_sweep_table(motions, seeds)
     print("\n" + knobs)
+    long_walk = "" if args.quick else long_walk_table(motions, seeds)
+    print("\n" + long_walk)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -848,6 +947,7 @@ def main(argv: list[str] | None = None) -> int:
             path_lengths(motions),
             diagnosis,
             knobs,
+            long_walk,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -866,6 +966,7 @@ def report(
     lengths: str,
     diagnosis: str,
     knobs: str,
+    long_walk: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -929,7 +1030,12 @@ raises one of them faster (inputs only, flat scene, same seeds):
 W-MPJPE aligns each 100-frame window on its first 2 frames, so it grows with the
 distance travelled within a window; RTE divides the error by the whole path's length.
 The paper's MoviCam sequences are long walks, where 830 mm and 1.2 % can hold together;
-on an 8 s walk and a 12 s dance in place they cannot.
+on an 8 s walk and a 12 s dance in place they cannot. A longer walk made from the
+recording (its steady gait cycle, real poses, placed end to end:
+`accuracy.chained_walk`; the TUM camera trajectory allows at most 18.6 s) shows the
+effect, inputs only, the same seeds:
+
+{long_walk}
 
 {chr(10).join(parts)}
 

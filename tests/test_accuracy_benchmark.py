@@ -43,3 +43,24 @@ def test_a_missing_motion_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFix
     missing = tmp_path / "nope.bvh"
     assert bench.main(["--quick", "--motion", str(missing)]) == 2
     assert f"--motion {missing}: no such file" in capsys.readouterr().err
+
+
+def test_the_chained_walk_is_the_recordings_cycle_walking_straight_on() -> None:
+    """The calibration check's long walk: the real gait cycle repeated, continuous, straight."""
+    bench = load_benchmark("accuracy")
+    shared_file("motion/cmu_131_01_walk.bvh")
+    _, walk, _ = bench.load_motions(quick=False)[0]
+    a, b = bench.steady_cycle(walk)
+    assert 0.9 <= (b - a) / walk.fps <= 1.4
+    m = bench.chained_walk(walk, 12.0)
+    n = b - a
+    assert m.n_frames == 360 and m.fps == walk.fps
+    np.testing.assert_array_equal(m.poses[n : 2 * n], walk.poses[a:b])  # the recording's poses
+    # Continuous at the seams: no pelvis step larger than the cycle's own largest.
+    speed = np.linalg.norm(np.diff(m.pelvis, axis=0), axis=1)
+    assert speed.max() <= 1.5 * np.linalg.norm(np.diff(walk.pelvis[a:b], axis=0), axis=1).max()
+    # Straight on at walking speed, the pelvis height back where it started each cycle.
+    assert np.ptp(m.pelvis[::n, 1]) < 1e-9
+    chord = np.linalg.norm((m.pelvis[-1] - m.pelvis[0])[[0, 2]])
+    path = np.linalg.norm(np.diff(m.pelvis[:, [0, 2]], axis=0), axis=1).sum()
+    assert chord > 0.95 * path and 0.8 < path / 12.0 < 2.0
