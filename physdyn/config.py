@@ -210,7 +210,8 @@ class Config:
         non_penetration: Add the non-penetration rows (foot points and joints).
         use_scene: Use the scene; if False, a flat floor at the lowest reference
             foot height is used instead (the no-scene ablation).
-        eps_abs: ProxSuite absolute accuracy.
+        eps_abs: ProxSuite absolute accuracy, and the tolerance to which the
+            active-set hot start must satisfy the QP's optimality conditions.
         eps_primal_inf: ProxSuite primal infeasibility threshold.
         max_iter: ProxSuite iteration limit on every solve (fallbacks included).
         rho: ProxSuite's primal proximal parameter. H is positive definite here, so
