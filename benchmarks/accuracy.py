@@ -646,11 +646,14 @@ def chained_walk(motion: physdyn.Motion, seconds: float) -> physdyn.Motion:
     """The steady gait cycle of a real walk (:func:`steady_cycle`) repeated to ``seconds``.
 
     Each copy of frames [a, b) is placed where the previous one ended, its pelvis
-    height detrended so that the cycle closes; poses and headings are the
-    recording's own, so the walk goes straight on (each seam undoes the cycle's
-    small turn, 0.6 degrees on CMU 131_01). For the calibration check: the
-    recordings here are too short for W-MPJPE's 100-frame windows to travel as far
-    as the paper's walks do.
+    height detrended so the cycle closes; poses and headings are the recording's
+    own, so the walk goes straight on (each seam undoes the cycle's small turn, 0.6
+    degrees on CMU 131_01). The seams are jerks: frame a follows b - 1 where the
+    recording has frame b, 11 degrees away per joint on average, which puts the
+    chained ground truth's jitter at 44 against the recording's 15 (spreading that
+    difference over the cycle instead made its planted feet slide, 4.7 -> 13.7 mm).
+    For the calibration check: the recordings here are too short for W-MPJPE's
+    100-frame windows to travel as far as the paper's walks do.
     """
     a, b = steady_cycle(motion)
     step = (motion.pelvis[b] - motion.pelvis[a]) * np.array([1.0, 0.0, 1.0])
@@ -705,12 +708,19 @@ def input_metrics(
     return _inputs_pooled(flat_cases(motions, seeds, params))
 
 
-def long_walk_table(
-    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
-) -> str:
-    """The error model on the CMU walk's steady cycle chained to ``CHAIN_SECONDS``."""
+def chained_cmu_walk(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
+) -> tuple[str, physdyn.Motion, physdyn.Humanoid]:
+    """The CMU walk's steady cycle chained to ``CHAIN_SECONDS``, grounded, with its body."""
     name, walk, body = next(m for m in motions if m[0] == "cmu_walk")
-    chained = ground_motion(chained_walk(walk, CHAIN_SECONDS), body)
+    return f"{name}_chained", ground_motion(chained_walk(walk, CHAIN_SECONDS), body), body
+
+
+def long_walk_table(
+    chain: tuple[str, physdyn.Motion, physdyn.Humanoid], seeds: tuple[int, ...]
+) -> str:
+    """The error model on the chained walk (:func:`chained_cmu_walk`), inputs only."""
+    name, chained, body = chain
     pelvis = chained.pelvis[:, [0, 2]]
     path = np.linalg.norm(np.diff(pelvis, axis=0), axis=1).sum()
     rows = [
@@ -739,6 +749,29 @@ def long_walk_table(
         f"{where} the band ({lo:.1f}–{hi:.1f})."
     )
     return f"{chained.source}, {path:.1f} m of path:\n\n{calibration_table(rows)}\n\n{summary}"
+
+
+def long_walk_refined(
+    chain: tuple[str, physdyn.Motion, physdyn.Humanoid], seeds: tuple[int, ...]
+) -> str:
+    """``paper`` and ``default`` on the chained walk's estimates, flat floor, with targets."""
+    scene = physdyn.Scene.flat()
+    cases = flat_cases([chain], seeds)
+    seqs: dict[str, list[dict[str, Any]]] = {"ground truth": [], "input": []}
+    for body, est, Pe, truth in cases:
+        seqs["ground truth"].append({**truth, "pred": truth["gt"], "pred_feet": truth["gt_feet"]})
+        seqs["input"].append({**truth, "pred": Pe[:, :24], "pred_feet": Pe[:, 24:]})
+        labels = estimate_contacts(Pe[:, 24:], est.fps, scene)
+        for preset in ("paper", "default"):
+            cfg = physdyn.Config.preset(preset)
+            res = physdyn.refine(
+                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
+            )
+            feet = body.point_positions(res.q)[:, 24:]
+            seqs.setdefault(preset, []).append({**truth, "pred": res.joints, "pred_feet": feet})
+    rows = {row: evaluate_many(items, fps=FPS) for row, items in seqs.items()}
+    targets = "; ".join(target_lines(rows))
+    return f"{format_table(rows, markdown=True)}\n\nTargets for `default` vs input: {targets}."
 
 
 def _inputs_pooled(cases: list[tuple[Any, Any, np.ndarray, dict[str, Any]]]) -> dict[str, float]:
@@ -927,8 +960,11 @@ def main(argv: list[str] | None = None) -> int:
     sweep = "" if args.quick else sweep_table(motions, seeds)
     knobs = "" if args.quick else config_sweep_table(motions, seeds)
     print("\n" + knobs)
-    long_walk = "" if args.quick else long_walk_table(motions, seeds)
-    print("\n" + long_walk)
+    long_walk = long_refined = ""
+    if not args.quick:
+        chain = chained_cmu_walk(motions)
+        long_walk, long_refined = long_walk_table(chain, seeds), long_walk_refined(chain, seeds)
+        print(f"\n{long_walk}\n\n{long_refined}")
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -948,6 +984,7 @@ def main(argv: list[str] | None = None) -> int:
             diagnosis,
             knobs,
             long_walk,
+            long_refined,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -967,6 +1004,7 @@ def report(
     diagnosis: str,
     knobs: str,
     long_walk: str,
+    long_refined: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1058,6 +1096,13 @@ contact rule, the one it uses without labels: a toe step counts when the ground 
 toe moves less than 1 cm over it (so the ground truth scores under 10 mm by
 construction). It counts planted feet only, not the heel strikes and toe-offs that the
 5 cm rule adds.
+
+On the longer walk of the calibration check (the CMU walk's steady cycle chained to
+{CHAIN_SECONDS:g} s, flat floor, the same seeds), refined the same way (its ground truth's
+jitter comes from the seams, see `chained_walk`; its own foot sliding is lower than the
+clips', so there the -75 % target is not below the ground truth's):
+
+{long_refined}
 
 `default` with one refinement knob changed (flat scene, the same inputs and predicted
 labels; targets as above, against the input row):

@@ -64,3 +64,15 @@ def test_the_chained_walk_is_the_recordings_cycle_walking_straight_on() -> None:
     chord = np.linalg.norm((m.pelvis[-1] - m.pelvis[0])[[0, 2]])
     path = np.linalg.norm(np.diff(m.pelvis[:, [0, 2]], axis=0), axis=1).sum()
     assert chord > 0.95 * path and 0.8 < path / 12.0 < 2.0
+
+
+def test_the_chained_walk_is_refined_and_scored_against_the_targets(monkeypatch) -> None:
+    bench = load_benchmark("accuracy")
+    shared_file("motion/cmu_131_01_walk.bvh")
+    monkeypatch.setattr(bench, "CHAIN_SECONDS", 3.0)
+    chain = bench.chained_cmu_walk(bench.load_motions(quick=False))
+    assert chain[0] == "cmu_walk_chained" and chain[1].n_frames == 90
+    text = bench.long_walk_refined(chain, (0,))
+    rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
+    assert rows[1:] == ["ground truth", "input", "paper", "default"]
+    assert text.count("**met**") + text.count("**NOT met**") == len(bench.TARGETS)
