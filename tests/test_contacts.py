@@ -184,4 +184,4 @@ def test_estimated_contacts_agree_with_hand_annotation_on_a_real_walk() -> None:
     assert labels.shape == truth.shape == (67, 4)
     hits = (labels & truth).sum()
     assert hits / labels.sum() > 0.95  # precision (measured 1.00)
-    assert hits / truth.sum() > 0.65  # recall (measured 0.74; the annotation counts whole stances)
+    assert hits / truth.sum() > 0.65  # recall (measured 0.72; the annotation counts whole stances)
