@@ -357,8 +357,12 @@ def run_sequence(
     scene: physdyn.Scene,
     est: physdyn.Motion,
     configs: tuple[str, ...],
+    gt_contacts: bool = True,
 ) -> dict[str, Any]:
-    """All rows of one (motion, scene): joints, metrics, diagnostics."""
+    """All rows of one (motion, scene): joints, metrics, diagnostics.
+
+    ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run.
+    """
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
     Pg = body.point_positions(qg)
@@ -404,7 +408,7 @@ def run_sequence(
     add("ground truth", gt_joints, Pg[:, 24:], labels=gt_labels)
     add("input", Pe[:, :24], Pe[:, 24:])
     runs = [(c, c, est_labels) for c in configs]
-    if "default" in configs:  # what better contact labels would buy (not the paper's setting)
+    if gt_contacts and "default" in configs:  # what better labels would buy (not the paper's)
         runs.append(("default (GT contacts)", "default", gt_labels))
     for row_name, cfg_name, labels in runs:
         cfg = physdyn.Config.preset(cfg_name)
@@ -755,21 +759,20 @@ def long_walk_refined(
     chain: tuple[str, physdyn.Motion, physdyn.Humanoid], seeds: tuple[int, ...]
 ) -> str:
     """``paper`` and ``default`` on the chained walk's estimates, flat floor, with targets."""
-    scene = physdyn.Scene.flat()
-    cases = flat_cases([chain], seeds)
-    seqs: dict[str, list[dict[str, Any]]] = {"ground truth": [], "input": []}
-    for body, est, Pe, truth in cases:
-        seqs["ground truth"].append({**truth, "pred": truth["gt"], "pred_feet": truth["gt_feet"]})
-        seqs["input"].append({**truth, "pred": Pe[:, :24], "pred_feet": Pe[:, 24:]})
-        labels = estimate_contacts(Pe[:, 24:], est.fps, scene)
-        for preset in ("paper", "default"):
-            cfg = physdyn.Config.preset(preset)
-            res = physdyn.refine(
-                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
-            )
-            feet = body.point_positions(res.q)[:, 24:]
-            seqs.setdefault(preset, []).append({**truth, "pred": res.joints, "pred_feet": feet})
-    rows = {row: evaluate_many(items, fps=FPS) for row, items in seqs.items()}
+    name, motion, body = chain
+    runs = [
+        run_sequence(
+            name,
+            motion,
+            body,
+            physdyn.Scene.flat(),
+            simulate(motion, body, seed=seed, params=EstimatorErrors()).motion,
+            ("paper", "default"),
+            gt_contacts=False,
+        )
+        for seed in seeds
+    ]
+    rows = {row: evaluate_many([r["seqs"][row] for r in runs], fps=FPS) for row in runs[0]["rows"]}
     targets = "; ".join(target_lines(rows))
     return f"{format_table(rows, markdown=True)}\n\nTargets for `default` vs input: {targets}."
 
