@@ -37,8 +37,10 @@ Presets:
   touchdown lead 0.2 s, ground lift 0.1 s   119.8  52.0  164.5  1.34  15.9  10.8  0.8 %
   ground lift 1.0 s                         119.3  52.1  161.4  1.28  15.3  10.8  1.3 %
   w_touch 15                                117.4  52.0  163.9  1.28  17.5  10.2  0.9 %
-  these (default: touch_range 0.3 m)        114.7  52.1  162.8  1.28  18.7   9.7  1.0 %
-  these without ``ground_reference``        123    54.0  183    1.29  -     9.15  1.8 %
+  touch_range 0.3 m                         114.7  52.1  162.8  1.28  18.7   9.7  1.0 %
+  these, labels with ``landing_lead``       112.9  52.4  166.9  1.27  18.5   8.6  0.3 %
+  0.07 s (the default)
+  these without ``ground_reference``        119    54.3  186    1.29  -     7.25  1.0 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root

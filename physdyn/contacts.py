@@ -137,11 +137,12 @@ class ContactEstimator:
     estimate's planted feet are never still (its smooth orientation error swings
     them at 0.3-0.5 m/s) and sit centimetres inside the floor. On the accuracy
     benchmark's estimates (30 fps, seeds 0-2), 0.3/0.6 m/s and 4/7 cm over 0.05 s
-    windows give recall 0.51 (walk) and 0.47 (dance); these values give 0.77
-    and 0.82 at precision 0.85 and 0.93 (0.95 and 0.94 recall on the clean
-    motions). Raising the height thresholds to 10/14 cm lifts the walk's recall
-    to 0.89 but left the refined motion's foot sliding unchanged (seed 0: 11.3 -> 11.0 mm):
-    the sliding that remains is not from missed labels.
+    windows give recall 0.51 (walk) and 0.47 (dance); these values without
+    ``landing_lead`` give 0.77 and 0.82 at precision 0.85 and 0.93, and with its
+    0.07 s 0.81 and 0.87 at precision 0.85 and 0.92 (0.98 and 0.99 recall on the
+    clean motions). Raising the height thresholds to 10/14 cm lifts the walk's
+    recall to 0.89 but left the refined motion's foot sliding unchanged (seed 0:
+    11.3 -> 11.0 mm): the frames those thresholds add are not the missed ones.
 
     A point enters contact when it is lower than ``enter_height`` above the
     surface and slower than ``enter_speed`` horizontally; it leaves contact
@@ -166,6 +167,23 @@ class ContactEstimator:
             clearance before thresholding [s] (0 disables it).
         height_scale: Softness of the height term of the confidence [m].
         speed_scale: Softness of the speed term of the confidence [m/s].
+        landing_lead: Each contact is extended back by up to this time [s] over
+            the frames just before it in which the point is already below
+            ``exit_height``: a landing foot is low before it is slow, and a
+            monocular estimate's foot decelerates late (its temporal smoothing
+            spreads the stop), so the speed rule starts the contact late. Of the
+            ground-truth toe steps that ``default`` refined with these labels
+            still slid on, most (the accuracy benchmark's walk, chained to
+            16 s) came just before a label turned on. 0.07 s against 0 took, on
+            that benchmark (3 seeds pooled, flat floor), ``default``'s foot
+            sliding from 9.7 to 8.6 mm on the clips and from 15.5 to 14.2 mm on
+            the chained walk, MPJPE from 114.7 to 112.9 (105.1 -> 102.5), with
+            PA-MPJPE 52.1 -> 52.4 and W-MPJPE 162.8 -> 166.9 on the clips
+            (479.5 -> 461.1 chained). On the real PHALP walk's hand annotation
+            precision went from 1.00 to 0.97 and recall from 0.72 to 0.79.
+            ``paper``, which gates contact by the label alone, got worse with
+            it (W-MPJPE 190 -> 227 on the clips): a label that starts before
+            the foot is down freezes that foot in the air.
     """
 
     enter_height: float = 0.06
@@ -178,6 +196,7 @@ class ContactEstimator:
     height_window: float = 0.10
     height_scale: float = 0.01
     speed_scale: float = 0.10
+    landing_lead: float = 0.07
 
     def __post_init__(self) -> None:
         for name in (
@@ -192,7 +211,7 @@ class ContactEstimator:
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InputError("ContactEstimator", name, "a positive number", f"{v!r}")
-        for name in ("min_contact", "min_gap", "height_window"):
+        for name in ("min_contact", "min_gap", "height_window", "landing_lead"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise InputError("ContactEstimator", name, "a non-negative duration [s]", f"{v!r}")
@@ -234,6 +253,9 @@ class ContactEstimator:
             # Fill short gaps first (flicker inside a stance), then drop short touches.
             state[:, k] = _drop_short_runs(state[:, k], False, _frames(self.min_gap, f), True)
             state[:, k] = _drop_short_runs(state[:, k], True, _frames(self.min_contact, f), True)
+            state[:, k] = _extend_back(
+                state[:, k], clearance[:, k] < self.exit_height, _frames(self.landing_lead, f)
+            )
         # Graded confidence; the decision (>= 0.5) is the hysteresis state.
         h_mid = 0.5 * (self.enter_height + self.exit_height)
         v_mid = 0.5 * (self.enter_speed + self.exit_speed)
@@ -321,6 +343,19 @@ def _hysteresis(
             on = True
         out[t] = on
     return out
+
+
+def _extend_back(state: np.ndarray, low: np.ndarray, frames: int) -> np.ndarray:
+    """Start each run of ``state`` up to ``frames`` earlier, over frames where ``low`` holds."""
+    if frames <= 0:
+        return state
+    s = state.copy()
+    for start in np.flatnonzero(state[1:] & ~state[:-1]) + 1:
+        for t in range(start - 1, max(start - 1 - frames, -1), -1):
+            if s[t] or not low[t]:
+                break
+            s[t] = True
+    return s
 
 
 def _drop_short_runs(

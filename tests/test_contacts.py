@@ -128,6 +128,30 @@ def test_hysteresis_gives_few_transitions_on_noisy_signal():
         assert np.all(runs[1:-1] >= 6)
 
 
+def test_landing_lead_starts_a_contact_early_only_over_low_frames():
+    """A foot that lands low but still fast: the speed rule starts its contact when it
+    slows; ``landing_lead`` starts it up to that time earlier, but only while the point
+    is already below ``exit_height``."""
+    fps, T = 30.0, 60
+    p = np.zeros((T, 4, 3))
+    p[:, :, 1] = 0.2  # in the air
+    p[20:, :, 1] = 0.0  # down from frame 20 (0.2 m over one frame: a landing)
+    p[:30, :, 0] = 2.0 * np.arange(30)[:, None] / fps  # 2 m/s, until it stops at frame 30
+    p[30:, :, 0] = p[29, :, 0]
+    est = ContactEstimator(height_window=0.0, speed_window=1 / 15, landing_lead=0.0)
+    plain = est(p, fps, Scene.flat())[:, 0] >= 0.5
+    start = int(np.argmax(plain))
+    assert 28 <= start <= 31 and plain[start:].all()  # starts as the foot slows
+    led = ContactEstimator(height_window=0.0, speed_window=1 / 15, landing_lead=0.1)
+    early = led(p, fps, Scene.flat())[:, 0] >= 0.5
+    assert int(np.argmax(early)) == start - 3 and early[start - 3 :].all()  # 3 frames earlier
+    # Not over frames in the air: the lead stops at the landing frame.
+    longer = ContactEstimator(height_window=0.0, speed_window=1 / 15, landing_lead=1.0)
+    assert int(np.argmax(longer(p, fps, Scene.flat())[:, 0] >= 0.5)) == 20
+    with pytest.raises(InputError, match="landing_lead"):
+        ContactEstimator(landing_lead=-0.1)
+
+
 def test_contacts_bad_input():
     s = Scene.flat()
     with pytest.raises(InputError, match="points"):
@@ -183,5 +207,5 @@ def test_estimated_contacts_agree_with_hand_annotation_on_a_real_walk() -> None:
     truth = read_contact_labels(shared_file("estimator/phalp_walk_labels.csv")) >= 0.5
     assert labels.shape == truth.shape == (67, 4)
     hits = (labels & truth).sum()
-    assert hits / labels.sum() > 0.95  # precision (measured 1.00)
-    assert hits / truth.sum() > 0.65  # recall (measured 0.72; the annotation counts whole stances)
+    assert hits / labels.sum() > 0.95  # precision (measured 0.97; 1.00 without landing_lead)
+    assert hits / truth.sum() > 0.65  # recall (measured 0.79; the annotation counts whole stances)
