@@ -54,7 +54,7 @@ import _report  # benchmarks/_report.py, beside this script
 import numpy as np
 
 import physdyn
-from physdyn.contacts import estimate_contacts, labels_from_ground_truth
+from physdyn.contacts import ContactEstimator, estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
 from physdyn.metrics import evaluate, evaluate_many, format_table, rte_errors
 from physdyn.refinement import subject_body
@@ -64,6 +64,7 @@ OUT = Path(__file__).with_name("accuracy")
 CONFIGS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
 SEEDS = (0, 1, 2)
 FPS = 30.0
+PAPER_PLAIN = "paper (labels without landing_lead)"
 GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and an object
 
 
@@ -361,7 +362,9 @@ def run_sequence(
 ) -> dict[str, Any]:
     """All rows of one (motion, scene): joints, metrics, diagnostics.
 
-    ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run.
+    ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run, and
+    ``PAPER_PLAIN`` (``paper`` given labels estimated without ``landing_lead``) when
+    ``paper`` is.
     """
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
@@ -410,6 +413,9 @@ def run_sequence(
     runs = [(c, c, est_labels) for c in configs]
     if gt_contacts and "default" in configs:  # what better labels would buy (not the paper's)
         runs.append(("default (GT contacts)", "default", gt_labels))
+    if gt_contacts and "paper" in configs:  # the baseline on the labels it was measured with
+        plain = estimate_contacts(Pe[:, 24:], fps, scene, ContactEstimator(landing_lead=0.0))
+        runs.append((PAPER_PLAIN, "paper", plain))
     for row_name, cfg_name, labels in runs:
         cfg = physdyn.Config.preset(cfg_name)
         t0 = time.perf_counter()
@@ -1014,6 +1020,7 @@ def report(
     place = "\n".join(f"- {s}, {m}: {d}" for s, by in placements.items() for m, d in by.items())
     flat = aggs["flat"]
     gt_slide, in_slide = flat["ground truth"]["foot_sliding"], flat["input"]["foot_sliding"]
+    paper_w, plain_w = flat["paper"]["W-MPJPE"], flat[PAPER_PLAIN]["W-MPJPE"]
     pooled = flat["input"]
     outside = (
         ", ".join(k for k in CAL_KEYS if not 0.7 * PAPER_4DH[k] <= pooled[k] <= 1.3 * PAPER_4DH[k])
@@ -1050,6 +1057,11 @@ checked: |h(x, z)| < 0.1 mm under all of them):
 
 Row "default (GT contacts)" is `default` given the ground-truth labels instead of
 the predicted ones (not the paper's setting; it shows what better contact labels buy).
+Row "{PAPER_PLAIN}" is `paper` given labels predicted without
+`ContactEstimator.landing_lead` (0.07 s), which start a contact over the low frames
+before the foot slows: `paper` gates contact by the label alone, so those earlier
+labels freeze feet that are not down yet (its W-MPJPE {paper_w:.0f} against
+{plain_w:.0f}), while `default` gates by the state's height and gains from them.
 The "ground truth" row scores the clean motion itself: it shows the floor of each
 metric. Its foot sliding ({gt_slide:.1f} mm) is the ground truth's own toe motion in frames
 the 5 cm rule labels as contact (heel strike and toe-off), so the -75 % target
