@@ -850,6 +850,36 @@ def config_sweep_table(
     return "\n".join(lines)
 
 
+PLOT_ROWS = ("input", "paper", "default")
+
+
+def comparison_plots(
+    flat: dict[tuple[str, int], Any], names: list[str], seed: int, out_dir: Path
+) -> str:
+    """``viz.plot_comparison`` of each motion's flat-floor run of ``seed``; Markdown links."""
+    from physdyn.viz import plot_comparison
+
+    links = []
+    for name in names:
+        seqs = flat[(name, seed)]["seqs"]
+        truth = seqs["ground truth"]
+        paths = plot_comparison(
+            {row: seqs[row]["pred"] for row in PLOT_ROWS},
+            truth["pred"],
+            FPS,
+            out_dir / "plots" / name,
+            scene=truth["scene"],
+            contacts=truth["contacts"],
+            feet={row: seqs[row]["pred_feet"] for row in PLOT_ROWS},
+            gt_feet=truth["pred_feet"],
+        )
+        rel = {k: p.relative_to(OUT.parent).as_posix() for k, p in paths.items()}
+        links.append(
+            f"{name}, seed {seed}: " + " ".join(f"![{name} {k}]({r})" for k, r in rel.items())
+        )
+    return "\n\n".join(links)
+
+
 def path_lengths(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
     out = []
     for name, gt, _ in motions:
@@ -974,6 +1004,7 @@ def main(argv: list[str] | None = None) -> int:
         chain = chained_cmu_walk(motions)
         long_walk, long_refined = long_walk_table(chain, seeds), long_walk_refined(chain, seeds)
         print(f"\n{long_walk}\n\n{long_refined}")
+    plots = comparison_plots(flat, names, seeds[0], out_dir) if args.write else ""
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -994,6 +1025,7 @@ def main(argv: list[str] | None = None) -> int:
             knobs,
             long_walk,
             long_refined,
+            plots,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -1014,6 +1046,7 @@ def report(
     knobs: str,
     long_walk: str,
     long_refined: str,
+    plots: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1102,6 +1135,13 @@ truth: its own): held in contact with the toe at most `slide_gate`
 apply), held but higher, or not held. A row's sliding is the sum of its contributions.
 
 {diagnosis}
+
+What these tables average, one sequence each (flat floor; `physdyn.viz.plot_comparison`,
+which `physdyn eval --plots DIR` also draws): the pelvis path and height, the distance the
+toes travelled while the ground truth's labels hold them in contact, and the lowest sole
+point's clearance.
+
+{plots}
 
 **RTE** splits the aligned root error into its vertical and horizontal parts (each
 divided by the path length; RTE is the mean of their Euclidean combination).

@@ -89,6 +89,12 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
     p.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
     p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    p.add_argument(
+        "--plots",
+        default=None,
+        metavar="DIR",
+        help="also write trajectories.png, foot_sliding.png and foot_clearance.png here",
+    )
 
 
 def _run_eval(args: argparse.Namespace) -> int:
@@ -171,6 +177,8 @@ def _run_eval(args: argparse.Namespace) -> int:
         scene = Scene.from_spec(args.scene)
 
     rows: dict[str, dict[str, float]] = {}
+    joints_of: dict[str, np.ndarray] = {}
+    feet_of: dict[str, np.ndarray] = {}
     for path in args.pred:
         joints, pfps, _ = load(path)
         if joints.shape[0] != T:
@@ -184,6 +192,7 @@ def _run_eval(args: argparse.Namespace) -> int:
             name = str(path)
         # A physdyn result carries its body: score its own soles, not the joint
         # approximation (which puts them a few millimetres off).
+        feet = sole_points(path)
         rows[name] = metrics.evaluate(
             joints,
             gt,
@@ -191,9 +200,12 @@ def _run_eval(args: argparse.Namespace) -> int:
             scene=scene,
             contacts=contacts,
             window=args.window,
-            pred_feet=sole_points(path),
+            pred_feet=feet,
             gt_feet=gt_feet,
         )
+        joints_of[name] = joints
+        if feet is not None:
+            feet_of[name] = feet
 
     if args.json:
         clean = {
@@ -202,6 +214,13 @@ def _run_eval(args: argparse.Namespace) -> int:
         print(json.dumps(clean, indent=2))
     else:
         print(metrics.format_table(rows, markdown=args.markdown))
+    if args.plots:
+        from physdyn.viz import plot_comparison
+
+        written = plot_comparison(joints_of, gt, fps, args.plots, scene, contacts, feet_of, gt_feet)
+        # stderr: --json's stdout stays one JSON document
+        for path in written.values():
+            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 

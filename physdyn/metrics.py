@@ -44,6 +44,7 @@ __all__ = [
     "evaluate_many",
     "foot_clearance",
     "foot_sliding",
+    "foot_sliding_steps",
     "format_table",
     "jitter",
     "mpjpe",
@@ -443,9 +444,10 @@ def _contacts(value: Any, n_frames: int) -> np.ndarray:
     return c
 
 
-def _sliding_samples(
+def _sliding_steps(
     toes: np.ndarray, contacts: np.ndarray | None, gt_toes: np.ndarray | None
 ) -> np.ndarray:
+    """(T-1, 2) toe displacement of each step [mm]; NaN where the toe is not in contact."""
     step = np.linalg.norm(np.diff(toes, axis=0), axis=-1)  # (T-1, 2) [m]
     if contacts is not None:
         on = contacts[:, _TOES] >= _CONTACT_THRESHOLD
@@ -453,7 +455,28 @@ def _sliding_samples(
     else:
         assert gt_toes is not None
         mask = np.linalg.norm(np.diff(gt_toes, axis=0), axis=-1) < _STATIC_TOE_STEP
-    return step[mask] * _MM
+    return np.where(mask, step * _MM, np.nan)
+
+
+def _sliding_samples(
+    toes: np.ndarray, contacts: np.ndarray | None, gt_toes: np.ndarray | None
+) -> np.ndarray:
+    steps = _sliding_steps(toes, contacts, gt_toes)
+    return steps[np.isfinite(steps)]
+
+
+def _sliding_inputs(
+    pred: Any, contacts: Any, gt: Any
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    toes = _toes(pred, "pred")
+    T = toes.shape[0]
+    c = None if contacts is None else _contacts(contacts, T)
+    g = None if gt is None else _toes(gt, "gt", T)
+    if c is None and g is None:
+        raise InputError(
+            "foot_sliding", "contacts", "ground-truth contact labels or gt joints", "neither"
+        )
+    return toes, c, g
 
 
 def foot_sliding(pred: Any, contacts: Any = None, gt: Any = None) -> float:
@@ -481,15 +504,27 @@ def foot_sliding(pred: Any, contacts: Any = None, gt: Any = None) -> float:
     Raises:
         InputError: Wrong shapes, non-finite values, or neither contacts nor gt.
     """
-    toes = _toes(pred, "pred")
-    T = toes.shape[0]
-    c = None if contacts is None else _contacts(contacts, T)
-    g = None if gt is None else _toes(gt, "gt", T)
-    if c is None and g is None:
-        raise InputError(
-            "foot_sliding", "contacts", "ground-truth contact labels or gt joints", "neither"
-        )
-    return _mean(_sliding_samples(toes, c, g))
+    return _mean(_sliding_samples(*_sliding_inputs(pred, contacts, gt)))
+
+
+def foot_sliding_steps(pred: Any, contacts: Any = None, gt: Any = None) -> np.ndarray:
+    """The samples of :func:`foot_sliding`, step by step.
+
+    Args:
+        pred: Predicted joints, foot points or toe points, as for :func:`foot_sliding`.
+        contacts: Optional (T, 4) ground-truth labels, as for :func:`foot_sliding`.
+        gt: Ground-truth joints / foot / toe points; required without ``contacts``.
+
+    Returns:
+        (T-1, 2) displacement ``|| toe_k(t+1) - toe_k(t) ||`` [mm] of the left and
+        right toe over step t -> t+1 where that toe is in contact, ``nan`` where it
+        is not; ``nanmean`` of it is :func:`foot_sliding`, its ``nansum`` over
+        time the distance the planted toes travelled.
+
+    Raises:
+        InputError: As :func:`foot_sliding`.
+    """
+    return _sliding_steps(*_sliding_inputs(pred, contacts, gt))
 
 
 def _heights(scene: Any, x: np.ndarray, z: np.ndarray) -> np.ndarray:

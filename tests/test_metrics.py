@@ -17,6 +17,7 @@ from physdyn.metrics import (
     evaluate_many,
     foot_clearance,
     foot_sliding,
+    foot_sliding_steps,
     format_table,
     jitter,
     mpjpe,
@@ -249,6 +250,25 @@ def test_foot_sliding_gt_moving_toe_excluded():
     assert foot_sliding(pred, gt=gt) == pytest.approx(2.0)
 
 
+def test_foot_sliding_steps_are_the_samples():
+    T = 6
+    gt = _standing(T)
+    pred = gt.copy()
+    pred[:, LEFT_FOOT, 0] += 0.003 * np.arange(T)[:, None]  # left toe 3 mm per frame
+    contacts = np.ones((T, 4))
+    contacts[3:, 3] = 0.0  # right toe lifts at frame 3
+    steps = foot_sliding_steps(pred, contacts=contacts)
+    assert steps.shape == (T - 1, 2)
+    np.testing.assert_allclose(steps[:, 0], 3.0)
+    np.testing.assert_allclose(steps[:2, 1], 0.0, atol=1e-12)
+    assert np.isnan(steps[2:, 1]).all()  # in contact at t but not at t + 1, or neither
+    assert np.nanmean(steps) == pytest.approx(foot_sliding(pred, contacts=contacts))
+    # Without labels: the ground truth's toe moving less than 1 cm per step.
+    assert np.isfinite(foot_sliding_steps(pred, gt=gt)).all()
+    with pytest.raises(InputError):
+        foot_sliding_steps(pred)
+
+
 def test_penetration_half_frames():
     T = 10
     pred = _standing(T)
@@ -429,6 +449,13 @@ def test_cli_eval_json_and_table(tmp_path, capsys):
     assert capsys.readouterr().out.startswith("| Method |")
     assert main(["eval", p2, g, "--scene", "flat", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["shifted"]["above_mm"] == pytest.approx(10.0)
+    # --plots: the comparison PNGs, and stdout stays one JSON document
+    assert main(["eval", p1, p2, g, "--json", "--plots", str(tmp_path / "plots")]) == 0
+    out = capsys.readouterr()
+    assert list(json.loads(out.out)) == ["exact", "shifted"]
+    for name in ("trajectories", "foot_sliding", "foot_clearance"):
+        assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 5000
+        assert f"{name}.png" in out.err
 
 
 def test_cli_eval_contacts_and_bad_input(tmp_path, capsys):

@@ -197,6 +197,33 @@ def test_plots(tmp_path: Path, body: Humanoid) -> None:
         viz.plot_contact_forces(np.zeros((5, 3)), None, FPS, 70.0, tmp_path / "x.png")
 
 
+def test_plot_comparison(tmp_path: Path, body: Humanoid) -> None:
+    from matplotlib.image import imread
+
+    from physdyn import viz
+
+    r = synthetic(body)
+    pts = body.point_positions(r["q"])
+    gt, gt_feet = pts[:, :24], pts[:, 24:]
+    sunk = gt - np.array([0.0, 0.03, 0.0])  # a prediction 3 cm inside the floor
+    paths = viz.plot_comparison(
+        {"sunk": sunk, "exact": gt},
+        gt,
+        FPS,
+        tmp_path / "cmp",
+        feet={"exact": gt_feet},
+        gt_feet=gt_feet,
+    )
+    assert set(paths) == {"trajectories", "foot_sliding", "foot_clearance"}
+    for p in paths.values():
+        img = imread(p)
+        assert img.shape[:2] == (400, 1000) and img[..., :3].std() > 0.02
+    with pytest.raises(InputError, match="rows"):
+        viz.plot_comparison({}, gt, FPS, tmp_path / "x")
+    with pytest.raises(InputError, match="sunk"):
+        viz.plot_comparison({"sunk": sunk[:-1]}, gt, FPS, tmp_path / "x")
+
+
 def test_cli_view(tmp_path: Path, body: Humanoid, capsys: pytest.CaptureFixture[str]) -> None:
     r = synthetic(body, T=12)
     np.savez(tmp_path / "r.npz", **r)

@@ -25,6 +25,7 @@ from physdyn.viz.meshcat_view import (
 from physdyn.viz.plots import (
     plot_all,
     plot_clearance,
+    plot_comparison,
     plot_contact_forces,
     plot_root_residual,
     plot_solve_time,
@@ -40,6 +41,7 @@ __all__ = [
     "export_html",
     "plot_all",
     "plot_clearance",
+    "plot_comparison",
     "plot_contact_forces",
     "plot_root_residual",
     "plot_solve_time",

@@ -8,6 +8,7 @@ is exactly ``FIGSIZE * DPI`` = 1000 x 400 pixels; files are written atomically.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,6 +27,7 @@ __all__ = [
     "FIGSIZE",
     "plot_all",
     "plot_clearance",
+    "plot_comparison",
     "plot_contact_forces",
     "plot_root_residual",
     "plot_solve_time",
@@ -39,13 +41,17 @@ FOOT_POINTS = ("left_heel", "left_toe", "right_heel", "right_toe")
 
 
 def _figure() -> tuple[Figure, Axes]:
+    fig = _blank()
+    return fig, fig.add_subplot(1, 1, 1)
+
+
+def _blank() -> Figure:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=FIGSIZE, dpi=DPI)
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    return fig, ax
+    return fig
 
 
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
@@ -287,4 +293,121 @@ def plot_all(
         paths["solve_time"] = plot_solve_time(
             r["solve_time"], r.get("status"), out / "solve_time.png"
         )
+    return paths
+
+
+def plot_comparison(
+    rows: Mapping[str, Any],
+    gt: Any,
+    fps: float,
+    outdir: str | os.PathLike[str],
+    scene: Any = None,
+    contacts: Any = None,
+    feet: Mapping[str, Any] | None = None,
+    gt_feet: Any = None,
+) -> dict[str, Path]:
+    """Predicted motions against the ground truth: what the metrics' tables average.
+
+    Three PNGs (1000 x 400 px) in ``outdir``:
+
+    * ``trajectories.png``: the pelvis path seen from above (x, z) and its height
+      over time, in the world frame as given (no alignment);
+    * ``foot_sliding.png``: the distance the planted toes travelled so far [cm],
+      the cumulative sum of :func:`physdyn.metrics.foot_sliding_steps` over both
+      toes (its slope is the sliding; the ground truth's own line is the floor);
+    * ``foot_clearance.png``: the lowest sole point's clearance above the scene
+      [cm] (:func:`physdyn.metrics.foot_clearance`; below 0 = penetration).
+
+    Args:
+        rows: Row name -> (T, 24, 3) predicted joints [m], SMPL order (e.g.
+            ``{"input": ..., "default": ...}``).
+        gt: (T, 24, 3) ground-truth joints [m]; drawn as ``ground truth``.
+        fps: Frame rate [Hz].
+        outdir: Output folder (created).
+        scene: Scene with ``height(x, z)``, or ``None`` for a floor at y = 0.
+        contacts: (T, 4) ground-truth contact labels for the sliding (else the
+            ground-truth toe moving < 1 cm per frame), as in ``metrics.evaluate``.
+        feet: Row name -> (T, 4, 3) exact sole points [m] (left_heel, left_toe,
+            right_heel, right_toe); rows without them use the joints' approximation.
+        gt_feet: (T, 4, 3) ground-truth sole points [m], or ``None``.
+
+    Returns:
+        ``{"trajectories", "foot_sliding", "foot_clearance"}`` -> path.
+
+    Raises:
+        InputError: Shapes that do not match, NaN, or no rows.
+    """
+    from physdyn import metrics
+
+    g = check_shape(gt, (None, 24, 3), "gt", "plot_comparison")
+    T = g.shape[0]
+    fps = _fps(fps)
+    if not rows:
+        raise InputError("plot_comparison", "rows", "at least one predicted motion", "none")
+    joints = {"ground truth": g}
+    for name, j in rows.items():
+        joints[name] = check_shape(j, (T, 24, 3), name, "plot_comparison")
+    soles = {**(feet or {})}
+    if gt_feet is not None:
+        soles["ground truth"] = gt_feet
+    sole = {n: soles.get(n, j) for n, j in joints.items()}
+    gt_sole = sole["ground truth"]
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    t = np.arange(T) / fps
+    palette = ("k", *(f"C{k}" for k in range(10)))  # the truth in black, then matplotlib's cycle
+    colors = dict(zip(joints, palette, strict=False))
+
+    def style(name: str) -> dict[str, Any]:
+        truth = name == "ground truth"
+        return {"color": colors.get(name, "0.5"), "lw": 2.0 if truth else 1.2, "label": name}
+
+    paths: dict[str, Path] = {}
+    fig = _blank()
+    top, height = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for name, j in joints.items():
+        top.plot(j[:, 0, 0], j[:, 0, 2], **style(name))
+        height.plot(t, j[:, 0, 1], **style(name))
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("z [m]")
+    top.set_title("Pelvis path, from above")
+    height.set_xlabel("time [s]")
+    height.set_ylabel("pelvis height y [m]")
+    height.set_title("Pelvis height")
+    height.legend(loc="best", fontsize=8)
+    for ax in (top, height):
+        ax.grid(alpha=0.3)
+    paths["trajectories"] = _save(fig, out / "trajectories.png")
+
+    fig, ax = _figure()
+    for name, f in sole.items():
+        steps = metrics.foot_sliding_steps(f, contacts, gt_sole)  # (T-1, 2) [mm]
+        travelled = np.concatenate([[0.0], np.cumsum(np.nansum(steps, axis=1))]) / 10.0
+        ax.plot(t, travelled, **{**style(name), "label": f"{name} ({travelled[-1]:.0f} cm)"})
+    rule = "ground-truth labels" if contacts is not None else "ground-truth toe < 1 cm per frame"
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("planted toes' travel [cm]")
+    ax.set_title(f"Foot sliding: distance travelled by toes in contact ({rule})")
+    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    paths["foot_sliding"] = _save(fig, out / "foot_sliding.png")
+
+    fig, ax = _figure()
+    lo = 0.0
+    for name, f in sole.items():
+        c = metrics.foot_clearance(f, scene) * 100.0  # cm
+        lo = min(lo, float(c.min()))
+        ax.plot(t, c, **{**style(name), "lw": style(name)["lw"] * 0.8})
+    ax.axhline(0.0, color="k", lw=0.8)
+    if lo < 0:
+        ax.axhspan(lo * 1.1 - 0.1, 0.0, color="tab:red", alpha=0.08, lw=0, label="penetration")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("lowest sole point y - h(x, z) [cm]")
+    ax.set_title("Foot clearance above the scene")
+    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
+    ax.legend(loc="upper right", fontsize=8, ncol=3)
+    ax.grid(alpha=0.3)
+    paths["foot_clearance"] = _save(fig, out / "foot_clearance.png")
     return paths
