@@ -64,7 +64,7 @@ OUT = Path(__file__).with_name("accuracy")
 CONFIGS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
 SEEDS = (0, 1, 2)
 FPS = 30.0
-PAPER_PLAIN = "paper (labels without landing_lead)"
+PAPER_PLAIN = "paper (speed-rule labels)"
 GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and an object
 
 
@@ -363,8 +363,8 @@ def run_sequence(
     """All rows of one (motion, scene): joints, metrics, diagnostics.
 
     ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run, and
-    ``PAPER_PLAIN`` (``paper`` given labels estimated without ``landing_lead``) when
-    ``paper`` is.
+    ``PAPER_PLAIN`` (``paper`` given the labels of the speed rule alone, without
+    ``ContactEstimator.landing_lead`` and ``stance_ratio``) when ``paper`` is.
     """
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
@@ -414,7 +414,8 @@ def run_sequence(
     if gt_contacts and "default" in configs:  # what better labels would buy (not the paper's)
         runs.append(("default (GT contacts)", "default", gt_labels))
     if gt_contacts and "paper" in configs:  # the baseline on the labels it was measured with
-        plain = estimate_contacts(Pe[:, 24:], fps, scene, ContactEstimator(landing_lead=0.0))
+        speed_rule = ContactEstimator(landing_lead=0.0, stance_ratio=None)
+        plain = estimate_contacts(Pe[:, 24:], fps, scene, speed_rule)
         runs.append((PAPER_PLAIN, "paper", plain))
     for row_name, cfg_name, labels in runs:
         cfg = physdyn.Config.preset(cfg_name)
@@ -1090,11 +1091,12 @@ checked: |h(x, z)| < 0.1 mm under all of them):
 
 Row "default (GT contacts)" is `default` given the ground-truth labels instead of
 the predicted ones (not the paper's setting; it shows what better contact labels buy).
-Row "{PAPER_PLAIN}" is `paper` given labels predicted without
-`ContactEstimator.landing_lead` (0.07 s), which start a contact over the low frames
-before the foot slows: `paper` gates contact by the label alone, so those earlier
-labels freeze feet that are not down yet (its W-MPJPE {paper_w:.0f} against
-{plain_w:.0f}), while `default` gates by the state's height and gains from them.
+Row "{PAPER_PLAIN}" is `paper` given the labels of the contact estimator's speed
+rule alone, without `ContactEstimator.landing_lead` (0.07 s: a contact starts over the
+low frames before the foot slows) and `stance_ratio` (the foot twice as slow as the
+other is planted): `paper` gates contact by the label alone, so the earlier labels
+freeze feet that are not down yet (its W-MPJPE {paper_w:.0f} against {plain_w:.0f}),
+while `default` gates by the state's height and gains from them.
 The "ground truth" row scores the clean motion itself: it shows the floor of each
 metric. Its foot sliding ({gt_slide:.1f} mm) is the ground truth's own toe motion in frames
 the 5 cm rule labels as contact (heel strike and toe-off), so the -75 % target

@@ -39,8 +39,9 @@ Presets:
   w_touch 15                                117.4  52.0  163.9  1.28  17.5  10.2  0.9 %
   touch_range 0.3 m                         114.7  52.1  162.8  1.28  18.7   9.7  1.0 %
   these, labels with ``landing_lead``       112.9  52.4  166.9  1.27  18.5   8.6  0.3 %
-  0.07 s (the default)
-  these without ``ground_reference``        119    54.3  186    1.29  -     7.25  1.0 %
+  0.07 s
+  and ``stance_ratio`` 2 (the defaults)     112.2  52.3  167.2  1.27  18.6   8.6  0.6 %
+  these without ``ground_reference``        118    54.3  186    1.29  -     7.1   1.3 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root

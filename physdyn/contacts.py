@@ -138,9 +138,9 @@ class ContactEstimator:
     them at 0.3-0.5 m/s) and sit centimetres inside the floor. On the accuracy
     benchmark's estimates (30 fps, seeds 0-2), 0.3/0.6 m/s and 4/7 cm over 0.05 s
     windows give recall 0.51 (walk) and 0.47 (dance); these values without
-    ``landing_lead`` give 0.77 and 0.82 at precision 0.85 and 0.93, and with its
-    0.07 s 0.81 and 0.87 at precision 0.85 and 0.92 (0.98 and 0.99 recall on the
-    clean motions). Raising the height thresholds to 10/14 cm lifts the walk's
+    ``landing_lead`` and ``stance_ratio`` give 0.77 and 0.82 at precision 0.85
+    and 0.93, and with them 0.83 and 0.89 at precision 0.85 and 0.92 (0.98 and
+    0.99 recall on the clean motions). Raising the height thresholds to 10/14 cm lifts the walk's
     recall to 0.89 but left the refined motion's foot sliding unchanged (seed 0:
     11.3 -> 11.0 mm): the frames those thresholds add are not the missed ones.
 
@@ -148,7 +148,9 @@ class ContactEstimator:
     surface and slower than ``enter_speed`` horizontally; it leaves contact
     when it rises above ``exit_height`` or moves faster than ``exit_speed``.
     The gap between enter and exit thresholds is what stops the label from
-    flickering on a noisy signal. Then non-contact gaps shorter than
+    flickering on a noisy signal. A low point of the foot that is
+    ``stance_ratio`` times slower than the other is in contact too (the stance
+    foot of a gait, whatever error swings both feet). Then non-contact gaps shorter than
     ``min_gap`` are filled (a stance is not interrupted by one noisy frame)
     and contacts shorter than ``min_contact`` are dropped (a swing foot
     grazing the floor is not a stance). Runs touching the first or last frame
@@ -171,11 +173,11 @@ class ContactEstimator:
             the frames just before it in which the point is already below
             ``exit_height``: a landing foot is low before it is slow, and a
             monocular estimate's foot decelerates late (its temporal smoothing
-            spreads the stop), so the speed rule starts the contact late. Of the
-            ground-truth toe steps that ``default`` refined with these labels
-            still slid on, most (the accuracy benchmark's walk, chained to
-            16 s) came just before a label turned on. 0.07 s against 0 took, on
-            that benchmark (3 seeds pooled, flat floor), ``default``'s foot
+            spreads the stop), so the speed rule starts the contact late. On the
+            accuracy benchmark's walk chained to 16 s, toe steps in the 0.2 s
+            before a label turned on made the largest part (5.3 of 15.5 mm) of
+            ``default``'s remaining foot sliding. 0.07 s against 0 took, with
+            ``stance_ratio`` off (3 seeds pooled, flat floor), ``default``'s foot
             sliding from 9.7 to 8.6 mm on the clips and from 15.5 to 14.2 mm on
             the chained walk, MPJPE from 114.7 to 112.9 (105.1 -> 102.5), with
             PA-MPJPE 52.1 -> 52.4 and W-MPJPE 162.8 -> 166.9 on the clips
@@ -184,6 +186,23 @@ class ContactEstimator:
             ``paper``, which gates contact by the label alone, got worse with
             it (W-MPJPE 190 -> 227 on the clips): a label that starts before
             the foot is down freezes that foot in the air.
+        stance_ratio: The points of a foot that is low (below ``exit_height``),
+            slower than ``stance_speed`` and this many times slower than the
+            other foot are in contact whatever their own speed (a foot's speed
+            is that of its slower point); ``None`` turns the rule off. A
+            monocular estimate's error in the body's global orientation swings
+            both feet about the pelvis together, so a planted foot can move
+            faster than the absolute thresholds allow while the swinging foot
+            still moves several times faster; the comparison cancels the common
+            swing. On the accuracy benchmark's estimates, when exactly one foot
+            was in ground-truth contact and one foot was twice as slow as the
+            other, the slower one was the planted one in every such frame of the
+            walks and in 90-96 % of the dance's. 2 against off took the
+            estimates' recall from 0.81 to 0.83 (walk), 0.87 to 0.89 (dance) and
+            0.75 to 0.82 (the walk chained to 16 s) at the same precision, and
+            ``default``'s foot sliding on the chained walk from 14.2 to 12.7 mm
+            (clips: 8.58 -> 8.56); the PHALP walk's labels did not change.
+        stance_speed: Speed cap of that rule [m/s].
     """
 
     enter_height: float = 0.06
@@ -197,6 +216,8 @@ class ContactEstimator:
     height_scale: float = 0.01
     speed_scale: float = 0.10
     landing_lead: float = 0.07
+    stance_ratio: float | None = 2.0
+    stance_speed: float = 1.5
 
     def __post_init__(self) -> None:
         for name in (
@@ -205,12 +226,19 @@ class ContactEstimator:
             "enter_speed",
             "exit_speed",
             "speed_window",
+            "stance_speed",
             "height_scale",
             "speed_scale",
         ):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise InputError("ContactEstimator", name, "a positive number", f"{v!r}")
+        if self.stance_ratio is not None and not (
+            np.isfinite(self.stance_ratio) and self.stance_ratio >= 1.0
+        ):
+            raise InputError(
+                "ContactEstimator", "stance_ratio", "None or a number >= 1", repr(self.stance_ratio)
+            )
         for name in ("min_contact", "min_gap", "height_window", "landing_lead"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
@@ -241,6 +269,7 @@ class ContactEstimator:
         clearance = _moving_average(clearance, _frames(self.height_window, f))
         speed = _horizontal_speed(p, f, self.speed_window)  # (T, 4)
         state = np.zeros((T, 4), dtype=bool)
+        stance = self._stance_foot(speed) & (clearance < self.exit_height)
         for k in range(4):
             state[:, k] = _hysteresis(
                 clearance[:, k],
@@ -250,6 +279,7 @@ class ContactEstimator:
                 self.enter_speed,
                 self.exit_speed,
             )
+            state[:, k] |= stance[:, k]
             # Fill short gaps first (flicker inside a stance), then drop short touches.
             state[:, k] = _drop_short_runs(state[:, k], False, _frames(self.min_gap, f), True)
             state[:, k] = _drop_short_runs(state[:, k], True, _frames(self.min_contact, f), True)
@@ -263,6 +293,18 @@ class ContactEstimator:
             (v_mid - speed) / self.speed_scale
         )
         return np.where(state, np.maximum(soft, 0.5), np.minimum(soft, 0.499))
+
+    def _stance_foot(self, speed: np.ndarray) -> np.ndarray:
+        """(T, 4) points of the foot ``stance_ratio`` times slower than the other."""
+        out = np.zeros(speed.shape, dtype=bool)
+        if self.stance_ratio is None:
+            return out
+        foot = np.minimum(speed[:, 0::2], speed[:, 1::2])  # (T, 2): left, right
+        for side in range(2):
+            slow, other = foot[:, side], foot[:, 1 - side]
+            on = (slow < self.stance_speed) & (other > self.stance_ratio * slow)
+            out[:, 2 * side] = out[:, 2 * side + 1] = on
+        return out
 
 
 def estimate_contacts(

@@ -361,8 +361,8 @@ def ground_reference(
     A monocular estimate sinks into the floor by centimetres. Soft root
     supervision towards a sunk pelvis pulls the body down while the floor holds
     it up. On the accuracy benchmark (30 fps, 3 seeds) grounding took MPJPE from
-    119 to 112.9 mm, PA-MPJPE from 54.3 to 52.4 and W-MPJPE from 186 to 166.9
-    (foot sliding from 7.25 to 8.6 mm). The lift is the
+    118 to 112.2 mm, PA-MPJPE from 54.3 to 52.3 and W-MPJPE from 186 to 167.2
+    (foot sliding from 7.1 to 8.6 mm). The lift is the
     depth of the lowest foot point below the surface, ``max(0, -min_k c_k(t))``
     with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s]
     (``Config.ground_smoothing``: the depth is mostly the estimate's leg-pose

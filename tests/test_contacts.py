@@ -152,6 +152,30 @@ def test_landing_lead_starts_a_contact_early_only_over_low_frames():
         ContactEstimator(landing_lead=-0.1)
 
 
+def test_stance_rule_labels_the_slower_foot_under_a_common_swing():
+    """Both feet swing at 1.4 m/s (faster than ``exit_speed``) from a shared error; the
+    swing foot moves 3 m/s faster on top. The speed rule labels neither; the stance rule
+    labels the slower foot's points, and only while they are low."""
+    fps, T = 30.0, 60
+    t = np.arange(T) / fps
+    p = np.zeros((T, 4, 3))
+    p[:, :, 0] = 1.4 * t[:, None]  # common swing of every point
+    p[:, 2:, 0] += 3.0 * t[:, None]  # the right foot is the swinging one
+    p[:, 2:, 1] = 0.02  # low, like a swing foot passing over the floor
+    p[40:, 0:2, 1] = 0.3  # the left foot lifts at frame 40
+    off = ContactEstimator(stance_ratio=None, landing_lead=0.0)(p, fps, Scene.flat()) >= 0.5
+    assert not off.any()
+    on = ContactEstimator(landing_lead=0.0)(p, fps, Scene.flat()) >= 0.5
+    assert on[5:35, :2].all() and not on[45:, :2].any()  # left foot while it is low
+    assert not on[:, 2:].any()  # never the faster foot
+    # Similar speeds (ratio < 2): no stance foot.
+    q = p.copy()
+    q[:, 2:, 0] = p[:, :2, 0] * 1.5
+    assert not (ContactEstimator(landing_lead=0.0)(q, fps, Scene.flat()) >= 0.5).any()
+    with pytest.raises(InputError, match="stance_ratio"):
+        ContactEstimator(stance_ratio=0.5)
+
+
 def test_contacts_bad_input():
     s = Scene.flat()
     with pytest.raises(InputError, match="points"):
