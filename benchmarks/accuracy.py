@@ -803,6 +803,9 @@ def sweep_table(
 #: Refinement knobs that move foot sliding or RTE, each from ``Config.default()``.
 CONFIG_SWEEP = (
     ("`default`", {}),
+    ("foot_lock 0 (off)", {"foot_lock": 0.0}),
+    ("foot_lock 0.5", {"foot_lock": 0.5}),
+    ("foot_lock 1", {"foot_lock": 1.0}),
     ("slide_gate 0.05 m", {"slide_gate": 0.05}),
     ("slide_gate 0.08 m", {"slide_gate": 0.08}),
     ("slide_gate None (the label alone)", {"slide_gate": None}),

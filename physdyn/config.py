@@ -40,8 +40,9 @@ Presets:
   touch_range 0.3 m                         114.7  52.1  162.8  1.28  18.7   9.7  1.0 %
   these, labels with ``landing_lead``       112.9  52.4  166.9  1.27  18.5   8.6  0.3 %
   0.07 s
-  and ``stance_ratio`` 2 (the defaults)     112.2  52.3  167.2  1.27  18.6   8.6  0.6 %
-  these without ``ground_reference``        118    54.3  186    1.29  -     7.1   1.3 %
+  and ``stance_ratio`` 2                    112.2  52.3  167.2  1.27  18.6   8.6  0.6 %
+  foot_lock 0.75 (the default)              111.1  52.1  162.2  1.26  17.0   7.4  1.3 %
+  these without ``ground_reference``        115    53.3  176    1.27  -     6.48  2.1 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -154,6 +155,22 @@ class Config:
             166.0 to 164.5, foot sliding from 11.2 to 10.8 mm and the mean root
             residual from 182 to 175 N; longer leads gained less and less (0.5 s:
             118.9 / 164.3 / 10.7 / 175).
+        foot_lock: Share of each contact's drift taken out of the reference
+            before tracking (:func:`physdyn.foot_lock.lock_feet`: the labelled
+            foot is translated towards one plant position per contact by bending
+            the leg, and the offset fades out while the foot swings); 0 tracks
+            the reference as it is (the paper). Without it the no-sliding rows
+            hold the foot while the PD terms pull it after the sliding reference,
+            and it jumps to catch up when its label ends. On the accuracy
+            benchmark (3 seeds pooled, flat floor) 0.75 against 0 took foot
+            sliding from 8.56 to 7.40 mm, W-MPJPE from 167 to 162 and MPJPE from
+            112.2 to 111.1, PA-MPJPE 52.3 -> 52.1 (the 16 s chained walk: sliding
+            12.7 -> 10.0 mm, W-MPJPE 458 -> 450); 1.0 slid 7.5 mm at W-MPJPE 149
+            but PA-MPJPE 52.8 (the +5 % limit), 0.5 7.66 mm at W-MPJPE 165. On the real PHALP walk
+            (``--scene auto``-like floor, estimated labels) the mean root residual
+            fell from 539 to 488 N and the feet's share of the body weight rose
+            from 0.90 to 1.01; on the demo MPJPE 39.9 -> 38.4, W-MPJPE 121.6 ->
+            116.4.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
@@ -228,8 +245,8 @@ class Config:
             previous frame's tight rows, corrected the primal-dual active-set way,
             accepted only when the KKT conditions hold to ``eps_abs``. 0 solves
             every frame with ProxSuite. On the optimizer benchmark's 1500 recorded
-            QPs, 3 / 5 / 10 / 20 trials were accepted on 76 / 95 / 99.5 / 99.6 % of
-            the frames and took 0.64 / 0.38 / 0.30 / 0.30x the time of ProxSuite
+            QPs, 3 / 5 / 10 / 20 trials were accepted on 79 / 95 / 99.5 / 99.5 % of
+            the frames and took 0.60 / 0.37 / 0.29 / 0.29x the time of ProxSuite
             alone (benchmarks/RESULTS.md, "QP solver"): a refused hot start costs
             its trials and then ProxSuite's solve.
         lift_margin: Clearance added when lifting a state out of the scene [m].
@@ -266,6 +283,7 @@ class Config:
     touch_range: float = 0.3
     touch_time: float = 0.05
     touch_lead: float = 0.2
+    foot_lock: float = 0.75
     root: RootMode = "soft"
     w_drift: float = 100.0
     root_kp: float | None = 400.0
@@ -306,6 +324,8 @@ class Config:
         for key, ok in choices.items():
             if getattr(self, key) not in ok:
                 raise InputError("Config", key, f"one of {ok}", repr(getattr(self, key)))
+        if self.foot_lock > 1.0:
+            raise InputError("Config", "foot_lock", "a share in [0, 1]", repr(self.foot_lock))
         if self.max_iter < 1:
             raise InputError("Config", "max_iter", "a positive integer", repr(self.max_iter))
         if self.active_set_trials < 0:
@@ -336,6 +356,7 @@ class Config:
             w_root=0.1,
             w_root_vertical=0.0,
             w_touch=0.0,
+            foot_lock=0.0,
             ground_reference=False,
             w_ang=1.0,
             root="hard",

@@ -177,7 +177,8 @@ class ContactEstimator:
             accuracy benchmark's walk chained to 16 s, toe steps in the 0.2 s
             before a label turned on made the largest part (5.3 of 15.5 mm) of
             ``default``'s remaining foot sliding. 0.07 s against 0 took, with
-            ``stance_ratio`` off (3 seeds pooled, flat floor), ``default``'s foot
+            ``stance_ratio`` and ``Config.foot_lock`` off (3 seeds pooled, flat
+            floor), ``default``'s foot
             sliding from 9.7 to 8.6 mm on the clips and from 15.5 to 14.2 mm on
             the chained walk, MPJPE from 114.7 to 112.9 (105.1 -> 102.5), with
             PA-MPJPE 52.1 -> 52.4 and W-MPJPE 162.8 -> 166.9 on the clips
@@ -201,7 +202,8 @@ class ContactEstimator:
             estimates' recall from 0.81 to 0.83 (walk), 0.87 to 0.89 (dance) and
             0.75 to 0.82 (the walk chained to 16 s) at the same precision, and
             ``default``'s foot sliding on the chained walk from 14.2 to 12.7 mm
-            (clips: 8.58 -> 8.56); the PHALP walk's labels did not change.
+            (clips: 8.58 -> 8.56; ``Config.foot_lock`` off); the PHALP walk's
+            labels did not change.
         stance_speed: Speed cap of that rule [m/s].
     """
 

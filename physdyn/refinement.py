@@ -120,7 +120,9 @@ class RefinedMotion:
             (:mod:`physdyn.active_set`); 0 where ProxSuite solved the frame.
         fps: Frame rate [1/s].
         config: The configuration used.
-        timings: Total wall time per stage [s]: dynamics, assembly, solve, integration.
+        timings: Total wall time per stage [s]: reference (:func:`tracked_reference`:
+            smoothing, labels, foot locking, grounding), then per frame dynamics,
+            assembly, solve, integration.
         body: The humanoid the motion was refined on.
     """
 
@@ -318,11 +320,23 @@ def reference_motion(
     missing = motion.missing
     poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
     q = body.q_from_smpl(poses, pelvis)
-    v = body.velocities(q, motion.fps)
+    return _reference_of(q, missing, body, motion.fps, smoothing, root_smoothing)
+
+
+def _reference_of(
+    q: np.ndarray,
+    missing: np.ndarray,
+    body: Humanoid,
+    fps: float,
+    smoothing: float,
+    root_smoothing: float | None,
+) -> dict[str, np.ndarray]:
+    """:func:`reference_motion` of configurations q (T, 99)."""
+    v = body.velocities(q, fps)
     points = body.point_positions(q)
     pv = np.zeros_like(points)
     if len(q) > 1:
-        pv[1:] = (points[1:] - points[:-1]) * motion.fps
+        pv[1:] = (points[1:] - points[:-1]) * fps
         pv[0] = pv[1]
     from scipy.ndimage import gaussian_filter1d
 
@@ -361,8 +375,8 @@ def ground_reference(
     A monocular estimate sinks into the floor by centimetres. Soft root
     supervision towards a sunk pelvis pulls the body down while the floor holds
     it up. On the accuracy benchmark (30 fps, 3 seeds) grounding took MPJPE from
-    118 to 112.2 mm, PA-MPJPE from 54.3 to 52.3 and W-MPJPE from 186 to 167.2
-    (foot sliding from 7.1 to 8.6 mm). The lift is the
+    115 to 111.1 mm, PA-MPJPE from 53.3 to 52.1 and W-MPJPE from 176 to 162.2
+    (foot sliding from 6.48 to 7.4 mm). The lift is the
     depth of the lowest foot point below the surface, ``max(0, -min_k c_k(t))``
     with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s]
     (``Config.ground_smoothing``: the depth is mostly the estimate's leg-pose
@@ -399,7 +413,9 @@ def tracked_reference(
 ) -> tuple[dict[str, np.ndarray], Scene]:
     """Everything :func:`refine` tracks, per frame, and the scene it refines on.
 
-    :func:`reference_motion` (smoothed as ``cfg`` says), grounded on the scene
+    :func:`reference_motion` (smoothed as ``cfg`` says), its planted feet locked
+    (:func:`physdyn.foot_lock.lock_feet`, a share ``cfg.foot_lock`` of their drift
+    taken out, on the labels below), grounded on the scene
     (:func:`ground_reference`, when ``cfg.ground_reference``), plus
 
     * ``ahead`` (T + 2, 3): the root targets looked past the end (:func:`root_lookahead`);
@@ -415,6 +431,7 @@ def tracked_reference(
         InputError: Labels of the wrong shape.
     """
     from physdyn.contacts import estimate_contacts
+    from physdyn.foot_lock import lock_feet
 
     fps = motion.fps
     ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
@@ -423,13 +440,18 @@ def tracked_reference(
         scene = Scene.flat()
     if not cfg.use_scene:
         scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
-    if cfg.ground_reference:
-        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
     labels = motion.contacts if contacts is None else contacts
     if labels is None:
         labels = estimate_contacts(foot_ref, fps, scene)
     labels = _checked_labels(labels, motion)
     in_contact = labels >= cfg.contact_threshold
+    if cfg.foot_lock > 0:
+        locked = lock_feet(ref["q"], in_contact, body, fps, share=cfg.foot_lock)
+        ref = _reference_of(
+            locked, ref["missing"], body, fps, cfg.velocity_smoothing, cfg.root_smoothing
+        )
+    if cfg.ground_reference:
+        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
     approach = in_contact.copy()
     for k in range(1, round(cfg.touch_lead * fps) + 1):  # labelled within the lead time
         approach[:-k] |= in_contact[k:]
@@ -621,7 +643,9 @@ def _refine(
     T, fps, dt = motion.n_frames, motion.fps, motion.dt
     if body is None:
         body = subject_body(motion)
+    c0 = time.perf_counter()
     ref, scene = tracked_reference(motion, body, scene, cfg, contacts)
+    reference_time = time.perf_counter() - c0
     labels = ref["labels"]
 
     model = body.model
@@ -639,7 +663,13 @@ def _refine(
     iters = np.zeros(T, dtype=np.int64)
     solve_time = np.zeros(T)
     kkt = np.zeros(T, dtype=np.int64)
-    timings = {"dynamics": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
+    timings = {
+        "reference": reference_time,
+        "dynamics": 0.0,
+        "assembly": 0.0,
+        "solve": 0.0,
+        "integration": 0.0,
+    }
 
     q = query.lift(body, ref["q"][0], cfg.lift_margin)
     v = ref["v"][0].copy()

@@ -194,6 +194,9 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
     ):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert r.kkt_solves.any()  # the hot start solved frames, and that is kept
+    stages = ("reference", "dynamics", "assembly", "solve", "integration")
+    assert tuple(r.timings) == stages and all(r.timings[k] > 0 for k in stages)
+    assert back.timings == r.timings
     assert back.config == r.config and back.fps == r.fps
     np.testing.assert_array_equal(back.body.skeleton.rest_joints, body.skeleton.rest_joints)
     assert back.body.total_mass == pytest.approx(body.total_mass)
