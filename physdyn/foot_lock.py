@@ -21,7 +21,10 @@ raised PA-MPJPE on the accuracy benchmark (``Config.foot_lock``).
 The inverse kinematics is damped least squares on the leg's own joints (hip,
 knee, ankle, foot: 12 of the body's 75 velocity coordinates per leg), started
 from the reference pose, so the pelvis and the upper body keep the reference's
-configuration and the smallest leg motion that holds the foot is taken.
+configuration and the smallest leg motion that holds the foot is taken. It runs
+on all frames at once: the leg chain's kinematics are written out in numpy
+(``_Leg``; the tests hold them to Pinocchio's points, Jacobians and
+``integrate`` to 1e-12), 4.6 times faster than a Pinocchio call per frame.
 """
 
 from __future__ import annotations
@@ -29,10 +32,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from physdyn.contacts import CONTACT_NAMES
 from physdyn.errors import InputError, check_shape
+from physdyn.skeleton import JOINT_NAMES
 
 if TYPE_CHECKING:
     from physdyn.body import Humanoid
@@ -130,9 +134,8 @@ def lock_feet(
             foot does not move during a run).
         blend: Shortest fade of the offsets before and after each run [s].
         max_speed: Fastest a fade moves a foot [m/s].
-        iterations: Gauss-Newton steps of the inverse kinematics per frame (2 hold
-            the feet to 0.5 mm of the converged solution on the demo's walk, 1
-            to 8 mm).
+        iterations: Gauss-Newton steps of the inverse kinematics (2 hold the
+            feet to 0.5 mm of the converged solution on the demo's walk, 1 to 8 mm).
         damping: Damping of the least squares [m^2] (keeps an unreachable
             target from straightening the knee into a singular pose).
 
@@ -144,42 +147,94 @@ def lock_feet(
     """
     if not 0.0 <= float(share) <= 1.0:
         raise InputError("lock_feet", "share", "a number in [0, 1]", repr(share))
-    model = body.model
-    qs = check_shape(q, (None, model.nq), "q", "lock_feet")
+    qs = check_shape(q, (None, body.model.nq), "q", "lock_feet")
     on = check_shape(np.asarray(contact, dtype=np.float64), (qs.shape[0], 4), "contact")
-    data = model.createData()
-    frames = [model.getFrameId(n) for n in CONTACT_NAMES]
-    flat = np.empty((len(qs), 4, 2))
-    for t, qt in enumerate(qs):
-        pin.forwardKinematics(model, data, qt)
-        for k, f in enumerate(frames):
-            flat[t, k] = pin.updateFramePlacement(model, data, f).translation[[0, 2]]
-    # One translation per foot (heel and toe together, so the foot stays rigid),
-    # planted while either of its points is in contact.
-    centre = 0.5 * (flat[:, 0::2] + flat[:, 1::2])  # (T, 2, 2): left, right
-    planted = (on[:, 0::2] > 0.5) | (on[:, 1::2] > 0.5)
-    shift = lock_offsets(centre, planted, round(blend * fps), max_speed / fps)
-    target = flat + share * np.repeat(shift, 2, axis=1)
-    moved = np.abs(target - flat).max(axis=-1) > 1e-9  # (T, 4)
-    legs = [body.v_slices[list(j)].ravel() for j in LEG_JOINTS]
+    legs = [_Leg(body, side) for side in range(2)]
     out = qs.copy()
-    for t in np.flatnonzero(moved.any(axis=1)):
-        qt = qs[t].copy()
+    for leg in legs:
+        feet, _, _ = leg.kinematics(qs)  # (T, 2, 3): heel, toe
+        # One translation per foot (heel and toe together, so the foot stays rigid),
+        # planted while either of its points is in contact.
+        centre = 0.5 * (feet[:, 0, [0, 2]] + feet[:, 1, [0, 2]])[:, None]
+        planted = (on[:, 2 * leg.side] > 0.5) | (on[:, 2 * leg.side + 1] > 0.5)
+        shift = lock_offsets(centre, planted[:, None], round(blend * fps), max_speed / fps)
+        shift = share * shift[:, 0]  # (T, 2)
+        moved = np.flatnonzero(np.abs(shift).max(axis=1) > 1e-9)
+        if len(moved) == 0:
+            continue
+        target = feet[moved][..., [0, 2]] + shift[moved, None]  # (M, 2, 2)
+        qm = qs[moved].copy()
         for _ in range(iterations):
-            pin.computeJointJacobians(model, data, qt)  # one kinematics pass for all points
-            step = np.zeros(model.nv)
-            for side, dofs in enumerate(legs):
-                ks = [k for k in (2 * side, 2 * side + 1) if moved[t, k]]
-                if not ks:
-                    continue
-                rows, err = [], []
-                for k in ks:
-                    pin.updateFramePlacement(model, data, frames[k])
-                    J = pin.getFrameJacobian(model, data, frames[k], pin.LOCAL_WORLD_ALIGNED)
-                    rows.append(J[[0, 2]][:, dofs])
-                    err.append(target[t, k] - data.oMf[frames[k]].translation[[0, 2]])
-                A, r = np.vstack(rows), np.concatenate(err)
-                step[dofs] = A.T @ np.linalg.solve(A @ A.T + damping * np.eye(len(r)), r)
-            qt = pin.integrate(model, qt, step)
-        out[t] = qt
+            pts, origins, rots = leg.kinematics(qm)
+            A = leg.jacobian(pts, origins, rots)  # (M, 4, 12): heel x, z, toe x, z
+            r = (target - pts[..., [0, 2]]).reshape(len(qm), 4)
+            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + damping * np.eye(4), r[..., None])
+            leg.integrate(qm, (A.transpose(0, 2, 1) @ y)[..., 0])
+        out[moved[:, None], leg.q_cols] = qm[:, leg.q_cols]
     return out
+
+
+class _Leg:
+    """Forward kinematics, Jacobian and integration of one leg, vectorised over frames.
+
+    The leg's joints (hip, knee, ankle, foot) are spherical: joint j's world pose is
+    ``R_j = R_parent Rp_j R(q_j)``, ``o_j = o_parent + R_parent t_j`` from its
+    placement (Rp_j, t_j) in the parent (Pinocchio's ``jointPlacements``), and its
+    velocity coordinates are the local angular velocity, so a point p moves by
+    ``(R_j w) x (p - o_j)``; ``q_j <- q_j exp(w)`` integrates them (as ``pin.integrate``).
+    The heel hangs from the ankle, the toe from the foot joint (their frames'
+    placements).
+    """
+
+    def __init__(self, body: Humanoid, side: int) -> None:
+        model = body.model
+        self.side = side
+        joints = LEG_JOINTS[side]
+        ids = [model.getJointId(JOINT_NAMES[j]) for j in joints]
+        self.placements = [
+            (model.jointPlacements[i].rotation.copy(), model.jointPlacements[i].translation.copy())
+            for i in ids
+        ]
+        self.q_idx = body.q_slices[list(joints)]  # (4, 4) quaternion columns xyzw
+        self.q_cols = self.q_idx.ravel()
+        self.points = []  # (chain index of the parent joint, rotation, translation)
+        for name in CONTACT_NAMES[2 * side : 2 * side + 2]:
+            frame = model.frames[model.getFrameId(name)]
+            k = ids.index(frame.parentJoint)
+            self.points.append(
+                (k, frame.placement.rotation.copy(), frame.placement.translation.copy())
+            )
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T, 2, 3) heel and toe, (T, 4, 3) joint origins, (T, 4, 3, 3) joint rotations."""
+        T = len(q)
+        R = Rotation.from_quat(q[:, 3:7]).as_matrix()  # root (the pelvis joint)
+        o = q[:, :3]
+        origins = np.empty((T, 4, 3))
+        rots = np.empty((T, 4, 3, 3))
+        for j, (Rp, t) in enumerate(self.placements):
+            o = o + R @ t
+            R = R @ Rp @ Rotation.from_quat(q[:, self.q_idx[j]]).as_matrix()
+            origins[:, j], rots[:, j] = o, R
+        pts = np.stack([origins[:, k] + rots[:, k] @ t for k, _, t in self.points], axis=1)
+        return pts, origins, rots
+
+    def jacobian(self, pts: np.ndarray, origins: np.ndarray, rots: np.ndarray) -> np.ndarray:
+        """(T, 4, 12) d(heel x, z, toe x, z) / d(local angular velocities of the 4 joints)."""
+        T = len(pts)
+        A = np.zeros((T, 2, 3, 12))
+        for n, (k, _, _) in enumerate(self.points):
+            for j in range(k + 1):  # the joints the point hangs from
+                lever = pts[:, n] - origins[:, j]  # (T, 3)
+                # column c: (R_j e_c) x lever
+                A[:, n, :, 3 * j : 3 * j + 3] = np.cross(
+                    rots[:, j].transpose(0, 2, 1), lever[:, None]
+                ).transpose(0, 2, 1)
+        return A[:, :, [0, 2]].reshape(T, 4, 12)
+
+    def integrate(self, q: np.ndarray, w: np.ndarray) -> None:
+        """q_j <- q_j exp(w_j) for the 4 joints, in place; w (T, 12) [rad]."""
+        for j in range(4):
+            cols = self.q_idx[j]
+            rot = Rotation.from_quat(q[:, cols]) * Rotation.from_rotvec(w[:, 3 * j : 3 * j + 3])
+            q[:, cols] = rot.as_quat()

@@ -80,6 +80,38 @@ def test_lock_feet_plants_the_feet_and_keeps_the_rest(walk) -> None:
         physdyn.Config(foot_lock=2.0)
 
 
+def test_leg_kinematics_match_pinocchio(walk) -> None:
+    """The vectorised leg chain against Pinocchio: points, Jacobians, integration."""
+    import pinocchio as pin
+
+    from physdyn.contacts import CONTACT_NAMES
+    from physdyn.foot_lock import LEG_JOINTS, _Leg
+
+    body, _, est = walk
+    model, data = body.model, body.model.createData()
+    q = body.q_from_smpl(est.poses, est.pelvis)[::10]
+    rng = np.random.default_rng(0)
+    for side in range(2):
+        leg = _Leg(body, side)
+        pts, origins, rots = leg.kinematics(q)
+        A = leg.jacobian(pts, origins, rots)
+        w = 0.1 * rng.standard_normal((len(q), 12))
+        moved = q.copy()
+        leg.integrate(moved, w)
+        dofs = body.v_slices[list(LEG_JOINTS[side])].ravel()
+        for t in range(len(q)):
+            step = np.zeros(model.nv)
+            step[dofs] = w[t]
+            np.testing.assert_allclose(moved[t], pin.integrate(model, q[t], step), atol=1e-12)
+            pin.computeJointJacobians(model, data, q[t])
+            for n, name in enumerate(CONTACT_NAMES[2 * side : 2 * side + 2]):
+                f = model.getFrameId(name)
+                pin.updateFramePlacement(model, data, f)
+                np.testing.assert_allclose(pts[t, n], data.oMf[f].translation, atol=1e-12)
+                J = pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)
+                np.testing.assert_allclose(A[t, 2 * n : 2 * n + 2], J[[0, 2]][:, dofs], atol=1e-12)
+
+
 def test_refine_with_the_lock_slides_less(walk) -> None:
     body, gt, est = walk
     gt_pts = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
