@@ -68,6 +68,24 @@ def _fps(fps: Any) -> float:
     return f
 
 
+def _time_axis(
+    ax: Axes,
+    t: np.ndarray,
+    fps: float,
+    ylabel: str,
+    title: str,
+    loc: str = "upper right",
+    ncol: int = 1,
+) -> None:
+    """Labels, the time span of ``t`` [s] (one frame when T = 1), legend and grid."""
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.set_xlim(t[0], t[-1] if len(t) > 1 else t[0] + 1 / fps)
+    ax.legend(loc=loc, fontsize=8, ncol=ncol)
+    ax.grid(alpha=0.3)
+
+
 def _shade(ax: Axes, t: np.ndarray, on: np.ndarray, color: str, label: str | None) -> None:
     """Shade the time spans where ``on`` (T,) bool is true."""
     if not on.any():
@@ -123,12 +141,9 @@ def plot_contact_forces(
     ax.plot(t, left + right, color="k", lw=1.6, label="total")
     ax.axhline(mass * G, color="0.4", ls="--", lw=1.0, label=f"body weight m g = {mass * G:.0f} N")
     ax.axhline(0.0, color="0.7", lw=0.8)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("vertical force [N]")
-    ax.set_title("Vertical ground reaction force")
-    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
-    ax.legend(loc="upper right", fontsize=8, ncol=2)
-    ax.grid(alpha=0.3)
+    _time_axis(
+        ax, t, fps, "vertical force [N]", "Vertical ground reaction force", "upper right", ncol=2
+    )
     return _save(fig, path)
 
 
@@ -165,12 +180,15 @@ def plot_clearance(
     lo = min(float(c.min()), 0.0)
     if lo < 0:
         ax.axhspan(lo * 1.1 - 0.1, 0.0, color="tab:red", alpha=0.08, lw=0, label="penetration")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("clearance y - h(x, z) [cm]")
-    ax.set_title(f"Foot clearance (min {c.min():.2f} cm)")
-    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
-    ax.legend(loc="upper right", fontsize=8, ncol=3)
-    ax.grid(alpha=0.3)
+    _time_axis(
+        ax,
+        t,
+        fps,
+        "clearance y - h(x, z) [cm]",
+        f"Foot clearance (min {c.min():.2f} cm)",
+        "upper right",
+        ncol=3,
+    )
     return _save(fig, path)
 
 
@@ -199,12 +217,13 @@ def plot_root_residual(
     fig, ax = _figure()
     ax.plot(t, r, color="tab:blue", lw=1.3, label="|root residual force| / (m g)")
     ax.axhline(0.0, color="0.7", lw=0.8)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("residual force [body weights]")
-    ax.set_title(f"Root residual force (mean {r.mean():.3f}, max {r.max():.3f} body weights)")
-    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
-    ax.legend(loc="upper right", fontsize=8)
-    ax.grid(alpha=0.3)
+    _time_axis(
+        ax,
+        t,
+        fps,
+        "residual force [body weights]",
+        f"Root residual force (mean {r.mean():.3f}, max {r.max():.3f} body weights)",
+    )
     return _save(fig, path)
 
 
@@ -386,12 +405,14 @@ def plot_comparison(
         travelled = np.concatenate([[0.0], np.cumsum(np.nansum(steps, axis=1))]) / 10.0
         ax.plot(t, travelled, **{**style(name), "label": f"{name} ({travelled[-1]:.0f} cm)"})
     rule = "ground-truth labels" if contacts is not None else "ground-truth toe < 1 cm per frame"
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("planted toes' travel [cm]")
-    ax.set_title(f"Foot sliding: distance travelled by toes in contact ({rule})")
-    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
-    ax.legend(loc="upper left", fontsize=8)
-    ax.grid(alpha=0.3)
+    _time_axis(
+        ax,
+        t,
+        fps,
+        "planted toes' travel [cm]",
+        f"Foot sliding: distance travelled by toes in contact ({rule})",
+        "upper left",
+    )
     paths["foot_sliding"] = _save(fig, out / "foot_sliding.png")
 
     fig, ax = _figure()
@@ -403,11 +424,14 @@ def plot_comparison(
     ax.axhline(0.0, color="k", lw=0.8)
     if lo < 0:
         ax.axhspan(lo * 1.1 - 0.1, 0.0, color="tab:red", alpha=0.08, lw=0, label="penetration")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("lowest sole point y - h(x, z) [cm]")
-    ax.set_title("Foot clearance above the scene")
-    ax.set_xlim(t[0], t[-1] if T > 1 else t[0] + 1 / fps)
-    ax.legend(loc="upper right", fontsize=8, ncol=3)
-    ax.grid(alpha=0.3)
+    _time_axis(
+        ax,
+        t,
+        fps,
+        "lowest sole point y - h(x, z) [cm]",
+        "Foot clearance above the scene",
+        "upper right",
+        ncol=3,
+    )
     paths["foot_clearance"] = _save(fig, out / "foot_clearance.png")
     return paths
