@@ -56,7 +56,7 @@ import numpy as np
 import physdyn
 from physdyn.contacts import ContactEstimator, estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
-from physdyn.metrics import evaluate, evaluate_many, format_table, rte_errors
+from physdyn.metrics import evaluate, evaluate_many, foot_clearance, format_table, rte_errors
 from physdyn.refinement import subject_body
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -1058,6 +1058,10 @@ def report(
     flat = aggs["flat"]
     gt_slide, in_slide = flat["ground truth"]["foot_sliding"], flat["input"]["foot_sliding"]
     paper_w, plain_w = flat["paper"]["W-MPJPE"], flat[PAPER_PLAIN]["W-MPJPE"]
+    clear = np.concatenate(
+        [foot_clearance(r["seqs"]["default"]["pred_feet"]) for r in per_scene["flat"].values()]
+    )
+    deepest = 1000.0 * max(0.0, -float(clear.min()))
     pooled = flat["input"]
     outside = (
         ", ".join(k for k in CAL_KEYS if not 0.7 * PAPER_4DH[k] <= pooled[k] <= 1.3 * PAPER_4DH[k])
@@ -1100,6 +1104,9 @@ low frames before the foot slows) and `stance_ratio` (the foot twice as slow as 
 other is planted): `paper` gates contact by the label alone, so the earlier labels
 freeze feet that are not down yet (its W-MPJPE {paper_w:.0f} against {plain_w:.0f}),
 while `default` gates by the state's height and gains from them.
+Penetration % counts every frame whose lowest sole point is below the surface at all
+(min c < 0, DESIGN.md §8): `default`'s penetrating frames on the flat floor are at most
+{deepest:.2f} mm deep, within the QP's tolerance of the non-penetration rows.
 The "ground truth" row scores the clean motion itself: it shows the floor of each
 metric. Its foot sliding ({gt_slide:.1f} mm) is the ground truth's own toe motion in frames
 the 5 cm rule labels as contact (heel strike and toe-off), so the -75 % target

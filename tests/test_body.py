@@ -302,3 +302,20 @@ def test_bad_input_is_one_clear_error(call, field: str) -> None:
         call()
     assert err.value.field == field
     assert "expected" in str(err.value) and "found" in str(err.value)
+
+
+def test_point_positions_match_pinocchio() -> None:
+    """The vectorised forward kinematics against Pinocchio's, on random poses."""
+    body = Humanoid.from_height(1.62, gender="female")
+    model, data = body.model, body.model.createData()
+    pin.seed(3)
+    lo, hi = -np.ones(model.nq), np.ones(model.nq)
+    q = np.stack([pin.randomConfiguration(model, lo, hi) for _ in range(20)])
+    frames = [model.getFrameId(n) for n in body.point_names]
+    expected = np.empty((len(q), len(frames), 3))
+    for t, qt in enumerate(q):
+        pin.forwardKinematics(model, data, qt)
+        for k, f in enumerate(frames):
+            expected[t, k] = pin.updateFramePlacement(model, data, f).translation
+    np.testing.assert_allclose(body.point_positions(q), expected, atol=1e-12)
+    np.testing.assert_allclose(body.point_positions(q[7]), expected[7], atol=1e-12)
