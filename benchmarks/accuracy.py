@@ -854,6 +854,68 @@ def config_sweep_table(
     return "\n".join(lines)
 
 
+#: Real 4D-Humans / PHALP tracks of ``../shared/data/estimator`` with their hand labels.
+REAL_TRACKS = ("phalp_walk", "phalp_stair_up")
+
+
+def real_tracks_table() -> str:
+    """Real estimator outputs, no ground truth: what can be measured on them.
+
+    Each track is read as ``physdyn refine`` reads it (``--focal 1500``, ``--scene auto``:
+    the floor fitted to the feet), refined with ``paper`` and ``default`` on contact labels
+    estimated from it (as without annotation), and scored against its hand-annotated
+    contacts: foot sliding on those labels (the toes' displacement per frame while the
+    annotation says they are down: no ground-truth motion is needed), the estimated
+    labels' precision and recall, and the physics diagnostics.
+    """
+    from physdyn.formats.csv import read_contact_labels
+    from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
+    from physdyn.metrics import foot_sliding
+
+    scene = physdyn.Scene.flat()
+    lines = [
+        "| track | row | foot sliding on the hand labels (mm) | feet's share of the body weight "
+        "| root residual force (N) | force above 1 cm |",
+        "|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for name in REAL_TRACKS:
+        motion = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
+        fit = fit_floor(
+            foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0
+        )
+        motion = level_to_floor(motion, fit)
+        body = subject_body(motion)
+        hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
+        feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
+        labels = estimate_contacts(feet, motion.fps, scene)
+        on, truth = labels >= 0.5, hand >= 0.5
+        hits = (on & truth).sum()
+        notes.append(
+            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps): estimated labels' "
+            f"precision {hits / max(on.sum(), 1):.2f}, recall {hits / max(truth.sum(), 1):.2f} "
+            "against the hand annotation"
+        )
+        lines.append(f"| {name} | input | {foot_sliding(feet, contacts=hand):.1f} | | | |")
+        for cfg in ("paper", "default"):
+            res = physdyn.refine(
+                motion,
+                body=body,
+                scene=scene,
+                config=physdyn.Config.preset(cfg),
+                contacts=labels,
+                progress=False,
+            )
+            pts = body.point_positions(res.q)[:, 24:]
+            d = res.physics(scene)
+            lines.append(
+                f"| {name} | {cfg} | {foot_sliding(pts, contacts=hand):.1f} | "
+                f"{d['weight_share_mean']:.2f} | {d['root_force_mean']:.0f} | "
+                f"{d['force_above_1cm']:.2f} |"
+            )
+    return "\n".join(lines) + "\n\n" + "; ".join(notes) + "."
+
+
 PLOT_ROWS = ("input", "paper", "default")
 
 
@@ -1009,6 +1071,8 @@ def main(argv: list[str] | None = None) -> int:
         long_walk, long_refined = long_walk_table(chain, seeds), long_walk_refined(chain, seeds)
         print(f"\n{long_walk}\n\n{long_refined}")
     plots = comparison_plots(flat, names, seeds[0], out_dir) if args.write else ""
+    real = "" if args.quick else real_tracks_table()
+    print("\n" + real)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -1030,6 +1094,7 @@ def main(argv: list[str] | None = None) -> int:
             long_walk,
             long_refined,
             plots,
+            real,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -1051,6 +1116,7 @@ def report(
     long_walk: str,
     long_refined: str,
     plots: str,
+    real: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1170,6 +1236,14 @@ jitter comes from the seams, see `chained_walk`; its own foot sliding is lower t
 clips', so there the -75 % target is not below the ground truth's):
 
 {long_refined}
+
+Real 4D-Humans / PHALP tracks (`../shared/data/estimator`, no ground-truth motion),
+read and floor-fitted as `physdyn refine TRACK --focal 1500 --scene auto` does,
+refined on labels estimated from the track (`estimate_contacts`), and scored against
+their hand-annotated contacts. The stair climb has one
+fitted floor under its feet (`--scene auto`), so its feet cannot carry the body there:
+
+{real}
 
 `default` with one refinement knob changed (flat scene, the same inputs and predicted
 labels; targets as above, against the input row):

@@ -76,3 +76,24 @@ def test_the_chained_walk_is_refined_and_scored_against_the_targets(monkeypatch)
     rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
     assert rows[1:] == ["ground truth", "input", "paper", "default"]
     assert text.count("**met**") + text.count("**NOT met**") == len(bench.TARGETS)
+
+
+def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
+    """On the real PHALP walk, scored against its hand-annotated contacts: `default`
+    slides less than the track it refines and than `paper`, and its feet carry the body."""
+    bench = load_benchmark("accuracy")
+    for name in bench.REAL_TRACKS:
+        shared_file(f"estimator/{name}.pkl")
+    table = bench.real_tracks_table()
+    rows = {}
+    for line in table.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 6:
+            rows[(cells[0], cells[1])] = cells[2:]
+    walk_in, walk_paper, walk_default = (
+        rows[("phalp_walk", r)] for r in ("input", "paper", "default")
+    )
+    assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.0 against 48.9
+    assert float(walk_default[0]) < float(walk_paper[0])
+    assert float(walk_default[1]) > 0.8  # the feet's share of the body weight (1.02)
+    assert "precision" in table and "recall" in table
