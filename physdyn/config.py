@@ -170,8 +170,8 @@ class Config:
             (``--scene auto``-like floor, estimated labels) foot sliding on its
             hand-annotated contacts fell from 30.6 to 13.0 mm (the track: 48.9;
             benchmarks/RESULTS.md), the mean root residual from 539 to 488 N, and
-            the feet's share of the body weight rose from 0.90 to 1.01; on the demo MPJPE 39.9 -> 38.4, W-MPJPE 121.6 ->
-            116.4.
+            the feet's share of the body weight rose from 0.90 to 1.01; on the
+            demo MPJPE 39.9 -> 38.4, W-MPJPE 121.6 -> 116.4.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
