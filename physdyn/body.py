@@ -37,6 +37,7 @@ foot joint, as DESIGN.md §5 asks.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -598,13 +599,23 @@ class Humanoid:
             )
         return tuple(out)
 
-    def _joint_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T, njoints, 3) origins and (T, njoints, 3, 3) rotations of every joint in world."""
+    def _joint_poses(
+        self, q: np.ndarray, joints: Sequence[int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(T, njoints, 3) origins and (T, njoints, 3, 3) rotations of joints in world.
+
+        Args:
+            q: (T, nq) configurations.
+            joints: Pinocchio joint ids to compute, in increasing order and with
+                every ancestor included (e.g. a leg's chain from the root); None =
+                all. The other entries are left zero.
+        """
         T, n = len(q), self.model.njoints
         origin = np.zeros((T, n, 3))
         rot = np.zeros((T, n, 3, 3))
         rot[:, 0] = np.eye(3)
-        for j, (parent, t, Rp, iq, free) in enumerate(self._joint_chain, start=1):
+        for j in range(1, n) if joints is None else joints:
+            parent, t, Rp, iq, free = self._joint_chain[j - 1]
             o = origin[:, parent] + rot[:, parent] @ t
             R = rot[:, parent] if Rp is None else rot[:, parent] @ Rp
             if free:  # free-flyer: position, then quaternion xyzw

@@ -24,9 +24,10 @@ from the reference pose, so the pelvis and the upper body keep the reference's
 configuration and the smallest leg motion that holds the foot is taken (on the
 accuracy benchmark's estimates, share 0.75, 30 fps: each leg joint turned by 1 deg
 at the median, 10-16 deg at the 99th percentile, 25 deg at most). It runs
-on all frames at once: the leg chain's kinematics are written out in numpy
+on all frames at once: the leg chain's poses come from the body's vectorised
+forward kinematics, its Jacobian and integration are written out in numpy
 (``_Leg``; the tests hold them to Pinocchio's points, Jacobians and
-``integrate`` to 1e-12), 4.6 times faster than a Pinocchio call per frame.
+``integrate`` to 1e-12), about 5 times faster than a Pinocchio call per frame.
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from physdyn.contacts import CONTACT_NAMES
 from physdyn.errors import InputError, check_shape
 from physdyn.skeleton import JOINT_NAMES
 
@@ -179,53 +179,37 @@ def lock_feet(
 class _Leg:
     """Forward kinematics, Jacobian and integration of one leg, vectorised over frames.
 
-    The leg's joints (hip, knee, ankle, foot) are spherical: joint j's world pose is
-    ``R_j = R_parent Rp_j R(q_j)``, ``o_j = o_parent + R_parent t_j`` from its
-    placement (Rp_j, t_j) in the parent (Pinocchio's ``jointPlacements``), and its
-    velocity coordinates are the local angular velocity, so a point p moves by
-    ``(R_j w) x (p - o_j)``; ``q_j <- q_j exp(w)`` integrates them (as ``pin.integrate``).
-    The heel hangs from the ankle, the toe from the foot joint (their frames'
-    placements).
+    The leg's joints (hip, knee, ankle, foot) are spherical. Their world poses
+    (R_j, o_j) come from :meth:`physdyn.Humanoid._joint_poses` on the chain from the
+    root; their velocity coordinates are the local angular velocity, so a point p
+    moves by ``(R_j w) x (p - o_j)``, and ``q_j <- q_j exp(w)`` integrates them (as
+    ``pin.integrate``). The heel hangs from the ankle, the toe from the foot joint.
     """
 
     def __init__(self, body: Humanoid, side: int) -> None:
         model = body.model
-        self.side = side
+        self.body, self.side = body, side
         joints = LEG_JOINTS[side]
-        ids = [model.getJointId(JOINT_NAMES[j]) for j in joints]
-        self.placements = [
-            (model.jointPlacements[i].rotation.copy(), model.jointPlacements[i].translation.copy())
-            for i in ids
-        ]
+        self.ids = [model.getJointId(JOINT_NAMES[j]) for j in joints]
+        self.chain = [model.getJointId(JOINT_NAMES[0]), *self.ids]  # root first
         self.q_idx = body.q_slices[list(joints)]  # (4, 4) quaternion columns xyzw
         self.q_cols = self.q_idx.ravel()
-        self.points = []  # (chain index of the parent joint, rotation, translation)
-        for name in CONTACT_NAMES[2 * side : 2 * side + 2]:
-            frame = model.frames[model.getFrameId(name)]
-            k = ids.index(frame.parentJoint)
-            self.points.append(
-                (k, frame.placement.rotation.copy(), frame.placement.translation.copy())
-            )
+        # (chain index of the parent joint, translation in it) of the heel and the toe
+        frames = body._point_frames[24 + 2 * side : 26 + 2 * side]
+        self.points = [(self.ids.index(parent), t) for parent, t in frames]
 
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T, 2, 3) heel and toe, (T, 4, 3) joint origins, (T, 4, 3, 3) joint rotations."""
-        T = len(q)
-        R = Rotation.from_quat(q[:, 3:7]).as_matrix()  # root (the pelvis joint)
-        o = q[:, :3]
-        origins = np.empty((T, 4, 3))
-        rots = np.empty((T, 4, 3, 3))
-        for j, (Rp, t) in enumerate(self.placements):
-            o = o + R @ t
-            R = R @ Rp @ Rotation.from_quat(q[:, self.q_idx[j]]).as_matrix()
-            origins[:, j], rots[:, j] = o, R
-        pts = np.stack([origins[:, k] + rots[:, k] @ t for k, _, t in self.points], axis=1)
+        origin, rot = self.body._joint_poses(q, self.chain)
+        origins, rots = origin[:, self.ids], rot[:, self.ids]
+        pts = np.stack([origins[:, k] + rots[:, k] @ t for k, t in self.points], axis=1)
         return pts, origins, rots
 
     def jacobian(self, pts: np.ndarray, origins: np.ndarray, rots: np.ndarray) -> np.ndarray:
         """(T, 4, 12) d(heel x, z, toe x, z) / d(local angular velocities of the 4 joints)."""
         T = len(pts)
         A = np.zeros((T, 2, 3, 12))
-        for n, (k, _, _) in enumerate(self.points):
+        for n, (k, _) in enumerate(self.points):
             for j in range(k + 1):  # the joints the point hangs from
                 lever = pts[:, n] - origins[:, j]  # (T, 3)
                 # column c: (R_j e_c) x lever
