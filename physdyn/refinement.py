@@ -317,10 +317,14 @@ def reference_motion(
         supervision (smoothed like the velocities: supervision is against drift,
         not frame-to-frame jitter), ``missing`` (T,) bool.
     """
-    missing = motion.missing
-    poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
-    q = body.q_from_smpl(poses, pelvis)
+    q, missing = _reference_q(motion, body)
     return _reference_of(q, missing, body, motion.fps, smoothing, root_smoothing)
+
+
+def _reference_q(motion: Motion, body: Humanoid) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 99) configurations of the motion (missing frames filled) and (T,) missing."""
+    poses, pelvis = _fill_missing(motion.poses, motion.pelvis, motion.missing)
+    return body.q_from_smpl(poses, pelvis), motion.missing
 
 
 def _reference_of(
@@ -330,10 +334,12 @@ def _reference_of(
     fps: float,
     smoothing: float,
     root_smoothing: float | None,
+    points: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """:func:`reference_motion` of configurations q (T, 99)."""
+    """:func:`reference_motion` of configurations q (T, 99); ``points`` = theirs, if known."""
     v = body.velocities(q, fps)
-    points = body.point_positions(q)
+    if points is None:
+        points = body.point_positions(q)
     pv = np.zeros_like(points)
     if len(q) > 1:
         pv[1:] = (points[1:] - points[:-1]) * fps
@@ -434,8 +440,9 @@ def tracked_reference(
     from physdyn.foot_lock import lock_feet
 
     fps = motion.fps
-    ref = reference_motion(motion, body, cfg.velocity_smoothing, cfg.root_smoothing)
-    foot_ref = ref["points"][:, 24:]
+    q, missing = _reference_q(motion, body)
+    points: np.ndarray | None = body.point_positions(q)
+    foot_ref = points[:, 24:]
     if scene is None:
         scene = Scene.flat()
     if not cfg.use_scene:
@@ -446,10 +453,9 @@ def tracked_reference(
     labels = _checked_labels(labels, motion)
     in_contact = labels >= cfg.contact_threshold
     if cfg.foot_lock > 0:
-        locked = lock_feet(ref["q"], in_contact, body, fps, share=cfg.foot_lock)
-        ref = _reference_of(
-            locked, ref["missing"], body, fps, cfg.velocity_smoothing, cfg.root_smoothing
-        )
+        q = lock_feet(q, in_contact, body, fps, share=cfg.foot_lock)
+        points = None  # the legs moved
+    ref = _reference_of(q, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing, points)
     if cfg.ground_reference:
         ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
     approach = in_contact.copy()
