@@ -56,7 +56,14 @@ import numpy as np
 import physdyn
 from physdyn.contacts import ContactEstimator, estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
-from physdyn.metrics import evaluate, evaluate_many, foot_clearance, format_table, rte_errors
+from physdyn.metrics import (
+    evaluate,
+    evaluate_many,
+    foot_clearance,
+    foot_sliding_steps,
+    format_table,
+    rte_errors,
+)
 from physdyn.refinement import subject_body
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -323,18 +330,18 @@ def sliding_breakdown(
         case -> [steps, sum of the row's toe displacement, sum of the ground truth's] [m].
     """
     out = {case: [0.0, 0.0, 0.0] for case in SLIDE_CASES}
-    for k in TOES:
-        on = (gt_labels[:-1, k] >= 0.5) & (gt_labels[1:, k] >= 0.5)
+    steps = foot_sliding_steps(feet, contacts=gt_labels) / 1000.0  # (T-1, 2) [m], NaN: no contact
+    gt_steps = foot_sliding_steps(gt_feet, contacts=gt_labels) / 1000.0
+    for i, k in enumerate(TOES):
+        on = np.isfinite(steps[:, i])
         held = (labels[:-1, k] >= 0.5) & (labels[1:, k] >= 0.5)
         p = feet[:, k]
         low = (p[:-1, 1] - scene.height(p[:-1, 0], p[:-1, 2])) <= gate
-        step = np.linalg.norm(np.diff(p, axis=0), axis=-1)
-        gt_step = np.linalg.norm(np.diff(gt_feet[:, k], axis=0), axis=-1)
         for case, mask in zip(SLIDE_CASES, (held & low, held & ~low, ~held), strict=True):
             m = on & mask
             out[case][0] += float(m.sum())
-            out[case][1] += float(step[m].sum())
-            out[case][2] += float(gt_step[m].sum())
+            out[case][1] += float(steps[m, i].sum())
+            out[case][2] += float(gt_steps[m, i].sum())
     return out
 
 
@@ -869,7 +876,7 @@ def real_tracks_table() -> str:
     labels' precision and recall, and the physics diagnostics.
     """
     from physdyn.formats.csv import read_contact_labels
-    from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
+    from physdyn.frontend import level_on_fitted_floor
     from physdyn.metrics import foot_sliding
 
     scene = physdyn.Scene.flat()
@@ -881,10 +888,7 @@ def real_tracks_table() -> str:
     notes = []
     for name in REAL_TRACKS:
         motion = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
-        fit = fit_floor(
-            foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0
-        )
-        motion = level_to_floor(motion, fit)
+        motion, _ = level_on_fitted_floor(motion)
         body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]

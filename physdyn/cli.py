@@ -442,14 +442,9 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
     if args.scene == "auto":
-        from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
+        from physdyn.frontend import level_on_fitted_floor
 
-        # The torso's median direction bounds the floor's tilt (a walk up stairs
-        # has no single floor plane under its feet).
-        fit = fit_floor(
-            foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0
-        )
-        motion = level_to_floor(motion, fit)
+        motion, fit = level_on_fitted_floor(motion)
         print(
             f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
             f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points"

@@ -166,8 +166,9 @@ class Config:
             sliding from 8.56 to 7.40 mm, W-MPJPE from 167 to 162 and MPJPE from
             112.2 to 111.1, PA-MPJPE 52.3 -> 52.1 (the 16 s chained walk: sliding
             12.7 -> 10.0 mm, W-MPJPE 458 -> 450); 1.0 slid 7.5 mm at W-MPJPE 149
-            but PA-MPJPE 52.8 (the +5 % limit), 0.5 7.66 mm at W-MPJPE 165. On the real PHALP walk
-            (``--scene auto``-like floor, estimated labels) foot sliding on its
+            but PA-MPJPE 52.8 (the +5 % limit), 0.5 7.66 mm at W-MPJPE 165. On
+            the real PHALP walk (``--scene auto``-like floor, estimated labels)
+            foot sliding on its
             hand-annotated contacts fell from 30.6 to 13.0 mm (the track: 48.9;
             benchmarks/RESULTS.md), the mean root residual from 539 to 488 N, and
             the feet's share of the body weight rose from 0.90 to 1.01; on the

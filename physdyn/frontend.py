@@ -41,6 +41,7 @@ __all__ = [
     "foot_points",
     "handeye",
     "invert_poses",
+    "level_on_fitted_floor",
     "level_to_floor",
     "reject_outliers",
     "smooth_motion",
@@ -433,6 +434,22 @@ def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
     pelvis = motion.pelvis @ Q.T - shift
     joints = None if motion.joints is None else motion.joints @ Q.T - shift
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+
+
+def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[Motion, FloorFit]:
+    """``--scene auto``: fit one floor plane to the feet and level the world to it.
+
+    :func:`fit_floor` on the motion's :func:`foot_points`, its tilt bounded to
+    ``max_tilt_deg`` from the torso's median up direction (:func:`torso_up`: a walk
+    up stairs has no single floor plane under its feet), then :func:`level_to_floor`.
+
+    Returns:
+        The levelled motion (floor at y = 0) and the fit.
+    """
+    fit = fit_floor(
+        foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=max_tilt_deg
+    )
+    return level_to_floor(motion, fit), fit
 
 
 # ------------------------------------------------------------------ One-Euro filter

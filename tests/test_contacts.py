@@ -218,13 +218,12 @@ def test_estimated_contacts_agree_with_hand_annotation_on_a_real_walk() -> None:
     from conftest import shared_file
 
     from physdyn.formats.csv import read_contact_labels
-    from physdyn.frontend import fit_floor, foot_points, level_to_floor, torso_up
+    from physdyn.frontend import level_on_fitted_floor
     from physdyn.refinement import subject_body
 
     pkl = shared_file("estimator/phalp_walk.pkl")
     motion = physdyn.formats.read(pkl, focal=1500)
-    fit = fit_floor(foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=20.0)
-    motion = level_to_floor(motion, fit)
+    motion, _ = level_on_fitted_floor(motion)
     body = subject_body(motion)
     feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
     labels = estimate_contacts(feet, motion.fps, Scene.flat()) >= 0.5
