@@ -366,10 +366,9 @@ def plot_comparison(
     joints = {"ground truth": g}
     for name, j in rows.items():
         joints[name] = check_shape(j, (T, 24, 3), name, "plot_comparison")
-    soles = {**(feet or {})}
+    sole = {n: (feet or {}).get(n, j) for n, j in joints.items()}  # else from the joints
     if gt_feet is not None:
-        soles["ground truth"] = gt_feet
-    sole = {n: soles.get(n, j) for n, j in joints.items()}
+        sole["ground truth"] = gt_feet
     gt_sole = sole["ground truth"]
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -391,12 +390,8 @@ def plot_comparison(
     top.set_xlabel("x [m]")
     top.set_ylabel("z [m]")
     top.set_title("Pelvis path, from above")
-    height.set_xlabel("time [s]")
-    height.set_ylabel("pelvis height y [m]")
-    height.set_title("Pelvis height")
-    height.legend(loc="best", fontsize=8)
-    for ax in (top, height):
-        ax.grid(alpha=0.3)
+    top.grid(alpha=0.3)
+    _time_axis(height, t, fps, "pelvis height y [m]", "Pelvis height", "best")
     paths["trajectories"] = _save(fig, out / "trajectories.png")
 
     fig, ax = _figure()
