@@ -16,10 +16,11 @@ and W-MPJPE (100-frame windows) all depend on the frame rate; the paper's
 numbers are on video-rate estimates. ``refine`` up-samples a 30 fps input to
 60 Hz internally (``Config.min_fps``) and returns it at 30 fps.
 
-Contact labels given to ``refine`` are *estimated from the input*
-(:func:`physdyn.contacts.estimate_contacts` on the estimate's foot points), as
-the paper predicts them; the metrics' foot-sliding labels are the ground truth's
-(:func:`physdyn.contacts.labels_from_ground_truth`, 5 cm rule).
+Contact labels are *estimated from the input* by ``refine`` itself (no labels
+given: :func:`physdyn.contacts.estimate_contacts` on the reference's foot points,
+again on the tilted body with ``Config.tilt_correction``), as the paper predicts
+them and as ``physdyn refine`` does; the metrics' foot-sliding labels are the
+ground truth's (:func:`physdyn.contacts.labels_from_ground_truth`, 5 cm rule).
 
 ``--write`` writes one JSON per (motion, scene) to ``benchmarks/accuracy/`` and
 replaces the "## Accuracy" section of ``benchmarks/RESULTS.md``; ``--quick``
@@ -417,7 +418,9 @@ def run_sequence(
 
     add("ground truth", gt_joints, Pg[:, 24:], labels=gt_labels)
     add("input", Pe[:, :24], Pe[:, 24:])
-    runs = [(c, c, est_labels) for c in configs]
+    # None: refine estimates the labels itself, as `physdyn refine` does (with
+    # Config.tilt_correction again on the tilted body).
+    runs: list[tuple[str, str, np.ndarray | None]] = [(c, c, None) for c in configs]
     if gt_contacts and "default" in configs:  # what better labels would buy (not the paper's)
         runs.append(("default (GT contacts)", "default", gt_labels))
     if gt_contacts and "paper" in configs:  # the baseline on the labels it was measured with
@@ -444,7 +447,7 @@ def run_sequence(
                 "wall_s": round(wall, 2),
                 "frames_per_s": round(len(res.q) / wall, 1),
             },
-            labels=labels,
+            labels=res.contact_labels,
         )
     return {
         "rows": rows,
@@ -836,7 +839,6 @@ def config_sweep_table(
     scene = physdyn.Scene.flat()
     cases = flat_cases(motions, seeds)
     inp = _inputs_pooled(cases)
-    labels = [estimate_contacts(Pe[:, 24:], FPS, scene) for _, _, Pe, _ in cases]
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "foot_sliding", "penetration_pct")
     lines = [
         "| | " + " | ".join(keys) + " | targets met |",
@@ -846,10 +848,8 @@ def config_sweep_table(
     for label, kw in CONFIG_SWEEP:
         cfg = replace(physdyn.Config.default(), **kw)
         seqs = []
-        for (body, est, _, truth), lab in zip(cases, labels, strict=True):
-            res = physdyn.refine(
-                est, body=body, scene=scene, config=cfg, contacts=lab, progress=False
-            )
+        for body, est, _, truth in cases:
+            res = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False)
             pts = body.point_positions(res.q)[:, 24:]
             seqs.append({**truth, "pred": res.joints, "pred_feet": pts})
         m = evaluate_many(seqs, fps=FPS)
@@ -892,23 +892,10 @@ def real_tracks_table() -> str:
         body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
-        labels = estimate_contacts(feet, motion.fps, scene)
-        on, truth = labels >= 0.5, hand >= 0.5
-        hits = (on & truth).sum()
-        notes.append(
-            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps): estimated labels' "
-            f"precision {hits / max(on.sum(), 1):.2f}, recall {hits / max(truth.sum(), 1):.2f} "
-            "against the hand annotation"
-        )
         lines.append(f"| {name} | input | {foot_sliding(feet, contacts=hand):.1f} | | | |")
         for cfg in ("paper", "default"):
             res = physdyn.refine(
-                motion,
-                body=body,
-                scene=scene,
-                config=physdyn.Config.preset(cfg),
-                contacts=labels,
-                progress=False,
+                motion, body=body, scene=scene, config=physdyn.Config.preset(cfg), progress=False
             )
             pts = body.point_positions(res.q)[:, 24:]
             d = res.physics(scene)
@@ -917,6 +904,13 @@ def real_tracks_table() -> str:
                 f"{d['weight_share_mean']:.2f} | {d['root_force_mean']:.0f} | "
                 f"{d['force_above_1cm']:.2f} |"
             )
+        on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
+        hits = (on & truth).sum()
+        notes.append(
+            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps): `default`'s estimated "
+            f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
+            f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
+        )
     return "\n".join(lines) + "\n\n" + "; ".join(notes) + "."
 
 
@@ -1026,7 +1020,9 @@ def main(argv: list[str] | None = None) -> int:
                         "fps": gt.fps,
                         "gt_max_height_under_feet_m": h_max,
                         "estimator_errors": asdict(params),
-                        "contacts_given_to_refine": "estimate_contacts(estimate's foot points)",
+                        "contacts_given_to_refine": "none: refine estimates them (default "
+                        "and paper rows); ground truth's / speed-rule labels on the rows "
+                        "that say so",
                         "seeds": {},
                     },
                 )
@@ -1152,9 +1148,11 @@ y = 0). Inputs = `physdyn.estimate.simulate_estimate(motion, body, seed)` for se
 with the default `EstimatorErrors()` (TUM fr1_xyz hand-held camera
 {params.camera_distance} m from the path, ORB-SLAM mono key frames aligned on 2 frames,
 the world estimate low-passed with a {params.output_smoothing} s Gaussian).
-`refine(estimate, body, scene, config, contacts=estimate_contacts(estimate's foot points))`:
-the contact labels are **predicted from the input**, as in the paper, not the ground
-truth's; `refine` runs a 30 fps input at 60 Hz (`Config.min_fps`) and returns 30 fps.
+`refine(estimate, body, scene, config)`: the contact labels are **predicted from the
+input** by `refine` itself (`estimate_contacts` on the reference's foot points; with
+`Config.tilt_correction` again on the tilted body), as in the paper and as `physdyn
+refine` does, not the ground truth's; `refine` runs a 30 fps input at 60 Hz
+(`Config.min_fps`) and returns 30 fps.
 Metrics: `physdyn.metrics.evaluate(pred, gt, 30, scene, contacts=gt_labels, pred_feet=,
 gt_feet=)` on the body's own joints and sole points (`body.point_positions`), with
 `gt_labels = labels_from_ground_truth(gt sole points, scene)` (the 5 cm rule), pooled over
@@ -1243,7 +1241,7 @@ clips', so there the -75 % target is not below the ground truth's):
 
 Real 4D-Humans / PHALP tracks (`../shared/data/estimator`, no ground-truth motion),
 read and floor-fitted as `physdyn refine TRACK --focal 1500 --scene auto` does,
-refined on labels estimated from the track (`estimate_contacts`), and scored against
+refined on labels `refine` estimates from the track (`estimate_contacts`), and scored against
 their hand-annotated contacts. The stair climb has one
 fitted floor under its feet (`--scene auto`), so its feet cannot carry the body there:
 

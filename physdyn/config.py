@@ -173,6 +173,14 @@ class Config:
             benchmarks/RESULTS.md), the mean root residual from 539 to 488 N, and
             the feet's share of the body weight rose from 0.90 to 1.01; on the
             demo MPJPE 39.9 -> 38.4, W-MPJPE 121.6 -> 116.4.
+        tilt_correction: Tilt the reference about its pelvis so that its
+            labelled foot points lie on the scene (:func:`physdyn.tilt.correct_tilt`:
+            roll and pitch fitted to the labelled points' heights, smoothed over
+            0.3 s), before the foot lock; when the labels are estimated (neither
+            given nor in the motion), they are estimated again on the corrected
+            body and the tilt refitted (2 rounds): a tilted estimate lifts a
+            planted foot out of the estimator's reach. Off in the paper.
+            TILT_NUMBERS
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
@@ -286,6 +294,7 @@ class Config:
     touch_time: float = 0.05
     touch_lead: float = 0.2
     foot_lock: float = 0.75
+    tilt_correction: bool = True
     root: RootMode = "soft"
     w_drift: float = 100.0
     root_kp: float | None = 400.0
@@ -359,6 +368,7 @@ class Config:
             w_root_vertical=0.0,
             w_touch=0.0,
             foot_lock=0.0,
+            tilt_correction=False,
             ground_reference=False,
             w_ang=1.0,
             root="hard",

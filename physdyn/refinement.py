@@ -56,6 +56,10 @@ REFERENCE_FILLED = 16
 _OVERHANG_CHECK = 0.15
 
 
+#: Rounds of tilt correction and contact estimation when the labels are estimated
+#: (``Config.tilt_correction``): the second round's labels see the corrected feet.
+TILT_ROUNDS = 2
+
 #: Keys of a result file that describe the body it was refined on.
 BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
 
@@ -419,14 +423,18 @@ def tracked_reference(
 ) -> tuple[dict[str, np.ndarray], Scene]:
     """Everything :func:`refine` tracks, per frame, and the scene it refines on.
 
-    :func:`reference_motion` (smoothed as ``cfg`` says), its planted feet locked
+    :func:`reference_motion` (smoothed as ``cfg`` says), tilted about its pelvis
+    onto its labelled foot points (:func:`physdyn.tilt.correct_tilt`, when
+    ``cfg.tilt_correction``), its planted feet locked
     (:func:`physdyn.foot_lock.lock_feet`, a share ``cfg.foot_lock`` of their drift
     taken out, on the labels below), grounded on the scene
     (:func:`ground_reference`, when ``cfg.ground_reference``), plus
 
     * ``ahead`` (T + 2, 3): the root targets looked past the end (:func:`root_lookahead`);
     * ``labels`` (T, 4): ``contacts``, else the motion's own, else estimated from the
-      reference's foot points (:func:`physdyn.contacts.estimate_contacts`);
+      reference's foot points (:func:`physdyn.contacts.estimate_contacts`; with
+      ``cfg.tilt_correction`` estimated again on the tilted body, ``TILT_ROUNDS``
+      times);
     * ``contact`` (T, 4) bool: labels >= ``cfg.contact_threshold``;
     * ``approach`` (T, 4) bool: in contact now or within ``cfg.touch_lead`` seconds.
 
@@ -438,6 +446,7 @@ def tracked_reference(
     """
     from physdyn.contacts import estimate_contacts
     from physdyn.foot_lock import lock_feet
+    from physdyn.tilt import correct_tilt
 
     fps = motion.fps
     q, missing = _reference_q(motion, body)
@@ -448,9 +457,17 @@ def tracked_reference(
     if not cfg.use_scene:
         scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
     labels = motion.contacts if contacts is None else contacts
-    if labels is None:
+    estimated = labels is None
+    if estimated:
         labels = estimate_contacts(foot_ref, fps, scene)
     labels = _checked_labels(labels, motion)
+    if cfg.tilt_correction:
+        q_est = q
+        for _ in range(TILT_ROUNDS if estimated else 1):
+            q = correct_tilt(q_est, labels >= cfg.contact_threshold, body, scene, fps)
+            if estimated:  # the corrected body's feet, labelled again
+                labels = estimate_contacts(body.point_positions(q)[:, 24:], fps, scene)
+        points = None  # the body turned
     in_contact = labels >= cfg.contact_threshold
     if cfg.foot_lock > 0:
         q = lock_feet(q, in_contact, body, fps, share=cfg.foot_lock)
