@@ -538,6 +538,8 @@ TARGETS = (
     ("MPJPE at most +5 %", lambda i, d: d["MPJPE"] <= 1.05 * i["MPJPE"]),
     ("PA-MPJPE at most +5 %", lambda i, d: d["PA-MPJPE"] <= 1.05 * i["PA-MPJPE"]),
 )
+#: The metric each target reads, shown with 3 significant digits beside its verdict.
+TARGET_KEYS = ("foot_sliding", "penetration_pct", "W-MPJPE", "RTE", "MPJPE", "PA-MPJPE")
 PAPER_4DH = {
     "MPJPE": 128.0,
     "PA-MPJPE": 52.0,
@@ -552,8 +554,9 @@ PAPER_4DH = {
 def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
     i, d = agg["input"], agg["default"]
     out = []
-    for label, ok in TARGETS:
-        out.append(f"{label}: **{'met' if ok(i, d) else 'NOT met'}**")
+    for (label, ok), key in zip(TARGETS, TARGET_KEYS, strict=True):
+        verdict = "met" if ok(i, d) else "NOT met"
+        out.append(f"{label}: **{verdict}** ({i[key]:.3g} -> {d[key]:.3g})")
     return out
 
 
@@ -813,6 +816,7 @@ def sweep_table(
 #: Refinement knobs that move foot sliding or RTE, each from ``Config.default()``.
 CONFIG_SWEEP = (
     ("`default`", {}),
+    ("tilt_correction off", {"tilt_correction": False}),
     ("foot_lock 0 (off)", {"foot_lock": 0.0}),
     ("foot_lock 0.5", {"foot_lock": 0.5}),
     ("foot_lock 1", {"foot_lock": 1.0}),
@@ -828,7 +832,8 @@ CONFIG_SWEEP = (
     ("ground_smoothing 0.1 s", {"ground_smoothing": 0.1}),
     ("ground_smoothing 0.5 s", {"ground_smoothing": 0.5}),
     ("ground_smoothing 2 s", {"ground_smoothing": 2.0}),
-    ("w_drift 300", {"w_drift": 300.0}),
+    ("w_drift 100", {"w_drift": 100.0}),
+    ("w_drift 400", {"w_drift": 400.0}),
 )
 
 

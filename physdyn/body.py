@@ -564,6 +564,29 @@ class Humanoid:
         out = np.stack([origin[:, j] + rot[:, j] @ t for j, t in self._point_frames], axis=1)
         return out[0] if single else out
 
+    def foot_positions(self, q: np.ndarray) -> np.ndarray:
+        """World positions (T, 4, 3) [m] of the sole points for q (T, 99) or (99,).
+
+        ``point_positions(q)[:, 24:]`` (left_heel, left_toe, right_heel,
+        right_toe), with the forward kinematics of the legs' chains only.
+        """
+        q = np.asarray(q, dtype=np.float64)
+        single = q.ndim == 1
+        qs = check_shape(q[None] if single else q, (None, self.model.nq), "q")
+        origin, rot = self._joint_poses(qs, self._foot_chain)
+        out = np.stack([origin[:, j] + rot[:, j] @ t for j, t in self._point_frames[24:]], axis=1)
+        return out[0] if single else out
+
+    @cached_property
+    def _foot_chain(self) -> tuple[int, ...]:
+        """Pinocchio ids of the sole points' joints and all their ancestors, in order."""
+        ids: set[int] = set()
+        for j, _ in self._point_frames[24:]:
+            while j > 0:
+                ids.add(j)
+                j = int(self.model.parents[j])
+        return tuple(sorted(ids))
+
     @cached_property
     def _point_frames(self) -> tuple[tuple[int, np.ndarray], ...]:
         """(parent joint id, translation in it) of each point's frame."""

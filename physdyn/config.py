@@ -15,13 +15,15 @@ Presets:
   kp 900 / kd 60, velocity feed-forward, proximity gating, a vertical root-force
   penalty against floating, a touchdown term for labelled feet).
 
-  The weights w_ang = 12, w_drift = 100 (on a PD root target, ``root_kp`` 400 /
+  The weights w_ang = 12, w_drift = 200 (on a PD root target, ``root_kp`` 400 /
   ``root_kd`` 40), w_touch = 15 (touch_time 0.05 s, touch_lead 0.2 s,
   touch_range 0.3 m),
   w_root = 0.3 and the 1.0 s ``ground_smoothing`` were chosen on
   ``benchmarks/accuracy.py`` (simulated 4D-Humans + SLAM estimates of the CMU
   walk and the AIST++ dance at 30 fps, 3 seeds, flat floor, contacts estimated
-  from the input), the other values being DESIGN.md's.
+  from the input: up to the foot lock's row given to ``refine`` at 30 fps, from
+  the tilt correction's on estimated by ``refine`` itself on its 60 Hz
+  reference), the other values being DESIGN.md's.
   Against the input estimate (MPJPE 123.2, PA-MPJPE 50.3, W-MPJPE 176.3 mm, RTE
   1.20 %, jitter 7.3, sliding 15.3 mm, 77 % of frames penetrating):
 
@@ -41,8 +43,11 @@ Presets:
   these, labels with ``landing_lead``       112.9  52.4  166.9  1.27  18.5   8.6  0.3 %
   0.07 s
   and ``stance_ratio`` 2                    112.2  52.3  167.2  1.27  18.6   8.6  0.6 %
-  foot_lock 0.75 (the default)              111.1  52.1  162.2  1.26  17.0   7.4  1.4 %
-  these without ``ground_reference``        115    53.3  176    1.27  -     6.48  2.1 %
+  foot_lock 0.75                            111.1  52.1  162.2  1.26  17.0   7.4  1.4 %
+  ``tilt_correction``, labels estimated      92.8  52.0  159.8  1.21  15.7   6.3  1.2 %
+  by ``refine`` (twice)
+  w_drift 200 (the default)                  92.3  52.1  151.6  1.20  15.4   6.4  1.3 %
+  these without ``ground_reference``        98.9   54.6  178    1.20  -     5.04  2.6 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root
@@ -180,9 +185,23 @@ class Config:
             given nor in the motion), they are estimated again on the corrected
             body and the tilt refitted (2 rounds): a tilted estimate lifts a
             planted foot out of the estimator's reach. Off in the paper.
-            TILT_NUMBERS
+            On the accuracy benchmark (3 seeds pooled, flat floor, w_drift 200)
+            it took MPJPE from 112 to 92.3 mm (the input: 123.2), W-MPJPE from
+            172 to 152, RTE from 1.23 to 1.20 % and foot sliding from 7.37 to
+            6.38 mm, PA-MPJPE 52.2 -> 52.1; at w_drift 100 (*one-off*) fitting
+            once on the input's labels gave MPJPE 96.0 and sliding 6.85 mm, the
+            two rounds 92.8 and 6.33. On the real PHALP walk foot sliding on its
+            hand labels was 12.7 mm against 13.0 before (the track: 48.9), the
+            feet carrying 1.02 of the body weight.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
-        w_drift: Weight of soft root supervision (DESIGN.md: 3; see above).
+        w_drift: Weight of soft root supervision (DESIGN.md: 3; see above). With
+            ``tilt_correction`` the reference's root is better and can be followed
+            harder: on the accuracy benchmark (3 seeds pooled, flat floor) 200
+            against 100 took RTE from 1.214 to 1.196 % (the input: 1.204),
+            W-MPJPE from 159.8 to 151.6 and MPJPE from 92.8 to 92.3 mm, at
+            PA-MPJPE 52.1 against 52.05 and foot sliding 6.38 against 6.33 mm
+            (the 16 s chained walk: 9.83 against 9.75); 300 and 500 gained no
+            more RTE (1.193) and cost PA-MPJPE (52.24, 52.29).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
             a = root_kp (r_{t+1} - p - dt v) + root_kd (v_ref - v); ``None`` = the
             one-step target of ``root_lead`` (kp = 1/dt^2: 3600 at 60 Hz, the
@@ -296,7 +315,7 @@ class Config:
     foot_lock: float = 0.75
     tilt_correction: bool = True
     root: RootMode = "soft"
-    w_drift: float = 100.0
+    w_drift: float = 200.0
     root_kp: float | None = 400.0
     root_kd: float = 40.0
     ground_reference: bool = True

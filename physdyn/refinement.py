@@ -466,7 +466,7 @@ def tracked_reference(
         for _ in range(TILT_ROUNDS if estimated else 1):
             q = correct_tilt(q_est, labels >= cfg.contact_threshold, body, scene, fps)
             if estimated:  # the corrected body's feet, labelled again
-                labels = estimate_contacts(body.point_positions(q)[:, 24:], fps, scene)
+                labels = estimate_contacts(body.foot_positions(q), fps, scene)
         points = None  # the body turned
     in_contact = labels >= cfg.contact_threshold
     if cfg.foot_lock > 0:

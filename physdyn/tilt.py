@@ -135,7 +135,7 @@ def correct_tilt(
     labelled = on.any(axis=1).astype(np.float64)
     sigma = smoothing * float(fps)
     for _ in range(int(iterations)):
-        feet = body.point_positions(qs)[:, 24:]
+        feet = body.foot_positions(qs)
         clearance = feet[..., 1] - scene.height(feet[..., 0], feet[..., 2])
         tilt = tilt_angles(feet, qs[:, :3], on, clearance, damping)
         if sigma > 0 and T > 1:

@@ -319,3 +319,7 @@ def test_point_positions_match_pinocchio() -> None:
             expected[t, k] = pin.updateFramePlacement(model, data, f).translation
     np.testing.assert_allclose(body.point_positions(q), expected, atol=1e-12)
     np.testing.assert_allclose(body.point_positions(q[7]), expected[7], atol=1e-12)
+    # The legs-only kinematics of the sole points.
+    np.testing.assert_allclose(body.foot_positions(q), expected[:, 24:], atol=1e-12)
+    np.testing.assert_allclose(body.foot_positions(q[7]), expected[7, 24:], atol=1e-12)
+    assert len(body._foot_chain) == 9  # the root and 4 joints per leg
