@@ -538,7 +538,7 @@ TARGETS = (
     ("MPJPE at most +5 %", lambda i, d: d["MPJPE"] <= 1.05 * i["MPJPE"]),
     ("PA-MPJPE at most +5 %", lambda i, d: d["PA-MPJPE"] <= 1.05 * i["PA-MPJPE"]),
 )
-#: The metric each target reads, shown with 3 significant digits beside its verdict.
+#: The metric each target reads, shown with 4 significant digits beside its verdict.
 TARGET_KEYS = ("foot_sliding", "penetration_pct", "W-MPJPE", "RTE", "MPJPE", "PA-MPJPE")
 PAPER_4DH = {
     "MPJPE": 128.0,
@@ -556,7 +556,7 @@ def target_lines(agg: dict[str, dict[str, float]]) -> list[str]:
     out = []
     for (label, ok), key in zip(TARGETS, TARGET_KEYS, strict=True):
         verdict = "met" if ok(i, d) else "NOT met"
-        out.append(f"{label}: **{verdict}** ({i[key]:.3g} -> {d[key]:.3g})")
+        out.append(f"{label}: **{verdict}** ({i[key]:.4g} -> {d[key]:.4g})")
     return out
 
 
