@@ -2,13 +2,17 @@
 
 ``shared_data(rel)`` finds the project's real test data in ``../shared/data``
 beside the repository (or under ``$PHYSDYN_DATA``); examples fall back to
-:mod:`physdyn.synthetic` when it is absent and say so.
+:mod:`physdyn.synthetic` when it is absent and say so. ``error_model_walk``
+is the estimate those examples refine.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+
+import physdyn
+from physdyn import synthetic
 
 
 def shared_data(rel: str) -> Path | None:
@@ -21,3 +25,31 @@ def shared_data(rel: str) -> Path | None:
         if root and (Path(root) / rel).exists():
             return Path(root) / rel
     return None
+
+
+def error_model_walk(
+    seed: int, seconds: float
+) -> tuple[physdyn.Motion, physdyn.Motion, physdyn.Humanoid, str]:
+    """(ground truth, estimate, body, description) of a walk, at 30 fps.
+
+    The CMU 131_01 walk of ``../shared/data`` seen through
+    ``physdyn.estimate.simulate`` (a 4D-Humans + SLAM-like error model on a real
+    hand-held camera trajectory); without that folder, ``physdyn.synthetic``'s
+    walk corrupted by ``synthetic.corrupt`` (its errors are smaller).
+    """
+    bvh = shared_data("motion/cmu_131_01_walk.bvh")
+    camera = shared_data("camera/tum_fr1_xyz_orb_mono.txt")
+    if bvh is not None and camera is not None:
+        from physdyn.estimate import EstimatorErrors, ground_motion, simulate
+
+        walk = physdyn.formats.read(bvh).resample(30.0)
+        walk = walk.slice(0, min(walk.n_frames, round(seconds * 30.0)))
+        body = physdyn.Humanoid.from_joints(walk.joints)
+        gt = ground_motion(walk, body)
+        params = EstimatorErrors(camera_dir=str(camera.parent))
+        est = simulate(gt, body, seed=seed, params=params).motion
+        return gt, est, body, f"CMU 131_01 walk, {gt.n_frames} frames at 30 fps, error model"
+    body = physdyn.Humanoid.default()
+    gt = synthetic.walk(body, n_steps=max(2, round(seconds * 2)))
+    est = synthetic.corrupt(gt, seed=seed, body=body)
+    return gt, est, body, "../shared/data not found: physdyn.synthetic's walk, corrupted"

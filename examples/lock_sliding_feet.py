@@ -14,7 +14,7 @@ The estimate is the CMU 131_01 walk of ``../shared/data`` at 30 fps seen through
 ``physdyn.estimate.simulate`` (a 4D-Humans + SLAM-like error model on a real
 hand-held camera trajectory); without that folder, ``physdyn.synthetic``'s walk
 corrupted by ``synthetic.corrupt`` (it slides less, so the difference is smaller).
-Contacts are estimated from the estimate itself, as for a video.
+``refine`` estimates the contacts from the estimate itself, as for a video.
 
 Run::
 
@@ -27,31 +27,11 @@ import argparse
 import sys
 from dataclasses import replace
 
-from _common import shared_data
+from _common import error_model_walk
 
 import physdyn
-from physdyn import metrics, synthetic, viz
-from physdyn.contacts import estimate_contacts, labels_from_ground_truth
-
-
-def load(seed: int, seconds: float) -> tuple[physdyn.Motion, physdyn.Motion, physdyn.Humanoid, str]:
-    """(ground truth, estimate, body, description), at 30 fps."""
-    bvh = shared_data("motion/cmu_131_01_walk.bvh")
-    camera = shared_data("camera/tum_fr1_xyz_orb_mono.txt")
-    if bvh is not None and camera is not None:
-        from physdyn.estimate import EstimatorErrors, ground_motion, simulate
-
-        walk = physdyn.formats.read(bvh).resample(30.0)
-        walk = walk.slice(0, min(walk.n_frames, round(seconds * 30.0)))
-        body = physdyn.Humanoid.from_joints(walk.joints)
-        gt = ground_motion(walk, body)
-        params = EstimatorErrors(camera_dir=str(camera.parent))
-        est = simulate(gt, body, seed=seed, params=params).motion
-        return gt, est, body, f"CMU 131_01 walk, {gt.n_frames} frames at 30 fps, error model"
-    body = physdyn.Humanoid.default()
-    gt = synthetic.walk(body, n_steps=max(2, round(seconds * 2)))
-    est = synthetic.corrupt(gt, seed=seed, body=body)
-    return gt, est, body, "../shared/data not found: physdyn.synthetic's walk, corrupted"
+from physdyn import metrics, viz
+from physdyn.contacts import labels_from_ground_truth
 
 
 def main() -> int:
@@ -61,12 +41,11 @@ def main() -> int:
     ap.add_argument("--out", default="lock_sliding_feet", help="folder of the plots")
     args = ap.parse_args()
 
-    gt, est, body, what = load(args.seed, args.seconds)
+    gt, est, body, what = error_model_walk(args.seed, args.seconds)
     print(f"data: {what}")
     scene = physdyn.Scene.flat()
     truth = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
     inp = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
-    labels = estimate_contacts(inp[:, 24:], est.fps, scene)  # from the estimate, as for a video
     gt_labels = labels_from_ground_truth(truth[:, 24:], scene)
 
     joints = {"input": inp[:, :24]}
@@ -75,9 +54,7 @@ def main() -> int:
     for name, share in (("foot_lock 0", 0.0), ("foot_lock 0.75 (default)", None)):
         cfg = physdyn.Config.default()
         cfg = cfg if share is None else replace(cfg, foot_lock=share)
-        res = physdyn.refine(
-            est, body=body, scene=scene, contacts=labels, config=cfg, progress=False
-        )
+        res = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False)
         pts = body.point_positions(res.q)
         joints[name], feet[name] = pts[:, :24], pts[:, 24:]
         physics[name] = res.physics(scene)

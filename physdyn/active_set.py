@@ -28,12 +28,12 @@ times; the caller then solves with ProxSuite. :class:`physdyn.qp.FrameQP` guesse
 the previous frame's tight rows, and no tight row on the first frame.
 
 On the optimizer benchmark's 1500 recorded QPs (60 fps dance), with up to 10
-KKT solves, the previous frame's active set was accepted on 99.5 % of the frames
-at 2.2 solves each, in 0.30x the time of ProxSuite alone (benchmarks/RESULTS.md,
-"QP solver"). The accelerations differ from ProxSuite's by 2e-6 (median over
+KKT solves, the previous frame's active set was accepted on 99.7 % of the frames
+at 1.7 solves each, in 0.31x the time of ProxSuite alone (benchmarks/RESULTS.md,
+"QP solver"). The accelerations differ from ProxSuite's by 2e-10 (median over
 frames of the largest coordinate difference): ProxSuite stops at its 1e-5
 tolerance, inside which this stiff problem leaves some directions loose (up to
-1.8 m/s^2 on one frame; changing ProxSuite's own mu_in moves them by up to 8).
+1.3 m/s^2 on one frame; changing ProxSuite's own mu_in moves them by up to 8).
 
 The kernel is compiled with numba when it is installed (one LAPACK Cholesky of
 the 91 x 91 H, then triangular solves written as loops); without numba the same

@@ -22,6 +22,10 @@ CASES = {
         ["knee torque: peak", "root residual force", "feet carry"],
     ),
     "export_bvh_amass.py": (["--steps", "2"], ["motion.bvh", "motion_amass.npz", "contacts.csv"]),
+    "correct_estimate_tilt.py": (
+        ["--seconds", "4", "--out", "plots"],
+        ["data:", "tilt_correction off ", "on (default)", "up axis", "tilt_error.png"],
+    ),
     "lock_sliding_feet.py": (
         ["--seconds", "4", "--out", "plots"],
         ["data:", "foot_lock 0 ", "foot_lock 0.75 (default)", "feet carry", "foot_sliding.png"],

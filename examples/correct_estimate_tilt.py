@@ -1,0 +1,111 @@
+"""Tilt correction: refine an estimate whose body leans, with and without it.
+
+What it shows: ``Config.tilt_correction`` (:mod:`physdyn.tilt`). A monocular
+estimate's global orientation is its largest error; its roll and pitch lean the
+whole body about the pelvis, lifting one planted foot and sinking the other.
+``refine`` fits that lean to the heights of the foot points labelled in contact,
+turns the reference upright, and estimates the labels again on the corrected
+body. The script refines the same estimate with ``tilt_correction`` off and on
+(the default), prints the metrics against the ground truth and how far each
+body's up axis is from the ground truth's, and writes ``tilt_error.png`` (that
+angle over time) and ``physdyn.viz.plot_comparison``'s PNGs to ``--out``.
+
+The estimate is the CMU 131_01 walk of ``../shared/data`` at 30 fps seen through
+``physdyn.estimate.simulate`` (without that folder, ``physdyn.synthetic``'s walk
+corrupted by ``synthetic.corrupt``). One sequence can lose: on seed 0's first 8 s
+MPJPE rose from 99.4 to 103.9 mm, on seeds 1 and 2 it fell from 117.6 to 81.4 and
+from 91.0 to 76.5 (benchmarks/RESULTS.md pools 9 sequences).
+
+Run::
+
+    python examples/correct_estimate_tilt.py [--seed 1] [--seconds 8] [--out correct_estimate_tilt]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from _common import error_model_walk
+from scipy.spatial.transform import Rotation
+
+import physdyn
+from physdyn import metrics, viz
+from physdyn.contacts import labels_from_ground_truth
+
+
+def up_axis_error_deg(q: np.ndarray, q_gt: np.ndarray) -> np.ndarray:
+    """(T,) angle between the pelvis' up axes of two configuration sequences [deg]."""
+    up = Rotation.from_quat(q[:, 3:7]).apply([0.0, 1.0, 0.0])
+    up_gt = Rotation.from_quat(q_gt[:, 3:7]).apply([0.0, 1.0, 0.0])
+    return np.degrees(np.arccos(np.clip((up * up_gt).sum(axis=1), -1.0, 1.0)))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seed", type=int, default=1, help="seed of the estimate's error")
+    ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
+    ap.add_argument("--out", default="correct_estimate_tilt", help="folder of the plots")
+    args = ap.parse_args()
+
+    gt, est, body, what = error_model_walk(args.seed, args.seconds)
+    print(f"data: {what}")
+    scene = physdyn.Scene.flat()
+    q_gt = body.q_from_smpl(gt.poses, gt.pelvis)
+    truth = body.point_positions(q_gt)
+    gt_labels = labels_from_ground_truth(truth[:, 24:], scene)
+    q_in = body.q_from_smpl(est.poses, est.pelvis)
+    qs = {"input": q_in}
+    for name, on in (("tilt_correction off", False), ("tilt_correction on (default)", True)):
+        cfg = replace(physdyn.Config.default(), tilt_correction=on)
+        qs[name] = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False).q
+    points = {name: body.point_positions(q) for name, q in qs.items()}
+    joints = {name: p[:, :24] for name, p in points.items()}
+    feet = {name: p[:, 24:] for name, p in points.items()}
+    rows = {
+        name: metrics.evaluate(
+            joints[name],
+            truth[:, :24],
+            est.fps,
+            scene=scene,
+            contacts=gt_labels,
+            pred_feet=feet[name],
+            gt_feet=truth[:, 24:],
+        )
+        for name in qs
+    }
+    print(metrics.format_table(rows))
+    lean = {name: up_axis_error_deg(q, q_gt) for name, q in qs.items()}
+    for name, err in lean.items():
+        print(f"{name}: pelvis up axis off the ground truth's by {err.mean():.1f} deg (mean)")
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    t = np.arange(len(q_gt)) / est.fps
+    for name, err in lean.items():
+        ax.plot(t, err, label=name)
+    ax.set(xlabel="time [s]", ylabel="up axis error [deg]", title="How far each body leans")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "tilt_error.png", dpi=100)
+    plt.close(fig)
+    print(f"wrote {out / 'tilt_error.png'}")
+    paths = viz.plot_comparison(
+        joints, truth[:, :24], est.fps, out, scene, gt_labels, feet, truth[:, 24:]
+    )
+    for path in paths.values():
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
