@@ -3,16 +3,21 @@
 ``shared_data(rel)`` finds the project's real test data in ``../shared/data``
 beside the repository (or under ``$PHYSDYN_DATA``); examples fall back to
 :mod:`physdyn.synthetic` when it is absent and say so. ``error_model_walk``
-is the estimate those examples refine.
+is the estimate the walk examples refine (``walk_arguments`` their command
+line), ``compare`` their report against the ground truth.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
+import numpy as np
+
 import physdyn
-from physdyn import synthetic
+from physdyn import metrics, synthetic, viz
+from physdyn.contacts import labels_from_ground_truth
 
 
 def shared_data(rel: str) -> Path | None:
@@ -53,3 +58,51 @@ def error_model_walk(
     gt = synthetic.walk(body, n_steps=max(2, round(seconds * 2)))
     est = synthetic.corrupt(gt, seed=seed, body=body)
     return gt, est, body, "../shared/data not found: physdyn.synthetic's walk, corrupted"
+
+
+def walk_arguments(doc: str, out: str, seed: int = 0) -> argparse.Namespace:
+    """``--seed``, ``--seconds`` and ``--out`` of a walk example."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--seed", type=int, default=seed, help="seed of the estimate's error")
+    ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
+    ap.add_argument("--out", default=out, help="folder of the plots")
+    return ap.parse_args()
+
+
+def compare(
+    points: dict[str, np.ndarray],
+    truth: np.ndarray,
+    fps: float,
+    scene: physdyn.Scene,
+    out: str | Path,
+) -> None:
+    """Print the metrics of each row against the ground truth and write the comparison plots.
+
+    Args:
+        points: Row name -> (T, 28, 3) body points [m] (``Humanoid.point_positions``).
+        truth: (T, 28, 3) the ground truth's points [m].
+        fps: Frame rate [1/s].
+        scene: The scene the metrics and the ground truth's 5 cm labels are on.
+        out: Folder of ``physdyn.viz.plot_comparison``'s PNGs.
+    """
+    gt_labels = labels_from_ground_truth(truth[:, 24:], scene)
+    joints = {name: p[:, :24] for name, p in points.items()}
+    feet = {name: p[:, 24:] for name, p in points.items()}
+    rows = {
+        name: metrics.evaluate(
+            joints[name],
+            truth[:, :24],
+            fps,
+            scene=scene,
+            contacts=gt_labels,
+            pred_feet=feet[name],
+            gt_feet=truth[:, 24:],
+        )
+        for name in points
+    }
+    print(metrics.format_table(rows))
+    paths = viz.plot_comparison(
+        joints, truth[:, :24], fps, out, scene, gt_labels, feet, truth[:, 24:]
+    )
+    for path in paths.values():
+        print(f"wrote {path}")

@@ -23,18 +23,15 @@ Run::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from _common import error_model_walk
+from _common import compare, error_model_walk, walk_arguments
 from scipy.spatial.transform import Rotation
 
 import physdyn
-from physdyn import metrics, viz
-from physdyn.contacts import labels_from_ground_truth
 
 
 def up_axis_error_deg(q: np.ndarray, q_gt: np.ndarray) -> np.ndarray:
@@ -45,39 +42,17 @@ def up_axis_error_deg(q: np.ndarray, q_gt: np.ndarray) -> np.ndarray:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seed", type=int, default=1, help="seed of the estimate's error")
-    ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
-    ap.add_argument("--out", default="correct_estimate_tilt", help="folder of the plots")
-    args = ap.parse_args()
-
+    args = walk_arguments(__doc__, "correct_estimate_tilt", seed=1)
     gt, est, body, what = error_model_walk(args.seed, args.seconds)
     print(f"data: {what}")
     scene = physdyn.Scene.flat()
-    q_gt = body.q_from_smpl(gt.poses, gt.pelvis)
-    truth = body.point_positions(q_gt)
-    gt_labels = labels_from_ground_truth(truth[:, 24:], scene)
-    q_in = body.q_from_smpl(est.poses, est.pelvis)
-    qs = {"input": q_in}
+    qs = {"input": body.q_from_smpl(est.poses, est.pelvis)}
     for name, on in (("tilt_correction off", False), ("tilt_correction on (default)", True)):
         cfg = replace(physdyn.Config.default(), tilt_correction=on)
         qs[name] = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False).q
+    q_gt = body.q_from_smpl(gt.poses, gt.pelvis)
     points = {name: body.point_positions(q) for name, q in qs.items()}
-    joints = {name: p[:, :24] for name, p in points.items()}
-    feet = {name: p[:, 24:] for name, p in points.items()}
-    rows = {
-        name: metrics.evaluate(
-            joints[name],
-            truth[:, :24],
-            est.fps,
-            scene=scene,
-            contacts=gt_labels,
-            pred_feet=feet[name],
-            gt_feet=truth[:, 24:],
-        )
-        for name in qs
-    }
-    print(metrics.format_table(rows))
+    compare(points, body.point_positions(q_gt), est.fps, scene, args.out)
     lean = {name: up_axis_error_deg(q, q_gt) for name, q in qs.items()}
     for name, err in lean.items():
         print(f"{name}: pelvis up axis off the ground truth's by {err.mean():.1f} deg (mean)")
@@ -87,8 +62,6 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(9, 3.5))
     t = np.arange(len(q_gt)) / est.fps
     for name, err in lean.items():
@@ -96,14 +69,10 @@ def main() -> int:
     ax.set(xlabel="time [s]", ylabel="up axis error [deg]", title="How far each body leans")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "tilt_error.png", dpi=100)
+    path = Path(args.out) / "tilt_error.png"
+    fig.savefig(path, dpi=100)
     plt.close(fig)
-    print(f"wrote {out / 'tilt_error.png'}")
-    paths = viz.plot_comparison(
-        joints, truth[:, :24], est.fps, out, scene, gt_labels, feet, truth[:, 24:]
-    )
-    for path in paths.values():
-        print(f"wrote {path}")
+    print(f"wrote {path}")
     return 0
 
 

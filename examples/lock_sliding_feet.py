@@ -23,65 +23,34 @@ Run::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from dataclasses import replace
 
-from _common import error_model_walk
+from _common import compare, error_model_walk, walk_arguments
 
 import physdyn
-from physdyn import metrics, viz
-from physdyn.contacts import labels_from_ground_truth
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seed", type=int, default=0, help="seed of the estimate's error")
-    ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
-    ap.add_argument("--out", default="lock_sliding_feet", help="folder of the plots")
-    args = ap.parse_args()
-
+    args = walk_arguments(__doc__, "lock_sliding_feet")
     gt, est, body, what = error_model_walk(args.seed, args.seconds)
     print(f"data: {what}")
     scene = physdyn.Scene.flat()
-    truth = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
-    inp = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
-    gt_labels = labels_from_ground_truth(truth[:, 24:], scene)
-
-    joints = {"input": inp[:, :24]}
-    feet = {"input": inp[:, 24:]}
+    points = {"input": body.point_positions(body.q_from_smpl(est.poses, est.pelvis))}
     physics = {}
     for name, share in (("foot_lock 0", 0.0), ("foot_lock 0.75 (default)", None)):
         cfg = physdyn.Config.default()
         cfg = cfg if share is None else replace(cfg, foot_lock=share)
         res = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False)
-        pts = body.point_positions(res.q)
-        joints[name], feet[name] = pts[:, :24], pts[:, 24:]
+        points[name] = body.point_positions(res.q)
         physics[name] = res.physics(scene)
-
-    rows = {
-        name: metrics.evaluate(
-            j,
-            truth[:, :24],
-            est.fps,
-            scene=scene,
-            contacts=gt_labels,
-            pred_feet=feet[name],
-            gt_feet=truth[:, 24:],
-        )
-        for name, j in joints.items()
-    }
-    print(metrics.format_table(rows))
+    truth = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
+    compare(points, truth, est.fps, scene, args.out)
     for name, p in physics.items():
         print(
             f"{name}: root residual force mean {p['root_force_mean']:.0f} N, "
             f"feet carry {p['weight_share_mean']:.2f} of the body weight"
         )
-    paths = viz.plot_comparison(
-        joints, truth[:, :24], est.fps, args.out, scene, gt_labels, feet, truth[:, 24:]
-    )
-    for path in paths.values():
-        print(f"wrote {path}")
     return 0
 
 
