@@ -190,9 +190,11 @@ class Config:
             172 to 152, RTE from 1.23 to 1.20 % and foot sliding from 7.37 to
             6.38 mm, PA-MPJPE 52.2 -> 52.1; at w_drift 100 (*one-off*) fitting
             once on the input's labels gave MPJPE 96.0 and sliding 6.85 mm, the
-            two rounds 92.8 and 6.33. On the real PHALP walk foot sliding on its
-            hand labels was 12.7 mm against 13.0 before (the track: 48.9), the
-            feet carrying 1.02 of the body weight.
+            two rounds 92.8 and 6.33. The gain is as large as the estimate's
+            lean: the error model's trunk is 12-15 deg off at the mean, while on
+            the real PHALP walk the fitted tilt is 1.5 deg on average (3 at most)
+            and foot sliding on its hand labels moved from 12.9 to 12.7 mm (the
+            track: 48.9), the feet carrying 1.02 of the body weight.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above). With
             ``tilt_correction`` the reference's root is better and can be followed
