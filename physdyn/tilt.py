@@ -26,11 +26,12 @@ error is slow; a per-frame fit follows the leg-pose noise as well), and applied
 as ``R_root <- exp(w) R_root``: the pelvis stays where it is and the body keeps its
 pose. ``iterations`` passes re-linearise on the corrected body.
 
-Yaw does not change any height, so it is left alone. On the accuracy benchmark
-(``Config.tilt_correction``, benchmarks/RESULTS.md) the correction, with the
-labels re-estimated on the corrected body, took ``default``'s MPJPE from 111.1 to
-92.8 mm against the input's 123.2; the numbers of each choice are in the
-docstring of :class:`physdyn.Config`.
+Yaw does not change any height, so it is left alone; roll shows only while both
+feet are down. On the accuracy benchmark (``Config.tilt_correction``,
+benchmarks/RESULTS.md) the correction, with the labels re-estimated on the
+corrected body, took ``default``'s MPJPE from 112 to 92.3 mm against the input's
+123.2; the numbers of each choice, and why the gain depends on how much the
+estimate leans, are in the docstring of :class:`physdyn.Config`.
 """
 
 from __future__ import annotations
