@@ -116,14 +116,32 @@ def test_refine_with_tilt_correction_is_closer_to_the_truth(walk) -> None:
     assert tilt[True] < tilt[False]  # measured: 3.76 against 4.11 deg
 
 
-def test_given_labels_are_kept_and_estimated_ones_redone(walk) -> None:
+def test_given_labels_are_kept_and_estimated_ones_redone(walk, monkeypatch) -> None:
+    import physdyn.contacts
+    from physdyn.refinement import TILT_ROUNDS
+
     body, gt = walk
     est = synthetic.corrupt(gt, seed=1, body=body)
     cfg = physdyn.Config.default()
     given, _ = tracked_reference(est, body, None, cfg, contacts=gt.contacts)
     np.testing.assert_array_equal(given["labels"], gt.contacts)
+    # Estimated labels: once on the reference, then once per round on the tilted body.
+    seen: list[np.ndarray] = []
+    estimate = physdyn.contacts.estimate_contacts
+
+    def spy(points, fps, scene, *args):
+        seen.append(np.array(points))
+        return estimate(points, fps, scene, *args)
+
+    monkeypatch.setattr(physdyn.contacts, "estimate_contacts", spy)
     bare = replace(est, contacts=None)
-    on, _ = tracked_reference(bare, body, None, cfg)
-    off, _ = tracked_reference(bare, body, None, replace(cfg, tilt_correction=False))
-    assert on["labels"].shape == off["labels"].shape == gt.contacts.shape
+    ref, _ = tracked_reference(bare, body, None, cfg)
+    assert len(seen) == 1 + TILT_ROUNDS
+    assert np.abs(seen[-1] - seen[0]).max() > 1e-3  # the feet the labels saw moved
+    np.testing.assert_array_equal(ref["labels"], estimate(seen[-1], bare.fps, physdyn.Scene.flat()))
+    seen.clear()
+    tracked_reference(bare, body, None, replace(cfg, tilt_correction=False))
+    assert len(seen) == 1
+    tracked_reference(est, body, None, cfg)  # the motion's own labels: never estimated
+    assert len(seen) == 1
     assert not physdyn.Config.paper().tilt_correction
