@@ -125,7 +125,8 @@ class RefinedMotion:
         fps: Frame rate [1/s].
         config: The configuration used.
         timings: Total wall time per stage [s]: reference (:func:`tracked_reference`:
-            smoothing, labels, foot locking, grounding), then per frame dynamics,
+            smoothing, labels, tilt correction, foot locking, grounding), then per
+            frame dynamics,
             assembly, solve, integration.
         body: The humanoid the motion was refined on.
     """
