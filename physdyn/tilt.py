@@ -1,7 +1,8 @@
 """Tilt correction: a reference whose labelled foot points lie on the scene.
 
-A monocular estimate's largest error is the body's global orientation (on the
-accuracy benchmark's simulated 4D-Humans estimates the trunk's up axis is 12-15
+The body's global orientation is among a monocular estimate's largest errors,
+and a moving camera's rotation error adds to it in the world (on the accuracy
+benchmark's simulated 4D-Humans + SLAM estimates the trunk's up axis is 12-15
 deg off at the mean, 20-28 deg at the 90th percentile). Its roll and pitch tilt
 the whole body about the pelvis: one planted foot is lifted out of contact while
 the other sinks, and a planted foot slides as the tilt changes. The heights of
