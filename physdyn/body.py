@@ -557,12 +557,7 @@ class Humanoid:
         ``forwardKinematics`` to 1e-12; it is about 3x faster than a Pinocchio
         call per frame (5.9 against 17.0 µs a frame on 775 frames).
         """
-        q = np.asarray(q, dtype=np.float64)
-        single = q.ndim == 1
-        qs = check_shape(q[None] if single else q, (None, self.model.nq), "q")
-        origin, rot = self._joint_poses(qs)
-        out = np.stack([origin[:, j] + rot[:, j] @ t for j, t in self._point_frames], axis=1)
-        return out[0] if single else out
+        return self._positions(q, self._point_frames, None)
 
     def foot_positions(self, q: np.ndarray) -> np.ndarray:
         """World positions (T, 4, 3) [m] of the sole points for q (T, 99) or (99,).
@@ -570,11 +565,20 @@ class Humanoid:
         ``point_positions(q)[:, 24:]`` (left_heel, left_toe, right_heel,
         right_toe), with the forward kinematics of the legs' chains only.
         """
+        return self._positions(q, self._point_frames[24:], self._foot_chain)
+
+    def _positions(
+        self,
+        q: np.ndarray,
+        frames: Sequence[tuple[int, np.ndarray]],
+        joints: Sequence[int] | None,
+    ) -> np.ndarray:
+        """World positions (T, len(frames), 3) of points given as (parent joint, offset)."""
         q = np.asarray(q, dtype=np.float64)
         single = q.ndim == 1
         qs = check_shape(q[None] if single else q, (None, self.model.nq), "q")
-        origin, rot = self._joint_poses(qs, self._foot_chain)
-        out = np.stack([origin[:, j] + rot[:, j] @ t for j, t in self._point_frames[24:]], axis=1)
+        origin, rot = self._joint_poses(qs, joints)
+        out = np.stack([origin[:, j] + rot[:, j] @ t for j, t in frames], axis=1)
         return out[0] if single else out
 
     @cached_property

@@ -339,12 +339,10 @@ def _reference_of(
     fps: float,
     smoothing: float,
     root_smoothing: float | None,
-    points: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """:func:`reference_motion` of configurations q (T, 99); ``points`` = theirs, if known."""
+    """:func:`reference_motion` of configurations q (T, 99)."""
     v = body.velocities(q, fps)
-    if points is None:
-        points = body.point_positions(q)
+    points = body.point_positions(q)
     pv = np.zeros_like(points)
     if len(q) > 1:
         pv[1:] = (points[1:] - points[:-1]) * fps
@@ -451,8 +449,7 @@ def tracked_reference(
 
     fps = motion.fps
     q, missing = _reference_q(motion, body)
-    points: np.ndarray | None = body.point_positions(q)
-    foot_ref = points[:, 24:]
+    foot_ref = body.foot_positions(q)
     if scene is None:
         scene = Scene.flat()
     if not cfg.use_scene:
@@ -468,12 +465,10 @@ def tracked_reference(
             q = correct_tilt(q_est, labels >= cfg.contact_threshold, body, scene, fps)
             if estimated:  # the corrected body's feet, labelled again
                 labels = estimate_contacts(body.foot_positions(q), fps, scene)
-        points = None  # the body turned
     in_contact = labels >= cfg.contact_threshold
     if cfg.foot_lock > 0:
         q = lock_feet(q, in_contact, body, fps, share=cfg.foot_lock)
-        points = None  # the legs moved
-    ref = _reference_of(q, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing, points)
+    ref = _reference_of(q, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing)
     if cfg.ground_reference:
         ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
     approach = in_contact.copy()
