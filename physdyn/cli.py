@@ -68,13 +68,16 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "eval",
         help="benchmark metrics of predicted motions against ground truth (DESIGN.md §8)",
-        description="Compare one or more predicted motion/result files (.npz with 'joints' "
-        "(T,24,3) and 'fps') with a ground-truth file; one table row per PRED. Foot "
-        "metrics use a physdyn result's own sole points (its q on its body), other files' "
-        "sole points are approximated from their joints.",
+        description="Compare one or more predicted motions with a ground truth; one table row "
+        "per PRED. Each file is an .npz with 'joints' (T,24,3) and 'fps' (a physdyn result "
+        "or motion file) or any motion file 'physdyn refine' reads (BVH, AMASS .npz, AIST++ "
+        ".pkl), whose joints and sole points then come from its subject's body. Foot metrics "
+        "use a result's own sole points (its q on its body) and a read motion's body's; "
+        "the sole points of other .npz files are approximated from their joints. All files "
+        "must have the same frame rate and number of frames.",
     )
-    p.add_argument("pred", nargs="+", metavar="PRED", help="predicted .npz (motion or result file)")
-    p.add_argument("gt", metavar="GT", help="ground-truth .npz with 'joints' and 'fps'")
+    p.add_argument("pred", nargs="+", metavar="PRED", help="predicted motion (result .npz, ...)")
+    p.add_argument("gt", metavar="GT", help="ground-truth motion (.npz with 'joints', BVH, ...)")
     p.add_argument(
         "--scene",
         default=None,
@@ -107,32 +110,45 @@ def _run_eval(args: argparse.Namespace) -> int:
     from physdyn import metrics
     from physdyn.refinement import result_body
 
-    def sole_points(path: str) -> np.ndarray | None:
-        """(T, 4, 3) exact sole points of a physdyn result file (its q on its own body)."""
-        data = _load_npz(path)
-        body = result_body(data) if "q" in data else None
-        return None if body is None else body.point_positions(data["q"])[:, 24:]
+    def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
+        """Joints (T, 24, 3), fps, contact labels and exact sole points (T, 4, 3) of a file.
 
-    def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None]:
-        data = _load_npz(path)
-        if "joints" not in data:
+        An .npz with 'joints' (a physdyn result or motion file) is scored as it is, on
+        its own body's soles when it carries one (a result); any other motion file
+        (BVH, AMASS, AIST++, a physdyn motion without joints) is read by
+        physdyn.formats.read and scored on its subject's body (subject_body).
+        """
+        from physdyn import formats
+        from physdyn.refinement import subject_body
+
+        data = _load_npz(path) if path.endswith(".npz") else {}
+        if data and "joints" not in data and "poses" not in data:
             raise InputError(
                 path,
                 "joints",
-                "an array (T, 24, 3) [m]",
+                "an array (T, 24, 3) [m], or 'poses' to compute it from",
                 f"no such key (keys {sorted(data)})",
             )
-        joints = np.asarray(data["joints"], dtype=np.float64)
-        fps = float(data["fps"]) if "fps" in data else None
-        contacts = np.asarray(data["contacts"]) if "contacts" in data else None
+        if "joints" in data:
+            joints = np.asarray(data["joints"], dtype=np.float64)
+            fps = float(data["fps"]) if "fps" in data else None
+            contacts = np.asarray(data["contacts"]) if "contacts" in data else None
+            body = result_body(data) if "q" in data else None
+            feet = None if body is None else body.point_positions(data["q"])[:, 24:]
+        else:
+            motion = formats.read(path)
+            body = subject_body(motion)
+            points = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))
+            own = motion.joints is not None and bool(np.isfinite(motion.joints).all())
+            joints = motion.joints if own else points[:, :24]
+            fps, contacts, feet = motion.fps, motion.contacts, points[:, 24:]
         if joints.ndim != 3 or joints.shape[1:] != (24, 3) or joints.shape[0] < 1:
             raise InputError(path, "joints", "an array (T, 24, 3) [m]", f"{joints.shape}")
         if not np.all(np.isfinite(joints)):
             raise InputError(path, "joints", "finite values", "NaN/inf entries")
-        return joints, fps, contacts
+        return joints, fps, contacts, feet
 
-    gt, fps, gt_contacts = load(args.gt)
-    gt_feet = sole_points(args.gt)
+    gt, fps, gt_contacts, gt_feet = load(args.gt)
     if fps is None or not math.isfinite(fps) or fps <= 0:
         raise InputError(
             args.gt, "fps", "a positive frame rate", "missing" if fps is None else str(fps)
@@ -180,7 +196,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     joints_of: dict[str, np.ndarray] = {}
     feet_of: dict[str, np.ndarray] = {}
     for path in args.pred:
-        joints, pfps, _ = load(path)
+        joints, pfps, _, feet = load(path)
         if joints.shape[0] != T:
             raise InputError(
                 path, "joints", f"({T}, 24, 3) (as many frames as {args.gt})", f"{joints.shape}"
@@ -192,7 +208,6 @@ def _run_eval(args: argparse.Namespace) -> int:
             name = str(path)
         # A physdyn result carries its body: score its own soles, not the joint
         # approximation (which puts them a few millimetres off).
-        feet = sole_points(path)
         rows[name] = metrics.evaluate(
             joints,
             gt,

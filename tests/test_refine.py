@@ -410,6 +410,50 @@ def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys)
     assert res["penetration_mm"] == pytest.approx(1000 * np.mean(np.maximum(0, -soles)))
 
 
+@pytest.mark.filterwarnings("ignore:.*SMPL-H")  # the AMASS file's hand joints are dropped
+def test_cli_eval_reads_motion_files_as_ground_truth(short_walk, tmp_path, capsys) -> None:
+    """`physdyn eval` takes the ground truth as a BVH or an AMASS file, as `refine` reads
+    them: the same scores as on the physdyn .npz of the same motion and body."""
+    import json
+
+    from physdyn.cli import main
+    from physdyn.skeleton import PARENTS
+
+    motion, body = short_walk
+    pred = physdyn.refine(corrupt(motion, seed=2), body=body, progress=False).save(
+        tmp_path / "pred.npz"
+    )
+    rest = body.skeleton.rest_joints
+    offsets = rest.copy()
+    offsets[1:] -= rest[list(PARENTS[1:])]
+    # The BVH carries the body's skeleton: the .npz gets the body's joints to match.
+    q = body.q_from_smpl(motion.poses, motion.pelvis)
+    own = replace(motion, joints=body.joint_positions(q))
+    # AMASS files carry no skeleton but betas: poses alone are scored on the neutral body.
+    neutral = replace(motion, joints=None)
+    files = {
+        "npz": own.save(tmp_path / "gt.npz"),
+        "bvh": physdyn.formats.write(tmp_path / "gt.bvh", motion, offsets=offsets),
+        "npz, poses only": neutral.save(tmp_path / "gt_poses.npz"),
+        "amass": physdyn.formats.write(tmp_path / "gt_amass.npz", neutral, format="amass"),
+    }
+    scores = {}
+    for kind, path in files.items():
+        assert main(["eval", str(pred), str(path), "--json"]) == 0, kind
+        scores[kind] = json.loads(capsys.readouterr().out)["pred"]
+    for kind, same in (("bvh", "npz"), ("amass", "npz, poses only")):
+        for key in ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "penetration_pct"):
+            assert scores[kind][key] == pytest.approx(scores[same][key], rel=1e-3, abs=1e-3), (
+                kind,
+                key,
+            )
+    # The files read swap places too: a BVH scored against itself.
+    assert main(["eval", str(files["bvh"]), str(files["bvh"]), "--json"]) == 0
+    itself = json.loads(capsys.readouterr().out)["gt"]
+    assert itself["MPJPE"] == pytest.approx(0.0, abs=1e-9)
+    assert itself["W-MPJPE"] == pytest.approx(0.0, abs=1e-6)
+
+
 def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
     from physdyn.refinement import ground_reference, reference_motion
     from physdyn.scene import Scene
