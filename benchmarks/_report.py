@@ -2,40 +2,14 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import re
-from importlib import metadata
 from pathlib import Path
 
+from physdyn.bench import machine
+
+__all__ = ["RESULTS", "machine", "write_section"]
+
 RESULTS = Path(__file__).with_name("RESULTS.md")
-
-
-def cpu_model() -> str:
-    """The CPU model name from /proc/cpuinfo (or what platform knows)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def machine(packages: tuple[str, ...]) -> str:
-    """One line: OS, CPU, cores, Python and the versions of ``packages``."""
-    versions = []
-    for name in packages:
-        try:
-            versions.append(f"{name} {metadata.version(name)}")
-        except metadata.PackageNotFoundError:
-            versions.append(f"{name} not installed")
-    threads = os.environ.get("OPENBLAS_NUM_THREADS", "unset")
-    return (
-        f"{platform.platform()}; CPU {cpu_model()}, {os.cpu_count()} cores (shared); "
-        f"Python {platform.python_version()}; {', '.join(versions)}; "
-        f"OPENBLAS_NUM_THREADS={threads}"
-    )
 
 
 def write_section(title: str, body: str, path: Path = RESULTS) -> None:

@@ -109,7 +109,51 @@ def run(tmp: Path) -> list[str]:
     t_sd = best(lambda: st.signed_distance(sp), 3)
     lines.append(f"| Scene.stairs() height map 1024 x 1024 (first query) | {t_st:.2f} s | - |")
     lines.append(f"| 10^4 signed distances on Scene.stairs() | {t_sd * 1e3:.0f} ms | - |")
+    lines += refine_scene_queries()
     return lines
+
+
+def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
+    """What the optimizer's per-frame scene query costs on stairs, before and after.
+
+    Before: the numpy height-map query and the mesh check of every joint within
+    15 cm of the surface; now: the compiled query, and on a height-field scene (no
+    overhang) the mesh check only where it can drop a row. Runs alternate, in one
+    process; the fastest of each is kept.
+    """
+    from physdyn import _surface_kernel
+    from physdyn.bench import bench_motion
+    from physdyn.refinement import refine
+
+    motion, body, scene = bench_motion(frames)
+    hm = scene._default_map
+    pts = np.random.default_rng(2).uniform([-1.0, 0.0, 0.0], [1.0, 1.0, 5.0], (28, 3))
+    x, z = pts[:, 0].copy(), pts[:, 2].copy()
+    compiled = best(lambda: [hm.surface(x, z) for _ in range(1000)]) / 1000
+    numpy_ = best(lambda: [hm._surface_numpy(x, z) for _ in range(1000)]) / 1000
+    refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT warm-up
+    times: dict[bool, list[float]] = {True: [], False: []}
+    joints = {}
+    for _ in range(repeat):
+        for now in (False, True):
+            scene.__dict__["is_height_field"] = now and scene.is_height_field
+            _surface_kernel.AVAILABLE = now
+            t0 = time.perf_counter()
+            joints[now] = refine(motion, body=body, scene=scene, progress=False).joints
+            times[now].append(time.perf_counter() - t0)
+            del scene.__dict__["is_height_field"]
+    _surface_kernel.AVAILABLE = _surface_kernel.surface is not None
+    before, after = min(times[False]), min(times[True])
+    diff = np.abs(joints[True] - joints[False]).max()
+    return [
+        f"| optimizer's per-frame height-map query (28 points, demo stairs): compiled "
+        f"| {compiled * 1e6:.1f} µs | numpy {numpy_ * 1e6:.1f} µs: {numpy_ / compiled:.0f}x |",
+        f"| `refine`, demo walk up 3 stairs, {frames} frames at 60 fps: now "
+        f"| {after:.2f} s ({frames / after:,.0f} frames/s) | before (numpy query, mesh check "
+        f"of every joint within 15 cm): {before:.2f} s ({frames / before:,.0f} frames/s); "
+        f"{before / after:.2f}x, best of {repeat} alternating runs; joints equal to "
+        f"{diff * 1e3:.1g} mm |",
+    ]
 
 
 def main() -> int:

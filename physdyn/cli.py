@@ -555,6 +555,35 @@ def _run_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------------- bench
+def _add_bench(sub: argparse._SubParsersAction) -> None:
+    from physdyn.config import PRESETS
+
+    p = sub.add_parser(
+        "bench",
+        help="time refine on this machine (the demo's walk; no data files)",
+        description="Refine the demo's corrupted walk up 3 stairs, played forward and back to "
+        "--frames frames at 60 fps, --repeat times; print the frames per second of the "
+        "fastest and the median run, the fastest run's time per frame by stage, its QP "
+        "statuses and the machine. The study against the published QP formulation is "
+        "benchmarks/optimizer.py in the source tree.",
+    )
+    p.add_argument("--frames", type=int, default=3000, help="frames per run (3000)")
+    p.add_argument("--repeat", type=int, default=3, help="runs; the fastest counts (3)")
+    p.add_argument("--preset", default="default", choices=sorted(PRESETS), help="preset")
+    p.add_argument("--json", action="store_true", help="print the measurements as JSON")
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from physdyn.bench import run_bench
+
+    result = run_bench(args.frames, args.repeat, args.preset, progress=None)
+    print(json.dumps(result.as_dict(), indent=2) if args.json else result.table())
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]] = [
     (_add_refine, "refine", _run_refine),
@@ -563,6 +592,7 @@ _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]
     (_add_eval, "eval", _run_eval),
     (_add_view, "view", _run_view),
     (_add_demo, "demo", _run_demo),
+    (_add_bench, "bench", _run_bench),
 ]
 
 

@@ -54,6 +54,10 @@ REFERENCE_FILLED = 16
 
 # Joints whose height-map distance is below this are checked against the mesh (overhangs).
 _OVERHANG_CHECK = 0.15
+#: Height-map normals with n_y >= this are level: outside a scene with no overhang, a
+#: point's mesh distance exceeds its tangent-plane distance by at most (y - h)(1 - n_y),
+#: under 1.5 cm for the checked points (joint radii < 0.1 m), below the 2 cm that drops a row.
+_LEVEL_NORMAL = 0.95
 
 
 #: Rounds of tilt correction and contact estimation when the labels are estimated
@@ -525,9 +529,15 @@ class _SceneQuery:
         h, n = self.scene.surface(p[:, 0], p[:, 2])
         d = n[:, 1] * (p[:, 1] - h) - self.radius
         if not self.scene.is_flat:
-            # A joint under an overhang (a hand under a table) sees the table top in
-            # the height map: trust the mesh distance there and drop the row.
-            near = np.flatnonzero(d[N_CONTACT:] < _OVERHANG_CHECK) + N_CONTACT
+            # A joint under an overhang (a hand under a table), beside a riser, or above a
+            # riser's steep height-map cell sees a distance the mesh does not have:
+            # trust the mesh there and drop the row.
+            check = d[N_CONTACT:] < _OVERHANG_CHECK
+            if self.scene.is_height_field:
+                # With no overhang, a point outside above a level cell is at least as
+                # far from the mesh as from its tangent plane: nothing to check there.
+                check &= (d[N_CONTACT:] < 0.0) | (n[N_CONTACT:, 1] < _LEVEL_NORMAL)
+            near = np.flatnonzero(check) + N_CONTACT
             if near.size:
                 sd = self.scene.signed_distance(p[near]) - self.radius[near]
                 d[near] = np.where(sd > d[near] + 0.02, 1e6, d[near])

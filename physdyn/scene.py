@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from physdyn import _surface_kernel
 from physdyn.errors import InputError, check_finite, check_shape
 from physdyn.io import atomic_savez
 
@@ -235,8 +236,26 @@ class HeightMap:
         """Height (N,) [m] and unit normal (N, 3) at 1-D float arrays x, z, in one lookup.
 
         The optimizer's per-frame query: no validation (the caller's points come
-        from the dynamics and are finite), one cell gather for both answers.
+        from the dynamics and are finite), one cell gather for both answers;
+        compiled (:mod:`physdyn._surface_kernel`) when numba is installed.
         """
+        if _surface_kernel.AVAILABLE:
+            h = np.empty(x.shape[0])
+            n = np.empty((x.shape[0], 3))
+            _surface_kernel.surface(self._cells, self._bounds, self._shape, x, z, h, n)
+            return h, n
+        return self._surface_numpy(x, z)
+
+    @cached_property
+    def _bounds(self) -> np.ndarray:
+        return np.array(self.bounds)
+
+    @cached_property
+    def _shape(self) -> np.ndarray:
+        return np.array(self.resolution, dtype=np.int64)
+
+    def _surface_numpy(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`surface` in numpy (the reference of the compiled one)."""
         c, u, w = self._locate(x.copy(), z.copy())
         h = c[:, 0] + u * c[:, 1] + w * (c[:, 2] + u * c[:, 3])
         dx, dz = self.spacing
@@ -914,6 +933,24 @@ class Scene:
     def is_flat(self) -> bool:
         """True when the scene is only floors (queries are analytic)."""
         return not self.meshes
+
+    @cached_property
+    def is_height_field(self) -> bool:
+        """True when nothing of the scene is under another part of it (no overhang).
+
+        Floors, and boxes, stairs and ramps (vertical prisms) whose bottom is at or
+        below the highest floor: every vertical line then meets the union in one
+        half-line y <= h(x, z), so the height map is the whole surface (up to its
+        resolution). A mesh read from a file may overhang (a table top), as may a box
+        above the floor or a scene without a floor.
+        """
+        if not self.floors:
+            return False
+        prisms = ("box", "stairs", "ramp")
+        return all(
+            m.kind in prisms and float(np.min(m.mesh.vertices[:, 1])) <= self._top_floor + 1e-9
+            for m in self.meshes
+        )
 
     @cached_property
     def mesh(self) -> Any:

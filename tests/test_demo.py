@@ -117,3 +117,34 @@ def test_cli_demo(tmp_path, capsys):
     assert (tmp_path / "report.md").is_file() and not (tmp_path / "viewer.html").exists()
     assert "report.md" in capsys.readouterr().out
     assert main(["demo", "--out", str(tmp_path), "--preset", "nope"]) == 2
+
+
+def test_bench_motion_is_the_demo_walk_forward_and_back():
+    from physdyn.bench import bench_motion
+
+    motion, body, scene = bench_motion(1000)
+    assert motion.n_frames == 1000 and motion.fps == 60.0
+    assert scene.name.startswith("demo")
+    T = synthetic.walk(body, n_steps=physdyn.demo.DEMO_N_STEPS, scene=scene).n_frames
+    # Played back from the last frame: frame T - 1 + k is frame T - 1 - k.
+    np.testing.assert_array_equal(motion.pelvis[T - 1 + 5], motion.pelvis[T - 1 - 5])
+    assert np.abs(np.diff(motion.pelvis, axis=0)).max() < 0.05  # continuous at the turns
+
+
+def test_cli_bench(capsys):
+    import json
+
+    assert main(["bench", "--frames", "150", "--repeat", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames"] == 150 and len(out["seconds"]) == 2 and out["preset"] == "default"
+    assert sum(out["statuses"].values()) == 150
+    assert out["best_fps"] >= out["median_fps"] > 0
+    assert set(out["per_frame_us"]) == {"reference", "dynamics", "assembly", "solve", "integration"}
+    # The stages are the run's wall time, bar the Python loop around them.
+    wall_us = min(out["seconds"]) / 150 * 1e6
+    assert 0.5 * wall_us < sum(out["per_frame_us"].values()) <= wall_us
+    assert main(["bench", "--frames", "100", "--repeat", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "frames/s, fastest run" in text and "machine:" in text
+    assert main(["bench", "--frames", "1"]) == 2
+    assert "frames" in capsys.readouterr().err

@@ -490,3 +490,43 @@ def test_root_lookahead_keeps_the_last_velocity() -> None:
     np.testing.assert_allclose(ahead[:5], line)
     np.testing.assert_allclose(ahead[5:], [[0.1, 0.9, -0.05], [0.12, 0.9, -0.06]])
     np.testing.assert_allclose(root_lookahead(line[:1]), np.repeat(line[:1], 3, axis=0))
+
+
+def test_height_field_scene_checks_fewer_joints_with_the_same_result(monkeypatch) -> None:
+    """On stairs standing on the floor (a height field) the mesh check of the joints near
+    the surface is skipped where it cannot drop a row: the refinement is the same as with
+    every joint checked, for fewer mesh queries, and the check still drops rows."""
+    from physdyn import synthetic
+    from physdyn.demo import demo_scene
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    body = physdyn.Humanoid.default()
+    scene = demo_scene()
+    assert scene.is_height_field
+    est = synthetic.corrupt(synthetic.walk(body, n_steps=7, scene=scene), seed=1, body=body)
+    queried, dropped = [], []
+    sd, measure = Scene.signed_distance, _SceneQuery._measure
+
+    def counted(self, points):
+        queried.append(len(points))
+        return sd(self, points)
+
+    def measured(self, points):
+        out = measure(self, points)
+        dropped.append(int(np.sum(out[3] > 1e5)))
+        return out
+
+    monkeypatch.setattr(Scene, "signed_distance", counted)
+    monkeypatch.setattr(_SceneQuery, "_measure", measured)
+    runs = {}
+    for rule in (True, False):
+        scene.__dict__["is_height_field"] = rule  # False: every joint near the surface
+        queried.clear()
+        dropped.clear()
+        r = physdyn.refine(est, body=body, scene=scene, progress=False)
+        runs[rule] = (r, sum(queried), sum(dropped))
+    (fast, n_fast, drop_fast), (full, n_full, drop_full) = runs[True], runs[False]
+    np.testing.assert_allclose(fast.joints, full.joints, rtol=0, atol=1e-9)
+    assert drop_fast == drop_full > 0
+    assert n_fast < 0.2 * n_full

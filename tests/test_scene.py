@@ -170,6 +170,40 @@ def test_box_on_floor_and_room_composition():
     assert np.all(alone.heightmap().grid == 0.5)
 
 
+def test_is_height_field():
+    """Only prisms standing on a floor make a scene its height map; overhangs do not."""
+    floor = Scene.flat(0.0)
+    stool = Scene.box((0.0, 0.0, 0.0), (0.4, 0.45, 0.4))
+    table = Scene.box((1.0, 0.72, -0.5), (2.0, 0.75, 0.5))  # a top above the floor
+    assert floor.is_height_field and Scene.stairs().is_height_field and Scene.ramp().is_height_field
+    assert Scene.compose(floor, stool, Scene.stairs(origin=(3, 0, 0))).is_height_field
+    assert Scene.compose(Scene.flat(0.5), stool).is_height_field  # sunk into a higher floor
+    assert not Scene.compose(floor, table).is_height_field
+    assert not stool.is_height_field  # no floor under it
+    assert not Scene.compose(floor, Scene.from_triangles(*_triangle_mesh())).is_height_field
+
+
+def _triangle_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """A flat square at y = 0.1 as (vertices, faces): a mesh of unknown shape."""
+    v = np.array([[0, 0.1, 0], [1, 0.1, 0], [1, 0.1, 1], [0, 0.1, 1]], dtype=float)
+    return v, np.array([[0, 2, 1], [0, 3, 2]])
+
+
+def test_compiled_surface_query_matches_numpy():
+    """HeightMap.surface (compiled when numba is there) equals its numpy version bitwise,
+    inside the grid, on its edges and outside (clamped)."""
+    hm = Scene.compose(Scene.stairs(), Scene.ramp(origin=(-2.5, 0, 0)), resolution=257).heightmap()
+    x0, z0, x1, z1 = hm.bounds
+    x = np.concatenate([RNG.uniform(x0 - 1, x1 + 1, 3000), [x0, x1, x0, x1]])
+    z = np.concatenate([RNG.uniform(z0 - 1, z1 + 1, 3000), [z0, z1, z1, z0]])
+    h, n = hm.surface(x, z)
+    h_ref, n_ref = hm._surface_numpy(x, z)
+    np.testing.assert_array_equal(h, h_ref)
+    np.testing.assert_allclose(n, n_ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(h, hm.height(x, z), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(n, hm.normal(x, z), rtol=0, atol=1e-12)
+
+
 def test_bad_primitive_arguments():
     with pytest.raises(InputError, match="hi"):
         Scene.box((0, 0, 0), (1, -1, 1))
