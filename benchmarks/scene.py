@@ -117,13 +117,12 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     """What the optimizer's per-frame scene query costs on stairs, before and after.
 
     Before: the numpy height-map query and the mesh check of every joint within
-    15 cm of the surface; now: the compiled query, and on a height-field scene (no
-    overhang) the mesh check only where it can drop a row. Runs alternate, in one
-    process; the fastest of each is kept.
+    15 cm of the surface; now: the compiled query, and the mesh check only where it
+    can drop a row (below the height map's top or above a steep cell). Runs
+    alternate, in one process; the fastest of each is kept.
     """
-    from physdyn import _surface_kernel
+    from physdyn import _surface_kernel, refinement
     from physdyn.bench import bench_motion
-    from physdyn.refinement import refine
 
     motion, body, scene = bench_motion(frames)
     hm = scene._default_map
@@ -131,18 +130,21 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     x, z = pts[:, 0].copy(), pts[:, 2].copy()
     compiled = best(lambda: [hm.surface(x, z) for _ in range(1000)]) / 1000
     numpy_ = best(lambda: [hm._surface_numpy(x, z) for _ in range(1000)]) / 1000
-    refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT warm-up
+    refinement.refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT
+    level, kernel = refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE
     times: dict[bool, list[float]] = {True: [], False: []}
     joints = {}
-    for _ in range(repeat):
-        for now in (False, True):
-            scene.__dict__["is_height_field"] = now and scene.is_height_field
-            _surface_kernel.AVAILABLE = now
-            t0 = time.perf_counter()
-            joints[now] = refine(motion, body=body, scene=scene, progress=False).joints
-            times[now].append(time.perf_counter() - t0)
-            del scene.__dict__["is_height_field"]
-    _surface_kernel.AVAILABLE = _surface_kernel.surface is not None
+    try:
+        for _ in range(repeat):
+            for now in (False, True):
+                refinement._LEVEL_NORMAL = level if now else np.inf
+                _surface_kernel.AVAILABLE = kernel and now
+                t0 = time.perf_counter()
+                res = refinement.refine(motion, body=body, scene=scene, progress=False)
+                times[now].append(time.perf_counter() - t0)
+                joints[now] = res.joints
+    finally:
+        refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE = level, kernel
     before, after = min(times[False]), min(times[True])
     diff = np.abs(joints[True] - joints[False]).max()
     return [
@@ -151,7 +153,7 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
         f"| `refine`, demo walk up 3 stairs, {frames} frames at 60 fps: now "
         f"| {after:.2f} s ({frames / after:,.0f} frames/s) | before (numpy query, mesh check "
         f"of every joint within 15 cm): {before:.2f} s ({frames / before:,.0f} frames/s); "
-        f"{before / after:.2f}x, best of {repeat} alternating runs; joints equal to "
+        f"{before / after:.2f}x, best of {repeat} alternating runs; joints within "
         f"{diff * 1e3:.1g} mm |",
     ]
 

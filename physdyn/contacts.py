@@ -103,7 +103,8 @@ def labels_from_ground_truth(points: Any, scene: Any, threshold: float = 0.05) -
     """Ground-truth contact labels by the MoviCam rule.
 
     A point is in contact when its vertical clearance above the scene,
-    ``c = y - h(x, z)``, is below ``threshold`` (5 cm). Points below the surface
+    ``c = y - h(x, z)`` (:meth:`physdyn.scene.Scene.clearance`: under an overhang,
+    above what the point stands on), is below ``threshold`` (5 cm). Points below the surface
     (c < 0) count as in contact: a ground-truth foot under the surface is on it,
     the error is in the scene. The vertical clearance is used (not the 3-D
     distance) because it is what the metrics use and it does not call a foot
@@ -124,7 +125,7 @@ def labels_from_ground_truth(points: Any, scene: Any, threshold: float = 0.05) -
     thr = float(threshold)
     if not np.isfinite(thr) or thr <= 0:
         raise InputError("argument", "threshold", "a positive distance [m]", f"{threshold!r}")
-    clearance = p[..., 1] - scene.height(p[..., 0], p[..., 2])
+    clearance = scene.clearance(p)
     return (clearance < thr).astype(np.float64)
 
 
@@ -267,7 +268,7 @@ class ContactEstimator:
         if not np.isfinite(f) or f <= 0:
             raise InputError("argument", "fps", "a positive frame rate [1/s]", f"{fps!r}")
         T = p.shape[0]
-        clearance = p[..., 1] - scene.height(p[..., 0], p[..., 2])  # (T, 4)
+        clearance = scene.clearance(p)  # (T, 4)
         clearance = _moving_average(clearance, _frames(self.height_window, f))
         speed = _horizontal_speed(p, f, self.speed_window)  # (T, 4)
         state = np.zeros((T, 4), dtype=bool)

@@ -315,7 +315,7 @@ def ground_motion(
     """Shift a motion vertically so its feet stand on the scene.
 
     The per-frame clearance of the lowest of the body's 4 sole points
-    (``body.point_positions(q)[:, 24:]``) above ``scene.height(x, z)`` is
+    (``body.point_positions(q)[:, 24:]``) above the scene (:meth:`Scene.clearance`) is
     computed, and the motion is moved by its ``percentile``-th percentile
     (as ``tests/conftest.py`` ``_grounded`` does for a flat floor).
 
@@ -330,8 +330,8 @@ def ground_motion(
     """
     q = body.q_from_smpl(motion.poses, motion.pelvis)
     pts = body.point_positions(q)[:, 24:]
-    h = 0.0 if scene is None else scene.height(pts[..., 0], pts[..., 2])
-    low = float(np.percentile((pts[..., 1] - h).min(axis=1), percentile))
+    clearance = pts[..., 1] if scene is None else scene.clearance(pts)
+    low = float(np.percentile(clearance.min(axis=1), percentile))
     shift = np.array([0.0, low, 0.0])
     joints = None if motion.joints is None else motion.joints - shift
     return replace(motion, pelvis=motion.pelvis - shift, joints=joints)

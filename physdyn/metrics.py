@@ -543,17 +543,23 @@ def _heights(scene: Any, x: np.ndarray, z: np.ndarray) -> np.ndarray:
 def foot_clearance(pred: Any, scene: Any = None) -> np.ndarray:
     """Per-frame signed clearance of the lowest foot point above the scene.
 
-    c_t = min_k ( y_tk - h(x_tk, z_tk) ) over the 4 sole points (heels and toes).
+    c_t = min_k ( y_tk - h(x_tk, z_tk) ) over the 4 sole points (heels and toes);
+    with a :class:`physdyn.scene.Scene`, its :meth:`~physdyn.scene.Scene.clearance`
+    (under an overhang, the distance to what the point stands on).
 
     Args:
         pred: Joints (T, 24, 3) [m] or foot points (T, 4, 3).
-        scene: An object with a vectorised ``height(x, z)`` (e.g.
-            :class:`physdyn.scene.Scene`); ``None`` = flat floor at y = 0.
+        scene: A :class:`physdyn.scene.Scene`, or any object with a vectorised
+            ``height(x, z)``; ``None`` = flat floor at y = 0.
 
     Returns:
         (T,) clearance [m]; negative = penetrating.
     """
     feet = _feet(pred, "pred")
+    if hasattr(scene, "clearance"):
+        c = np.asarray(scene.clearance(feet), dtype=np.float64)
+        check_finite(c, "clearance", "scene")
+        return c.min(axis=-1)
     h = _heights(scene, feet[..., 0], feet[..., 2])
     return (feet[..., 1] - h).min(axis=-1)
 

@@ -37,7 +37,7 @@ from physdyn.errors import InputError
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface
-from physdyn.scene import Scene
+from physdyn.scene import UNDER_DEPTH, Scene
 
 __all__ = [
     "BODY_KEYS",
@@ -54,9 +54,9 @@ REFERENCE_FILLED = 16
 
 # Joints whose height-map distance is below this are checked against the mesh (overhangs).
 _OVERHANG_CHECK = 0.15
-#: Height-map normals with n_y >= this are level: outside a scene with no overhang, a
-#: point's mesh distance exceeds its tangent-plane distance by at most (y - h)(1 - n_y),
-#: under 1.5 cm for the checked points (joint radii < 0.1 m), below the 2 cm that drops a row.
+#: Height-map normals with n_y >= this are level: above such a cell a point's mesh
+#: distance exceeds its tangent-plane distance by at most (y - h)(1 - n_y), under 1.5 cm
+#: for the checked points (joint radii < 0.1 m), below the 2 cm that drops a row.
 _LEVEL_NORMAL = 0.95
 
 
@@ -178,7 +178,7 @@ class RefinedMotion:
             normals=scene.normal(x, z),
             mass=self.body.total_mass,
             mu=self.config.mu,
-            clearance=feet[..., 1] - scene.height(x, z),
+            clearance=scene.clearance(feet),
         )
 
     def to_motion(self) -> Motion:
@@ -408,7 +408,7 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = (feet[..., 1] - scene.height(feet[..., 0], feet[..., 2])).min(axis=1)
+    clearance = scene.clearance(feet).min(axis=1)
     lift = np.maximum(-clearance, 0.0)
     if len(lift) > 1 and sigma > 0:
         lift = gaussian_filter1d(lift, sigma * fps, mode="nearest")
@@ -524,30 +524,44 @@ class _SceneQuery:
         return Surface(d, n)
 
     def _measure(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Points (28, 3) reordered feet first, surface heights, normals, distances."""
+        """Points (28, 3) reordered feet first, clearances [m], normals, distances [m].
+
+        The clearance is the vertical gap above the surface minus the radius (inf
+        for a joint whose row is dropped); distance and normal are the tangent
+        plane's, the height map's unless the mesh says otherwise (below).
+        """
         p = np.concatenate([points[24:], points[:24]])
         h, n = self.scene.surface(p[:, 0], p[:, 2])
+        clear = p[:, 1] - h - self.radius
         d = n[:, 1] * (p[:, 1] - h) - self.radius
-        if not self.scene.is_flat:
-            # A joint under an overhang (a hand under a table), beside a riser, or above a
-            # riser's steep height-map cell sees a distance the mesh does not have:
-            # trust the mesh there and drop the row.
-            check = d[N_CONTACT:] < _OVERHANG_CHECK
-            if self.scene.is_height_field:
-                # With no overhang, a point outside above a level cell is at least as
-                # far from the mesh as from its tangent plane: nothing to check there.
-                check &= (d[N_CONTACT:] < 0.0) | (n[N_CONTACT:, 1] < _LEVEL_NORMAL)
-            near = np.flatnonzero(check) + N_CONTACT
-            if near.size:
-                sd = self.scene.signed_distance(p[near]) - self.radius[near]
-                d[near] = np.where(sd > d[near] + 0.02, 1e6, d[near])
-        return p, h, n, d
+        if self.scene.is_flat:
+            return p, clear, n, d
+        # A foot point deep below the height map's top that the mesh finds near a
+        # surface is under an overhang (a foot under a table): what it stands on is the
+        # mesh's nearest surface, not the top.
+        deep = np.flatnonzero(d[:N_CONTACT] < -UNDER_DEPTH) if self.scene.has_overhangs else []
+        if len(deep):
+            sd, normal = self.scene.nearest_surface(p[deep])
+            under = sd > d[deep] + 0.02
+            k = deep[under]
+            d[k], n[k], clear[k] = sd[under], normal[under], sd[under]
+        # A joint under an overhang (a hand under a table), beside a riser, or above a
+        # riser's steep height-map cell sees a distance the mesh does not have: trust
+        # the mesh there and drop the row. A point above a level cell of the height map
+        # (the scene's top surface) is at most its vertical gap from the mesh: nothing
+        # to check there.
+        dj, ny = d[N_CONTACT:], n[N_CONTACT:, 1]
+        check = (dj < _OVERHANG_CHECK) & ((dj < 0.0) | (ny < _LEVEL_NORMAL))
+        near = np.flatnonzero(check) + N_CONTACT
+        if near.size:
+            sd = self.scene.signed_distance(p[near]) - self.radius[near]
+            drop = near[sd > d[near] + 0.02]
+            d[drop], clear[drop] = 1e6, np.inf
+        return p, clear, n, d
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
         """Q shifted up so no point is below the surface (clearance along y)."""
-        p, h, _, d = self._measure(body.point_positions(q))
-        # Points under an overhang (d dropped to 1e6) do not lift the body.
-        clear = np.where(d > 1e5, np.inf, p[:, 1] - h - self.radius)
+        _, clear, _, _ = self._measure(body.point_positions(q))
         low = float(clear.min())
         if low < 0:
             q = q.copy()

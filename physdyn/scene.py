@@ -53,6 +53,7 @@ from physdyn.io import atomic_savez
 __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_RESOLUTION",
+    "UNDER_DEPTH",
     "Z_UP_TO_Y_UP",
     "HeightMap",
     "Scene",
@@ -62,6 +63,9 @@ __all__ = [
 
 DEFAULT_RESOLUTION = 1024
 DEFAULT_MARGIN = 0.5
+#: A point deeper than this below the height map's top, in a scene with overhangs, is
+#: checked against the mesh: under a table top it stands on what is below it [m].
+UNDER_DEPTH = 0.02
 _HASH_VERSION = b"physdyn-heightmap-v1"
 
 # z-up -> y-up: a proper rotation of -90 degrees about x, (x, y, z) -> (x, z, -y).
@@ -444,6 +448,11 @@ class _Floor:
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         return points[:, 1] - self.height
 
+    def nearest_surface(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        up = np.zeros((len(points), 3))
+        up[:, 1] = 1.0
+        return points[:, 1] - self.height, up
+
 
 class _MeshSolid:
     """A triangle mesh (world frame) with a lazily built Coal BVH for distances.
@@ -526,6 +535,10 @@ class _MeshSolid:
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """(N,) signed distance [m], positive outside, from the nearest feature's pseudo-normal."""
+        return self.nearest_surface(points)[0]
+
+    def nearest_surface(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance (N,) [m] and the nearest feature's outward pseudo-normal (N, 3)."""
         dist, near, tri = self.nearest(points)
         fn, vn, ukeys, en = self._pseudo_normals
         faces = np.asarray(self.mesh.faces, dtype=np.int64)[tri]  # (N, 3)
@@ -546,8 +559,9 @@ class _MeshSolid:
             key = ends[:, 0] * len(self.mesh.vertices) + ends[:, 1]
             pos = np.clip(np.searchsorted(ukeys, key), 0, len(ukeys) - 1)
             normal[on_edge] = en[pos]
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
         side = np.einsum("ij,ij->i", points - near, normal)
-        return np.where(side < 0.0, -dist, dist)
+        return np.where(side < 0.0, -dist, dist), normal
 
 
 def _barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -935,24 +949,6 @@ class Scene:
         return not self.meshes
 
     @cached_property
-    def is_height_field(self) -> bool:
-        """True when nothing of the scene is under another part of it (no overhang).
-
-        Floors, and boxes, stairs and ramps (vertical prisms) whose bottom is at or
-        below the highest floor: every vertical line then meets the union in one
-        half-line y <= h(x, z), so the height map is the whole surface (up to its
-        resolution). A mesh read from a file may overhang (a table top), as may a box
-        above the floor or a scene without a floor.
-        """
-        if not self.floors:
-            return False
-        prisms = ("box", "stairs", "ramp")
-        return all(
-            m.kind in prisms and float(np.min(m.mesh.vertices[:, 1])) <= self._top_floor + 1e-9
-            for m in self.meshes
-        )
-
-    @cached_property
     def mesh(self) -> Any:
         """The whole scene as one ``trimesh.Trimesh`` (world [m]); floors as finite quads."""
         import trimesh
@@ -1151,9 +1147,44 @@ class Scene:
         return max(f.height for f in self.floors)
 
     def clearance(self, points: Any) -> np.ndarray:
-        """Vertical clearance ``y - h(x, z)`` [m] of points (..., 3) -> (...)."""
+        """Clearance [m] of points (..., 3) above what is under them -> (...).
+
+        The vertical gap ``y - h(x, z)`` to the height map; in a scene with overhangs
+        (:attr:`has_overhangs`), for a point more than :data:`UNDER_DEPTH` below the
+        top that the mesh finds nearer a surface than that (by 2 cm), the signed
+        distance to the mesh: a foot under a table stands on the floor, not inside
+        the table top.
+        """
         p = _points(points)
-        return p[..., 1] - self.height(p[..., 0], p[..., 2])
+        c = p[..., 1] - self.height(p[..., 0], p[..., 2])
+        if self.has_overhangs:
+            deep = c < -UNDER_DEPTH
+            if deep.any():
+                sd = self.signed_distance(p[deep])
+                c[deep] = np.where(sd > c[deep] + 0.02, sd, c[deep])
+        return c
+
+    @cached_property
+    def has_overhangs(self) -> bool:
+        """True when part of the scene is above free space (a table top, a shelf, a roof).
+
+        Found from the meshes' undersides: a face looking down (n_y < -0.5) more than
+        1 cm above the ground (the highest floor; without one, the lowest vertex).
+        Stairs, ramps and boxes standing on a floor have none, so their height map is
+        the whole surface. An open mesh without undersides (a scanned table top alone)
+        is taken as solid down to the ground, as its height map sees it.
+        """
+        if self.is_flat:
+            return False
+        lowest = min(float(np.min(m.mesh.vertices[:, 1])) for m in self.meshes)
+        ground = self._top_floor if self.floors else lowest
+        for m in self.meshes:
+            down = np.asarray(m.mesh.face_normals)[:, 1] < -0.5
+            if down.any():
+                bottom = np.asarray(m.mesh.vertices)[np.asarray(m.mesh.faces)[down]][..., 1]
+                if np.any(bottom.min(axis=1) > ground + 0.01):
+                    return True
+        return False
 
     def signed_distance(self, points: Any) -> np.ndarray:
         """Signed distance [m] of points to the scene surface.
@@ -1178,6 +1209,32 @@ class Scene:
         for s in self.solids:
             np.minimum(out, s.signed_distance(flat), out=out)
         return out.reshape(p.shape[:-1])
+
+    def nearest_surface(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance [m] of points to the scene and the normal of what is nearest.
+
+        What :meth:`signed_distance` gives, with the outward normal of the nearest
+        solid's nearest feature: its face normal, or at an edge or a vertex its
+        pseudo-normal (floors: +y). Under an overhang (a foot under a table) this is
+        the surface the point is near, where the height map sees the top.
+
+        Args:
+            points: (N, 3) world [m].
+
+        Returns:
+            ``(distance (N,) [m], normal (N, 3))``.
+
+        Raises:
+            InputError: Wrong shape or NaN/inf.
+        """
+        p = _points(points).reshape(-1, 3)
+        best = np.full(len(p), np.inf)
+        normal = np.zeros((len(p), 3))
+        for s in self.solids:
+            d, n = s.nearest_surface(p)
+            closer = d < best
+            best[closer], normal[closer] = d[closer], n[closer]
+        return best, normal
 
 
 def _points(points: Any) -> np.ndarray:

@@ -138,7 +138,7 @@ def correct_tilt(
     sigma = smoothing * float(fps)
     for _ in range(int(iterations)):
         feet = body.foot_positions(qs)
-        clearance = feet[..., 1] - scene.height(feet[..., 0], feet[..., 2])
+        clearance = scene.clearance(feet)
         tilt = tilt_angles(feet, qs[:, :3], on, clearance, damping)
         if sigma > 0 and T > 1:
             weight = gaussian_filter1d(labelled, sigma, mode="nearest")

@@ -492,19 +492,30 @@ def test_root_lookahead_keeps_the_last_velocity() -> None:
     np.testing.assert_allclose(root_lookahead(line[:1]), np.repeat(line[:1], 3, axis=0))
 
 
-def test_height_field_scene_checks_fewer_joints_with_the_same_result(monkeypatch) -> None:
-    """On stairs standing on the floor (a height field) the mesh check of the joints near
-    the surface is skipped where it cannot drop a row: the refinement is the same as with
-    every joint checked, for fewer mesh queries, and the check still drops rows."""
+def _shelf_walk(scene_under):
+    """A corrupted walk on ``scene_under`` and the same scene with a shelf at 1.9 m over
+    the path (above the head: nothing reaches it), for the overhang tests."""
     from physdyn import synthetic
+    from physdyn.scene import Scene
+
+    body = physdyn.Humanoid.default()
+    est = synthetic.corrupt(synthetic.walk(body, n_steps=7, scene=scene_under), seed=1, body=body)
+    shelf = Scene.box((-0.6, 1.9, 0.5), (0.6, 1.95, 2.0))
+    return body, est, Scene.compose(scene_under, shelf)
+
+
+def test_mesh_check_of_joints_skips_level_cells_with_the_same_result(monkeypatch) -> None:
+    """Joints near the surface are checked against the mesh only below the height map's
+    top (an overhang) or above a steep cell (a riser): on the demo's stairs the
+    refinement is the same as with every joint near the surface checked, for a
+    fraction of the mesh queries, and both drop the same rows (above the risers)."""
+    from physdyn import refinement
     from physdyn.demo import demo_scene
     from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
 
-    body = physdyn.Humanoid.default()
+    body, est, _ = _shelf_walk(demo_scene())
     scene = demo_scene()
-    assert scene.is_height_field
-    est = synthetic.corrupt(synthetic.walk(body, n_steps=7, scene=scene), seed=1, body=body)
     queried, dropped = [], []
     sd, measure = Scene.signed_distance, _SceneQuery._measure
 
@@ -519,14 +530,32 @@ def test_height_field_scene_checks_fewer_joints_with_the_same_result(monkeypatch
 
     monkeypatch.setattr(Scene, "signed_distance", counted)
     monkeypatch.setattr(_SceneQuery, "_measure", measured)
-    runs = {}
-    for rule in (True, False):
-        scene.__dict__["is_height_field"] = rule  # False: every joint near the surface
+    runs = []
+    for level in (refinement._LEVEL_NORMAL, np.inf):  # inf: every joint near the surface
+        monkeypatch.setattr(refinement, "_LEVEL_NORMAL", level)
         queried.clear()
         dropped.clear()
         r = physdyn.refine(est, body=body, scene=scene, progress=False)
-        runs[rule] = (r, sum(queried), sum(dropped))
-    (fast, n_fast, drop_fast), (full, n_full, drop_full) = runs[True], runs[False]
-    np.testing.assert_allclose(fast.joints, full.joints, rtol=0, atol=1e-9)
+        runs.append((r, sum(queried), sum(dropped)))
+    (fast, n_fast, drop_fast), (full, n_full, drop_full) = runs
+    # Run to run, refine repeats itself to ~1e-9 m (numpy's reductions depend on memory
+    # alignment, and a last-bit difference can flip one frame's hot start).
+    np.testing.assert_allclose(fast.joints, full.joints, rtol=0, atol=1e-7)
     assert drop_fast == drop_full > 0
     assert n_fast < 0.2 * n_full
+
+
+def test_an_overhang_out_of_reach_changes_nothing() -> None:
+    """Feet under a shelf stand on the floor: the height map's top (the shelf) is not what
+    they push on. Before the feet's mesh check, 147 of 199 frames diverged and reset."""
+    body, est, scene = _shelf_walk(Scene.flat())
+    assert scene.has_overhangs
+    under = physdyn.refine(est, body=body, scene=scene, progress=False)
+    open_air = physdyn.refine(est, body=body, scene=Scene.flat(), progress=False)
+    assert np.all(under.status == QPStatus.SOLVED)
+    pelvis_z = open_air.joints[:, 0, 2]
+    assert np.sum((pelvis_z > 0.5) & (pelvis_z < 2.0)) > 60  # frames under the shelf
+    # The shelf's edge cells in the height map are steep: a few mm, not metres.
+    assert np.abs(under.joints - open_air.joints).max() < 0.02
+    share = under.physics(scene)["weight_share_mean"]
+    assert share == pytest.approx(open_air.physics(Scene.flat())["weight_share_mean"], abs=0.05)

@@ -170,23 +170,38 @@ def test_box_on_floor_and_room_composition():
     assert np.all(alone.heightmap().grid == 0.5)
 
 
-def test_is_height_field():
-    """Only prisms standing on a floor make a scene its height map; overhangs do not."""
+def test_overhangs_and_what_a_point_stands_on():
+    """Undersides above the ground make overhangs; under one, the clearance and the
+    nearest surface are the floor's, not the top's."""
     floor = Scene.flat(0.0)
     stool = Scene.box((0.0, 0.0, 0.0), (0.4, 0.45, 0.4))
     table = Scene.box((1.0, 0.72, -0.5), (2.0, 0.75, 0.5))  # a top above the floor
-    assert floor.is_height_field and Scene.stairs().is_height_field and Scene.ramp().is_height_field
-    assert Scene.compose(floor, stool, Scene.stairs(origin=(3, 0, 0))).is_height_field
-    assert Scene.compose(Scene.flat(0.5), stool).is_height_field  # sunk into a higher floor
-    assert not Scene.compose(floor, table).is_height_field
-    assert not stool.is_height_field  # no floor under it
-    assert not Scene.compose(floor, Scene.from_triangles(*_triangle_mesh())).is_height_field
-
-
-def _triangle_mesh() -> tuple[np.ndarray, np.ndarray]:
-    """A flat square at y = 0.1 as (vertices, faces): a mesh of unknown shape."""
-    v = np.array([[0, 0.1, 0], [1, 0.1, 0], [1, 0.1, 1], [0, 0.1, 1]], dtype=float)
-    return v, np.array([[0, 2, 1], [0, 3, 2]])
+    for scene in (floor, Scene.stairs(), Scene.ramp(), Scene.compose(floor, stool), stool):
+        assert not scene.has_overhangs, scene.name
+    square = np.array([[0, 0.1, 0], [1, 0.1, 0], [1, 0.1, 1], [0, 0.1, 1]], dtype=float)
+    assert not Scene.from_triangles(square, np.array([[0, 2, 1], [0, 3, 2]])).has_overhangs
+    room = Scene.compose(floor, stool, table, resolution=512)
+    assert room.has_overhangs
+    p = np.array(
+        [
+            [1.5, 0.05, 0.0],  # under the table, 5 cm above the floor
+            [1.5, -0.05, 0.0],  # under the table, 5 cm into the floor
+            [1.5, 0.76, 0.0],  # 1 cm above the table top
+            [1.5, 0.74, 0.0],  # 1 cm into the table top
+            [0.2, 0.40, 0.2],  # 5 cm into the stool
+            [3.0, 0.02, 0.0],  # on the open floor
+        ]
+    )
+    expected = [0.05, -0.05, 0.01, -0.01, -0.05, 0.02]
+    np.testing.assert_allclose(room.clearance(p), expected, atol=1e-9)
+    assert room.clearance(p[None]).shape == (1, 6)
+    d, n = room.nearest_surface(
+        np.array([[1.5, 0.05, 0.0], [1.5, 0.70, 0.0], [1.5, 0.80, 0.0], [2.1, 0.73, 0.0]])
+    )
+    np.testing.assert_allclose(d, [0.05, 0.02, 0.05, 0.1], atol=1e-9)
+    np.testing.assert_allclose(n, [[0, 1, 0], [0, -1, 0], [0, 1, 0], [1, 0, 0]], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
+    np.testing.assert_allclose(room.signed_distance(p), room.nearest_surface(p)[0])
 
 
 def test_compiled_surface_query_matches_numpy():

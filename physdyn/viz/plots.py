@@ -155,8 +155,8 @@ def plot_clearance(
     Args:
         points: (T, 4, 3) world positions [m] of ``left_heel, left_toe, right_heel,
             right_toe``.
-        scene: Anything with a vectorised ``height(x, z)`` [m] (a
-            :class:`~physdyn.scene.Scene`), or ``None`` for a floor at y = 0.
+        scene: A :class:`~physdyn.scene.Scene` (its ``clearance(points)``), or
+            ``None`` for a floor at y = 0.
         fps: Frame rate [Hz].
         path: Output PNG.
 
@@ -167,11 +167,8 @@ def plot_clearance(
     T = points.shape[0]
     fps = _fps(fps)
     t = np.arange(T) / fps
-    if scene is None:
-        h = np.zeros(points.shape[:2])
-    else:
-        h = np.asarray(scene.height(points[..., 0], points[..., 2]), dtype=np.float64)
-    c = (points[..., 1] - h) * 100.0  # cm
+    c = points[..., 1] if scene is None else np.asarray(scene.clearance(points), dtype=float)
+    c = c * 100.0  # cm
     fig, ax = _figure()
     colors = ("tab:red", "salmon", "tab:purple", "plum")
     for j, name in enumerate(FOOT_POINTS):
