@@ -1151,9 +1151,10 @@ class Scene:
 
         The vertical gap ``y - h(x, z)`` to the height map; in a scene with overhangs
         (:attr:`has_overhangs`), for a point more than :data:`UNDER_DEPTH` below the
-        top that the mesh finds nearer a surface than that (by 2 cm), the signed
-        distance to the mesh: a foot under a table stands on the floor, not inside
-        the table top.
+        top whose signed distance to the mesh is larger by 2 cm, that signed
+        distance: a foot under a table stands on the floor, not 70 cm inside the
+        table top (a point deep inside a solid beside one of its walls then also
+        gets its distance to the wall rather than its depth below the top).
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
