@@ -367,8 +367,11 @@ def run_sequence(
     est: physdyn.Motion,
     configs: tuple[str, ...],
     gt_contacts: bool = True,
+    unscored: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """All rows of one (motion, scene): joints, metrics, diagnostics.
+
+    ``unscored``: frames whose ground-truth labels are cleared (:func:`gt_labels_of`).
 
     ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run, and
     ``PAPER_PLAIN`` (``paper`` given the labels of the speed rule alone, without
@@ -377,7 +380,7 @@ def run_sequence(
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
     Pg = body.point_positions(qg)
-    gt_joints, gt_labels = Pg[:, :24], labels_from_ground_truth(Pg[:, 24:], scene)
+    gt_joints, gt_labels = Pg[:, :24], gt_labels_of(Pg[:, 24:], scene, unscored)
     Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
     est_labels = estimate_contacts(Pe[:, 24:], fps, scene)
     rows: dict[str, Any] = {}
@@ -666,41 +669,51 @@ def steady_cycle(motion: physdyn.Motion) -> tuple[int, int]:
     return pair
 
 
-def chained_walk(motion: physdyn.Motion, seconds: float) -> physdyn.Motion:
+def chained_walk(motion: physdyn.Motion, seconds: float) -> tuple[physdyn.Motion, np.ndarray]:
     """The steady gait cycle of a real walk (:func:`steady_cycle`) repeated to ``seconds``.
 
-    Each copy of frames [a, b) is placed where the previous one ended, its pelvis
-    height detrended so the cycle closes; poses and headings are the recording's
-    own, so the walk goes straight on (each seam undoes the cycle's small turn, 0.6
-    degrees on CMU 131_01). The seams are jerks: frame a follows b - 1 where the
-    recording has frame b, 11 degrees away per joint on average, which puts the
-    chained ground truth's jitter at 44 against the recording's 15 (spreading that
-    difference over the cycle instead made its planted feet slide, 4.7 -> 13.7 mm).
+    Each copy of frames [a, b) is placed where the previous one ended horizontally;
+    poses, headings and heights are the recording's own, so the walk goes straight
+    on (each seam undoes the cycle's small turn, 0.6 degrees on CMU 131_01) and every
+    copy's feet stand where the recording's do. The seams are jerks: frame a follows
+    b - 1 where the recording has frame b, 11 degrees away per joint on average and
+    its pelvis 5.7 cm lower, which puts the chained ground truth's jitter at 48
+    against the recording's 15. Spreading that height difference over the cycle
+    instead (the earlier version) floated one foot 3.2 cm above the floor in every
+    stance, which kept its toe out of the 5 cm labels; spreading the rotations
+    made the planted feet slide (4.7 -> 13.7 mm).
+
     For the calibration check: the recordings here are too short for W-MPJPE's
     100-frame windows to travel as far as the paper's walks do.
+
+    Returns:
+        The chained motion and its seams: the frames that follow a seam (the step
+        into each is not motion).
     """
     a, b = steady_cycle(motion)
     step = (motion.pelvis[b] - motion.pelvis[a]) * np.array([1.0, 0.0, 1.0])
     rel = motion.pelvis[a:b] - motion.pelvis[a] * np.array([1.0, 0.0, 1.0])
-    # The recording's pelvis ends the cycle higher than it starts it (5.7 cm on CMU 131_01):
-    # spread the difference over the cycle so that each copy closes on the next.
-    rel[:, 1] -= np.arange(b - a) / (b - a) * (motion.pelvis[b, 1] - motion.pelvis[a, 1])
     copies = int(np.ceil(seconds * motion.fps / (b - a)))
     n = round(seconds * motion.fps)
-    return physdyn.Motion(
+    seams = np.arange(1, copies) * (b - a)
+    chained = physdyn.Motion(
         poses=np.concatenate([motion.poses[a:b]] * copies)[:n],
         pelvis=np.concatenate([rel + k * step for k in range(copies)])[:n],
         fps=motion.fps,
         source=f"{motion.source}: frames {a}-{b} chained to {seconds:g} s",
     )
+    return chained, seams[seams < n]
 
 
 def flat_cases(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
     seeds: tuple[int, ...],
     params: EstimatorErrors | None = None,
+    unscored: np.ndarray | None = None,
 ) -> list[tuple[physdyn.Humanoid, physdyn.Motion, np.ndarray, dict[str, Any]]]:
     """The simulated estimates on the flat floor, one per motion and seed.
+
+    ``unscored``: frames whose ground-truth labels are cleared (:func:`gt_labels_of`).
 
     Returns:
         (body, estimate, the estimate's 28 points (T, 28, 3), the ground-truth fields of
@@ -712,7 +725,7 @@ def flat_cases(
         Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
         truth = {
             "gt": Pg[:, :24],
-            "contacts": labels_from_ground_truth(Pg[:, 24:], scene),
+            "contacts": gt_labels_of(Pg[:, 24:], scene, unscored),
             "scene": scene,
             "gt_feet": Pg[:, 24:],
         }
@@ -727,30 +740,52 @@ def input_metrics(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
     params: EstimatorErrors,
     seeds: tuple[int, ...],
+    unscored: np.ndarray | None = None,
 ) -> dict[str, float]:
     """The estimates' metrics on the flat floor, pooled over motions and seeds."""
-    return _inputs_pooled(flat_cases(motions, seeds, params))
+    return _inputs_pooled(flat_cases(motions, seeds, params, unscored))
 
 
-def chained_cmu_walk(
-    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
-) -> tuple[str, physdyn.Motion, physdyn.Humanoid]:
-    """The CMU walk's steady cycle chained to ``CHAIN_SECONDS``, grounded, with its body."""
+#: A chained walk: (name, motion, body, frames whose ground-truth labels are cleared).
+Chain = tuple[str, physdyn.Motion, physdyn.Humanoid, np.ndarray]
+
+
+def chained_cmu_walk(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> Chain:
+    """The CMU walk's steady cycle chained to ``CHAIN_SECONDS``, grounded, with its body.
+
+    The last item is the frames after the seams: their ground-truth labels are
+    cleared (:func:`gt_labels_of`), so foot sliding does not count the seams' jumps.
+    """
     name, walk, body = next(m for m in motions if m[0] == "cmu_walk")
-    return f"{name}_chained", ground_motion(chained_walk(walk, CHAIN_SECONDS), body), body
+    chained, seams = chained_walk(walk, CHAIN_SECONDS)
+    return f"{name}_chained", ground_motion(chained, body), body, seams
 
 
-def long_walk_table(
-    chain: tuple[str, physdyn.Motion, physdyn.Humanoid], seeds: tuple[int, ...]
-) -> str:
+def gt_labels_of(
+    feet: np.ndarray, scene: physdyn.Scene, unscored: np.ndarray | None = None
+) -> np.ndarray:
+    """Ground-truth labels by the 5 cm rule, cleared at the ``unscored`` frames.
+
+    A step t -> t + 1 counts for foot sliding when both frames are labelled, so
+    clearing frame s leaves out the steps into and out of it.
+    """
+    labels = labels_from_ground_truth(feet, scene)
+    if unscored is not None:
+        labels[np.asarray(unscored, dtype=np.intp)] = 0.0
+    return labels
+
+
+def long_walk_table(chain: Chain, seeds: tuple[int, ...]) -> str:
     """The error model on the chained walk (:func:`chained_cmu_walk`), inputs only."""
-    name, chained, body = chain
+    name, chained, body, unscored = chain
     pelvis = chained.pelvis[:, [0, 2]]
     path = np.linalg.norm(np.diff(pelvis, axis=0), axis=1).sum()
     rows = [
         (
             f"chained walk, {label}",
-            input_metrics([(name, chained, body)], replace(EstimatorErrors(), **kw), seeds),
+            input_metrics(
+                [(name, chained, body)], replace(EstimatorErrors(), **kw), seeds, unscored
+            ),
         )
         for label, kw in (
             ("default `EstimatorErrors()`", {}),
@@ -775,11 +810,9 @@ def long_walk_table(
     return f"{chained.source}, {path:.1f} m of path:\n\n{calibration_table(rows)}\n\n{summary}"
 
 
-def long_walk_refined(
-    chain: tuple[str, physdyn.Motion, physdyn.Humanoid], seeds: tuple[int, ...]
-) -> str:
+def long_walk_refined(chain: Chain, seeds: tuple[int, ...]) -> str:
     """``paper`` and ``default`` on the chained walk's estimates, flat floor, with targets."""
-    name, motion, body = chain
+    name, motion, body, unscored = chain
     runs = [
         run_sequence(
             name,
@@ -789,6 +822,7 @@ def long_walk_refined(
             simulate(motion, body, seed=seed, params=EstimatorErrors()).motion,
             ("paper", "default"),
             gt_contacts=False,
+            unscored=unscored,
         )
         for seed in seeds
     ]
@@ -1238,9 +1272,13 @@ construction). It counts planted feet only, not the heel strikes and toe-offs th
 5 cm rule adds.
 
 On the longer walk of the calibration check (the CMU walk's steady cycle chained to
-{CHAIN_SECONDS:g} s, flat floor, the same seeds), refined the same way (its ground truth's
-jitter comes from the seams, see `chained_walk`; its own foot sliding is lower than the
-clips', so there the -75 % target is not below the ground truth's):
+{CHAIN_SECONDS:g} s, flat floor, the same seeds), refined the same way. Its seams are
+jerks (the ground truth's jitter comes from them, see `chained_walk`); the steps into
+and out of a seam frame are not scored for foot sliding. Until 2026-12-17 the chain
+spread the seams' pelvis-height step over each cycle, which floated one foot 3.2 cm
+above the floor in every stance and kept its toe out of the 5 cm labels (12 % of the
+frames labelled against 65 % now): that chain scored `default`'s foot sliding
+25.3 -> 9.8 mm (-61 %) against the ground truth's 4.7.
 
 {long_refined}
 

@@ -19,14 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency, but degrade gracefully
-    njit = None
+from physdyn._numba import AVAILABLE, compiled
 
 __all__ = ["AVAILABLE", "point_pass"]
-
-AVAILABLE = njit is not None
 
 
 def _point_pass(
@@ -81,4 +76,4 @@ def _point_pass(
         drift[k, 2] = dV[2] + ax * py - ay * px + wx * vy - wy * vx
 
 
-point_pass = njit(cache=True, fastmath=False, nogil=True)(_point_pass) if AVAILABLE else None
+point_pass = compiled(_point_pass)

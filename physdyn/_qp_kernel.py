@@ -18,14 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency, but degrade gracefully
-    njit = None
+from physdyn._numba import AVAILABLE, compiled
 
 __all__ = ["AVAILABLE", "PAR", "add_diagonal_terms", "fill_rows"]
-
-AVAILABLE = njit is not None
 
 #: Layout of the ``par`` vector.
 PAR = (
@@ -274,6 +269,5 @@ def _add_diagonal_terms(
                 g[c] = 0.0
 
 
-_jit = njit(cache=True, fastmath=False, nogil=True) if AVAILABLE else None
-fill_rows = _jit(_fill_rows) if _jit else None
-add_diagonal_terms = _jit(_add_diagonal_terms) if _jit else None
+fill_rows = compiled(_fill_rows)
+add_diagonal_terms = compiled(_add_diagonal_terms)

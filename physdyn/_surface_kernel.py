@@ -13,14 +13,9 @@ import math
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency, but degrade gracefully
-    njit = None
+from physdyn._numba import AVAILABLE, compiled
 
 __all__ = ["AVAILABLE", "surface"]
-
-AVAILABLE = njit is not None
 
 
 def _surface(
@@ -57,4 +52,4 @@ def _surface(
         n[k, 0], n[k, 1], n[k, 2] = -hx / norm, 1.0 / norm, -hz / norm
 
 
-surface = njit(cache=True, fastmath=False, nogil=True)(_surface) if AVAILABLE else None
+surface = compiled(_surface)

@@ -169,7 +169,8 @@ class Config:
             and it jumps to catch up when its label ends. On the accuracy
             benchmark (3 seeds pooled, flat floor) 0.75 against 0 took foot
             sliding from 8.56 to 7.40 mm, W-MPJPE from 167 to 162 and MPJPE from
-            112.2 to 111.1, PA-MPJPE 52.3 -> 52.1 (the 16 s chained walk: sliding
+            112.2 to 111.1, PA-MPJPE 52.3 -> 52.1 (the 16 s chained walk of that
+            time, one of its feet 3.2 cm above the floor in stance: sliding
             12.7 -> 10.0 mm, W-MPJPE 458 -> 450); 1.0 slid 7.5 mm at W-MPJPE 149
             but PA-MPJPE 52.8 (the +5 % limit), 0.5 7.66 mm at W-MPJPE 165. On
             the real PHALP walk (``--scene auto``-like floor, estimated labels)
@@ -202,7 +203,7 @@ class Config:
             against 100 took RTE from 1.214 to 1.196 % (the input: 1.204),
             W-MPJPE from 159.8 to 151.6 and MPJPE from 92.8 to 92.3 mm, at
             PA-MPJPE 52.1 against 52.05 and foot sliding 6.38 against 6.33 mm
-            (the 16 s chained walk: 9.83 against 9.75); 300 and 500 gained no
+            (the chained walk of that time: 9.83 against 9.75); 300 and 500 gained no
             more RTE (1.193) and cost PA-MPJPE (52.24, 52.29).
         root_kp: Stiffness [1/s^2] of root supervision as a PD on the pelvis,
             a = root_kp (r_{t+1} - p - dt v) + root_kd (v_ref - v); ``None`` = the

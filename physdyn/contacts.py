@@ -175,7 +175,8 @@ class ContactEstimator:
             ``exit_height``: a landing foot is low before it is slow, and a
             monocular estimate's foot decelerates late (its temporal smoothing
             spreads the stop), so the speed rule starts the contact late. On the
-            accuracy benchmark's walk chained to 16 s, toe steps in the 0.2 s
+            accuracy benchmark's walk chained to 16 s (as it was chained then, one
+            foot 3.2 cm above the floor in stance), toe steps in the 0.2 s
             before a label turned on made the largest part (5.3 of 15.5 mm) of
             ``default``'s remaining foot sliding. 0.07 s against 0 took, with
             ``stance_ratio`` and ``Config.foot_lock`` off (3 seeds pooled, flat

@@ -46,24 +46,37 @@ def test_a_missing_motion_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFix
 
 
 def test_the_chained_walk_is_the_recordings_cycle_walking_straight_on() -> None:
-    """The calibration check's long walk: the real gait cycle repeated, continuous, straight."""
+    """The calibration check's long walk: the real gait cycle repeated, straight on, its
+    feet standing where the recording's do in every copy."""
     bench = load_benchmark("accuracy")
     shared_file("motion/cmu_131_01_walk.bvh")
-    _, walk, _ = bench.load_motions(quick=False)[0]
+    _, walk, body = bench.load_motions(quick=False)[0]
     a, b = bench.steady_cycle(walk)
     assert 0.9 <= (b - a) / walk.fps <= 1.4
-    m = bench.chained_walk(walk, 12.0)
+    m, seams = bench.chained_walk(walk, 12.0)
     n = b - a
     assert m.n_frames == 360 and m.fps == walk.fps
+    np.testing.assert_array_equal(seams, np.arange(n, 360, n))
     np.testing.assert_array_equal(m.poses[n : 2 * n], walk.poses[a:b])  # the recording's poses
-    # Continuous at the seams: no pelvis step larger than the cycle's own largest.
-    speed = np.linalg.norm(np.diff(m.pelvis, axis=0), axis=1)
-    assert speed.max() <= 1.5 * np.linalg.norm(np.diff(walk.pelvis[a:b], axis=0), axis=1).max()
-    # Straight on at walking speed, the pelvis height back where it started each cycle.
-    assert np.ptp(m.pelvis[::n, 1]) < 1e-9
+    # Heights are the recording's: every copy's soles at the same heights (no drift,
+    # no foot lifted off the floor), whatever the pelvis does at a seam.
+    feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+    rec = body.point_positions(body.q_from_smpl(walk.poses, walk.pelvis))[a:b, 24:]
+    for k in range(360 // n):
+        np.testing.assert_allclose(feet[k * n : (k + 1) * n, :, 1], rec[:, :, 1], atol=1e-9)
+    # Horizontally continuous at the seams: no pelvis step larger than the cycle's own.
+    step = np.linalg.norm(np.diff(m.pelvis[:, [0, 2]], axis=0), axis=1)
+    own = np.linalg.norm(np.diff(walk.pelvis[a:b, [0, 2]], axis=0), axis=1)
+    assert step.max() <= 1.5 * own.max()
     chord = np.linalg.norm((m.pelvis[-1] - m.pelvis[0])[[0, 2]])
-    path = np.linalg.norm(np.diff(m.pelvis[:, [0, 2]], axis=0), axis=1).sum()
-    assert chord > 0.95 * path and 0.8 < path / 12.0 < 2.0
+    assert chord > 0.95 * step.sum() and 0.8 < step.sum() / 12.0 < 2.0
+
+
+def test_seams_are_not_scored_for_foot_sliding() -> None:
+    bench = load_benchmark("accuracy")
+    feet = np.zeros((6, 4, 3))
+    labels = bench.gt_labels_of(feet, physdyn.Scene.flat(), np.array([3]))
+    np.testing.assert_array_equal(labels[:, 0], [1, 1, 1, 0, 1, 1])
 
 
 def test_the_chained_walk_is_refined_and_scored_against_the_targets(monkeypatch) -> None:
@@ -72,6 +85,7 @@ def test_the_chained_walk_is_refined_and_scored_against_the_targets(monkeypatch)
     monkeypatch.setattr(bench, "CHAIN_SECONDS", 3.0)
     chain = bench.chained_cmu_walk(bench.load_motions(quick=False))
     assert chain[0] == "cmu_walk_chained" and chain[1].n_frames == 90
+    assert len(chain[3]) == 2  # two seams in 3 s of 1.03 s cycles
     text = bench.long_walk_refined(chain, (0,))
     rows = [line.split("|")[1].strip() for line in text.splitlines() if line.startswith("| ")]
     assert rows[1:] == ["ground truth", "input", "paper", "default"]
