@@ -908,17 +908,17 @@ def real_tracks_table() -> str:
     """Real estimator outputs, no ground truth: what can be measured on them.
 
     Each track is read as ``physdyn refine`` reads it (``--focal 1500``, ``--scene auto``:
-    the floor fitted to the feet), refined with ``paper`` and ``default`` on contact labels
+    the floor fitted to the feet and a box under each plant above it,
+    :func:`physdyn.frontend.auto_scene`), refined with ``paper`` and ``default`` on contact labels
     estimated from it (as without annotation), and scored against its hand-annotated
     contacts: foot sliding on those labels (the toes' displacement per frame while the
     annotation says they are down: no ground-truth motion is needed), the estimated
     labels' precision and recall, and the physics diagnostics.
     """
     from physdyn.formats.csv import read_contact_labels
-    from physdyn.frontend import level_on_fitted_floor
+    from physdyn.frontend import auto_scene
     from physdyn.metrics import foot_sliding
 
-    scene = physdyn.Scene.flat()
     lines = [
         "| track | row | foot sliding on the hand labels (mm) | feet's share of the body weight "
         "| root residual force (N) | force above 1 cm |",
@@ -927,7 +927,7 @@ def real_tracks_table() -> str:
     notes = []
     for name in REAL_TRACKS:
         motion = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
-        motion, _ = level_on_fitted_floor(motion)
+        motion, scene, _, _ = auto_scene(motion)
         body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
@@ -946,7 +946,8 @@ def real_tracks_table() -> str:
         on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
         hits = (on & truth).sum()
         notes.append(
-            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps): `default`'s estimated "
+            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps, scene {scene.name}): "
+            "`default`'s estimated "
             f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
             f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
         )
@@ -1285,8 +1286,11 @@ frames labelled against 65 % now): that chain scored `default`'s foot sliding
 Real 4D-Humans / PHALP tracks (`../shared/data/estimator`, no ground-truth motion),
 read and floor-fitted as `physdyn refine TRACK --focal 1500 --scene auto` does,
 refined on labels `refine` estimates from the track (`estimate_contacts`), and scored against
-their hand-annotated contacts. The stair climb has one
-fitted floor under its feet (`--scene auto`), so its feet cannot carry the body there:
+their hand-annotated contacts. `--scene auto` fits the floor to the feet and puts a
+box under each plant standing more than 8 cm above it (`physdyn.frontend.auto_scene`):
+the walk has none, the stair climb 10. On its one fitted floor alone (before
+2026-12-17) the stair climb's feet carried 0.13 of the body weight, `default` slid
+26.8 mm and the root residual averaged 1018 N:
 
 {real}
 

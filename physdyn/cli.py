@@ -394,7 +394,8 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--scene",
         default="flat",
-        help="flat | stairs | auto (fit the floor to the feet) | MESH file",
+        help="flat | stairs | auto (fit the floor to the feet, a box under each plant above "
+        "it) | MESH file",
     )
     p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
     p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
@@ -457,14 +458,15 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
     if args.scene == "auto":
-        from physdyn.frontend import level_on_fitted_floor
+        from physdyn.frontend import auto_scene
 
-        motion, fit = level_on_fitted_floor(motion)
+        motion, scene, fit, holds = auto_scene(motion)
         print(
             f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
             f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points"
         )
-        scene = Scene.flat()
+        if holds:
+            print(f"plants above the floor: {scene.name}")
     else:
         scene = Scene.from_spec(args.scene, up=args.up, scale=args.scale)
     config = Config.load(args.config) if args.config else Config.preset(args.preset)

@@ -27,18 +27,24 @@ from physdyn.transforms import Similarity, umeyama
 
 if TYPE_CHECKING:
     from physdyn.motion import Motion
+    from physdyn.scene import Scene
 
 __all__ = [
     "CV_TO_WORLD",
+    "FOOTHOLD_RISE",
     "FloorFit",
+    "Foothold",
     "OneEuroFilter",
     "align_trajectory",
     "associate",
     "ate_rmse",
+    "auto_scene",
     "camera_to_world_points",
     "camera_to_world_pose",
+    "find_footholds",
     "fit_floor",
     "foot_points",
+    "foothold_scene",
     "handeye",
     "invert_poses",
     "level_on_fitted_floor",
@@ -450,6 +456,147 @@ def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[M
         foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=max_tilt_deg
     )
     return level_to_floor(motion, fit), fit
+
+
+#: A plant whose sole is this much above the floor stands on a foothold of its own [m].
+FOOTHOLD_RISE = 0.08
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """Where a foot was planted above the floor: the top of a box under it.
+
+    Attributes:
+        side: 0 left foot, 1 right foot.
+        frames: ``(a, b)``, the plant's frames [a, b).
+        centre: (3,) the foot's median centre (x, z) over the plant and the box
+            top (y) [m].
+        heading: Yaw of the heel-to-toe direction [rad] (:meth:`Scene.box`'s ``yaw``).
+    """
+
+    side: int
+    frames: tuple[int, int]
+    centre: np.ndarray
+    heading: float
+
+
+class _SpeedOnly:
+    """A "scene" whose surface is at every point's height: contact by speed alone."""
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(points)[:-1])
+
+
+def find_footholds(
+    motion: Motion, rise: float | None = FOOTHOLD_RISE, min_time: float = 0.15
+) -> list[Foothold]:
+    """The plants of a levelled motion (floor at y = 0) that stand above the floor.
+
+    A plant is a run of at least ``min_time`` in which either sole point of a foot
+    (:func:`foot_points`) is in contact by :func:`physdyn.contacts.estimate_contacts`'
+    speed rules alone (its height is what is being found): slow horizontally, or
+    twice as slow as the other foot (a camera-frame track moves its planted feet with
+    the camera). Its top is the median over the run of the foot's lowest sole
+    point, its centre the median of the foot's centre, its heading the direction of
+    travel from the plant before it to the plant after it (either foot): a monocular
+    estimate's foot yaw was 25-60 degrees off the stairs' direction on the PHALP
+    stair climb, and boxes turned to it caught the other foot. Plants whose top is
+    more than ``rise`` above the floor are returned: on a flat floor a monocular
+    estimate's planted soles scatter by a few centimetres, a stair's riser is 15-20.
+
+    Args:
+        motion: A motion levelled on its floor (:func:`level_on_fitted_floor`).
+        rise: Least height of a foothold above the floor [m]; None returns every plant.
+        min_time: Shortest plant [s].
+
+    Returns:
+        The footholds, in time order.
+    """
+    from physdyn.contacts import estimate_contacts
+
+    feet = foot_points(motion)
+    on = estimate_contacts(feet, motion.fps, _SpeedOnly()) >= 0.5
+    shortest = max(2, round(min_time * motion.fps))
+    plants = []
+    for side in (0, 1):
+        heel, toe = feet[:, 2 * side], feet[:, 2 * side + 1]
+        planted = on[:, 2 * side] | on[:, 2 * side + 1]
+        edges = np.diff(np.concatenate([[0], planted.astype(np.int8), [0]]))
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            if b - a >= shortest:
+                top = float(np.median(np.minimum(heel[a:b, 1], toe[a:b, 1])))
+                mid = np.median(0.5 * (heel[a:b] + toe[a:b]), axis=0)
+                along = np.median(toe[a:b] - heel[a:b], axis=0)  # the foot's own heading
+                plants.append((int(a), int(b), side, np.array([mid[0], top, mid[2]]), along))
+    plants.sort(key=lambda p: (p[0], p[1]))
+    holds = []
+    for i, (a, b, side, centre, along) in enumerate(plants):
+        if rise is not None and centre[1] <= rise:
+            continue
+        before, after = plants[max(i - 1, 0)][3], plants[min(i + 1, len(plants) - 1)][3]
+        travel = after - before
+        if np.hypot(travel[0], travel[2]) < 0.05:  # a lone plant, or standing still
+            travel = along
+        heading = float(np.arctan2(-travel[2], travel[0]))
+        holds.append(Foothold(side=side, frames=(a, b), centre=centre, heading=heading))
+    return holds
+
+
+def foothold_scene(
+    footholds: list[Foothold], length: float = 0.24, width: float = 0.20
+) -> Scene:
+    """A floor at y = 0 and a box under each foothold, from the floor to its top.
+
+    Each box is centred on its foothold and turned to its heading. On the PHALP
+    stair climb (the two feet's plants 0.25 m apart across, 0.17 m along) boxes 0.24
+    x 0.20 m gave the feet 0.93 of the body weight, and 0.80-0.93 from 0.20 to 0.28 m
+    long and 0.18 to 0.22 m wide; longer boxes catch the other foot's next plant.
+
+    Args:
+        footholds: From :func:`find_footholds`.
+        length: Box length along the heading [m] (a foot and a margin).
+        width: Box width across it [m] (a foot and an estimate's lateral drift).
+
+    Returns:
+        ``Scene.flat()`` when there is no foothold, else the composed scene.
+    """
+    from physdyn.scene import Scene
+
+    floor = Scene.flat()
+    if not footholds:
+        return floor
+    boxes = []
+    for f in footholds:
+        x, top, z = f.centre
+        lo = (x - 0.5 * length, 0.0, z - 0.5 * width)
+        hi = (x + 0.5 * length, top, z + 0.5 * width)
+        boxes.append(Scene.box(lo, hi, yaw=f.heading, name=f"foothold {f.frames}"))
+    tops = [100 * f.centre[1] for f in footholds]
+    name = f"floor + {len(boxes)} footholds ({min(tops):.0f}-{max(tops):.0f} cm up)"
+    return Scene.compose(floor, *boxes, name=name)
+
+
+def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]:
+    """``--scene auto``: level the motion on its floor, and give its raised plants footholds.
+
+    :func:`level_on_fitted_floor`, then :func:`find_footholds` and
+    :func:`foothold_scene`. When plants lie more than :data:`FOOTHOLD_RISE` below
+    the fitted floor (a walk down stairs may fit its floor to a tread), the motion
+    is raised so that the lowest plant is on the floor: every plant then stands on
+    the floor or on a box.
+
+    Returns:
+        The levelled motion, the scene, the floor fit and the footholds.
+    """
+    levelled, fit = level_on_fitted_floor(motion)
+    plants = find_footholds(levelled, rise=None)
+    lowest = min((f.centre[1] for f in plants), default=0.0)
+    if lowest < -FOOTHOLD_RISE:
+        up = np.array([0.0, -lowest, 0.0])
+        joints = None if levelled.joints is None else levelled.joints + up
+        levelled = replace(levelled, pelvis=levelled.pelvis + up, joints=joints)
+    holds = find_footholds(levelled)
+    return levelled, foothold_scene(holds), fit, holds
 
 
 # ------------------------------------------------------------------ One-Euro filter

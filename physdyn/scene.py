@@ -715,10 +715,19 @@ class Scene:
         return cls.from_mesh(spec, up=up, scale=scale, **kw)
 
     @classmethod
-    def box(cls, lo: Sequence[float], hi: Sequence[float], **kw: Any) -> Scene:
-        """An axis-aligned solid box from corner ``lo`` to corner ``hi`` [m] (no floor).
+    def box(
+        cls, lo: Sequence[float], hi: Sequence[float], yaw: float = 0.0, **kw: Any
+    ) -> Scene:
+        """A solid box from corner ``lo`` to corner ``hi`` [m] (no floor).
 
         Compose it with :meth:`flat` for a box standing on a floor.
+
+        Args:
+            lo: (3,) lowest corner before the turn [m].
+            hi: (3,) highest corner before the turn [m].
+            yaw: Turn about the vertical axis through the box's centre [rad]
+                (counter-clockwise seen from above: +x towards -z).
+            **kw: ``resolution``, ``margin``, ``name``.
         """
         import trimesh
 
@@ -727,7 +736,13 @@ class Scene:
             raise InputError(
                 "Scene.box", "hi", f"every coordinate > lo {tuple(lo_)}", f"{tuple(hi_)}"
             )
+        if not np.isfinite(yaw):
+            raise InputError("Scene.box", "yaw", "a finite angle [rad]", repr(yaw))
         mesh = trimesh.creation.box(bounds=np.stack([lo_, hi_]))
+        if yaw:
+            centre = 0.5 * (lo_ + hi_)
+            turn = trimesh.transformations.rotation_matrix(yaw, [0.0, 1.0, 0.0], centre)
+            mesh.apply_transform(turn)
         name = kw.pop("name", f"box({tuple(np.round(lo_, 3))}, {tuple(np.round(hi_, 3))})")
         return cls((_MeshSolid(mesh, "box", name),), name=name, **kw)
 

@@ -110,4 +110,9 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.0 against 48.9
     assert float(walk_default[0]) < float(walk_paper[0])
     assert float(walk_default[1]) > 0.8  # the feet's share of the body weight (1.02)
+    # The stair climb stands on its footholds (--scene auto): 0.13 on its one floor.
+    stair_in, stair_default = (rows[("phalp_stair_up", r)] for r in ("input", "default"))
+    assert float(stair_default[1]) > 0.8  # measured 0.91
+    assert float(stair_default[0]) < 0.6 * float(stair_in[0])
+    assert "10 footholds" in table
     assert "precision" in table and "recall" in table

@@ -190,3 +190,83 @@ def test_torso_prior_for_the_floor_on_real_clips():
             assert np.degrees(np.arccos(plain.normal @ hinted.normal)) < 5.0
     assert fits["phalp_stair_up"][1] < 0.6 * fits["phalp_stair_up"][0]
     assert fits["phalp_stair_up"][1] <= 20.0 + 1e-6
+
+
+# ------------------------------------------------------------------ footholds
+def _stairs_walk(seed: int | None = None):
+    import physdyn
+    from physdyn import synthetic
+    from physdyn.demo import demo_scene
+
+    body = physdyn.Humanoid.default()
+    scene = demo_scene()  # 3 x 15 cm stairs 2.5 m ahead, then a landing
+    walk = synthetic.walk(body, n_steps=13, scene=scene)
+    if seed is not None:
+        walk = synthetic.corrupt(walk, seed=seed, body=body)
+    return body, scene, walk
+
+
+def test_footholds_of_a_walk_up_stairs_are_its_treads():
+    """The clean walk's raised plants stand on its treads: one box each, at their heights."""
+    from physdyn.frontend import auto_scene
+
+    _, scene, walk = _stairs_walk()
+    _, found, _, holds = auto_scene(walk)
+    assert len(holds) == 9 and found.name.startswith("floor + 9 footholds")
+    for f in holds:
+        tread = float(scene.height(f.centre[0], f.centre[2]))
+        assert tread > 0.1 and abs(f.centre[1] - tread) < 0.002
+        assert abs(np.degrees(f.heading) + 90.0) < 20.0  # the walk goes along +z
+        # The box is under the foot: its top is the tread's, the floor around it y = 0.
+        assert float(found.height(f.centre[0], f.centre[2])) == pytest.approx(f.centre[1])
+    assert not found.has_overhangs  # boxes stand on the floor: the fast path
+    x, z = holds[0].centre[[0, 2]]
+    assert float(found.height(x + 0.5, z)) == 0.0  # half a metre to the side: floor
+
+
+def test_footholds_of_an_estimate_and_of_a_flat_walk():
+    """A corrupted estimate of the walk up stairs finds the same plants a few cm off; a
+    walk on the flat floor finds none, and its scene is the floor itself."""
+    import physdyn
+    from physdyn import synthetic
+    from physdyn.frontend import auto_scene
+
+    _, scene, est = _stairs_walk(seed=0)
+    _, _, _, holds = auto_scene(est)
+    assert len(holds) == 9
+    tops = np.array([f.centre[1] for f in holds])
+    treads = np.array([float(scene.height(f.centre[0], f.centre[2])) for f in holds])
+    assert np.all(np.abs(tops - treads) < 0.08) and np.median(np.abs(tops - treads)) < 0.03
+    body = physdyn.Humanoid.default()
+    flat = synthetic.corrupt(synthetic.walk(body, n_steps=8), seed=0, body=body)
+    _, floor, _, none = auto_scene(flat)
+    assert none == [] and floor.is_flat
+
+
+def test_a_walk_down_stairs_stands_on_its_lowest_plant():
+    """The walk played backwards from the landing, cut before it reaches the bottom
+    floor, fits its floor to the landing: the motion is raised so that its lowest
+    plant (the first tread) is on the floor and the others stand on boxes."""
+    from dataclasses import replace
+
+    from physdyn.frontend import auto_scene, find_footholds, level_on_fitted_floor
+
+    _, _, walk = _stairs_walk()
+    n = round(0.6 * walk.n_frames)
+    down = replace(
+        walk,
+        poses=walk.poses[::-1][:n].copy(),
+        pelvis=walk.pelvis[::-1][:n].copy(),
+        joints=walk.joints[::-1][:n].copy(),
+        contacts=None,
+    )
+    on_landing, fit = level_on_fitted_floor(down)
+    assert fit.offset == pytest.approx(0.45, abs=0.01)  # the floor fitted to the landing
+    assert min(f.centre[1] for f in find_footholds(on_landing, rise=None)) < -0.25
+    levelled, _, _, holds = auto_scene(down)
+    assert min(f.centre[1] for f in find_footholds(levelled, rise=None)) == pytest.approx(
+        0, abs=0.01
+    )
+    np.testing.assert_allclose(
+        sorted({round(f.centre[1], 2) for f in holds}), [0.15, 0.3], atol=0.01
+    )

@@ -354,20 +354,35 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
     assert np.mean(r.status == QPStatus.SOLVED) > 0.9
 
 
-def test_cli_refine_warns_when_the_scene_misses_the_support(tmp_path, capsys) -> None:
-    """A real climb up stairs on the one fitted floor: the root residual lifts the body."""
+def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> None:
+    """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
+    the body (and `refine` warns); `--scene auto` also puts a box under each raised
+    plant, and the feet carry the body (measured: 0.13 -> 0.91 of its weight)."""
     from conftest import shared_file
 
     from physdyn.cli import MIN_WEIGHT_SHARE, main
+    from physdyn.frontend import level_on_fitted_floor
 
     pkl = shared_file("estimator/phalp_stair_up.pkl")
-    out = tmp_path / "stairs.npz"
-    assert main(["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--out", str(out)]) == 0
-    r = RefinedMotion.load(out)
-    assert r.physics()["weight_share_mean"] < MIN_WEIGHT_SHARE
-    err = capsys.readouterr().err
-    assert "warning: the root residual, not the feet, carries most of the body weight" in err
-    assert "--scene MESH" in err
+    levelled, _ = level_on_fitted_floor(physdyn.formats.read(pkl, focal=1500))
+    one_floor = levelled.save(tmp_path / "levelled.npz")
+    runs = {
+        "one floor": [str(one_floor), "--scene", "flat"],
+        "auto": [str(pkl), "--focal", "1500", "--scene", "auto"],
+    }
+    shares = {}
+    for name, args in runs.items():
+        out = tmp_path / f"{name}.npz"
+        assert main(["refine", *args, "--out", str(out)]) == 0
+        shares[name] = RefinedMotion.load(out).physics()["weight_share_mean"]
+        printed = capsys.readouterr()
+        warned = "warning: the root residual, not the feet, carries" in printed.err
+        assert warned == (name == "one floor"), name
+        if name == "one floor":
+            assert "--scene MESH" in printed.err
+        else:
+            assert "plants above the floor: floor + 10 footholds" in printed.out
+    assert shares["one floor"] < MIN_WEIGHT_SHARE < 0.8 < shares["auto"]
 
 
 @pytest.mark.parametrize(
