@@ -542,9 +542,7 @@ def find_footholds(
     return holds
 
 
-def foothold_scene(
-    footholds: list[Foothold], length: float = 0.24, width: float = 0.20
-) -> Scene:
+def foothold_scene(footholds: list[Foothold], length: float = 0.24, width: float = 0.20) -> Scene:
     """A floor at y = 0 and a box under each foothold, from the floor to its top.
 
     Each box is centred on its foothold and turned to its heading. On the PHALP

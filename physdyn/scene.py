@@ -715,9 +715,7 @@ class Scene:
         return cls.from_mesh(spec, up=up, scale=scale, **kw)
 
     @classmethod
-    def box(
-        cls, lo: Sequence[float], hi: Sequence[float], yaw: float = 0.0, **kw: Any
-    ) -> Scene:
+    def box(cls, lo: Sequence[float], hi: Sequence[float], yaw: float = 0.0, **kw: Any) -> Scene:
         """A solid box from corner ``lo`` to corner ``hi`` [m] (no floor).
 
         Compose it with :meth:`flat` for a box standing on a floor.
