@@ -291,7 +291,10 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", default=None, metavar="IN.npz", help="reference motion (blue)")
     p.add_argument("--gt", default=None, metavar="GT.npz", help="ground-truth motion (green)")
     p.add_argument(
-        "--scene", default=None, help="flat | stairs | MESH file (default: a floor grid at y = 0)"
+        "--scene",
+        default=None,
+        help="flat | stairs | auto (footholds found again on the result's raised plants, as "
+        "`refine --scene auto` finds them) | MESH file (default: a floor grid at y = 0)",
     )
     p.add_argument(
         "--height",
@@ -339,7 +342,18 @@ def _run_view(args: argparse.Namespace) -> int:
             extra[key] = result_arrays(_load_npz(path), body, source=path)
 
     scene = None
-    if args.scene is not None:
+    if args.scene == "auto":
+        # What `refine --scene auto` stood the motion on: its plants' footholds (the
+        # result is already levelled on its floor).
+        from physdyn.frontend import find_footholds, foothold_scene
+        from physdyn.motion import Motion
+
+        poses, pelvis = body.smpl_from_q(result["q"])
+        refined = Motion(
+            poses=poses, pelvis=pelvis, fps=result["fps"], joints=body.joint_positions(result["q"])
+        )
+        scene = foothold_scene(find_footholds(refined))
+    elif args.scene is not None:
         from physdyn.scene import Scene
 
         scene = Scene.from_spec(args.scene)

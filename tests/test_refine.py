@@ -383,6 +383,10 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
         else:
             assert "plants above the floor: floor + 10 footholds" in printed.out
     assert shares["one floor"] < MIN_WEIGHT_SHARE < 0.8 < shares["auto"]
+    # The viewer finds the footholds again on the refined plants.
+    html = tmp_path / "stairs.html"
+    assert main(["view", str(tmp_path / "auto.npz"), "--scene", "auto", "--out", str(html)]) == 0
+    assert html.stat().st_size > 100_000
 
 
 @pytest.mark.parametrize(
