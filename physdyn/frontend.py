@@ -546,9 +546,12 @@ def foothold_scene(footholds: list[Foothold], length: float = 0.24, width: float
     """A floor at y = 0 and a box under each foothold, from the floor to its top.
 
     Each box is centred on its foothold and turned to its heading. On the PHALP
-    stair climb (the two feet's plants 0.25 m apart across, 0.17 m along) boxes 0.24
-    x 0.20 m gave the feet 0.93 of the body weight, and 0.80-0.93 from 0.20 to 0.28 m
-    long and 0.18 to 0.22 m wide; longer boxes catch the other foot's next plant.
+    stair climb (the two feet's plants 0.21 m apart across at the median, 0.17 m
+    along) boxes 0.24 x 0.20 m gave the feet 0.91 of the body weight, and 0.80-0.93
+    from 0.20 to 0.28 m long and 0.18 to 0.22 m wide; longer boxes catch the other
+    foot's next plant. On the synthetic walk up the demo's stairs (0.16 m across)
+    widths 0.14, 0.20 and 0.9 times the stance width gave the same share (0.94-0.99
+    over 4 seeds), so the width is not adapted to the stance.
 
     Args:
         footholds: From :func:`find_footholds`.
