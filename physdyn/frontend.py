@@ -488,7 +488,10 @@ class _SpeedOnly:
 
 
 def find_footholds(
-    motion: Motion, rise: float | None = FOOTHOLD_RISE, min_time: float = 0.15
+    motion: Motion,
+    rise: float | None = FOOTHOLD_RISE,
+    min_time: float = 0.15,
+    support: float = 0.85,
 ) -> list[Foothold]:
     """The plants of a levelled motion (floor at y = 0) that stand above the floor.
 
@@ -503,11 +506,18 @@ def find_footholds(
     stair climb, and boxes turned to it caught the other foot. Plants whose top is
     more than ``rise`` above the floor are returned: on a flat floor a monocular
     estimate's planted soles scatter by a few centimetres, a stair's riser is 15-20.
+    A raised plant must also bear the body: at some frame of it the pelvis is at
+    least ``support`` times the standing height above its top (the median over all
+    plants of the highest the pelvis gets above each). A dancer's slowly raised
+    foot is slow but not under the body: 0.67-0.76 of it on the AIST++ gWA dance,
+    against 0.91-1.11 on the stairs of the PHALP climb and of the demo's walk.
 
     Args:
         motion: A motion levelled on its floor (:func:`level_on_fitted_floor`).
         rise: Least height of a foothold above the floor [m]; None returns every plant.
         min_time: Shortest plant [s].
+        support: Least share of the standing height the pelvis reaches above a
+            raised plant.
 
     Returns:
         The footholds, in time order.
@@ -527,11 +537,13 @@ def find_footholds(
                 top = float(np.median(np.minimum(heel[a:b, 1], toe[a:b, 1])))
                 mid = np.median(0.5 * (heel[a:b] + toe[a:b]), axis=0)
                 along = np.median(toe[a:b] - heel[a:b], axis=0)  # the foot's own heading
-                plants.append((int(a), int(b), side, np.array([mid[0], top, mid[2]]), along))
+                reach = float(np.max(motion.pelvis[a:b, 1])) - top  # pelvis above the plant
+                plants.append((int(a), int(b), side, np.array([mid[0], top, mid[2]]), along, reach))
     plants.sort(key=lambda p: (p[0], p[1]))
+    standing = float(np.median([p[5] for p in plants])) if plants else 0.0
     holds = []
-    for i, (a, b, side, centre, along) in enumerate(plants):
-        if rise is not None and centre[1] <= rise:
+    for i, (a, b, side, centre, along, reach) in enumerate(plants):
+        if rise is not None and (centre[1] <= rise or reach < support * standing):
             continue
         before, after = plants[max(i - 1, 0)][3], plants[min(i + 1, len(plants) - 1)][3]
         travel = after - before

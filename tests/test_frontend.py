@@ -270,3 +270,24 @@ def test_a_walk_down_stairs_stands_on_its_lowest_plant():
     np.testing.assert_allclose(
         sorted({round(f.centre[1], 2) for f in holds}), [0.15, 0.3], atol=0.01
     )
+
+
+def test_a_raised_foot_that_bears_no_weight_is_not_a_foothold():
+    """A dancer's slowly raised foot is slow but not under the body (the pelvis never
+    gets near standing height above it): the real AIST++ dance and CMU walk, on flat
+    floors, get no footholds; the plants of the real stair climb all bear it."""
+    from conftest import shared_file
+
+    import physdyn
+    from physdyn.frontend import auto_scene, find_footholds, level_on_fitted_floor
+
+    dance = physdyn.formats.read(shared_file("motion/aistpp_gWA_dance_smpl.pkl"))
+    levelled, _ = level_on_fitted_floor(dance)
+    raised = find_footholds(levelled, support=0.0)  # every slow foot 8 cm up
+    assert len(raised) >= 3  # the dance holds a foot up slowly (measured 4)
+    assert find_footholds(levelled) == []
+    walk = physdyn.formats.read(shared_file("motion/cmu_131_01_walk.bvh"))
+    assert auto_scene(walk)[3] == []
+    stairs = physdyn.formats.read(shared_file("estimator/phalp_stair_up.pkl"), focal=1500)
+    climb, _ = level_on_fitted_floor(stairs)
+    assert len(find_footholds(climb)) == len(find_footholds(climb, support=0.0)) == 10
