@@ -26,6 +26,10 @@ CASES = {
         ["--seconds", "4", "--out", "plots"],
         ["data:", "tilt_correction off ", "on (default)", "up axis", "tilt_error.png"],
     ),
+    "stand_a_stair_climb_on_footholds.py": (
+        ["--out", "plots", "--no-viewer"],
+        ["data:", "footholds: floor + ", "one floor:", "footholds:", "footholds.png"],
+    ),
     "lock_sliding_feet.py": (
         ["--seconds", "4", "--out", "plots"],
         ["data:", "foot_lock 0 ", "foot_lock 0.75 (default)", "feet carry", "foot_sliding.png"],
