@@ -37,7 +37,7 @@ from physdyn.errors import InputError
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface
-from physdyn.scene import UNDER_DEPTH, Scene
+from physdyn.scene import Scene
 
 __all__ = [
     "BODY_KEYS",
@@ -539,12 +539,8 @@ class _SceneQuery:
         # A foot point deep below the height map's top that the mesh finds near a
         # surface is under an overhang (a foot under a table): what it stands on is the
         # mesh's nearest surface, not the top.
-        deep = np.flatnonzero(d[:N_CONTACT] < -UNDER_DEPTH) if self.scene.has_overhangs else []
-        if len(deep):
-            sd, normal = self.scene.nearest_surface(p[deep])
-            under = sd > d[deep] + 0.02
-            k = deep[under]
-            d[k], n[k], clear[k] = sd[under], normal[under], sd[under]
+        k, distance, normal = self.scene.under_overhang(p[:N_CONTACT], d[:N_CONTACT])
+        d[k], n[k], clear[k] = distance, normal, distance
         # A joint under an overhang (a hand under a table), beside a riser, or above a
         # riser's steep height-map cell sees a distance the mesh does not have: trust
         # the mesh there and drop the row. A point above a level cell of the height map

@@ -1171,12 +1171,36 @@ class Scene:
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
+        flat = c.reshape(-1)
+        under, distance, _ = self.under_overhang(p.reshape(-1, 3), flat)
+        flat[under] = distance
+        return flat.reshape(c.shape)
+
+    def under_overhang(
+        self, points: np.ndarray, clearance: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Which points stand under an overhang, and on what.
+
+        In a scene with overhangs (:attr:`has_overhangs`), a point more than
+        :data:`UNDER_DEPTH` below the height map's top (``clearance`` < -UNDER_DEPTH)
+        whose signed distance to the mesh is larger by 2 cm is under an overhang: what
+        it stands on is the mesh's nearest surface (:meth:`nearest_surface`).
+
+        Args:
+            points: (N, 3) world [m].
+            clearance: (N,) their clearances measured on the height map [m].
+
+        Returns:
+            ``(index (M,), distance (M,) [m], normal (M, 3))`` of the points under an
+            overhang; empty in a scene without one.
+        """
         if self.has_overhangs:
-            deep = c < -UNDER_DEPTH
-            if deep.any():
-                sd = self.signed_distance(p[deep])
-                c[deep] = np.where(sd > c[deep] + 0.02, sd, c[deep])
-        return c
+            deep = np.flatnonzero(clearance < -UNDER_DEPTH)
+            if deep.size:
+                distance, normal = self.nearest_surface(points[deep])
+                under = distance > clearance[deep] + 0.02
+                return deep[under], distance[under], normal[under]
+        return np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros((0, 3))
 
     @cached_property
     def has_overhangs(self) -> bool:
