@@ -344,6 +344,10 @@ def test_read_unknown_and_bad(tmp_path):
     )
     with pytest.raises(InputError, match="trans"):
         formats.read(tmp_path / "len.npz")
+    # An option the format's reader does not take is an input error, not a TypeError.
+    _motion().save(tmp_path / "m.npz")
+    with pytest.raises(InputError, match=r"'fps'.*physdyn reader \(none\)"):
+        formats.read(tmp_path / "m.npz", fps=30.0)
 
 
 def test_movicam_folder(tmp_path):

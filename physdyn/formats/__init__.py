@@ -3,13 +3,13 @@
 Formats (``format=`` names): ``"phalp"`` (4D-Humans ``out_list.pkl`` / PHALP
 joblib tracks), ``"physdyn"`` (motion ``.npz``), ``"amass"`` (AMASS ``.npz``, z
 up), ``"aistpp"`` (AIST++ SMPL ``.pkl``), ``"bvh"`` (CMU or SMPL skeleton),
-``"movicam"`` (sequence folder). Camera trajectories are read by
-:mod:`physdyn.formats.trajectory`.
+``"movicam"`` (sequence folder), ``"deepmimic"`` (DeepMimic humanoid3d clip). Camera
+trajectories are read by :mod:`physdyn.formats.trajectory`.
 
 Detection (by content first, then extension): a folder with ``cam_ext.npy`` ->
-movicam; text starting with ``HIERARCHY`` -> bvh; ``.npz`` with ``poses`` and
-``pelvis`` -> physdyn, with ``poses`` and ``trans`` -> amass; a pickle/joblib of
-records with ``smpl`` -> phalp, a dict with ``smpl_poses`` -> aistpp.
+movicam; text starting with ``HIERARCHY`` -> bvh; JSON with ``Frames`` -> deepmimic;
+``.npz`` with ``poses`` and ``pelvis`` -> physdyn, with ``poses`` and ``trans`` -> amass;
+a pickle/joblib of records with ``smpl`` -> phalp, a dict with ``smpl_poses`` -> aistpp.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from physdyn.motion import Motion
 
 __all__ = ["FORMATS", "detect_format", "read", "write"]
 
-FORMATS = ("phalp", "physdyn", "amass", "aistpp", "bvh", "movicam")
+FORMATS = ("phalp", "physdyn", "amass", "aistpp", "bvh", "movicam", "deepmimic")
 
 
 def _pickle_kind(path: Path) -> str | None:
@@ -63,6 +63,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         head = fh.read(64)
     if head.lstrip().upper().startswith(b"HIERARCHY"):
         return "bvh"
+    from physdyn.formats.deepmimic import is_deepmimic
+
+    if is_deepmimic(head):
+        return "deepmimic"
     if zipfile.is_zipfile(path) and path.suffix != ".pkl":
         try:
             with np.load(path, allow_pickle=False) as z:
@@ -121,27 +125,59 @@ def read(
         raise InputError(
             "camera", "camera", "a camera only with camera-frame input (phalp)", f"format {fmt}"
         )
+    reader = _reader(fmt)
+    _check_options(path, fmt, reader, options)
+    if fmt == "phalp":
+        return reader(path, camera=camera, **options)
+    return reader(path, **options)
+
+
+def _reader(fmt: str) -> Any:
+    """The reading function of a format."""
     if fmt == "phalp":
         from physdyn.formats.phalp import read_phalp
 
-        return read_phalp(path, camera=camera, **options)
+        return read_phalp
     if fmt == "physdyn":
-        return Motion.load(path)
+        return Motion.load
     if fmt == "amass":
         from physdyn.formats.amass import read_amass
 
-        return read_amass(path, **options)
+        return read_amass
     if fmt == "aistpp":
         from physdyn.formats.amass import read_aistpp
 
-        return read_aistpp(path, **options)
+        return read_aistpp
     if fmt == "bvh":
         from physdyn.formats.bvh import read_bvh
 
-        return read_bvh(path, **options)
+        return read_bvh
+    if fmt == "deepmimic":
+        from physdyn.formats.deepmimic import read_deepmimic
+
+        return read_deepmimic
     from physdyn.formats.movicam import read_movicam
 
-    return read_movicam(path, **options)
+    return read_movicam
+
+
+def _check_options(path: Any, fmt: str, reader: Any, options: dict[str, Any]) -> None:
+    """One clear error for an option the format's reader does not take (``--fps`` on a BVH)."""
+    import inspect
+
+    params = list(inspect.signature(reader).parameters.values())[1:]  # after the path
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return  # the reader checks its own options
+    accepted = [p.name for p in params]
+    for name in options:
+        if name not in accepted:
+            raise InputError(
+                str(path),
+                name,
+                f"an option of the {fmt} reader ({', '.join(accepted) or 'none'}); "
+                f"{fmt} files store it themselves",
+                f"{name}={options[name]!r}",
+            )
 
 
 def write(

@@ -23,6 +23,7 @@ __all__ = [
     "rest_joints",
     "rest_offsets",
     "rest_pelvis",
+    "retarget",
     "rotations_from_positions",
 ]
 
@@ -184,3 +185,63 @@ def rotations_from_positions(
         else:
             G[:, j] = G0
     return G
+
+
+#: SMPL joint -> (source joint giving the rotation, a, b, w): the SMPL joint sits at
+#: lerp(pos(a), pos(b), w), plus an optional offset in the rotation joint's frame.
+JointMap = dict[str, tuple[str, str, str, float]]
+
+
+def retarget(
+    W: np.ndarray,
+    P: np.ndarray,
+    rest: tuple[np.ndarray, np.ndarray],
+    names: tuple[str, ...],
+    mapping: JointMap,
+    local: dict[str, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """SMPL-24 joints and local rotations from another skeleton's world pose.
+
+    Method: each SMPL joint j is placed by ``mapping`` at
+    ``p_j = (1 - w) P[a] + w P[b] + W[r] @ local[j]``. Its world rotation is the
+    source joint r's world rotation times a constant rest alignment
+    ``C_j = W_rest[r]^T G_rest[j]``, where ``G_rest`` are the SMPL rotations that
+    take the SMPL rest bones onto the source's rest bones (joints placed the same
+    way in the source's rest pose); :func:`rotations_from_positions` then corrects
+    it so every bone points exactly along the placed one (the twist about the bone
+    comes from the source). Leaves take their parent's rest alignment, so that at
+    the source's rest pose their local rotation is identity.
+
+    Args:
+        W: (T, J, 3, 3) world rotations of the source joints.
+        P: (T, J, 3) world positions of the source joints [m].
+        rest: (W_rest (J, 3, 3), P_rest (J, 3) [m]): the source's rest pose.
+        names: The J source joint names, in the order of ``W`` and ``P``.
+        mapping: One entry per SMPL joint name (see :data:`JointMap`).
+        local: Optional offsets [m] in the rotation joint's frame, by SMPL name.
+
+    Returns:
+        poses (T, 24, 3) axis-angle [rad] and joints (T, 24, 3) [m], SMPL order.
+    """
+    idx = {n: k for k, n in enumerate(names)}
+    local = local or {}
+
+    def place(Ww: np.ndarray, Pw: np.ndarray) -> np.ndarray:
+        out = np.empty((Pw.shape[0], 24, 3))
+        for j, name in enumerate(JOINT_NAMES):
+            r, a, b, w = mapping[name]
+            out[:, j] = (1 - w) * Pw[:, idx[a]] + w * Pw[:, idx[b]]
+            if name in local:
+                out[:, j] += Ww[:, idx[r]] @ np.asarray(local[name], dtype=np.float64)
+        return out
+
+    W_rest, P_rest = (np.asarray(x, dtype=np.float64)[None] for x in rest)
+    joints = place(W, P)
+    G_rest = rotations_from_positions(place(W_rest, P_rest))[0]
+    rot = [idx[mapping[n][0]] for n in JOINT_NAMES]
+    C = np.empty((24, 3, 3))
+    for j in range(24):
+        g = G_rest[j] if children(j) else G_rest[PARENTS[j]]
+        C[j] = W_rest[0, rot[j]].T @ g
+    G = rotations_from_positions(joints, twist=W[:, rot] @ C)
+    return local_from_global(G), joints

@@ -36,11 +36,11 @@ from scipy.spatial.transform import Rotation
 from physdyn.errors import InputError
 from physdyn.formats._smpl import (
     JOINT_NAMES,
-    PARENTS,
+    JointMap,
     children,
     local_from_global,
     rest_offsets,
-    rotations_from_positions,
+    retarget,
 )
 from physdyn.io import atomic_write_text
 from physdyn.motion import Motion
@@ -52,7 +52,7 @@ CMU_SCALE = 0.056444
 
 #: SMPL joint -> (BVH joint giving the rotation, a, b, w): position = lerp(pos(a), pos(b), w)
 #: plus :data:`CMU_LOCAL` (in the rotation joint's frame).
-CMU_MAP: dict[str, tuple[str, str, str, float]] = {
+CMU_MAP: JointMap = {
     "pelvis": ("Hips", "Hips", "Hips", 0.0),
     "left_hip": ("LeftHip", "LeftHip", "LeftHip", 0.0),
     "right_hip": ("RightHip", "RightHip", "RightHip", 0.0),
@@ -269,27 +269,10 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
             f"missing {missing[:5]}",
         )
 
-    def place(Ww: np.ndarray, Pw: np.ndarray) -> np.ndarray:
-        out = np.empty((Pw.shape[0], 24, 3))
-        for j, name in enumerate(JOINT_NAMES):
-            r, a, c, w = CMU_MAP[name]
-            out[:, j] = (1 - w) * Pw[:, idx[a]] + w * Pw[:, idx[c]]
-            if name in CMU_LOCAL:
-                out[:, j] += s * Ww[:, idx[r]] @ np.asarray(CMU_LOCAL[name])
-        return out
-
-    joints = place(W, P)
     W0, P0 = b.world(np.zeros((1, b.data.shape[1])))
-    G_rest = rotations_from_positions(place(W0, P0 * s))[0]  # BVH rest world rotations are identity
-    C = np.empty((24, 3, 3))
-    for j in range(24):
-        # Leaves get the parent's rest alignment (local identity at the BVH rest pose).
-        C[j] = G_rest[j] if children(j) else G_rest[PARENTS[j]]
-    src_rot = np.stack([W[:, idx[CMU_MAP[n][0]]] for n in JOINT_NAMES], axis=1)
-    G = rotations_from_positions(joints, twist=src_rot @ C)
-    return Motion(
-        poses=local_from_global(G), pelvis=joints[:, 0], fps=fps, joints=joints, source=src
-    )
+    local = {n: s * np.asarray(v) for n, v in CMU_LOCAL.items()}
+    poses, joints = retarget(W, P, (W0[0], P0[0] * s), b.names, CMU_MAP, local)
+    return Motion(poses=poses, pelvis=joints[:, 0], fps=fps, joints=joints, source=src)
 
 
 def write_bvh(
