@@ -439,6 +439,7 @@ def run_sequence(
         wall = time.perf_counter() - t0
         pts = body.point_positions(res.q)[:, 24:]
         diag = res.physics(scene)
+        diag["flight_impulse_share"] = flight_impulse_share(res.contact_forces, gt_labels)
         codes, counts = np.unique(res.status, return_counts=True)
         add(
             row_name,
@@ -461,6 +462,24 @@ def run_sequence(
             "ground_truth": gt_labels.mean(0).round(3).tolist(),
         },
     }
+
+
+def flight_impulse_share(forces: np.ndarray, gt_labels: np.ndarray) -> float:
+    """Share of the vertical contact impulse applied while the ground truth is in the air.
+
+    Args:
+        forces: (T, 4, 3) refined contact forces [N].
+        gt_labels: (T, 4) ground-truth labels; flight = no point labelled.
+
+    Returns:
+        sum over flight frames of sum_k f_ky, over the same sum over all frames;
+        nan when the ground truth never leaves the ground.
+    """
+    flight = ~(gt_labels >= 0.5).any(axis=1)
+    if not flight.any():
+        return float("nan")
+    fy = np.clip(forces[..., 1], 0.0, None).sum(axis=1)
+    return float(fy[flight].sum() / max(fy.sum(), 1e-12))
 
 
 DIAG_ROWS = ("ground truth", "input", "paper", "default", "default (GT contacts)")
@@ -954,6 +973,74 @@ def real_tracks_table() -> str:
     return "\n".join(lines) + "\n\n" + "; ".join(notes) + "."
 
 
+#: DeepMimic's reference clips in ``pybullet_data`` (motion capture retargeted to its
+#: humanoid, then to SMPL by :mod:`physdyn.formats.deepmimic`), looped to 7-8 s:
+#: (clip, cycles).
+DEEPMIMIC_CLIPS = (("walk", 6), ("run", 10), ("jump", 4))
+MOTION_TYPE_ROWS = ("ground truth", "input", "paper", "default")
+
+
+def deepmimic_motions() -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]] | None:
+    """The looped DeepMimic clips at 30 fps, grounded, each with its body; None without
+    ``pybullet_data``."""
+    try:
+        import pybullet_data
+    except ImportError:
+        return None
+    folder = Path(pybullet_data.getDataPath()) / "data" / "motions"
+    out = []
+    for clip, cycles in DEEPMIMIC_CLIPS:
+        name = f"deepmimic_{clip}"
+        m = _decimate(physdyn.formats.read(folder / f"humanoid3d_{clip}.txt", cycles=cycles), name)
+        body = subject_body(m)
+        out.append((name, ground_motion(m, body), body))
+    return out
+
+
+def motion_types_table(seeds: tuple[int, ...]) -> str:
+    """Input, ``paper`` and ``default`` on the DeepMimic walk, run and jumps (flat floor)."""
+    motions = deepmimic_motions()
+    if motions is None:
+        return "(not run: pybullet_data is missing; `pip install -e .[test]` installs it)"
+    scene = physdyn.Scene.flat()
+    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
+    phys = ("weight_share_mean", "root_force_mean", "flight_impulse_share")
+    lines = [
+        "| motion | row | "
+        + " | ".join(keys + ("foot_sliding, GT toe < 1 cm per frame",) + phys)
+        + " |",
+        "|" + "---|" * (len(keys) + len(phys) + 3),
+    ]
+    for name, gt, body in motions:
+        runs = [
+            run_sequence(
+                name,
+                gt,
+                body,
+                scene,
+                simulate(gt, body, seed=seed).motion,
+                ("paper", "default"),
+                gt_contacts=False,
+            )
+            for seed in seeds
+        ]
+        labels = np.concatenate([r["seqs"]["ground truth"]["contacts"] for r in runs])
+        flight = 100.0 * float(np.mean(~(labels >= 0.5).any(axis=1)))
+        for row in MOTION_TYPE_ROWS:
+            seqs = [r["seqs"][row] for r in runs]
+            m = evaluate_many(seqs, fps=FPS)
+            still = evaluate_many([{**q, "contacts": None} for q in seqs], fps=FPS)
+            cells = [f"{m[k]:.3g}" for k in keys] + [f"{still['foot_sliding']:.3g}"]
+            for k in phys:
+                v = _mean_or_none([r["rows"][row].get("physics", {}).get(k) for r in runs])
+                cells.append(
+                    "" if v is None else f"{v:.2f}" if k != "root_force_mean" else f"{v:.0f}"
+                )
+            label = f"{name} ({gt.n_frames} frames, {flight:.0f} % in flight)"
+            lines.append(f"| {label} | {row} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 PLOT_ROWS = ("input", "paper", "default")
 
 
@@ -1113,6 +1200,8 @@ def main(argv: list[str] | None = None) -> int:
     plots = comparison_plots(flat, names, seeds[0], out_dir) if args.write else ""
     real = "" if args.quick else real_tracks_table()
     print("\n" + real)
+    types = "" if args.quick else motion_types_table(seeds)
+    print("\n" + types)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -1135,6 +1224,7 @@ def main(argv: list[str] | None = None) -> int:
             long_refined,
             plots,
             real,
+            types,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -1157,6 +1247,7 @@ def report(
     long_refined: str,
     plots: str,
     real: str,
+    types: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1293,6 +1384,21 @@ the walk has none, the stair climb 10. On its one fitted floor alone (before
 26.8 mm and the root residual averaged 1018 N:
 
 {real}
+
+#### Other motion types: DeepMimic's walk, run and forward jumps
+
+The reference clips of DeepMimic in `pybullet_data` (motion capture retargeted to its
+13-joint humanoid, read by `physdyn.formats.deepmimic`, which retargets them to SMPL),
+each loop played end to end ({", ".join(f"{c} x {n}" for c, n in DEEPMIMIC_CLIPS)}) and
+taken at 30 fps; flat floor, the same error model and seeds, labels predicted by
+`refine`. "In flight": frames where the ground truth has no sole point within 5 cm of
+the floor. `flight_impulse_share`: the share of the refined feet's vertical impulse
+applied in those frames. The walk's swinging toe passes 2-5 cm above the floor at full
+speed before each heel strike, so the 5 cm rule counts it as contact and the ground
+truth itself "slides" 24 mm; the column after it scores planted toes only (the ground
+truth's toe moving under 1 cm per frame, DESIGN.md §8's rule without labels).
+
+{types}
 
 `default` with one refinement knob changed (flat scene, the same inputs and predicted
 labels; targets as above, against the input row):

@@ -116,3 +116,30 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert float(stair_default[0]) < 0.6 * float(stair_in[0])
     assert "10 footholds" in table
     assert "precision" in table and "recall" in table
+
+
+def test_flight_impulse_share_by_hand() -> None:
+    bench = load_benchmark("accuracy")
+    forces = np.zeros((4, 4, 3))
+    forces[:, 1, 1] = [300.0, 100.0, 0.0, 600.0]  # left toe, vertical [N]
+    forces[1, 0, 1] = -50.0  # a pull does not count as support
+    labels = np.ones((4, 4))
+    labels[1:3] = 0.0  # frames 1 and 2 in the air
+    assert bench.flight_impulse_share(forces, labels) == pytest.approx(100.0 / 1000.0)
+    assert np.isnan(bench.flight_impulse_share(forces, np.ones((4, 4))))
+
+
+def test_deepmimic_clips_are_looped_grounded_and_the_run_flies() -> None:
+    bench = load_benchmark("accuracy")
+    pytest.importorskip("pybullet_data", reason="pybullet (test extra) ships the clips")
+    motions = {name: (m, body) for name, m, body in bench.deepmimic_motions()}
+    assert list(motions) == ["deepmimic_walk", "deepmimic_run", "deepmimic_jump"]
+    airborne = {}
+    for name, (m, body) in motions.items():
+        assert m.fps == pytest.approx(30.0, rel=1e-3)
+        assert 7.0 < (m.n_frames - 1) / m.fps < 8.5
+        feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+        labels = physdyn.contacts.labels_from_ground_truth(feet, physdyn.Scene.flat())
+        airborne[name] = float(np.mean(~(labels >= 0.5).any(axis=1)))
+    assert airborne["deepmimic_walk"] == 0.0
+    assert airborne["deepmimic_run"] > 0.3 and airborne["deepmimic_jump"] > 0.15
