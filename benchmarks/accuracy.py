@@ -1030,7 +1030,8 @@ def motion_types_table(seeds: tuple[int, ...]) -> str:
             seqs = [r["seqs"][row] for r in runs]
             m = evaluate_many(seqs, fps=FPS)
             still = evaluate_many([{**q, "contacts": None} for q in seqs], fps=FPS)
-            cells = [f"{m[k]:.3g}" for k in keys] + [f"{still['foot_sliding']:.3g}"]
+            vals = [m[k] for k in keys] + [still["foot_sliding"]]
+            cells = [f"{0.0 if abs(v) < 1e-6 else v:.3g}" for v in vals]  # GT: 1e-13
             for k in phys:
                 v = _mean_or_none([r["rows"][row].get("physics", {}).get(k) for r in runs])
                 cells.append(
