@@ -86,7 +86,9 @@ ANKLE_RISE = 0.025
 #: between the spine and the shoulders, the hands 8.5 cm beyond the wrists, the toe
 #: joints at the ball of the foot (12 cm forward, 2 cm above the sole of the
 #: humanoid's foot box, which is 5 cm deep under its ankle). The SMPL ankles sit
-#: :data:`ANKLE_RISE` up the shin: SMPL's foot bone drops 0.46 m per metre forward
+#: :data:`ANKLE_RISE` above the humanoid's, in its ankle frame (up the shin when the
+#: foot is flat; in the shin's frame the SMPL foot bone would stretch with the
+#: ankle's pitch, 1.4 cm on the walk): SMPL's foot bone drops 0.46 m per metre forward
 #: and its sole is 2 cm under the toe joint, so with the toe joint 3 cm under the
 #: humanoid's ankle the SMPL heel lands on the humanoid's sole only if the SMPL ankle
 #: is 7.5 cm above it.
