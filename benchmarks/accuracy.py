@@ -464,18 +464,23 @@ def run_sequence(
     }
 
 
+def flight_frames(gt_labels: np.ndarray) -> np.ndarray:
+    """(T,) bool: frames where no point of the (T, 4) ground-truth labels is in contact."""
+    return ~(gt_labels >= 0.5).any(axis=1)
+
+
 def flight_impulse_share(forces: np.ndarray, gt_labels: np.ndarray) -> float:
     """Share of the vertical contact impulse applied while the ground truth is in the air.
 
     Args:
         forces: (T, 4, 3) refined contact forces [N].
-        gt_labels: (T, 4) ground-truth labels; flight = no point labelled.
+        gt_labels: (T, 4) ground-truth labels; flight: :func:`flight_frames`.
 
     Returns:
         sum over flight frames of sum_k f_ky, over the same sum over all frames;
         nan when the ground truth never leaves the ground.
     """
-    flight = ~(gt_labels >= 0.5).any(axis=1)
+    flight = flight_frames(gt_labels)
     if not flight.any():
         return float("nan")
     fy = np.clip(forces[..., 1], 0.0, None).sum(axis=1)
@@ -1025,7 +1030,7 @@ def motion_types_table(seeds: tuple[int, ...]) -> str:
             for seed in seeds
         ]
         labels = np.concatenate([r["seqs"]["ground truth"]["contacts"] for r in runs])
-        flight = 100.0 * float(np.mean(~(labels >= 0.5).any(axis=1)))
+        flight = 100.0 * float(np.mean(flight_frames(labels)))
         for row in MOTION_TYPE_ROWS:
             seqs = [r["seqs"][row] for r in runs]
             m = evaluate_many(seqs, fps=FPS)

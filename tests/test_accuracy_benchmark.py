@@ -140,6 +140,6 @@ def test_deepmimic_clips_are_looped_grounded_and_the_run_flies() -> None:
         assert 7.0 < (m.n_frames - 1) / m.fps < 8.5
         feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
         labels = physdyn.contacts.labels_from_ground_truth(feet, physdyn.Scene.flat())
-        airborne[name] = float(np.mean(~(labels >= 0.5).any(axis=1)))
+        airborne[name] = float(np.mean(bench.flight_frames(labels)))
     assert airborne["deepmimic_walk"] == 0.0
     assert airborne["deepmimic_run"] > 0.3 and airborne["deepmimic_jump"] > 0.15

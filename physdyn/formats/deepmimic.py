@@ -222,8 +222,7 @@ def read_deepmimic(path: str | os.PathLike[str], cycles: int = 1) -> Motion:
     root_pos, root_rot = frames[:, 1:4], local["root"]
     if cycles > 1:
         root_pos, root_rot = _loop(root_pos, root_rot, int(cycles))
-        reps = [frames[:-1]] * (int(cycles) - 1) + [frames]
-        local = _rotations(np.concatenate(reps))
+        local = {n: np.concatenate([R[:-1]] * (int(cycles) - 1) + [R]) for n, R in local.items()}
     T = root_pos.shape[0]
     W = np.empty((T, len(_NAMES), 3, 3))
     P = np.empty((T, len(_NAMES), 3))
