@@ -529,10 +529,16 @@ def _print_support(result: Any, scene: Any) -> None:
     """One line of physics diagnostics; a warning when the feet do not carry the body."""
     d = result.physics(scene)
     weight = result.body.total_mass * 9.81
+    air = ""
+    if d["airborne_share"] > 0:  # a body in flight has only the residual to hold it up
+        air = (
+            f"; in the {d['airborne_share']:.0%} of frames where no foot pushes, "
+            f"{d['root_force_airborne']:.0f} N ({d['root_force_airborne'] / weight:.2f})"
+        )
     print(
         f"physics: the feet carry {d['weight_share_mean']:.0%} of the body weight on average, "
         f"the root residual force averages {d['root_force_mean']:.0f} N "
-        f"({d['root_force_mean'] / weight:.2f} body weights)"
+        f"({d['root_force_mean'] / weight:.2f} body weights){air}"
     )
     if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
         print(

@@ -784,7 +784,11 @@ def physics_diagnostics(
     - with ``clearance`` c_tk (the point's height above the surface at frame t):
       the share of the normal impulse applied at points more than 1 cm above
       the surface, sum_{c > 0.01} f_n / sum f_n (a force at a distance: the QP's
-      gate lets a point within ``Config.gate_distance`` push).
+      gate lets a point within ``Config.gate_distance`` push);
+    - airborne frames: those whose total normal force sum_k f_n is below 1 % of
+      m g. Nothing but the root residual can hold the body up or turn it there
+      (in true flight it is 0 and the centre of mass falls at g): their share of
+      the frames and their mean root residual force and torque.
 
     Args:
         contact_forces: (T, 4, 3) contact forces in world [N].
@@ -798,7 +802,9 @@ def physics_diagnostics(
     Returns:
         ``root_force_mean``, ``root_force_max`` [N], ``root_torque_mean``,
         ``root_torque_max`` [N m], ``friction_violation`` [fraction in 0..1],
-        ``weight_share_mean``, ``weight_share_max`` [body weights], and with
+        ``weight_share_mean``, ``weight_share_max`` [body weights],
+        ``airborne_share`` [fraction in 0..1], ``root_force_airborne`` [N] and
+        ``root_torque_airborne`` [N m] (nan without airborne frames), and with
         ``clearance`` ``force_above_1cm`` [fraction in 0..1; nan without force].
 
     Raises:
@@ -832,6 +838,7 @@ def physics_diagnostics(
     rf = np.linalg.norm(tau[:, 0:3], axis=-1)
     rm = np.linalg.norm(tau[:, 3:6], axis=-1)
     share = f[..., 1].sum(axis=-1) / (mass * _G)
+    air = fn.sum(axis=-1) < 0.01 * mass * _G
     return {
         "root_force_mean": float(rf.mean()),
         "root_force_max": float(rf.max()),
@@ -840,6 +847,9 @@ def physics_diagnostics(
         "friction_violation": float(bad.mean()),
         "weight_share_mean": float(share.mean()),
         "weight_share_max": float(share.max()),
+        "airborne_share": float(air.mean()),
+        "root_force_airborne": float(rf[air].mean()) if air.any() else float("nan"),
+        "root_torque_airborne": float(rm[air].mean()) if air.any() else float("nan"),
         **_force_above(fn, clearance, T),
     }
 

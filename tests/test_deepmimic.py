@@ -142,6 +142,13 @@ def test_cli_refines_a_clip(tmp_path, capsys):
     assert cli_main(["refine", str(clip("jump")), "--out", str(out)]) == 0
     result = physdyn.RefinedMotion.load(out)
     assert result.q.shape[0] == formats.read(clip("jump")).n_frames
+    # The jumps' flight shows in the physics line: frames without a push, and the
+    # root residual that holds the body there.
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("physics:"))
+    d = result.physics()
+    assert d["airborne_share"] > 0.05
+    assert f"in the {d['airborne_share']:.0%} of frames where no foot pushes" in line
+    assert f"{d['root_force_airborne']:.0f} N" in line
     bad = tmp_path / "bad.txt"
     bad.write_text('{"Frames": [[0.1, 2]]}')
     assert cli_main(["refine", str(bad), "--out", str(tmp_path / "x.npz")]) == 2

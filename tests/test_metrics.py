@@ -377,6 +377,8 @@ def test_physics_diagnostics_hand_case():
     assert d["friction_violation"] == pytest.approx(2 / 8)
     assert d["weight_share_mean"] == pytest.approx((1.0 + 99.0 / (mass * 9.81)) / 2)
     assert d["weight_share_max"] == pytest.approx(1.0)
+    assert d["airborne_share"] == 0.0  # frame 1 pushes 99 N, above 1 % of 490.5 N
+    assert np.isnan(d["root_force_airborne"])
     assert "force_above_1cm" not in d
     # Heights: the frame-0 heels on the floor, frame 1's toe (100 N) 2 cm up and
     # the pulling toe (-1 N, not a push) anywhere: 100 N of 100 + 490.5 N is above 1 cm.
@@ -385,6 +387,24 @@ def test_physics_diagnostics_hand_case():
     assert d["force_above_1cm"] == pytest.approx(100.0 / (100.0 + mass * 9.81))
     with pytest.raises(InputError):
         physics_diagnostics(f, tau, mass=mass, clearance=clearance[:1])
+
+
+def test_physics_diagnostics_airborne_frames():
+    # Frame 0 stands (the weight on the heels), frames 1 and 2 fly: one with a 3 N
+    # push (under 1 % of m g = 4.905 N) and a root residual of 30 N and 4 N m, one
+    # with none and 10 N.
+    mass = 50.0
+    f = np.zeros((3, 4, 3))
+    f[0, [0, 2], 1] = mass * 9.81 / 2
+    f[1, 1, 1] = 3.0
+    tau = np.zeros((3, 75))
+    tau[0, :3] = [0.0, 500.0, 0.0]  # not airborne: does not count
+    tau[1, :6] = [0.0, 30.0, 0.0, 0.0, 0.0, 4.0]
+    tau[2, :3] = [6.0, 8.0, 0.0]
+    d = physics_diagnostics(f, tau, mass=mass)
+    assert d["airborne_share"] == pytest.approx(2 / 3)
+    assert d["root_force_airborne"] == pytest.approx(20.0)
+    assert d["root_torque_airborne"] == pytest.approx(2.0)
 
 
 def test_physics_diagnostics_tilted_normal():

@@ -169,8 +169,9 @@ def test_result_physics_is_the_diagnostics_of_its_soles_on_the_scene(short_walk)
         mu=r.config.mu,
         clearance=feet[..., 1] - scene.height(x, z),
     )
-    assert r.physics(scene) == expected
-    assert r.physics() == r.physics(Scene.flat())
+    exact = {"rel": 0.0, "abs": 0.0, "nan_ok": True}  # nan: no airborne frame
+    assert r.physics(scene) == pytest.approx(expected, **exact)
+    assert r.physics() == pytest.approx(r.physics(Scene.flat()), **exact)
 
 
 def test_result_round_trip(cmu_walk, tmp_path) -> None:
