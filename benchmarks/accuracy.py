@@ -592,6 +592,41 @@ def _mean_or_none(vals: list[float | None]) -> float | None:
     return float(np.mean(v)) if v else None
 
 
+#: A foot is planted over a step when both its sole points move less than this [m].
+PLANTED_STEP = 0.005
+
+
+def planted_feet_table(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
+    """How high the ground truth's planted feet stand above the floor (flat scene).
+
+    A (frame, foot) sample counts when both of the foot's sole points move less
+    than :data:`PLANTED_STEP` to the next frame; its height is the lower of the two.
+    """
+    lines = [
+        "| motion | planted samples | lowest sole point: median (mm) | 90th percentile (mm) "
+        "| above 1 cm | heel: median (mm) | toe: median (mm) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, gt, body in motions:
+        feet = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))[:, 24:]
+        step = np.linalg.norm(np.diff(feet, axis=0), axis=2)  # (T-1, 4)
+        low, heel, toe = [], [], []
+        for h, t in ((0, 1), (2, 3)):
+            still = (step[:, h] < PLANTED_STEP) & (step[:, t] < PLANTED_STEP)
+            y = feet[:-1][still][:, [h, t], 1]
+            low.append(y.min(axis=1))
+            heel.append(y[:, 0])
+            toe.append(y[:, 1])
+        lo, he, to = (1000.0 * np.concatenate(x) for x in (low, heel, toe))
+        if lo.size == 0:
+            continue
+        lines.append(
+            f"| {name} | {lo.size} | {np.median(lo):.1f} | {np.percentile(lo, 90):.1f} | "
+            f"{100.0 * np.mean(lo > 10.0):.0f} % | {np.median(he):.1f} | {np.median(to):.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[str]) -> str:
     """Physics diagnostics of ``paper`` and ``default``, means over the seeds."""
     keys = (
@@ -602,6 +637,8 @@ def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[s
         "weight_share_mean",
         "weight_share_max",
         "force_above_1cm",
+        "airborne_share",
+        "root_force_airborne",
     )
     lines = [
         "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses (all seeds) |",
@@ -980,8 +1017,11 @@ def real_tracks_table() -> str:
 
 #: DeepMimic's reference clips in ``pybullet_data`` (motion capture retargeted to its
 #: humanoid, then to SMPL by :mod:`physdyn.formats.deepmimic`), looped to 7-8 s:
-#: (clip, cycles).
-DEEPMIMIC_CLIPS = (("walk", 6), ("run", 10), ("jump", 4))
+#: (clip, cycles). Left out: the clips whose feet are not on the floor in the data
+#: (``dance_b`` and ``kick`` stand 4-9 cm above it for most frames, ``spin`` lifts its
+#: soles 1.2 m), the single takes too short to loop (``punch``), and those that touch the
+#: floor with other body parts (cartwheel, crawl, roll, get-ups).
+DEEPMIMIC_CLIPS = (("walk", 6), ("run", 10), ("jump", 4), ("dance_a", 5), ("spinkick", 6))
 MOTION_TYPE_ROWS = ("ground truth", "input", "paper", "default")
 
 
@@ -1009,7 +1049,13 @@ def motion_types_table(seeds: tuple[int, ...]) -> str:
         return "(not run: pybullet_data is missing; `pip install -e .[test]` installs it)"
     scene = physdyn.Scene.flat()
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
-    phys = ("weight_share_mean", "root_force_mean", "flight_impulse_share")
+    phys = (
+        "weight_share_mean",
+        "root_force_mean",
+        "flight_impulse_share",
+        "airborne_share",
+        "root_force_airborne",
+    )
     lines = [
         "| motion | row | "
         + " | ".join(keys + ("foot_sliding, GT toe < 1 cm per frame",) + phys)
@@ -1040,7 +1086,7 @@ def motion_types_table(seeds: tuple[int, ...]) -> str:
             for k in phys:
                 v = _mean_or_none([r["rows"][row].get("physics", {}).get(k) for r in runs])
                 cells.append(
-                    "" if v is None else f"{v:.2f}" if k != "root_force_mean" else f"{v:.0f}"
+                    "" if v is None else f"{v:.0f}" if k.startswith("root_force") else f"{v:.2f}"
                 )
             label = f"{name} ({gt.n_frames} frames, {flight:.0f} % in flight)"
             lines.append(f"| {label} | {row} | " + " | ".join(cells) + " |")
@@ -1208,6 +1254,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + real)
     types = "" if args.quick else motion_types_table(seeds)
     print("\n" + types)
+    planted = planted_feet_table(motions + (deepmimic_motions() or []))
+    print("\n" + planted)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -1231,6 +1279,7 @@ def main(argv: list[str] | None = None) -> int:
             plots,
             real,
             types,
+            planted,
         )
         _report.write_section("Accuracy", text)
     return 0
@@ -1254,6 +1303,7 @@ def report(
     plots: str,
     real: str,
     types: str,
+    planted: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1391,7 +1441,7 @@ the walk has none, the stair climb 10. On its one fitted floor alone (before
 
 {real}
 
-#### Other motion types: DeepMimic's walk, run and forward jumps
+#### Other motion types: DeepMimic's walk, run, forward jumps, dance and spin kick
 
 The reference clips of DeepMimic in `pybullet_data` (motion capture retargeted to its
 13-joint humanoid, read by `physdyn.formats.deepmimic`, which retargets them to SMPL),
@@ -1399,10 +1449,13 @@ each loop played end to end ({", ".join(f"{c} x {n}" for c, n in DEEPMIMIC_CLIPS
 taken at 30 fps; flat floor, the same error model and seeds, labels predicted by
 `refine`. "In flight": frames where the ground truth has no sole point within 5 cm of
 the floor. `flight_impulse_share`: the share of the refined feet's vertical impulse
-applied in those frames. The walk's swinging toe passes 2-5 cm above the floor at full
-speed before each heel strike, so the 5 cm rule counts it as contact and the ground
-truth itself "slides" 24 mm; the column after it scores planted toes only (the ground
-truth's toe moving under 1 cm per frame, DESIGN.md §8's rule without labels).
+applied in those frames. `airborne_share`: the frames where the refined feet push with
+less than 1 % of the body weight in all; `root_force_airborne`: the mean root residual
+force there, all that holds the body up or turns it (0 in a ballistic flight). The
+walk's swinging toe passes 2-5 cm above the floor at full speed before each heel strike,
+so the 5 cm rule counts it as contact and the ground truth itself "slides" 24 mm; the
+column after it scores planted toes only (the ground truth's toe moving under 1 cm per
+frame, DESIGN.md §8's rule without labels).
 
 {types}
 
@@ -1416,9 +1469,25 @@ labels; targets as above, against the input row):
 `physics_diagnostics` of the refined motions, means over the seeds; forces N, torques N m;
 `force_above_1cm` is the share of the normal contact impulse applied at foot points more
 than 1 cm above the surface (the QP lets a labelled point within `gate_distance`, 3 cm,
-push; `paper` gates by the label alone).
+push; `paper` gates by the label alone); `airborne_share` the frames where the feet push
+with less than 1 % of the body weight in all, `root_force_airborne` the mean root residual
+force in them (on these motions the feet are always near the floor, so those frames are
+a labelled foot hovering above `gate_distance` or a contact the labels missed).
 
 {diag_table(per_scene, names)}
+
+Part of `force_above_1cm` is the ground truth's own: its planted feet do not stand on the
+floor. The body's sole points (heel under the ankle, toe 2 cm under the foot joint, level
+in SMPL's rest pose) meet the recorded feet's angles and the grounding at the 5th
+percentile of the lowest sole point, and a planted foot's lower sole point stands above
+the floor by (flat floor; a (frame, foot) sample is planted when both its sole points move
+less than {1000 * PLANTED_STEP:g} mm to the next frame):
+
+{planted}
+
+A refinement whose planted feet stood where the ground truth's do would push from above
+1 cm as often; one that put them on the floor would sit lower than the ground truth and
+score worse on the metrics that compare the root's height (RTE, W-MPJPE).
 """
 
 

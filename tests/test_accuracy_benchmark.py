@@ -133,7 +133,7 @@ def test_deepmimic_clips_are_looped_grounded_and_the_run_flies() -> None:
     bench = load_benchmark("accuracy")
     pytest.importorskip("pybullet_data", reason="pybullet (test extra) ships the clips")
     motions = {name: (m, body) for name, m, body in bench.deepmimic_motions()}
-    assert list(motions) == ["deepmimic_walk", "deepmimic_run", "deepmimic_jump"]
+    assert list(motions) == [f"deepmimic_{clip}" for clip, _ in bench.DEEPMIMIC_CLIPS]
     airborne = {}
     for name, (m, body) in motions.items():
         assert m.fps == pytest.approx(30.0, rel=1e-3)
@@ -141,5 +141,6 @@ def test_deepmimic_clips_are_looped_grounded_and_the_run_flies() -> None:
         feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
         labels = physdyn.contacts.labels_from_ground_truth(feet, physdyn.Scene.flat())
         airborne[name] = float(np.mean(bench.flight_frames(labels)))
-    assert airborne["deepmimic_walk"] == 0.0
+    assert airborne["deepmimic_walk"] == 0.0 and airborne["deepmimic_dance_a"] < 0.02
     assert airborne["deepmimic_run"] > 0.3 and airborne["deepmimic_jump"] > 0.15
+    assert airborne["deepmimic_spinkick"] > 0.15
