@@ -37,9 +37,11 @@ from physdyn.errors import InputError, check_finite, check_shape
 from physdyn.transforms import apply_similarity, umeyama
 
 __all__ = [
+    "AIRBORNE_SHARE",
     "COLUMNS",
     "METRIC_KEYS",
     "above_mm",
+    "airborne_frames",
     "evaluate",
     "evaluate_many",
     "foot_clearance",
@@ -838,7 +840,7 @@ def physics_diagnostics(
     rf = np.linalg.norm(tau[:, 0:3], axis=-1)
     rm = np.linalg.norm(tau[:, 3:6], axis=-1)
     share = f[..., 1].sum(axis=-1) / (mass * _G)
-    air = fn.sum(axis=-1) < 0.01 * mass * _G
+    air = _airborne(fn, mass)
     return {
         "root_force_mean": float(rf.mean()),
         "root_force_max": float(rf.max()),
@@ -852,6 +854,33 @@ def physics_diagnostics(
         "root_torque_airborne": float(rm[air].mean()) if air.any() else float("nan"),
         **_force_above(fn, clearance, T),
     }
+
+
+#: A frame is airborne when its feet push with less than this share of the body weight.
+AIRBORNE_SHARE = 0.01
+
+
+def _airborne(fn: np.ndarray, mass: float) -> np.ndarray:
+    return fn.sum(axis=-1) < AIRBORNE_SHARE * mass * _G
+
+
+def airborne_frames(contact_forces: Any, mass: float, normals: Any = None) -> np.ndarray:
+    """(T,) bool: the frames in which the feet do not push.
+
+    Those whose total normal contact force is below :data:`AIRBORNE_SHARE` of the
+    body weight m g (as in :func:`physics_diagnostics`).
+
+    Args:
+        contact_forces: (T, 4, 3) contact forces in world [N].
+        mass: Body mass [kg].
+        normals: (T, 4, 3) unit surface normals under the points, or None for +y.
+    """
+    f = check_shape(contact_forces, (None, 4, 3), "contact_forces", "airborne_frames")
+    if normals is None:
+        return _airborne(f[..., 1], float(mass))
+    n = check_shape(normals, f.shape, "normals", "airborne_frames")
+    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    return _airborne((f * n).sum(axis=-1), float(mass))
 
 
 def _force_above(fn: np.ndarray, clearance: Any, T: int) -> dict[str, float]:

@@ -13,6 +13,7 @@ from physdyn.cli import main
 from physdyn.contacts import HEEL_DROP, TOE_DROP
 from physdyn.errors import InputError
 from physdyn.metrics import (
+    airborne_frames,
     evaluate,
     evaluate_many,
     foot_clearance,
@@ -405,6 +406,13 @@ def test_physics_diagnostics_airborne_frames():
     assert d["airborne_share"] == pytest.approx(2 / 3)
     assert d["root_force_airborne"] == pytest.approx(20.0)
     assert d["root_torque_airborne"] == pytest.approx(2.0)
+    np.testing.assert_array_equal(airborne_frames(f, mass), [False, True, True])
+    # On a 60 deg slope the heels' vertical push is half normal: 0.5 m g still supports.
+    slope = np.tile([np.sin(np.pi / 3), np.cos(np.pi / 3), 0.0], (3, 4, 1))
+    np.testing.assert_array_equal(airborne_frames(f, mass, 2.0 * slope), [False, True, True])
+    f[0] *= 0.015  # 1.5 % of the weight vertically, 0.75 % along the normal
+    np.testing.assert_array_equal(airborne_frames(f, mass), [False, True, True])
+    np.testing.assert_array_equal(airborne_frames(f, mass, slope), [True, True, True])
 
 
 def test_physics_diagnostics_tilted_normal():

@@ -197,6 +197,29 @@ def test_plots(tmp_path: Path, body: Humanoid) -> None:
         viz.plot_contact_forces(np.zeros((5, 3)), None, FPS, 70.0, tmp_path / "x.png")
 
 
+def test_root_residual_plot_shades_the_frames_no_foot_pushes(tmp_path: Path) -> None:
+    from matplotlib.image import imread
+
+    from physdyn import viz
+
+    T, mass = 60, 70.0
+    tau = np.zeros((T, 75))
+    tau[:, 1] = 300.0
+    forces = np.zeros((T, 4, 3))
+    forces[:, 0, 1] = mass * 9.81
+    forces[20:40] = 0.0  # a flight: only the residual holds the body
+    plain = imread(viz.plot_root_residual(tau, FPS, mass, tmp_path / "a.png"))[..., :3]
+    shaded = imread(viz.plot_root_residual(tau, FPS, mass, tmp_path / "b.png", forces))[..., :3]
+
+    def orange(img: np.ndarray) -> np.ndarray:  # light orange: red up, blue down
+        return (img[..., 0] > 0.95) & (img[..., 0] - img[..., 2] > 0.1)
+
+    # A third of the time axis (about 300 of ~900 plot columns, 300 px high).
+    assert orange(shaded).sum() > 50_000 and not orange(plain).any()
+    with pytest.raises(InputError, match="contact_forces"):
+        viz.plot_root_residual(tau, FPS, mass, tmp_path / "c.png", forces[:10])
+
+
 def test_plot_comparison(tmp_path: Path, body: Humanoid) -> None:
     from matplotlib.image import imread
 

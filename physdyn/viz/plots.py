@@ -190,7 +190,11 @@ def plot_clearance(
 
 
 def plot_root_residual(
-    tau: np.ndarray, fps: float, mass: float, path: str | os.PathLike[str]
+    tau: np.ndarray,
+    fps: float,
+    mass: float,
+    path: str | os.PathLike[str],
+    contact_forces: np.ndarray | None = None,
 ) -> Path:
     """Norm of the root residual force over time, in body weights.
 
@@ -200,6 +204,9 @@ def plot_root_residual(
         fps: Frame rate [Hz].
         mass: Body mass [kg] (1 body weight = m g).
         path: Output PNG.
+        contact_forces: Optional (T, 4, 3) contact forces [N]: the frames where the
+            feet do not push (:func:`physdyn.metrics.airborne_frames`) are shaded;
+            only the residual holds the body up there.
 
     Returns:
         The path written (1000 x 400 px).
@@ -212,6 +219,12 @@ def plot_root_residual(
     t = np.arange(T) / fps
     r = np.linalg.norm(tau[:, :3], axis=1) / (mass * G)
     fig, ax = _figure()
+    if contact_forces is not None:
+        from physdyn.metrics import airborne_frames
+
+        forces = check_shape(contact_forces, (T, 4, 3), "contact_forces", "plot_root_residual")
+        air = airborne_frames(forces, mass)
+        _shade(ax, t, air, "tab:orange", f"no foot pushes ({air.mean():.0%} of frames)")
     ax.plot(t, r, color="tab:blue", lw=1.3, label="|root residual force| / (m g)")
     ax.axhline(0.0, color="0.7", lw=0.8)
     _time_axis(
@@ -304,7 +317,9 @@ def plot_all(
     feet = body.point_positions(r["q"])[:, idx]
     paths["clearance"] = plot_clearance(feet, scene, fps, out / "clearance.png")
     if "tau" in r:
-        paths["root_residual"] = plot_root_residual(r["tau"], fps, mass, out / "root_residual.png")
+        paths["root_residual"] = plot_root_residual(
+            r["tau"], fps, mass, out / "root_residual.png", r.get("contact_forces")
+        )
     if "solve_time" in r:
         paths["solve_time"] = plot_solve_time(
             r["solve_time"], r.get("status"), out / "solve_time.png"
