@@ -968,31 +968,35 @@ REAL_TRACKS = ("phalp_walk", "phalp_stair_up")
 def real_tracks_table() -> str:
     """Real estimator outputs, no ground truth: what can be measured on them.
 
-    Each track is read as ``physdyn refine`` reads it (``--focal 1500``, ``--scene auto``:
-    the floor fitted to the feet and a box under each plant above it,
-    :func:`physdyn.frontend.auto_scene`), refined with ``paper`` and ``default`` on contact labels
-    estimated from it (as without annotation), and scored against its hand-annotated
+    Each track is read as ``physdyn refine`` reads it (``--focal 1500``, smoothed by
+    :data:`physdyn.frontend.ESTIMATE_SMOOTHING`, ``--scene auto``: the floor fitted to
+    the feet and a box under each plant above it, :func:`physdyn.frontend.auto_scene`),
+    refined with ``paper`` and ``default`` on contact labels estimated from it (as
+    without annotation), and scored against its hand-annotated
     contacts: foot sliding on those labels (the toes' displacement per frame while the
     annotation says they are down: no ground-truth motion is needed), the estimated
     labels' precision and recall, and the physics diagnostics.
     """
     from physdyn.formats.csv import read_contact_labels
-    from physdyn.frontend import auto_scene
+    from physdyn.frontend import ESTIMATE_SMOOTHING, auto_scene, smooth_motion
     from physdyn.metrics import foot_sliding
 
     lines = [
         "| track | row | foot sliding on the hand labels (mm) | feet's share of the body weight "
-        "| root residual force (N) | force above 1 cm |",
-        "|---|---|---|---|---|---|",
+        "| root residual force (N) | force above 1 cm | airborne_share | root_force_airborne (N) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for name in REAL_TRACKS:
-        motion = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
-        motion, scene, _, _ = auto_scene(motion)
+        raw = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
+        cutoff, beta = ESTIMATE_SMOOTHING  # as `physdyn refine` smooths an estimate
+        motion, scene, _, _ = auto_scene(smooth_motion(raw, min_cutoff=cutoff, beta=beta))
         body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
-        feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
-        lines.append(f"| {name} | input | {foot_sliding(feet, contacts=hand):.1f} | | | |")
+        # Sliding is a displacement: the same in the track's frame and the levelled one.
+        for row, m in (("input", raw), ("input, smoothed", motion)):
+            feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+            lines.append(f"| {name} | {row} | {foot_sliding(feet, contacts=hand):.1f} | | | | | |")
         for cfg in ("paper", "default"):
             res = physdyn.refine(
                 motion, body=body, scene=scene, config=physdyn.Config.preset(cfg), progress=False
@@ -1002,7 +1006,9 @@ def real_tracks_table() -> str:
             lines.append(
                 f"| {name} | {cfg} | {foot_sliding(pts, contacts=hand):.1f} | "
                 f"{d['weight_share_mean']:.2f} | {d['root_force_mean']:.0f} | "
-                f"{d['force_above_1cm']:.2f} |"
+                f"{d['force_above_1cm']:.2f} | {d['airborne_share']:.2f} | "
+                + ("" if np.isnan(d["root_force_airborne"]) else f"{d['root_force_airborne']:.0f}")
+                + " |"
             )
         on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
         hits = (on & truth).sum()
@@ -1431,11 +1437,13 @@ frames labelled against 65 % now): that chain scored `default`'s foot sliding
 {long_refined}
 
 Real 4D-Humans / PHALP tracks (`../shared/data/estimator`, no ground-truth motion),
-read and floor-fitted as `physdyn refine TRACK --focal 1500 --scene auto` does,
+read, smoothed and floor-fitted as `physdyn refine TRACK --focal 1500 --scene auto` does
+(the One-Euro filter of `frontend.ESTIMATE_SMOOTHING`; before 2026-12-17 the tracks
+were refined raw: the walk's root residual averaged 506 N, the stair climb's 595 N),
 refined on labels `refine` estimates from the track (`estimate_contacts`), and scored against
 their hand-annotated contacts. `--scene auto` fits the floor to the feet and puts a
-box under each plant standing more than 8 cm above it (`physdyn.frontend.auto_scene`):
-the walk has none, the stair climb 10. On its one fitted floor alone (before
+box under each plant standing more than 8 cm above it (`physdyn.frontend.auto_scene`;
+the scenes found are named under the table). On its one fitted floor alone (before
 2026-12-17) the stair climb's feet carried 0.13 of the body weight, `default` slid
 26.8 mm and the root residual averaged 1018 N:
 

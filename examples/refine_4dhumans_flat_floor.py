@@ -5,15 +5,18 @@ What it shows: the monocular pipeline end to end on real estimator output:
 1. ``physdyn.formats.read`` on a PHALP pickle (camera-frame SMPL), with the
    real camera's focal length (1500 px, the formats author's choice for the
    clip; the stored depths assume a 37500 px telephoto);
-2. the floor is unknown (static camera of unknown tilt): fit a plane to the
+2. smooth it as ``physdyn refine`` does a per-frame estimate (a One-Euro filter,
+   ``physdyn.frontend.ESTIMATE_SMOOTHING``: the raw track's jitter is about 30 times
+   the benchmark's simulated estimates');
+3. the floor is unknown (static camera of unknown tilt): fit a plane to the
    body's sole points where the feet are slow and low
    (``physdyn.frontend.fit_floor``) and level the world to it
    (``physdyn.frontend.level_to_floor``);
-3. resample the 30 fps video rate to the optimizer's 60 fps (explicitly: at
+4. resample the 30 fps video rate to the optimizer's 60 fps (explicitly: at
    30 fps the semi-implicit step is too coarse for this clip) and
    ``physdyn.refine`` on ``Scene.flat()`` with the clip's hand-annotated
    contact labels when present;
-4. save the result and print physics metrics (no ground truth exists for a
+5. save the result and print physics metrics (no ground truth exists for a
    web video): foot sliding, penetration, floating, jitter, root residual.
 
 Run::
@@ -92,6 +95,10 @@ def main() -> int:
         )
         motion = synthetic_tilted(body)
         labels = motion.contacts
+
+    cutoff, beta = frontend.ESTIMATE_SMOOTHING  # as `physdyn refine` smooths an estimate
+    motion = frontend.smooth_motion(motion, min_cutoff=cutoff, beta=beta)
+    print(f"smoothed: One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g}")
 
     # The floor: plane through the body's sole points (heel, toe) where the feet rest.
     q = body.q_from_smpl(motion.poses, motion.pelvis)

@@ -1,15 +1,16 @@
 """Refine a stair climb nobody scanned: footholds from the plants (``--scene auto``).
 
-What it shows: :func:`physdyn.frontend.auto_scene`. A monocular estimate of a
-person climbing stairs comes without the stairs. Levelled on one fitted floor, its
-raised feet stand on nothing, and the root residual ("a hand of god") carries the
-body. ``auto_scene`` finds the plants that stand above the floor and bear the body,
-and puts a box under each. The script refines the same estimate on the one floor
-and on the footholds. It prints the footholds, the share of the body weight the
-feet carry, the mean root residual force and (for the real clip) the foot sliding
-on its hand-annotated contacts. It plots the feet's vertical force over time as
-``--out``/footholds.png and writes a viewer of the result on its footholds
-(``--out``/viewer.html, unless ``--no-viewer``).
+What it shows: :func:`physdyn.frontend.auto_scene`. A monocular estimate of a person
+climbing stairs comes without the stairs. Levelled on one fitted floor, its raised
+feet stand on nothing, and the root residual ("a hand of god") carries the body.
+``auto_scene`` finds the plants that stand above the floor and bear the body, and
+puts a box under each. The script refines the same estimate on the one floor and on
+the footholds, after smoothing it as ``physdyn refine`` smooths a per-frame estimate
+(:data:`physdyn.frontend.ESTIMATE_SMOOTHING`). It prints the footholds, the share of
+the body weight the feet carry, the mean root residual force and (for the real clip)
+the foot sliding on its hand-annotated contacts. It plots the feet's vertical force
+over time as ``--out``/footholds.png and writes a viewer of the result on its
+footholds (``--out``/viewer.html, unless ``--no-viewer``).
 
 The estimate is the real 4D-Humans / PHALP stair climb of ``../shared/data``
 (``estimator/phalp_stair_up.pkl``, focal length 1500 px). Without that folder the
@@ -31,7 +32,7 @@ from _common import shared_data
 
 import physdyn
 from physdyn import synthetic
-from physdyn.frontend import auto_scene, level_on_fitted_floor
+from physdyn.frontend import ESTIMATE_SMOOTHING, auto_scene, level_on_fitted_floor, smooth_motion
 from physdyn.metrics import foot_sliding
 from physdyn.refinement import subject_body
 
@@ -60,6 +61,7 @@ def main() -> int:
         motion = synthetic.corrupt(walk, seed=0, body=body)
         print("data: ../shared/data not found: physdyn.synthetic's walk up stairs, corrupted")
 
+    motion = smooth_motion(motion, *ESTIMATE_SMOOTHING)  # as `physdyn refine` does
     one_floor, _ = level_on_fitted_floor(motion)
     levelled, scene, fit, holds = auto_scene(motion)
     print(f"floor fitted to the feet: residual {fit.residual_rms * 1000:.1f} mm")

@@ -406,6 +406,13 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
     p.add_argument(
+        "--smooth",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="One-Euro filter on the motion before refining (frontend.ESTIMATE_SMOOTHING); "
+        "auto: on for per-frame estimates (4D-Humans/PHALP), off for motion capture",
+    )
+    p.add_argument(
         "--scene",
         default="flat",
         help="flat | stairs | auto (fit the floor to the feet, a box under each plant above "
@@ -471,6 +478,13 @@ def _run_refine(args: argparse.Namespace) -> int:
     if args.fps is not None:
         options["fps"] = args.fps
     motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
+    fmt = args.format or formats.detect_format(args.input)
+    if args.smooth == "on" or (args.smooth == "auto" and fmt in formats.ESTIMATE_FORMATS):
+        from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_motion
+
+        cutoff, beta = ESTIMATE_SMOOTHING
+        motion = smooth_motion(motion, min_cutoff=cutoff, beta=beta)
+        print(f"smoothed: One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} (--smooth off)")
     if args.scene == "auto":
         from physdyn.frontend import auto_scene
 

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CV_TO_WORLD",
+    "ESTIMATE_SMOOTHING",
     "FOOTHOLD_RISE",
     "FloorFit",
     "Foothold",
@@ -644,17 +645,24 @@ class OneEuroFilter:
         return 1.0 / (1.0 + tau / dt)
 
     def __call__(self, x: np.ndarray, dt: float) -> np.ndarray:
-        """Filter one sample ``x`` (any shape) arriving ``dt`` seconds after the last."""
+        """Filter one sample ``x`` (any shape) arriving ``dt`` seconds after the last.
+
+        A NaN entry (a dropout) is NaN in the output and leaves that channel's state
+        as it was; the channel restarts from its next finite sample if it has none.
+        """
         x = np.asarray(x, dtype=np.float64)
         if self._x is None:
             self._x, self._dx = x.copy(), np.zeros_like(x)
             return x.copy()
-        dx = (x - self._x) / dt
+        ok = np.isfinite(x)
+        fresh = ok & ~np.isfinite(self._x)  # no state yet: start from this sample
+        dx = np.where(ok & ~fresh, (x - self._x) / dt, 0.0)
         a_d = self._alpha(dt, self.d_cutoff)
-        self._dx = a_d * dx + (1.0 - a_d) * self._dx
-        a = self._alpha(dt, self.min_cutoff + self.beta * np.abs(self._dx))
-        self._x = a * x + (1.0 - a) * self._x
-        return self._x.copy()
+        dx = np.where(fresh, 0.0, a_d * dx + (1.0 - a_d) * self._dx)
+        a = self._alpha(dt, self.min_cutoff + self.beta * np.abs(dx))
+        self._dx = np.where(ok, dx, self._dx)
+        self._x = np.where(fresh, x, np.where(ok, a * x + (1.0 - a) * self._x, self._x))
+        return np.where(ok, self._x, np.nan)
 
     def filter(self, signal: np.ndarray, fps: float) -> np.ndarray:
         """Filter a whole signal (T, ...) sampled at ``fps`` [1/s] (state is reset first)."""
@@ -670,20 +678,43 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
     return U @ Vt
 
 
+#: One-Euro settings for per-frame estimates (``physdyn refine --smooth``): minimum
+#: cutoff [Hz] and speed coefficient. Measured on the real PHALP tracks of
+#: ``../shared/data/estimator`` (floor from ``--scene auto``, labels estimated by
+#: ``refine``, scored on their hand labels): unsmoothed, the walk's input jitter is
+#: 204 (10 m/s^3; the benchmark's simulated 4D-Humans + SLAM estimates: 7.3) and
+#: ``default``'s root residual averages 506 N, 0.68 body weights of it horizontal,
+#: the pelvis accelerating sideways at 7.9 m/s^2 at the median. With 1 Hz and 0.7:
+#: the root residual 506 -> 162 N on the walk and 595 -> 208 N on the stair climb,
+#: the refined jitter 60 -> 29 and 70 -> 34, foot sliding on the hand labels
+#: 12.7 -> 13.4 and 10.9 -> 6.7 mm, the feet's share of the body weight 1.02 -> 0.98
+#: and 0.91 -> 0.90. Cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the
+#: paper's 0.004 Hz lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then
+#: put footholds under a walk on a flat floor, whose feet carried 0.30 of the weight.
+ESTIMATE_SMOOTHING = (1.0, 0.7)
+
+
 def smooth_motion(
     motion: Motion, min_cutoff: float = 0.004, beta: float = 0.7, d_cutoff: float = 1.0
 ) -> Motion:
-    """One-Euro smoothing of a world-frame motion (DESIGN.md §7).
+    """One-Euro smoothing of a world-frame motion (DESIGN.md §7; defaults: the paper's).
 
     Rotations (every joint's local rotation, joint 0's world rotation) are
     filtered as rotation-matrix entries — continuous, so no axis-angle wrap
     jumps — and projected back onto SO(3) by SVD. The pelvis and ``joints`` are
-    filtered per coordinate. Contacts and confidence are kept.
+    filtered per coordinate. Contacts and confidence are kept. The filter is
+    causal: it lags by about 1 / (2 pi f_c), 0.16 s for f_c = 1 Hz at rest, less
+    in fast motion. NaN frames (dropouts) stay NaN. :data:`ESTIMATE_SMOOTHING` is
+    what ``physdyn refine`` uses on per-frame estimates.
     """
-    R = Rotation.from_rotvec(motion.poses.reshape(-1, 3)).as_matrix().reshape(-1, 24, 3, 3)
     f = OneEuroFilter(min_cutoff, beta, d_cutoff)
-    Rf = _project_so3(f.filter(R, motion.fps))
-    poses = Rotation.from_matrix(Rf.reshape(-1, 3, 3)).as_rotvec().reshape(-1, 24, 3)
+    ok = np.isfinite(motion.poses).all(axis=-1)  # (T, 24)
+    R = np.full((*ok.shape, 3, 3), np.nan)
+    R[ok] = Rotation.from_rotvec(motion.poses[ok]).as_matrix()
+    Rf = f.filter(R, motion.fps)
+    ok = np.isfinite(Rf).all(axis=(-2, -1))
+    poses = np.full(motion.poses.shape, np.nan)
+    poses[ok] = Rotation.from_matrix(_project_so3(Rf[ok])).as_rotvec()
     pelvis = f.filter(motion.pelvis, motion.fps)
     joints = None if motion.joints is None else f.filter(motion.joints, motion.fps)
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)

@@ -94,7 +94,8 @@ def test_the_chained_walk_is_refined_and_scored_against_the_targets(monkeypatch)
 
 def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     """On the real PHALP walk, scored against its hand-annotated contacts: `default`
-    slides less than the track it refines and than `paper`, and its feet carry the body."""
+    slides less than the track it refines (raw and smoothed) and than `paper`, and its
+    feet carry the body with little root residual."""
     bench = load_benchmark("accuracy")
     for name in bench.REAL_TRACKS:
         shared_file(f"estimator/{name}.pkl")
@@ -102,19 +103,21 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     rows = {}
     for line in table.splitlines()[2:]:
         cells = [c.strip() for c in line.strip("|").split("|")]
-        if len(cells) == 6:
+        if len(cells) == 8:
             rows[(cells[0], cells[1])] = cells[2:]
-    walk_in, walk_paper, walk_default = (
-        rows[("phalp_walk", r)] for r in ("input", "paper", "default")
+    walk_in, walk_smooth, walk_paper, walk_default = (
+        rows[("phalp_walk", r)] for r in ("input", "input, smoothed", "paper", "default")
     )
-    assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.0 against 48.9
+    assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.4 against 48.9
+    assert float(walk_default[0]) < 0.5 * float(walk_smooth[0])  # and 31.9
     assert float(walk_default[0]) < float(walk_paper[0])
-    assert float(walk_default[1]) > 0.8  # the feet's share of the body weight (1.02)
+    assert float(walk_default[1]) > 0.8  # the feet's share of the body weight (0.98)
+    assert float(walk_default[2]) < 300.0  # root residual [N]: 162 (raw track: 506)
     # The stair climb stands on its footholds (--scene auto): 0.13 on its one floor.
     stair_in, stair_default = (rows[("phalp_stair_up", r)] for r in ("input", "default"))
-    assert float(stair_default[1]) > 0.8  # measured 0.91
+    assert float(stair_default[1]) > 0.8  # measured 0.90
     assert float(stair_default[0]) < 0.6 * float(stair_in[0])
-    assert "10 footholds" in table
+    assert "9 footholds" in table
     assert "precision" in table and "recall" in table
 
 

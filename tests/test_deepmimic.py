@@ -144,7 +144,9 @@ def test_cli_refines_a_clip(tmp_path, capsys):
     assert result.q.shape[0] == formats.read(clip("jump")).n_frames
     # The jumps' flight shows in the physics line: frames without a push, and the
     # root residual that holds the body there.
-    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("physics:"))
+    printed = capsys.readouterr().out
+    assert "smoothed:" not in printed  # motion capture is refined as it is
+    line = next(x for x in printed.splitlines() if x.startswith("physics:"))
     d = result.physics()
     assert d["airborne_share"] > 0.05
     assert f"in the {d['airborne_share']:.0%} of frames where no foot pushes" in line

@@ -137,6 +137,26 @@ def test_one_euro_filter():
     assert g.filter(step, 30.0)[-1] > 0.9
 
 
+def test_one_euro_filter_keeps_dropouts_out_of_its_state():
+    x = np.sin(np.linspace(0, 3, 40))[:, None].repeat(2, axis=1)
+    x[10:13, 0] = np.nan  # a dropout
+    x[:5, 1] = np.nan  # a channel that starts late
+    y = fe.OneEuroFilter(1.0, 0.7).filter(x, 30.0)
+    np.testing.assert_array_equal(np.isnan(y), np.isnan(x))
+    # Over the dropout the state is held: the first sample after it is filtered
+    # from the last one before, as if the gap had not been sampled.
+    clean = fe.OneEuroFilter(1.0, 0.7).filter(np.delete(x[:, :1], [10, 11, 12], axis=0), 30.0)
+    assert y[13, 0] != x[13, 0] and np.isfinite(y[13:, 0]).all()
+    np.testing.assert_allclose(y[:10, 0], clean[:10, 0])
+    assert y[5, 1] == x[5, 1]  # the late channel starts from its first sample
+    m = Motion(poses=np.full((20, 24, 3), 0.1), pelvis=np.zeros((20, 3)), fps=30.0)
+    poses = m.poses.copy()
+    poses[5:7] = np.nan
+    s = fe.smooth_motion(Motion(poses=poses, pelvis=np.zeros((20, 3)), fps=30.0))
+    np.testing.assert_array_equal(np.isnan(s.poses).any(axis=(1, 2)), np.isnan(poses[:, 0, 0]))
+    np.testing.assert_allclose(s.poses[7:], 0.1, atol=1e-12)  # constant: filtered unchanged
+
+
 def test_smooth_motion_no_wrap_jump():
     T = 60
     # Root spinning about y through angle pi: axis-angle jumps from +pi to -pi.

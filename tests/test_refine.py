@@ -335,6 +335,26 @@ def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
     )
 
 
+def test_cli_smooths_a_real_track_and_the_root_residual_falls(tmp_path, capsys) -> None:
+    """frontend.ESTIMATE_SMOOTHING on a raw PHALP walk: the virtual force more than halves."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    root = {}
+    for smooth in ("auto", "off"):
+        out = tmp_path / f"{smooth}.npz"
+        argv = ["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--smooth", smooth]
+        assert main([*argv, "--out", str(out)]) == 0
+        printed = capsys.readouterr().out
+        assert ("smoothed:" in printed) == (smooth == "auto")
+        r = RefinedMotion.load(out)
+        root[smooth] = r.physics()["root_force_mean"]
+        assert r.physics()["weight_share_mean"] > 0.8
+    assert root["auto"] < 0.5 * root["off"]  # measured 162 against 506 N
+
+
 def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
     """A PHALP pickle straight into `physdyn refine`, the floor fitted to the feet."""
     from conftest import shared_file
@@ -347,6 +367,7 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
     assert code == 0
     printed = capsys.readouterr()
     assert "physics: the feet carry" in printed.out and "warning" not in printed.err
+    assert "smoothed: One-Euro filter" in printed.out  # a per-frame estimate
     r = RefinedMotion.load(out)
     _sane(r)
     assert r.fps == 30.0 and r.n_frames == 67

@@ -24,9 +24,12 @@ import numpy as np
 from physdyn.errors import InputError
 from physdyn.motion import Motion
 
-__all__ = ["FORMATS", "detect_format", "read", "write"]
+__all__ = ["ESTIMATE_FORMATS", "FORMATS", "detect_format", "read", "write"]
 
 FORMATS = ("phalp", "physdyn", "amass", "aistpp", "bvh", "movicam", "deepmimic")
+#: Formats of per-frame estimator output (jittery frame to frame): ``physdyn refine``
+#: smooths them first (``--smooth auto``).
+ESTIMATE_FORMATS = ("phalp",)
 
 
 def _pickle_kind(path: Path) -> str | None:
