@@ -379,7 +379,8 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
 def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> None:
     """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
     the body (and `refine` warns); `--scene auto` also puts a box under each raised
-    plant, and the feet carry the body (measured: 0.13 -> 0.91 of its weight)."""
+    plant, and the feet carry the body (measured: 0.13 of its weight on the raw track's
+    floor, 0.90 on the smoothed track's footholds)."""
     from conftest import shared_file
 
     from physdyn.cli import MIN_WEIGHT_SHARE, main
@@ -403,7 +404,7 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
         if name == "one floor":
             assert "--scene MESH" in printed.err
         else:
-            assert "plants above the floor: floor + 10 footholds" in printed.out
+            assert "plants above the floor: floor + 9 footholds" in printed.out
     assert shares["one floor"] < MIN_WEIGHT_SHARE < 0.8 < shares["auto"]
     # The viewer finds the footholds again on the refined plants.
     html = tmp_path / "stairs.html"
