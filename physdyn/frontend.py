@@ -691,6 +691,9 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: and 0.91 -> 0.90. Cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the
 #: paper's 0.004 Hz lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then
 #: put footholds under a walk on a flat floor, whose feet carried 0.30 of the weight.
+#: The filter is causal: it lags the walk's pelvis by 1-2 frames at 30 fps. Run
+#: forward and then backward (no lag), it smoothed twice as hard and was less
+#: robust: 1 Hz with 0.3 left the stair climb's feet 0.35 of the body weight.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
 
