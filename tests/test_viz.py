@@ -109,6 +109,18 @@ def test_export_html_self_contained_with_animation(tmp_path: Path, body: Humanoi
     np.testing.assert_array_equal(vis, r["contact_labels"][:, 0] > 0.5)
     shaft = {t["name"]: t for t in paths["/meshcat/physdyn/forces/left_heel/shaft"]["tracks"]}
     assert ".scale" in shaft
+    # The root residual (tau[:, 1] = 5 sin t N along the upright base's y) at the pelvis,
+    # shown where it reaches min_force (1 N), its shaft as long as the force.
+    assert info["root_force"] is True
+    residual = {t["name"]: t for t in paths["/meshcat/physdyn/residual/root"]["tracks"]}
+    vis = [k["value"] for k in residual[".visible"]["keys"]]
+    np.testing.assert_array_equal(vis, np.abs(r["tau"][:, 1]) >= 1.0)
+    at = np.array([k["value"] for k in residual[".position"]["keys"]])
+    np.testing.assert_allclose(at, r["q"][:, :3], atol=1e-5)  # tracks keep 5 decimals
+    shaft = {t["name"]: t for t in paths["/meshcat/physdyn/residual/root/shaft"]["tracks"]}
+    length = np.array([k["value"][1] for k in shaft[".scale"]["keys"]])
+    expect = np.maximum(np.abs(r["tau"][:, 1]) * 0.001 - 0.06, 1e-4)  # minus the head
+    np.testing.assert_allclose(length, expect, atol=1e-5)
     objects = {c["path"] for c in cmds if c["type"] == "set_object"}
     assert "/meshcat/physdyn/scene" in objects and "/meshcat/physdyn/floor_grid" in objects
     assert "/meshcat/physdyn/body/left_knee/capsule/cylinder" in objects
@@ -130,7 +142,9 @@ def test_subsampling_and_scene_mesh(tmp_path: Path, body: Humanoid) -> None:
     out = viz.export_html(r["q"], 100.0, body, tmp_path / "s.html", box, max_fps=25.0)
     info = manifest(out.read_text())
     assert info["display_fps"] == 25.0 and info["display_frames"] == 14  # 0, 4, ..., 48, 49
-    assert info["forces"] is False
+    assert info["forces"] is False and info["root_force"] is False
+    with pytest.raises(InputError, match="root_force"):
+        viz.export_html(r["q"], 100.0, body, tmp_path / "x.html", root_force=np.zeros((50, 6)))
 
 
 def test_scene_object(tmp_path: Path, body: Humanoid) -> None:

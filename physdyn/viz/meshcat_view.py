@@ -22,6 +22,7 @@ Display conventions:
   for extra bodies (``reference``, ``gt``: other colours, transparent),
   ``forces/<foot point>`` (arrow: ``shaft`` cylinder + ``head`` cone, length
   ``force_scale`` metres per newton, hidden below ``min_force``),
+  ``residual/root`` (the root residual force at the pelvis, the same arrow),
   ``contacts/<foot point>`` (a small sphere shown while the contact label is
   >= 0.5) and ``trajectory/<name>`` (root path as a line).
 * Long sequences are subsampled to at most ``max_fps`` displayed frames per
@@ -80,6 +81,7 @@ SCENE_COLOR = 0xB4B4B4
 GRID_COLOR = 0x7A7A7A
 FORCE_COLORS = (0xD62728, 0xD62728, 0x7B3FB5, 0x7B3FB5)
 CONTACT_COLOR = 0xFFD400
+RESIDUAL_COLOR = 0xE41A9B
 
 
 @dataclass
@@ -470,6 +472,72 @@ def _animate_body(
         _animate(node, anim, clip_fps, _pose_tracks(frames, M[:, seg.joint]))
 
 
+def _draw_arrow(
+    node: Any,
+    anim: Any,
+    clip_fps: float,
+    kf: list[float],
+    origins: np.ndarray,
+    forces: np.ndarray,
+    color: int,
+    force_scale: float,
+    min_force: float,
+) -> None:
+    """An animated force arrow under ``node``: ``shaft`` cylinder and ``head`` cone.
+
+    Args:
+        node: The meshcat node of the arrow.
+        anim: The animation the tracks go into.
+        clip_fps: Frame rate of the clip [Hz]; ``kf`` the key times in its frames.
+        kf: (K,) key times.
+        origins: (K, 3) where the force acts, world [m].
+        forces: (K, 3) the force, world [N]; its arrow is ``force_scale`` m/N long and
+            hidden below ``min_force`` N.
+        color: Arrow colour (0xRRGGBB).
+        force_scale: Arrow length per force [m/N].
+        min_force: Smallest force drawn [N].
+    """
+    import meshcat.geometry as g
+
+    shaft_r, head_len, head_r = 0.015, 0.06, 0.035
+    mat = g.MeshPhongMaterial(color=color)
+    node["shaft"].set_object(_on_top_mesh(g.Cylinder(1.0, shaft_r), mat))
+    node["head"].set_object(
+        _on_top_mesh(g.Cylinder(head_len, radiusTop=0.0, radiusBottom=head_r), mat)
+    )
+    K = len(kf)
+    mag = np.linalg.norm(forces, axis=1)
+    shaft = np.maximum(mag * force_scale - head_len, 1e-4)
+    R = np.stack(
+        [_y_to(f / n) if n > 1e-9 else np.eye(3) for f, n in zip(forces, mag, strict=True)]
+    )
+    A = np.tile(np.eye(4), (K, 1, 1))
+    A[:, :3, :3] = R
+    A[:, :3, 3] = origins
+    _animate(
+        node,
+        anim,
+        clip_fps,
+        [*_pose_tracks(kf, A), _track("visible", "boolean", kf, mag >= min_force)],
+    )
+    zeros = np.zeros(K)
+    _animate(
+        node["shaft"],
+        anim,
+        clip_fps,
+        [
+            _track("position", "vector3", kf, np.stack([zeros, shaft / 2, zeros], 1)),
+            _track("scale", "vector3", kf, np.stack([zeros + 1, shaft, zeros + 1], 1)),
+        ],
+    )
+    _animate(
+        node["head"],
+        anim,
+        clip_fps,
+        [_track("position", "vector3", kf, np.stack([zeros, shaft + head_len / 2, zeros], 1))],
+    )
+
+
 def _legend(entries: list[tuple[int | None, str]]) -> str:
     rows = []
     for color, text in entries:
@@ -489,6 +557,7 @@ def build_viewer(
     *,
     contact_forces: np.ndarray | None = None,
     contact_labels: np.ndarray | None = None,
+    root_force: np.ndarray | None = None,
     overlays: Sequence[Overlay] = (),
     force_scale: float = 0.001,
     min_force: float = 1.0,
@@ -510,6 +579,9 @@ def build_viewer(
             world frame, order :data:`FOOT_POINTS`; drawn as arrows.
         contact_labels: (T, 4) contact probability in [0, 1]; a yellow dot marks
             each foot point while its label is >= 0.5.
+        root_force: (T, 3) root residual force [N], world frame (the base-frame
+            ``tau[:, :3]`` rotated by the root orientation); drawn as an arrow at the
+            pelvis, at the scale of the contact forces.
         overlays: Extra bodies (reference, ground truth), see :class:`Overlay`.
         force_scale: Arrow length per force [m/N] (default 1 mm per N).
         min_force: Arrows of forces below this norm [N] are hidden.
@@ -538,6 +610,8 @@ def build_viewer(
         contact_forces = check_shape(contact_forces, (T, 4, 3), "contact_forces", "view")
     if contact_labels is not None:
         contact_labels = check_shape(contact_labels, (T, 4), "contact_labels", "view")
+    if root_force is not None:
+        root_force = check_shape(root_force, (T, 3), "root_force", "view")
     if not (force_scale > 0 and math.isfinite(force_scale)):
         raise InputError(
             "view", "force_scale", "a positive length per force [m/N]", f"{force_scale}"
@@ -621,58 +695,35 @@ def build_viewer(
                 )
             )
 
-    # ---- contact force arrows
+    # ---- contact force arrows, and the root residual at the pelvis
     if contact_forces is not None:
-        F = contact_forces[frames]
-        shaft_r, head_len, head_r = 0.015, 0.06, 0.035
         for j, pname in enumerate(FOOT_POINTS):
-            mat = g.MeshPhongMaterial(color=FORCE_COLORS[j])
-            node = root["forces"][pname]
-            node["shaft"].set_object(_on_top_mesh(g.Cylinder(1.0, shaft_r), mat))
-            node["head"].set_object(
-                _on_top_mesh(g.Cylinder(head_len, radiusTop=0.0, radiusBottom=head_r), mat)
-            )
-            mag = np.linalg.norm(F[:, j], axis=1)
-            L = mag * force_scale
-            shaft = np.maximum(L - head_len, 1e-4)
-            R = np.stack(
-                [_y_to(f / n) if n > 1e-9 else np.eye(3) for f, n in zip(F[:, j], mag, strict=True)]
-            )
-            A = np.tile(np.eye(4), (K, 1, 1))
-            A[:, :3, :3] = R
-            A[:, :3, 3] = feet[:, j]
-            visible = mag >= min_force
-            _animate(
-                node,
+            _draw_arrow(
+                root["forces"][pname],
                 anim,
                 clip_fps,
-                [*_pose_tracks(kf, A), _track("visible", "boolean", kf, visible)],
-            )
-            zeros = np.zeros(K)
-            _animate(
-                node["shaft"],
-                anim,
-                clip_fps,
-                [
-                    _track("position", "vector3", kf, np.stack([zeros, shaft / 2, zeros], 1)),
-                    _track("scale", "vector3", kf, np.stack([zeros + 1, shaft, zeros + 1], 1)),
-                ],
-            )
-            _animate(
-                node["head"],
-                anim,
-                clip_fps,
-                [
-                    _track(
-                        "position",
-                        "vector3",
-                        kf,
-                        np.stack([zeros, shaft + head_len / 2, zeros], 1),
-                    )
-                ],
+                kf,
+                feet[:, j],
+                contact_forces[frames, j],
+                FORCE_COLORS[j],
+                force_scale,
+                min_force,
             )
         legend.append((FORCE_COLORS[0], f"contact force, left ({force_scale * 1000:g} mm/N)"))
         legend.append((FORCE_COLORS[2], "contact force, right"))
+    if root_force is not None:
+        _draw_arrow(
+            root["residual"]["root"],
+            anim,
+            clip_fps,
+            kf,
+            q[frames, :3],
+            root_force[frames],
+            RESIDUAL_COLOR,
+            force_scale,
+            min_force,
+        )
+        legend.append((RESIDUAL_COLOR, "root residual force (no physical cause)"))
     if contact_labels is not None:
         lab = contact_labels[frames] >= 0.5
         mat = g.MeshPhongMaterial(color=CONTACT_COLOR)
@@ -717,6 +768,7 @@ def build_viewer(
             "nodes": nodes,
             "overlays": [ov.name for ov in overlays],
             "forces": contact_forces is not None,
+            "root_force": root_force is not None,
             "force_scale_m_per_N": force_scale,
         }
     return vis
@@ -965,7 +1017,8 @@ def view_result(
     Args:
         result: ``RefinedMotion``, dict, ``NpzFile`` or path of a result/motion
             ``.npz`` (see :func:`result_arrays`): ``q`` (T, 99), ``fps`` and
-            optionally ``contact_forces`` (T, 4, 3) N, ``contact_labels`` (T, 4).
+            optionally ``contact_forces`` (T, 4, 3) N, ``contact_labels`` (T, 4),
+            ``tau`` (T, 75) (its root residual force is drawn at the pelvis).
         body: The body.
         scene: Scene, ``trimesh.Trimesh`` or ``None`` (floor grid at y = 0).
         reference_q: (T2, 99) the reference (input) motion, drawn blue, transparent.
@@ -987,6 +1040,11 @@ def view_result(
         )  # fmt: skip
     if gt_q is not None:
         overlays.append(Overlay("gt", gt_q, GT_COLOR, 0.35, gt_fps, None, "ground truth"))
+    root_force = None
+    if "tau" in r:  # base frame -> world: the root orientation (xyzw) of each frame
+        from scipy.spatial.transform import Rotation
+
+        root_force = Rotation.from_quat(r["q"][:, 3:7]).apply(r["tau"][:, :3])
     return export_html(
         r["q"],
         r["fps"],
@@ -995,6 +1053,7 @@ def view_result(
         scene,
         contact_forces=r.get("contact_forces"),
         contact_labels=r.get("contact_labels"),
+        root_force=root_force,
         overlays=overlays,
         **kwargs,
     )
