@@ -477,8 +477,8 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["focal"] = float(args.focal) if args.focal[0].isdigit() else args.focal
     if args.fps is not None:
         options["fps"] = args.fps
-    motion = formats.read(args.input, format=args.format, camera=args.camera, **options)
-    fmt = args.format or formats.detect_format(args.input)
+    fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
+    motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if args.smooth == "on" or (args.smooth == "auto" and fmt in formats.ESTIMATE_FORMATS):
         from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_motion
 
