@@ -979,12 +979,13 @@ def real_tracks_table() -> str:
     """
     from physdyn.formats.csv import read_contact_labels
     from physdyn.frontend import ESTIMATE_SMOOTHING, auto_scene, smooth_motion
-    from physdyn.metrics import foot_sliding
+    from physdyn.metrics import foot_sliding, jitter
 
     lines = [
-        "| track | row | foot sliding on the hand labels (mm) | feet's share of the body weight "
-        "| root residual force (N) | force above 1 cm | airborne_share | root_force_airborne (N) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| track | row | foot sliding on the hand labels (mm) | jitter | feet's share of the body "
+        "weight | root residual force (N) | force above 1 cm | airborne_share | "
+        "root_force_airborne (N) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for name in REAL_TRACKS:
@@ -995,8 +996,11 @@ def real_tracks_table() -> str:
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         # Sliding is a displacement: the same in the track's frame and the levelled one.
         for row, m in (("input", raw), ("input, smoothed", motion)):
-            feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
-            lines.append(f"| {name} | {row} | {foot_sliding(feet, contacts=hand):.1f} | | | | | |")
+            pts = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))
+            lines.append(
+                f"| {name} | {row} | {foot_sliding(pts[:, 24:], contacts=hand):.1f} | "
+                f"{jitter(pts[:, :24], m.fps):.0f} | | | | | |"
+            )
         for cfg in ("paper", "default"):
             res = physdyn.refine(
                 motion, body=body, scene=scene, config=physdyn.Config.preset(cfg), progress=False
@@ -1005,7 +1009,8 @@ def real_tracks_table() -> str:
             d = res.physics(scene)
             lines.append(
                 f"| {name} | {cfg} | {foot_sliding(pts, contacts=hand):.1f} | "
-                f"{d['weight_share_mean']:.2f} | {d['root_force_mean']:.0f} | "
+                f"{jitter(res.joints, res.fps):.0f} | {d['weight_share_mean']:.2f} | "
+                f"{d['root_force_mean']:.0f} | "
                 f"{d['force_above_1cm']:.2f} | {d['airborne_share']:.2f} | "
                 + ("" if np.isnan(d["root_force_airborne"]) else f"{d['root_force_airborne']:.0f}")
                 + " |"

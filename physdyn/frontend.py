@@ -681,10 +681,11 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: One-Euro settings for per-frame estimates (``physdyn refine --smooth``): minimum
 #: cutoff [Hz] and speed coefficient. Measured on the real PHALP tracks of
 #: ``../shared/data/estimator`` (floor from ``--scene auto``, labels estimated by
-#: ``refine``, scored on their hand labels): unsmoothed, the walk's input jitter is
-#: 204 (10 m/s^3; the benchmark's simulated 4D-Humans + SLAM estimates: 7.3) and
-#: ``default``'s root residual averages 506 N, 0.68 body weights of it horizontal,
-#: the pelvis accelerating sideways at 7.9 m/s^2 at the median. With 1 Hz and 0.7:
+#: ``refine``, scored on their hand labels; benchmarks/RESULTS.md, "Real 4D-Humans /
+#: PHALP tracks"): unsmoothed, the walk's input jitter is 204 (10 m/s^3; the
+#: benchmark's simulated 4D-Humans + SLAM estimates: 7.3) and ``default``'s root
+#: residual averages 506 N, 0.68 body weights of it horizontal (the refined pelvis
+#: accelerating sideways at 7.9 m/s^2 at the median). With 1 Hz and 0.7:
 #: the root residual 506 -> 162 N on the walk and 595 -> 208 N on the stair climb,
 #: the refined jitter 60 -> 29 and 70 -> 34, foot sliding on the hand labels
 #: 12.7 -> 13.4 and 10.9 -> 6.7 mm, the feet's share of the body weight 1.02 -> 0.98
