@@ -410,7 +410,8 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         choices=["auto", "on", "off"],
         default="auto",
         help="One-Euro filter on the motion before refining (frontend.ESTIMATE_SMOOTHING); "
-        "auto: on for per-frame estimates (4D-Humans/PHALP), off for motion capture",
+        "auto: on for per-frame estimates (a 4D-Humans/PHALP pickle, alone or in a MoviCam "
+        "folder), off for motion capture",
     )
     p.add_argument(
         "--scene",
@@ -479,7 +480,7 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
-    if args.smooth == "on" or (args.smooth == "auto" and fmt in formats.ESTIMATE_FORMATS):
+    if args.smooth == "on" or (args.smooth == "auto" and formats.is_estimate(args.input, fmt)):
         from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_motion
 
         cutoff, beta = ESTIMATE_SMOOTHING

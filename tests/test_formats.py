@@ -370,6 +370,23 @@ def test_movicam_folder(tmp_path):
         formats.read(d)
 
 
+def test_which_inputs_are_per_frame_estimates(tmp_path):
+    """`physdyn refine --smooth auto` smooths a PHALP pickle, alone or in a MoviCam
+    folder (the folder's motion source decides), and nothing else."""
+    from physdyn.formats.movicam import motion_source
+
+    d = tmp_path / "seq"
+    d.mkdir()
+    np.save(d / "cam_ext.npy", np.tile(np.eye(4), (8, 1, 1)))
+    assert motion_source(d) == ("joints", None) and not formats.is_estimate(d, "movicam")
+    (d / "track.pkl").write_bytes(b"")
+    assert motion_source(d) == ("pkl", d / "track.pkl") and formats.is_estimate(d, "movicam")
+    _motion(T=8).save(d / "refined.npz")  # a motion file wins over the pickle
+    assert motion_source(d)[0] == "npz" and not formats.is_estimate(d, "movicam")
+    assert formats.is_estimate(tmp_path / "x.pkl", "phalp")
+    assert not any(formats.is_estimate(tmp_path / "x", f) for f in ("bvh", "amass", "physdyn"))
+
+
 def test_writers_are_atomic(tmp_path):
     m = _motion()
     target = tmp_path / "keep.bvh"

@@ -24,12 +24,26 @@ import numpy as np
 from physdyn.errors import InputError
 from physdyn.motion import Motion
 
-__all__ = ["ESTIMATE_FORMATS", "FORMATS", "detect_format", "read", "write"]
+__all__ = ["FORMATS", "detect_format", "is_estimate", "read", "write"]
 
 FORMATS = ("phalp", "physdyn", "amass", "aistpp", "bvh", "movicam", "deepmimic")
-#: Formats of per-frame estimator output (jittery frame to frame): ``physdyn refine``
-#: smooths them first (``--smooth auto``).
-ESTIMATE_FORMATS = ("phalp",)
+
+
+def is_estimate(path: str | os.PathLike[str], fmt: str) -> bool:
+    """Whether ``path`` (of format ``fmt``) holds a per-frame estimator output.
+
+    A 4D-Humans / PHALP pickle, or a MoviCam folder whose motion is one
+    (:func:`physdyn.formats.movicam.motion_source`): such motion jitters frame to
+    frame, and ``physdyn refine --smooth auto`` smooths it first. Motion capture and
+    physdyn motion files are taken as they are.
+    """
+    if fmt == "phalp":
+        return True
+    if fmt == "movicam":
+        from physdyn.formats.movicam import motion_source
+
+        return motion_source(path)[0] == "pkl"
+    return False
 
 
 def _pickle_kind(path: Path) -> str | None:

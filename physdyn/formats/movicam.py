@@ -26,7 +26,13 @@ from physdyn.formats._smpl import local_from_global, rotations_from_positions
 from physdyn.formats.trajectory import read_extrinsics
 from physdyn.motion import Motion
 
-__all__ = ["MoviCamSequence", "is_movicam", "read_movicam", "read_movicam_sequence"]
+__all__ = [
+    "MoviCamSequence",
+    "is_movicam",
+    "motion_source",
+    "read_movicam",
+    "read_movicam_sequence",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +90,21 @@ def read_movicam_sequence(
     return MoviCamSequence(cam_ext=E, labels=labels, joints=joints)
 
 
+def motion_source(folder: str | os.PathLike[str]) -> tuple[str, Path | None]:
+    """Where :func:`read_movicam` takes a folder's motion from, in its order.
+
+    Returns:
+        ``("npz", path)`` (a physdyn motion), ``("pkl", path)`` (a PHALP /
+        4D-Humans pickle: a per-frame estimate) or ``("joints", None)``.
+    """
+    folder = Path(folder)
+    for kind in ("npz", "pkl"):
+        found = sorted(folder.glob(f"*.{kind}"))
+        if found:
+            return kind, found[0]
+    return "joints", None
+
+
 def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: Any) -> Motion:
     """Read a MoviCam folder as a Motion (source of the motion: see the module docstring).
 
@@ -94,15 +115,14 @@ def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: A
     """
     folder = Path(folder)
     seq = read_movicam_sequence(folder, options.pop("label_order", (0, 1, 2, 3)))
-    npz = sorted(folder.glob("*.npz"))
-    pkl = sorted(folder.glob("*.pkl"))
-    if npz:
-        m = Motion.load(npz[0])
-    elif pkl:
+    kind, path = motion_source(folder)
+    if kind == "npz":
+        m = Motion.load(path)
+    elif kind == "pkl":
         from physdyn.formats.phalp import read_phalp
 
         options.setdefault("world", "y_up")
-        m = read_phalp(pkl[0], camera=seq.cam_ext, fps=fps, **options)
+        m = read_phalp(path, camera=seq.cam_ext, fps=fps, **options)
     elif seq.joints is not None:
         G = rotations_from_positions(seq.joints)
         m = Motion(
