@@ -684,17 +684,18 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: ``refine``, scored on their hand labels; benchmarks/RESULTS.md, "Real 4D-Humans /
 #: PHALP tracks"): unsmoothed, the walk's input jitter is 204 (10 m/s^3; the
 #: benchmark's simulated 4D-Humans + SLAM estimates: 7.3) and ``default``'s root
-#: residual averages 506 N, 0.68 body weights of it horizontal (the refined pelvis
-#: accelerating sideways at 7.9 m/s^2 at the median). With 1 Hz and 0.7:
-#: the root residual 506 -> 162 N on the walk and 595 -> 208 N on the stair climb,
-#: the refined jitter 60 -> 29 and 70 -> 34, foot sliding on the hand labels
-#: 12.7 -> 13.4 and 10.9 -> 6.7 mm, the feet's share of the body weight 1.02 -> 0.98
-#: and 0.91 -> 0.90. Cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the
-#: paper's 0.004 Hz lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then
-#: put footholds under a walk on a flat floor, whose feet carried 0.30 of the weight.
-#: The filter is causal: it lags the walk's pelvis by 1-2 frames at 30 fps. Run
-#: forward and then backward (no lag), it smoothed twice as hard and was less
-#: robust: 1 Hz with 0.3 left the stair climb's feet 0.35 of the body weight.
+#: residual averages 506 N. With 1 Hz and 0.7: the root residual 506 -> 162 N on the
+#: walk and 595 -> 208 N on the stair climb, the refined jitter 29 and 34, foot
+#: sliding on the hand labels 12.7 -> 13.4 and 10.9 -> 6.7 mm, the feet's share of
+#: the body weight 1.02 -> 0.98 and 0.91 -> 0.90. Measured once, in a scan not kept
+#: in the benchmark: 0.68 body weights of the unsmoothed walk's residual were
+#: horizontal (its refined pelvis accelerating sideways at 7.9 m/s^2 at the median);
+#: cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the paper's 0.004 Hz
+#: lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then put footholds
+#: under a walk on a flat floor, whose feet carried 0.30 of the weight; the filter,
+#: causal, lags the walk's pelvis by 1-2 frames at 30 fps; run forward and then
+#: backward (no lag) it smoothed twice as hard and was less robust: 1 Hz with 0.3
+#: left the stair climb's feet 0.35 of the body weight.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
 
