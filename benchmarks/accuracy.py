@@ -978,7 +978,7 @@ def real_tracks_table() -> str:
     labels' precision and recall, and the physics diagnostics.
     """
     from physdyn.formats.csv import read_contact_labels
-    from physdyn.frontend import ESTIMATE_SMOOTHING, auto_scene, smooth_motion
+    from physdyn.frontend import auto_scene, smooth_estimate
     from physdyn.metrics import foot_sliding, jitter
 
     lines = [
@@ -990,8 +990,7 @@ def real_tracks_table() -> str:
     notes = []
     for name in REAL_TRACKS:
         raw = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
-        cutoff, beta = ESTIMATE_SMOOTHING  # as `physdyn refine` smooths an estimate
-        motion, scene, _, _ = auto_scene(smooth_motion(raw, min_cutoff=cutoff, beta=beta))
+        motion, scene, _, _ = auto_scene(smooth_estimate(raw))  # as `physdyn refine` does
         body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         # Sliding is a displacement: the same in the track's frame and the levelled one.
@@ -1053,9 +1052,11 @@ def deepmimic_motions() -> list[tuple[str, physdyn.Motion, physdyn.Humanoid]] | 
     return out
 
 
-def motion_types_table(seeds: tuple[int, ...]) -> str:
-    """Input, ``paper`` and ``default`` on the DeepMimic walk, run and jumps (flat floor)."""
-    motions = deepmimic_motions()
+def motion_types_table(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]] | None, seeds: tuple[int, ...]
+) -> str:
+    """Input, ``paper`` and ``default`` on the DeepMimic clips (:func:`deepmimic_motions`,
+    None when ``pybullet_data`` is missing), flat floor."""
     if motions is None:
         return "(not run: pybullet_data is missing; `pip install -e .[test]` installs it)"
     scene = physdyn.Scene.flat()
@@ -1263,9 +1264,10 @@ def main(argv: list[str] | None = None) -> int:
     plots = comparison_plots(flat, names, seeds[0], out_dir) if args.write else ""
     real = "" if args.quick else real_tracks_table()
     print("\n" + real)
-    types = "" if args.quick else motion_types_table(seeds)
+    clips = deepmimic_motions()
+    types = "" if args.quick else motion_types_table(clips, seeds)
     print("\n" + types)
-    planted = planted_feet_table(motions + (deepmimic_motions() or []))
+    planted = planted_feet_table(motions + (clips or []))
     print("\n" + planted)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")

@@ -96,8 +96,8 @@ def main() -> int:
         motion = synthetic_tilted(body)
         labels = motion.contacts
 
-    cutoff, beta = frontend.ESTIMATE_SMOOTHING  # as `physdyn refine` smooths an estimate
-    motion = frontend.smooth_motion(motion, min_cutoff=cutoff, beta=beta)
+    motion = frontend.smooth_estimate(motion)  # as `physdyn refine` smooths an estimate
+    cutoff, beta = frontend.ESTIMATE_SMOOTHING
     print(f"smoothed: One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g}")
 
     # The floor: plane through the body's sole points (heel, toe) where the feet rest.

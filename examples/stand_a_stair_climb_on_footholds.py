@@ -32,7 +32,7 @@ from _common import shared_data
 
 import physdyn
 from physdyn import synthetic
-from physdyn.frontend import ESTIMATE_SMOOTHING, auto_scene, level_on_fitted_floor, smooth_motion
+from physdyn.frontend import auto_scene, level_on_fitted_floor, smooth_estimate
 from physdyn.metrics import foot_sliding
 from physdyn.refinement import subject_body
 
@@ -61,7 +61,7 @@ def main() -> int:
         motion = synthetic.corrupt(walk, seed=0, body=body)
         print("data: ../shared/data not found: physdyn.synthetic's walk up stairs, corrupted")
 
-    motion = smooth_motion(motion, *ESTIMATE_SMOOTHING)  # as `physdyn refine` does
+    motion = smooth_estimate(motion)  # as `physdyn refine` does
     one_floor, _ = level_on_fitted_floor(motion)
     levelled, scene, fit, holds = auto_scene(motion)
     print(f"floor fitted to the feet: residual {fit.residual_rms * 1000:.1f} mm")

@@ -481,10 +481,10 @@ def _run_refine(args: argparse.Namespace) -> int:
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if args.smooth == "on" or (args.smooth == "auto" and formats.is_estimate(args.input, fmt)):
-        from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_motion
+        from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_estimate
 
+        motion = smooth_estimate(motion)
         cutoff, beta = ESTIMATE_SMOOTHING
-        motion = smooth_motion(motion, min_cutoff=cutoff, beta=beta)
         print(f"smoothed: One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} (--smooth off)")
     if args.scene == "auto":
         from physdyn.frontend import auto_scene

@@ -51,6 +51,7 @@ __all__ = [
     "level_on_fitted_floor",
     "level_to_floor",
     "reject_outliers",
+    "smooth_estimate",
     "smooth_motion",
     "torso_up",
     "world_rotation",
@@ -723,6 +724,15 @@ def smooth_motion(
     pelvis = f.filter(motion.pelvis, motion.fps)
     joints = None if motion.joints is None else f.filter(motion.joints, motion.fps)
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+
+
+def smooth_estimate(motion: Motion) -> Motion:
+    """How ``physdyn refine --smooth`` smooths a per-frame estimate before refining it.
+
+    :func:`smooth_motion` at :data:`ESTIMATE_SMOOTHING` (minimum cutoff 1 Hz, beta 0.7).
+    """
+    cutoff, beta = ESTIMATE_SMOOTHING
+    return smooth_motion(motion, min_cutoff=cutoff, beta=beta)
 
 
 # ------------------------------------------------------------------------ hand-eye
