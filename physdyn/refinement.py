@@ -49,6 +49,9 @@ __all__ = [
     "subject_body",
 ]
 
+#: Least n_y of the surface a foot point can stand on: cos 45 deg (:func:`walkable`).
+WALKABLE_NORMAL = float(np.cos(np.radians(45.0)))
+
 #: Flag OR-ed into a frame's status when its reference was missing and interpolated.
 REFERENCE_FILLED = 16
 
@@ -488,6 +491,21 @@ def tracked_reference(
     }, scene
 
 
+def walkable(ref: FrameReference, surf: Surface) -> FrameReference:
+    """The frame's reference with its contact labels cleared where no foot can stand.
+
+    A foot point stands on surface that is at most 45 deg from level
+    (:data:`WALKABLE_NORMAL`); beside a riser or a box it touches a wall, where a
+    labelled point would push sideways and hold still on the wall. Only its push,
+    no-sliding and touchdown go; its non-penetration row stays.
+    """
+    steep = surf.normal[:N_CONTACT, 1] < WALKABLE_NORMAL
+    if not steep.any():
+        return ref
+    approach = None if ref.approach is None else ref.approach & ~steep
+    return replace(ref, contact=ref.contact & ~steep, approach=approach)
+
+
 def frame_reference(ref: dict[str, np.ndarray], t: int) -> FrameReference:
     """Frame t of a :func:`tracked_reference` as the QP reads it."""
     return FrameReference(
@@ -541,6 +559,17 @@ class _SceneQuery:
         # mesh's nearest surface, not the top.
         k, distance, normal = self.scene.under_overhang(p[:N_CONTACT], d[:N_CONTACT])
         d[k], n[k], clear[k] = distance, normal, distance
+        # A foot point over a riser's steep height-map cell (one cell of slope where the
+        # surface steps) sees a tilted plane there, and the QP would push it sideways
+        # off the step or let it stand on the slope: what is there is the step's top
+        # edge or its side, so take the mesh's nearest surface. Walkable slopes (ramps)
+        # are what the height map has right.
+        steep = (n[:N_CONTACT, 1] < WALKABLE_NORMAL) & (d[:N_CONTACT] < _OVERHANG_CHECK)
+        steep[k] = False
+        if steep.any():
+            i = np.flatnonzero(steep)
+            distance, normal = self.scene.nearest_surface(p[i])
+            d[i], n[i], clear[i] = distance, normal, distance
         # A joint under an overhang (a hand under a table), beside a riser, or above a
         # riser's steep height-map cell sees a distance the mesh does not have: trust
         # the mesh there and drop the row. A point above a level cell of the height map
@@ -730,7 +759,8 @@ def _refine(
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
-            problem, G = qp.assemble(s, q, v, frame_reference(ref, t), query(s.positions))
+            surf = query(s.positions)
+            problem, G = qp.assemble(s, q, v, walkable(frame_reference(ref, t), surf), surf)
             c2 = time.perf_counter()
             Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
             sol = qp.solve(problem, G, s.h, s.M, Jc)

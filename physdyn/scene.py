@@ -538,7 +538,13 @@ class _MeshSolid:
         return self.nearest_surface(points)[0]
 
     def nearest_surface(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distance (N,) [m] and the nearest feature's outward pseudo-normal (N, 3)."""
+        """Signed distance (N,) [m] and the outward normal (N, 3) of the nearest surface.
+
+        Outside, the normal points from the nearest surface point to the point: the
+        face normal above a face, and around an edge or a corner the direction a
+        contact there pushes. Inside (or on the surface), the nearest feature's
+        pseudo-normal, which also gives the sign.
+        """
         dist, near, tri = self.nearest(points)
         fn, vn, ukeys, en = self._pseudo_normals
         faces = np.asarray(self.mesh.faces, dtype=np.int64)[tri]  # (N, 3)
@@ -560,7 +566,10 @@ class _MeshSolid:
             pos = np.clip(np.searchsorted(ukeys, key), 0, len(ukeys) - 1)
             normal[on_edge] = en[pos]
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
-        side = np.einsum("ij,ij->i", points - near, normal)
+        gap = points - near
+        side = np.einsum("ij,ij->i", gap, normal)
+        out = (side > 0.0) & (dist > 1e-9)
+        normal[out] = gap[out] / dist[out, None]
         return np.where(side < 0.0, -dist, dist), normal
 
 
@@ -1252,8 +1261,9 @@ class Scene:
         """Signed distance [m] of points to the scene and the normal of what is nearest.
 
         What :meth:`signed_distance` gives, with the outward normal of the nearest
-        solid's nearest feature: its face normal, or at an edge or a vertex its
-        pseudo-normal (floors: +y). Under an overhang (a foot under a table) this is
+        solid there (:meth:`_MeshSolid.nearest_surface`; floors: +y): outside, from
+        the nearest surface point to the point; inside, the nearest feature's
+        pseudo-normal. Under an overhang (a foot under a table) this is
         the surface the point is near, where the height map sees the top.
 
         Args:

@@ -616,3 +616,48 @@ def test_an_overhang_out_of_reach_changes_nothing() -> None:
     assert np.abs(under.joints - open_air.joints).max() < 0.02
     share = under.physics(scene)["weight_share_mean"]
     assert share == pytest.approx(open_air.physics(Scene.flat())["weight_share_mean"], abs=0.05)
+
+
+def test_a_foot_point_over_a_steep_cell_sees_the_box_and_may_not_stand_there() -> None:
+    """Where the height map steps up a box's side it has one cell of slope: over it a
+    foot point sees the box (its top edge, its side) as the mesh has it, and a foot
+    point next to a wall may not push or hold still there; on the box's top it may."""
+    from physdyn.qp import FrameReference, Surface
+    from physdyn.refinement import WALKABLE_NORMAL, _SceneQuery, walkable
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.3, 0.5)))
+    xs = np.linspace(0.49, 0.51, 2001)
+    steep = xs[scene.normal(xs, np.full_like(xs, 0.25))[:, 1] < 0.5]
+    assert 0.5 <= steep.min() < steep.max() < 0.502  # one cell, outside the side
+    x = float(steep.mean())
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    feet = np.array(
+        [
+            [x, 0.31, 0.25],  # 1 cm above the top edge
+            [x, 0.15, 0.25],  # beside the side, half-way up
+            [0.25, 0.31, 0.25],  # on the top
+            [2.0, 0.01, 0.0],  # on the floor
+        ]
+    )
+    surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
+    gap = x - 0.5
+    np.testing.assert_allclose(surf.distance[:4], [np.hypot(gap, 0.01), gap, 0.01, 0.01])
+    np.testing.assert_allclose(surf.normal[0], [gap, 0.01, 0.0] / np.hypot(gap, 0.01))
+    np.testing.assert_allclose(surf.normal[1:4], [[1, 0, 0], [0, 1, 0], [0, 1, 0]], atol=1e-9)
+    ref = FrameReference(
+        q=np.zeros(99),
+        v=np.zeros(75),
+        joints=joints,
+        joint_vel=np.zeros((24, 3)),
+        root_next=np.zeros(3),
+        root_next2=np.zeros(3),
+        contact=np.ones(4, dtype=bool),
+        approach=np.ones(4, dtype=bool),
+    )
+    assert surf.normal[0, 1] > WALKABLE_NORMAL > surf.normal[1, 1]
+    on = walkable(ref, surf)
+    np.testing.assert_array_equal(on.contact, [True, False, True, True])
+    np.testing.assert_array_equal(on.approach, [True, False, True, True])
+    level = Surface(surf.distance, np.tile([0.0, 1.0, 0.0], (28, 1)))
+    assert walkable(ref, level) is ref

@@ -202,6 +202,11 @@ def test_overhangs_and_what_a_point_stands_on():
     np.testing.assert_allclose(n, [[0, 1, 0], [0, -1, 0], [0, 1, 0], [1, 0, 0]], atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
     np.testing.assert_allclose(room.signed_distance(p), room.nearest_surface(p)[0])
+    # Beyond the table top's edge (x = 2, y = 0.75): the normal points from the edge to
+    # the point (a 3-4-5 triangle), not along the edge's pseudo-normal.
+    d, n = room.nearest_surface(np.array([[2.03, 0.79, 0.0]]))
+    np.testing.assert_allclose(d, [0.05], atol=1e-9)
+    np.testing.assert_allclose(n, [[0.6, 0.8, 0.0]], atol=1e-9)
 
 
 def test_compiled_surface_query_matches_numpy():
