@@ -12,7 +12,19 @@ toe together, by bending the leg. The offset fades in before the run and out
 after it with a raised cosine over at least ``blend`` seconds, longer for a
 larger offset (its steepest step is at most ``max_speed`` / fps), so the
 correction is made while the foot swings. Only the horizontal position is
-locked: height is the touchdown, non-penetration and grounding terms' business.
+moved: height is the touchdown, non-penetration and grounding terms' business.
+The leg's least squares still holds the heel's and toe's heights, at weight
+``hold`` (0.1) against the horizontal targets: bending a knee to move a foot
+forward also lifts or sinks it, off the floor it was planted on or into it.
+The hold is soft: at weight 0.1 against the damping (1e-3), the two
+Gauss-Newton steps take a height only part of the way to the fully held one
+(within 20 mm of it on the demo's walk, where the horizontal targets are met to
+0.9 mm). On the accuracy benchmark (flat floor, 3 seeds pooled) this hold took
+foot sliding from 6.38 to 6.17 mm and W-MPJPE from 151.6 to 148.5 mm (PA-MPJPE
+52.1 -> 52.2). Holding harder traded pose for sliding (measured once): 10 steps,
+or weight 0.3, gave 5.94-5.96 mm but PA-MPJPE 52.5 and RTE level with the
+input's; full weight at damping 1e-4, PA-MPJPE 52.87, past the +5 % the
+benchmark allows.
 
 ``share`` < 1 removes that fraction of the drift: part of a stance's drift is
 the root's error rather than the legs', and bending the legs for all of it
@@ -43,12 +55,14 @@ from physdyn.skeleton import JOINT_NAMES
 if TYPE_CHECKING:
     from physdyn.body import Humanoid
 
-__all__ = ["BLEND", "LEG_JOINTS", "MAX_SPEED", "lock_feet", "lock_offsets"]
+__all__ = ["BLEND", "DAMPING", "HOLD", "LEG_JOINTS", "MAX_SPEED", "lock_feet", "lock_offsets"]
 
 #: SMPL joints (hip, knee, ankle, foot) of the left and the right leg.
 LEG_JOINTS = ((1, 4, 7, 10), (2, 5, 8, 11))
 #: Shortest fade of a plant offset [s], and the fastest it moves a foot [m/s].
 BLEND, MAX_SPEED = 0.15, 1.0
+#: Damping of the leg's least squares [m^2], and the weight of the feet's heights in it.
+DAMPING, HOLD = 1e-3, 0.1
 
 
 def lock_offsets(
@@ -122,7 +136,8 @@ def lock_feet(
     blend: float = BLEND,
     max_speed: float = MAX_SPEED,
     iterations: int = 2,
-    damping: float = 1e-4,
+    damping: float = DAMPING,
+    hold: float = HOLD,
 ) -> np.ndarray:
     """The configurations with each planted foot held at its plant position.
 
@@ -136,10 +151,15 @@ def lock_feet(
             foot does not move during a run).
         blend: Shortest fade of the offsets before and after each run [s].
         max_speed: Fastest a fade moves a foot [m/s].
-        iterations: Gauss-Newton steps of the inverse kinematics (2 hold the
-            feet to 0.5 mm of the converged solution on the demo's walk, 1 to 8 mm).
+        iterations: Gauss-Newton steps of the inverse kinematics (2 put the
+            feet within 0.9 mm horizontally of the converged solution on the
+            demo's walk, 1 within 3.7 mm; the held heights converge more slowly,
+            see above).
         damping: Damping of the least squares [m^2] (keeps an unreachable
             target from straightening the knee into a singular pose).
+        hold: Weight of the foot points' heights against their horizontal
+            targets in the least squares (0: the height is free, and the leg
+            bent to move a foot also raises or lowers it).
 
     Returns:
         (T, 99) configurations; frames with no offset are copied unchanged.
@@ -164,13 +184,15 @@ def lock_feet(
         moved = np.flatnonzero(np.abs(shift).max(axis=1) > 1e-9)
         if len(moved) == 0:
             continue
-        target = feet[moved][..., [0, 2]] + shift[moved, None]  # (M, 2, 2)
+        target = feet[moved].copy()  # (M, 2, 3): heel, toe; their heights are held
+        target[..., [0, 2]] += shift[moved, None]
+        rows = np.tile([1.0, hold, 1.0], 2)  # heel x, y, z, toe x, y, z
         qm = qs[moved].copy()
         for _ in range(iterations):
             pts, origins, rots = leg.kinematics(qm)
-            A = leg.jacobian(pts, origins, rots)  # (M, 4, 12): heel x, z, toe x, z
-            r = (target - pts[..., [0, 2]]).reshape(len(qm), 4)
-            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + damping * np.eye(4), r[..., None])
+            A = rows[:, None] * leg.jacobian(pts, origins, rots)  # (M, 6, 12)
+            r = rows * (target - pts).reshape(len(qm), 6)
+            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + damping * np.eye(6), r[..., None])
             leg.integrate(qm, (A.transpose(0, 2, 1) @ y)[..., 0])
         out[moved[:, None], leg.q_cols] = qm[:, leg.q_cols]
     return out
@@ -206,7 +228,7 @@ class _Leg:
         return pts, origins, rots
 
     def jacobian(self, pts: np.ndarray, origins: np.ndarray, rots: np.ndarray) -> np.ndarray:
-        """(T, 4, 12) d(heel x, z, toe x, z) / d(local angular velocities of the 4 joints)."""
+        """(T, 6, 12) d(heel x, y, z, toe x, y, z) / d(local angular velocities of the 4 joints)."""
         T = len(pts)
         A = np.zeros((T, 2, 3, 12))
         for n, (k, _) in enumerate(self.points):
@@ -216,7 +238,7 @@ class _Leg:
                 A[:, n, :, 3 * j : 3 * j + 3] = np.cross(
                     rots[:, j].transpose(0, 2, 1), lever[:, None]
                 ).transpose(0, 2, 1)
-        return A[:, :, [0, 2]].reshape(T, 4, 12)
+        return A.reshape(T, 6, 12)
 
     def integrate(self, q: np.ndarray, w: np.ndarray) -> None:
         """q_j <- q_j exp(w_j) for the 4 joints, in place; w (T, 12) [rad]."""

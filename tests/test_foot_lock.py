@@ -80,6 +80,28 @@ def test_lock_feet_plants_the_feet_and_keeps_the_rest(walk) -> None:
         physdyn.Config(foot_lock=2.0)
 
 
+def test_lock_feet_holds_the_feet_heights_by_their_weight(walk) -> None:
+    """Moving a foot by bending the leg also lifts or sinks it; the least squares
+    holds the heights in proportion to ``hold`` (measured on this walk, median over
+    the foot points moved by more than 1 cm: 3.5 mm of height change free, 1.9 mm at
+    the default 0.1, 0.02 mm at full weight), and the horizontal lock stays."""
+    body, gt, est = walk
+    q = body.q_from_smpl(est.poses, est.pelvis)
+    on = gt.contacts >= 0.5
+    before = body.point_positions(q)[:, 24:]
+    moved = {}
+    for hold in (0.0, 0.1, 1.0):
+        after = body.point_positions(lock_feet(q, on, body, est.fps, hold=hold))[:, 24:]
+        shift = np.linalg.norm((after - before)[..., [0, 2]], axis=-1)
+        moved[hold] = np.abs(after[..., 1] - before[..., 1]), shift
+    big = moved[0.0][1] > 0.01
+    rise = {h: float(np.median(dy[big])) for h, (dy, _) in moved.items()}
+    assert rise[1.0] < 1e-4 < rise[0.1] < 0.7 * rise[0.0]
+    assert rise[0.0] > 0.002  # the free leg does move the feet up and down
+    for _, shift in moved.values():  # the same horizontal offsets, to 1 mm
+        np.testing.assert_allclose(shift, moved[0.0][1], atol=1e-3)
+
+
 def test_leg_kinematics_match_pinocchio(walk) -> None:
     """The vectorised leg chain against Pinocchio: points, Jacobians, integration."""
     import pinocchio as pin
@@ -109,7 +131,7 @@ def test_leg_kinematics_match_pinocchio(walk) -> None:
                 pin.updateFramePlacement(model, data, f)
                 np.testing.assert_allclose(pts[t, n], data.oMf[f].translation, atol=1e-12)
                 J = pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)
-                np.testing.assert_allclose(A[t, 2 * n : 2 * n + 2], J[[0, 2]][:, dofs], atol=1e-12)
+                np.testing.assert_allclose(A[t, 3 * n : 3 * n + 3], J[:3, dofs], atol=1e-12)
 
 
 def test_refine_with_the_lock_slides_less(walk) -> None:
