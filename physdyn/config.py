@@ -46,8 +46,10 @@ Presets:
   foot_lock 0.75                            111.1  52.1  162.2  1.26  17.0   7.4  1.4 %
   ``tilt_correction``, labels estimated      92.8  52.0  159.8  1.21  15.7   6.3  1.2 %
   by ``refine`` (twice)
-  w_drift 200 (the default)                  92.3  52.1  151.6  1.20  15.4   6.4  1.3 %
-  these without ``ground_reference``        98.9   54.6  178    1.20  -     5.04  2.6 %
+  w_drift 200                                92.3  52.1  151.6  1.20  15.4   6.4  1.3 %
+  feet's heights held in the foot lock       92.8  52.2  148.5  1.20  15.0   6.2  1.1 %
+  (``foot_lock.HOLD``; the default)
+  these without ``ground_reference``        98.8   54.4  177    1.21  -     4.88  2.5 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root

@@ -556,16 +556,32 @@ def find_footholds(
     return holds
 
 
-def foothold_scene(footholds: list[Foothold], length: float = 0.24, width: float = 0.20) -> Scene:
+def foothold_scene(footholds: list[Foothold], length: float = 0.28, width: float = 0.20) -> Scene:
     """A floor at y = 0 and a box under each foothold, from the floor to its top.
 
-    Each box is centred on its foothold and turned to its heading. On the PHALP
-    stair climb (the two feet's plants 0.21 m apart across at the median, 0.17 m
-    along) boxes 0.24 x 0.20 m gave the feet 0.91 of the body weight, and 0.80-0.93
-    from 0.20 to 0.28 m long and 0.18 to 0.22 m wide; longer boxes catch the other
-    foot's next plant. On the synthetic walk up the demo's stairs (0.16 m across)
-    widths 0.14, 0.20 and 0.9 times the stance width gave the same share (0.94-0.99
-    over 4 seeds), so the width is not adapted to the stance.
+    Each box is centred on its foothold and turned to its heading; 0.28 m long, a
+    stair tread's depth. The refined foot stands where the foot lock plants it,
+    which is not exactly the box's centre (the two are medians over runs found
+    differently), and a foot point off a box's edge may not stand
+    (:func:`physdyn.refinement.walkable`). Feet's share of the body weight / foot
+    sliding on the hand labels [mm] of the PHALP stair climb (the two feet's plants
+    0.21 m apart across at the median, 0.17 m along), ``default`` preset:
+
+    ==========  ==========  ==========  ==========  ===========
+    width       0.20 long   0.24 long   0.28 long   0.32 long
+    ==========  ==========  ==========  ==========  ===========
+    0.16 m      0.85 / 9.9  0.83 / 9.4  0.84 / 8.6  0.89 / 7.5
+    0.18 m      0.84 / 12.0 0.92 / 9.5  0.94 / 8.4  0.90 / 8.0
+    0.20 m      0.71 / 16.0 0.87 / 6.9  0.96 / 6.4  0.96 / 5.9
+    0.22 m      0.78 / 12.2 0.88 / 7.4  0.96 / 6.4  1.00 / 5.8
+    0.26 m      0.80 / 10.5 0.89 / 7.1  0.92 / 6.6  0.76 / 12.6
+    ==========  ==========  ==========  ==========  ===========
+
+    Longer and wider boxes catch the other foot's plant on the step below. On the
+    synthetic walk up the demo's stairs (4 seeds) 0.28 m against 0.24 m gave the
+    feet 0.96-1.00 of the body weight against 0.90-0.98; there widths 0.14, 0.20
+    and 0.9 times the stance width had given the same share (0.94-0.99, 0.24 m
+    long), so the width is not adapted to the stance.
 
     Args:
         footholds: From :func:`find_footholds`.
@@ -684,12 +700,14 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: ``../shared/data/estimator`` (floor from ``--scene auto``, labels estimated by
 #: ``refine``, scored on their hand labels; benchmarks/RESULTS.md, "Real 4D-Humans /
 #: PHALP tracks"): unsmoothed, the walk's input jitter is 204 (10 m/s^3; the
-#: benchmark's simulated 4D-Humans + SLAM estimates: 7.3) and ``default``'s root
-#: residual averages 506 N. With 1 Hz and 0.7: the root residual 506 -> 162 N on the
-#: walk and 595 -> 208 N on the stair climb, the refined jitter 29 and 34, foot
-#: sliding on the hand labels 12.7 -> 13.4 and 10.9 -> 6.7 mm, the feet's share of
-#: the body weight 1.02 -> 0.98 and 0.91 -> 0.90. Measured once, in a scan not kept
-#: in the benchmark: 0.68 body weights of the unsmoothed walk's residual were
+#: benchmark's simulated 4D-Humans + SLAM estimates: 7.3). With 1 Hz and 0.7, against
+#: the same refinement of the unsmoothed track (measured once, on the code of
+#: RESULTS.md): ``default``'s root residual 485 -> 158 N on the walk and 584 -> 199 N
+#: on the stair climb, the refined jitter 61 -> 28 and 69 -> 37, foot sliding on the
+#: hand labels 16.0 -> 13.2 and 9.6 -> 6.4 mm, the feet's share of the body weight
+#: 0.95 -> 0.96 and 0.90 -> 0.96 (the smoothed rows are RESULTS.md's). Measured once,
+#: in a scan not kept in the benchmark, on earlier code (the root residual 506 ->
+#: 162 N on the walk): 0.68 body weights of the unsmoothed walk's residual were
 #: horizontal (its refined pelvis accelerating sideways at 7.9 m/s^2 at the median);
 #: cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the paper's 0.004 Hz
 #: lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then put footholds

@@ -108,15 +108,15 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     walk_in, walk_smooth, walk_paper, walk_default = (
         rows[("phalp_walk", r)] for r in ("input", "input, smoothed", "paper", "default")
     )
-    assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.4 against 48.9
+    assert float(walk_default[0]) < 0.5 * float(walk_in[0])  # measured 13.2 against 48.9
     assert float(walk_default[0]) < 0.5 * float(walk_smooth[0])  # and 31.9
     assert float(walk_default[0]) < float(walk_paper[0])
-    assert float(walk_default[1]) < 0.5 * float(walk_in[1])  # jitter: 29 against 204
-    assert float(walk_default[2]) > 0.8  # the feet's share of the body weight (0.98)
-    assert float(walk_default[3]) < 300.0  # root residual [N]: 162 (raw track: 506)
+    assert float(walk_default[1]) < 0.5 * float(walk_in[1])  # jitter: 28 against 204
+    assert float(walk_default[2]) > 0.8  # the feet's share of the body weight (0.96)
+    assert float(walk_default[3]) < 300.0  # root residual [N]: 158 (raw track: 485)
     # The stair climb stands on its footholds (--scene auto): 0.13 on its one floor.
     stair_in, stair_default = (rows[("phalp_stair_up", r)] for r in ("input", "default"))
-    assert float(stair_default[2]) > 0.8  # measured 0.90
+    assert float(stair_default[2]) > 0.8  # measured 0.96
     assert float(stair_default[0]) < 0.6 * float(stair_in[0])
     assert "9 footholds" in table
     assert "precision" in table and "recall" in table

@@ -352,7 +352,7 @@ def test_cli_smooths_a_real_track_and_the_root_residual_falls(tmp_path, capsys) 
         r = RefinedMotion.load(out)
         root[smooth] = r.physics()["root_force_mean"]
         assert r.physics()["weight_share_mean"] > 0.8
-    assert root["auto"] < 0.5 * root["off"]  # measured 162 against 506 N
+    assert root["auto"] < 0.5 * root["off"]  # measured 158 against 485 N
 
 
 def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
@@ -380,7 +380,7 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
     """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
     the body (and `refine` warns); `--scene auto` also puts a box under each raised
     plant, and the feet carry the body (measured: 0.13 of its weight on the raw track's
-    floor, 0.90 on the smoothed track's footholds)."""
+    floor, 0.96 on the smoothed track's footholds)."""
     from conftest import shared_file
 
     from physdyn.cli import MIN_WEIGHT_SHARE, main
