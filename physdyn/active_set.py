@@ -30,10 +30,10 @@ the previous frame's tight rows, and no tight row on the first frame.
 On the optimizer benchmark's 1500 recorded QPs (60 fps dance), with up to 10
 KKT solves, the previous frame's active set was accepted on 99.7 % of the frames
 at 1.7 solves each, in 0.31x the time of ProxSuite alone (benchmarks/RESULTS.md,
-"QP solver"). The accelerations differ from ProxSuite's by 2e-10 (median over
+"QP solver"). The accelerations differ from ProxSuite's by 8e-10 (median over
 frames of the largest coordinate difference): ProxSuite stops at its 1e-5
 tolerance, inside which this stiff problem leaves some directions loose (up to
-1.3 m/s^2 on one frame; changing ProxSuite's own mu_in moves them by up to 8).
+1.4 m/s^2 on one frame; changing ProxSuite's own mu_in moves them by up to 6).
 
 The kernel is compiled with numba when it is installed (one LAPACK Cholesky of
 the 91 x 91 H, then triangular solves written as loops); without numba the same

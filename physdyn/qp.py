@@ -50,7 +50,7 @@ Constraints (rows present every frame so the QP keeps its dimensions):
 Each frame first tries the active-set hot start of :mod:`physdyn.active_set`:
 one KKT solve on the previous frame's tight rows, corrected a few times, accepted
 only when the QP's optimality conditions hold to ProxSuite's tolerance (it was on
-99.7 % of the optimizer benchmark's frames, at 0.31x ProxSuite's time).
+99.7 % of the QP solver benchmark's 1500 recorded QPs, at 0.31x ProxSuite's time).
 Otherwise the QP is solved by one persistent :class:`proxsuite.proxqp.dense.QP`
 per sequence, updated and warm-started from its previous solution; its Ruiz
 preconditioner is computed when the solver is created and every
