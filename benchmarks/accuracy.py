@@ -47,7 +47,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ import numpy as np
 import physdyn
 from physdyn.contacts import ContactEstimator, estimate_contacts, labels_from_ground_truth
 from physdyn.estimate import EstimatorErrors, ground_motion, simulate
+from physdyn.frontend import ESTIMATE_SMOOTHING, ZERO_LAG_SMOOTHING, smooth_motion
 from physdyn.metrics import (
     evaluate,
     evaluate_many,
@@ -961,6 +962,80 @@ def config_sweep_table(
     return "\n".join(lines)
 
 
+#: The error model of a raw per-frame track: no temporal smoothing (4D-Humans run frame
+#: by frame), its white noise raised until the input's jitter is the real PHALP walk's
+#: (204; the default model's 7.3 is the paper's, for estimates smoothed by their tracker).
+RAW_TRACK_ERRORS = replace(
+    EstimatorErrors(),
+    output_smoothing=0.0,
+    joint_rot_white_deg=1.0,
+    root_rot_white_deg=0.7,
+    depth_jitter=0.016,
+    lateral_jitter=0.004,
+)
+#: Front-end smoothings compared on raw tracks: (row, smooth_motion's arguments or None).
+SMOOTHINGS = (
+    ("none (raw)", None),
+    ("causal 1 Hz (`ESTIMATE_SMOOTHING`, `--smooth auto`)", (*ESTIMATE_SMOOTHING, False)),
+    ("zero-lag 1 Hz", (1.0, 0.7, True)),
+    ("zero-lag 1.5 Hz (`ZERO_LAG_SMOOTHING`, `--smooth zero-lag`)", (*ZERO_LAG_SMOOTHING, True)),
+    ("zero-lag 2 Hz", (2.0, 0.7, True)),
+)
+
+
+def _raw_errors() -> str:
+    """The fields of :data:`RAW_TRACK_ERRORS` that differ from ``EstimatorErrors()``."""
+    base = EstimatorErrors()
+    return ", ".join(
+        f"{f.name} {getattr(RAW_TRACK_ERRORS, f.name):g}"
+        for f in fields(EstimatorErrors)
+        if getattr(RAW_TRACK_ERRORS, f.name) != getattr(base, f.name)
+    )
+
+
+def smoothing_table(
+    motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
+) -> str:
+    """Front-end smoothings of simulated raw tracks, scored on the ground truth.
+
+    The estimates of :data:`RAW_TRACK_ERRORS` on the flat floor, smoothed as each row
+    of :data:`SMOOTHINGS` says, then refined with ``default``: the smoothed input's
+    metrics and the refined motion's.
+    """
+    scene = physdyn.Scene.flat()
+    cases = flat_cases(motions, seeds, RAW_TRACK_ERRORS)
+    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding")
+    head = " | ".join(f"input {k}" for k in keys) + " | " + " | ".join(keys)
+    lines = [
+        f"| smoothing | {head} | penetration_pct | weight_share_mean | root_force_mean (N) |",
+        "|---" * (2 * len(keys) + 4) + "|",
+    ]
+    for label, args in SMOOTHINGS:
+        ins, outs, phys = [], [], []
+        for body, est, _, truth in cases:
+            if args is not None:
+                cutoff, beta, zero_lag = args
+                est = smooth_motion(est, cutoff, beta, zero_lag=zero_lag)
+            pts = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
+            ins.append({**truth, "pred": pts[:, :24], "pred_feet": pts[:, 24:]})
+            res = physdyn.refine(est, body=body, scene=scene, progress=False)
+            pts = body.point_positions(res.q)[:, 24:]
+            outs.append({**truth, "pred": res.joints, "pred_feet": pts})
+            d = res.physics(scene)
+            phys.append((len(res.q), d["weight_share_mean"], d["root_force_mean"]))
+        i, o = evaluate_many(ins, fps=FPS), evaluate_many(outs, fps=FPS)
+        n, share, root = np.array(phys).T  # frame-weighted over the sequences
+        lines.append(
+            f"| {label} | "
+            + " | ".join(f"{i[k]:.3g}" for k in keys)
+            + " | "
+            + " | ".join(f"{o[k]:.3g}" for k in keys)
+            + f" | {o['penetration_pct']:.2g} | {np.average(share, weights=n):.2f} | "
+            f"{np.average(root, weights=n):.0f} |"
+        )
+    return "\n".join(lines)
+
+
 #: Real 4D-Humans / PHALP tracks of ``../shared/data/estimator`` with their hand labels.
 REAL_TRACKS = ("phalp_walk", "phalp_stair_up")
 
@@ -975,7 +1050,8 @@ def real_tracks_table() -> str:
     without annotation), and scored against its hand-annotated
     contacts: foot sliding on those labels (the toes' displacement per frame while the
     annotation says they are down: no ground-truth motion is needed), the estimated
-    labels' precision and recall, and the physics diagnostics.
+    labels' precision and recall, and the physics diagnostics. The rows "zero-lag" do
+    the same with ``--smooth zero-lag`` (:data:`physdyn.frontend.ZERO_LAG_SMOOTHING`).
     """
     from physdyn.formats.csv import read_contact_labels
     from physdyn.frontend import auto_scene, smooth_estimate
@@ -988,40 +1064,67 @@ def real_tracks_table() -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
+
+    def row(
+        name: str, label: str, sliding: float, jit: float, d: dict[str, float] | None = None
+    ) -> None:
+        phys = ["", "", "", "", ""]
+        if d is not None:
+            air = d["root_force_airborne"]
+            phys = [
+                f"{d['weight_share_mean']:.2f}",
+                f"{d['root_force_mean']:.0f}",
+                f"{d['force_above_1cm']:.2f}",
+                f"{d['airborne_share']:.2f}",
+                "" if np.isnan(air) else f"{air:.0f}",
+            ]
+        lines.append(f"| {name} | {label} | {sliding:.1f} | {jit:.0f} | " + " | ".join(phys) + " |")
+
     for name in REAL_TRACKS:
         raw = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
-        motion, scene, _, _ = auto_scene(smooth_estimate(raw))  # as `physdyn refine` does
-        body = subject_body(motion)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
-        # Sliding is a displacement: the same in the track's frame and the levelled one.
-        for row, m in (("input", raw), ("input, smoothed", motion)):
-            pts = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))
-            lines.append(
-                f"| {name} | {row} | {foot_sliding(pts[:, 24:], contacts=hand):.1f} | "
-                f"{jitter(pts[:, :24], m.fps):.0f} | | | | | |"
+        for zero_lag in (False, True):
+            motion, scene, _, _ = auto_scene(smooth_estimate(raw, zero_lag=zero_lag))
+            body = subject_body(motion)
+            inputs = (
+                [("input, zero-lag smoothed", motion)]
+                if zero_lag
+                else [
+                    ("input", raw),
+                    ("input, smoothed", motion),
+                ]
             )
-        for cfg in ("paper", "default"):
-            res = physdyn.refine(
-                motion, body=body, scene=scene, config=physdyn.Config.preset(cfg), progress=False
+            # Sliding is a displacement: the same in the track's frame and the levelled one.
+            for label, m in inputs:
+                pts = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))
+                row(
+                    name,
+                    label,
+                    foot_sliding(pts[:, 24:], contacts=hand),
+                    jitter(pts[:, :24], m.fps),
+                )
+            for cfg in ("default",) if zero_lag else ("paper", "default"):
+                res = physdyn.refine(
+                    motion,
+                    body=body,
+                    scene=scene,
+                    config=physdyn.Config.preset(cfg),
+                    progress=False,
+                )
+                pts = body.point_positions(res.q)[:, 24:]
+                label = f"{cfg}, zero-lag smoothed" if zero_lag else cfg
+                sliding = foot_sliding(pts, contacts=hand)
+                row(name, label, sliding, jitter(res.joints, res.fps), res.physics(scene))
+            if zero_lag:
+                continue
+            on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
+            hits = (on & truth).sum()
+            notes.append(
+                f"{name} ({motion.n_frames} frames at {motion.fps:g} fps, scene {scene.name}): "
+                "`default`'s estimated "
+                f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
+                f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
             )
-            pts = body.point_positions(res.q)[:, 24:]
-            d = res.physics(scene)
-            lines.append(
-                f"| {name} | {cfg} | {foot_sliding(pts, contacts=hand):.1f} | "
-                f"{jitter(res.joints, res.fps):.0f} | {d['weight_share_mean']:.2f} | "
-                f"{d['root_force_mean']:.0f} | "
-                f"{d['force_above_1cm']:.2f} | {d['airborne_share']:.2f} | "
-                + ("" if np.isnan(d["root_force_airborne"]) else f"{d['root_force_airborne']:.0f}")
-                + " |"
-            )
-        on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
-        hits = (on & truth).sum()
-        notes.append(
-            f"{name} ({motion.n_frames} frames at {motion.fps:g} fps, scene {scene.name}): "
-            "`default`'s estimated "
-            f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
-            f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
-        )
     return "\n".join(lines) + "\n\n" + "; ".join(notes) + "."
 
 
@@ -1264,6 +1367,8 @@ def main(argv: list[str] | None = None) -> int:
     plots = comparison_plots(flat, names, seeds[0], out_dir) if args.write else ""
     real = "" if args.quick else real_tracks_table()
     print("\n" + real)
+    smoothing = "" if args.quick else smoothing_table(motions, seeds)
+    print("\n" + smoothing)
     clips = deepmimic_motions()
     types = "" if args.quick else motion_types_table(clips, seeds)
     print("\n" + types)
@@ -1291,6 +1396,7 @@ def main(argv: list[str] | None = None) -> int:
             long_refined,
             plots,
             real,
+            smoothing,
             types,
             planted,
         )
@@ -1315,6 +1421,7 @@ def report(
     long_refined: str,
     plots: str,
     real: str,
+    smoothing: str,
     types: str,
     planted: str,
 ) -> str:
@@ -1455,6 +1562,20 @@ the scenes found are named under the table). On its one fitted floor alone (befo
 26.8 mm and the root residual averaged 1018 N:
 
 {real}
+
+#### Front-end smoothing of raw per-frame tracks
+
+The One-Euro filter `physdyn refine` applies to a per-frame estimate is causal: it
+trails the motion (on the two real tracks above by 1.5-2 frames at 30 fps, 62-75 mm of
+pelvis on average). `--smooth zero-lag` runs it forward and backward and takes the mean
+(`frontend.smooth_motion(..., zero_lag=True)`): no lag. The real tracks have no
+ground-truth motion, so the two are compared on simulated raw tracks: the error model
+with no temporal smoothing and its white noise raised until the input's jitter is the
+real walk's (`accuracy.RAW_TRACK_ERRORS`: {_raw_errors()}), flat floor, seeds
+{", ".join(map(str, SEEDS))} pooled; the first six columns score the smoothed input, the
+others `default`'s refinement of it:
+
+{smoothing}
 
 #### Other motion types: DeepMimic's walk, run, forward jumps, dance and spin kick
 

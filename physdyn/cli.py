@@ -407,11 +407,12 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
     p.add_argument(
         "--smooth",
-        choices=["auto", "on", "off"],
+        choices=["auto", "on", "off", "zero-lag"],
         default="auto",
         help="One-Euro filter on the motion before refining (frontend.ESTIMATE_SMOOTHING); "
         "auto: on for per-frame estimates (a 4D-Humans/PHALP pickle, alone or in a MoviCam "
-        "folder), off for motion capture",
+        "folder), off for motion capture; zero-lag: the filter run forward and backward "
+        "(frontend.ZERO_LAG_SMOOTHING), on any input: it does not trail the video",
     )
     p.add_argument(
         "--scene",
@@ -480,12 +481,19 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
-    if args.smooth == "on" or (args.smooth == "auto" and formats.is_estimate(args.input, fmt)):
-        from physdyn.frontend import ESTIMATE_SMOOTHING, smooth_estimate
+    zero_lag = args.smooth == "zero-lag"
+    if args.smooth in ("on", "zero-lag") or (
+        args.smooth == "auto" and formats.is_estimate(args.input, fmt)
+    ):
+        from physdyn.frontend import ESTIMATE_SMOOTHING, ZERO_LAG_SMOOTHING, smooth_estimate
 
-        motion = smooth_estimate(motion)
-        cutoff, beta = ESTIMATE_SMOOTHING
-        print(f"smoothed: One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} (--smooth off)")
+        motion = smooth_estimate(motion, zero_lag=zero_lag)
+        cutoff, beta = ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
+        kind = "zero-lag (forward and backward) " if zero_lag else ""
+        print(
+            f"smoothed: {kind}One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} "
+            "(--smooth off)"
+        )
     if args.scene == "auto":
         from physdyn.frontend import auto_scene
 

@@ -33,6 +33,7 @@ __all__ = [
     "CV_TO_WORLD",
     "ESTIMATE_SMOOTHING",
     "FOOTHOLD_RISE",
+    "ZERO_LAG_SMOOTHING",
     "FloorFit",
     "Foothold",
     "OneEuroFilter",
@@ -681,11 +682,25 @@ class OneEuroFilter:
         self._x = np.where(fresh, x, np.where(ok, a * x + (1.0 - a) * self._x, self._x))
         return np.where(ok, self._x, np.nan)
 
-    def filter(self, signal: np.ndarray, fps: float) -> np.ndarray:
-        """Filter a whole signal (T, ...) sampled at ``fps`` [1/s] (state is reset first)."""
-        self.reset()
+    def filter(self, signal: np.ndarray, fps: float, zero_lag: bool = False) -> np.ndarray:
+        """Filter a whole signal (T, ...) sampled at ``fps`` [1/s] (state is reset first).
+
+        With ``zero_lag`` the output is the mean of the filter run forward and run
+        backward (offline: it needs the whole signal). Their lags cancel: for a fixed
+        cutoff, with time constant tau = 1 / (2 pi f_c), one pass responds with
+        H = 1 / (1 + j w tau) and the mean with Re H = 1 / (1 + (w tau)^2), no phase at
+        all, and at the cutoff half the amplitude where one pass keeps 0.71.
+        """
         sig = np.asarray(signal, dtype=np.float64)
-        return np.stack([self(s, 1.0 / fps) for s in sig]) if len(sig) else sig.copy()
+        if not len(sig):
+            return sig.copy()
+        self.reset()
+        forward = np.stack([self(s, 1.0 / fps) for s in sig])
+        if not zero_lag:
+            return forward
+        self.reset()
+        backward = np.stack([self(s, 1.0 / fps) for s in sig[::-1]])[::-1]
+        return 0.5 * (forward + backward)
 
 
 def _project_so3(M: np.ndarray) -> np.ndarray:
@@ -712,14 +727,31 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: cutoffs 0.5-2 Hz with 0.3-0.7 scored alike (root 160-254 N); the paper's 0.004 Hz
 #: lags the walk's pelvis by up to 14 cm, and ``--scene auto`` then put footholds
 #: under a walk on a flat floor, whose feet carried 0.30 of the weight; the filter,
-#: causal, lags the walk's pelvis by 1-2 frames at 30 fps; run forward and then
-#: backward (no lag) it smoothed twice as hard and was less robust: 1 Hz with 0.3
-#: left the stair climb's feet 0.35 of the body weight.
+#: causal, lags the walk's pelvis by 1-2 frames at 30 fps; applied twice, forward
+#: and then backward (no lag), 1 Hz with 0.3 left the stair climb's feet 0.35 of the
+#: body weight. The zero-lag mean of the two passes (:data:`ZERO_LAG_SMOOTHING`) is
+#: better on simulated raw tracks scored on their ground truth (refined PA-MPJPE
+#: 51.9 against 57.7 mm, RTE 1.22 against 1.40 %, foot sliding 6.2 against 8.9 mm;
+#: W-MPJPE 165 against 152) and mixed on the real ones (the walk slides 12.0 against
+#: 13.2 mm; the stair climb's feet carry 0.86 of the body weight against 0.96):
+#: RESULTS.md, "Front-end smoothing of raw per-frame tracks". It stays an option.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
 
+#: One-Euro settings of the zero-lag filter (``physdyn refine --smooth zero-lag``):
+#: minimum cutoff [Hz] and speed coefficient. The two passes smooth harder than one
+#: at the same cutoff (see :meth:`OneEuroFilter.filter`); 1.5 Hz scored best of 1,
+#: 1.5 and 2 Hz on the accuracy benchmark's simulated raw tracks (benchmarks/RESULTS.md,
+#: "Front-end smoothing of raw per-frame tracks").
+ZERO_LAG_SMOOTHING = (1.5, 0.7)
+
+
 def smooth_motion(
-    motion: Motion, min_cutoff: float = 0.004, beta: float = 0.7, d_cutoff: float = 1.0
+    motion: Motion,
+    min_cutoff: float = 0.004,
+    beta: float = 0.7,
+    d_cutoff: float = 1.0,
+    zero_lag: bool = False,
 ) -> Motion:
     """One-Euro smoothing of a world-frame motion (DESIGN.md §7; defaults: the paper's).
 
@@ -728,29 +760,34 @@ def smooth_motion(
     jumps — and projected back onto SO(3) by SVD. The pelvis and ``joints`` are
     filtered per coordinate. Contacts and confidence are kept. The filter is
     causal: it lags by about 1 / (2 pi f_c), 0.16 s for f_c = 1 Hz at rest, less
-    in fast motion. NaN frames (dropouts) stay NaN. :data:`ESTIMATE_SMOOTHING` is
-    what ``physdyn refine`` uses on per-frame estimates.
+    in fast motion (1.5-2 frames at 30 fps on the real PHALP tracks, which puts
+    their pelvis 62-75 mm from the unfiltered one on average, 25-28 mm when
+    shifted back). ``zero_lag`` runs it forward and backward and takes the mean
+    (:meth:`OneEuroFilter.filter`): no lag, for offline use. NaN frames
+    (dropouts) stay NaN. :data:`ESTIMATE_SMOOTHING` is what ``physdyn refine``
+    uses on per-frame estimates.
     """
     f = OneEuroFilter(min_cutoff, beta, d_cutoff)
     ok = np.isfinite(motion.poses).all(axis=-1)  # (T, 24)
     R = np.full((*ok.shape, 3, 3), np.nan)
     R[ok] = Rotation.from_rotvec(motion.poses[ok]).as_matrix()
-    Rf = f.filter(R, motion.fps)
+    Rf = f.filter(R, motion.fps, zero_lag)
     ok = np.isfinite(Rf).all(axis=(-2, -1))
     poses = np.full(motion.poses.shape, np.nan)
     poses[ok] = Rotation.from_matrix(_project_so3(Rf[ok])).as_rotvec()
-    pelvis = f.filter(motion.pelvis, motion.fps)
-    joints = None if motion.joints is None else f.filter(motion.joints, motion.fps)
+    pelvis = f.filter(motion.pelvis, motion.fps, zero_lag)
+    joints = None if motion.joints is None else f.filter(motion.joints, motion.fps, zero_lag)
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
 
 
-def smooth_estimate(motion: Motion) -> Motion:
+def smooth_estimate(motion: Motion, zero_lag: bool = False) -> Motion:
     """How ``physdyn refine --smooth`` smooths a per-frame estimate before refining it.
 
-    :func:`smooth_motion` at :data:`ESTIMATE_SMOOTHING` (minimum cutoff 1 Hz, beta 0.7).
+    :func:`smooth_motion` at :data:`ESTIMATE_SMOOTHING` (minimum cutoff 1 Hz, beta
+    0.7), or with ``zero_lag`` the two-way filter at :data:`ZERO_LAG_SMOOTHING`.
     """
-    cutoff, beta = ESTIMATE_SMOOTHING
-    return smooth_motion(motion, min_cutoff=cutoff, beta=beta)
+    cutoff, beta = ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
+    return smooth_motion(motion, min_cutoff=cutoff, beta=beta, zero_lag=zero_lag)
 
 
 # ------------------------------------------------------------------------ hand-eye

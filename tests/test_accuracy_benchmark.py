@@ -114,6 +114,11 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert float(walk_default[1]) < 0.5 * float(walk_in[1])  # jitter: 28 against 204
     assert float(walk_default[2]) > 0.8  # the feet's share of the body weight (0.96)
     assert float(walk_default[3]) < 300.0  # root residual [N]: 158 (raw track: 485)
+    zero_in, zero_default = (
+        rows[("phalp_walk", f"{r}, zero-lag smoothed")] for r in ("input", "default")
+    )
+    assert float(zero_default[0]) < 0.5 * float(zero_in[0])  # measured 12.0 against 28.4
+    assert float(zero_default[2]) > 0.8  # 0.96
     # The stair climb stands on its footholds (--scene auto): 0.13 on its one floor.
     stair_in, stair_default = (rows[("phalp_stair_up", r)] for r in ("input", "default"))
     assert float(stair_default[2]) > 0.8  # measured 0.96
@@ -148,3 +153,19 @@ def test_deepmimic_clips_are_looped_grounded_and_the_run_flies() -> None:
     assert airborne["deepmimic_walk"] == 0.0 and airborne["deepmimic_dance_a"] < 0.02
     assert airborne["deepmimic_run"] > 0.3 and airborne["deepmimic_jump"] > 0.15
     assert airborne["deepmimic_spinkick"] > 0.15
+
+
+def test_smoothing_table_scores_the_lag_of_the_causal_filter(monkeypatch) -> None:
+    """On simulated raw tracks (the first 4 s of the real motions, one seed) the causal
+    One-Euro filter trails the motion and the zero-lag one does not: the smoothed
+    pose is closer to the ground truth without the lag, before and after refining."""
+    bench = load_benchmark("accuracy")
+    shared_file("motion/cmu_131_01_walk.bvh")
+    monkeypatch.setattr(bench, "SMOOTHINGS", bench.SMOOTHINGS[1:4:2])  # causal, zero-lag 1.5
+    text = bench.smoothing_table(bench.load_motions(quick=True), (0,))
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()[2:]]
+    assert [r[0].split()[0] for r in rows] == ["causal", "zero-lag"]
+    (causal, zero) = ([float(c) for c in r[1:]] for r in rows)
+    assert zero[1] < causal[1]  # input PA-MPJPE
+    assert zero[7] < causal[7]  # refined PA-MPJPE
+    assert zero[3] < causal[3]  # input RTE

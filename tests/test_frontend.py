@@ -137,6 +137,30 @@ def test_one_euro_filter():
     assert g.filter(step, 30.0)[-1] > 0.9
 
 
+def test_zero_lag_one_euro_filter_follows_a_ramp_without_lag():
+    """A first-order low-pass (beta 0) trails a ramp x = v t by v tau, tau = 1 / (2 pi f_c)
+    (the discrete filter exactly: (1 - alpha) / alpha = tau / dt); run backward it
+    leads by as much, so the mean of the two passes is the ramp itself, and on a
+    sinusoid at the cutoff it has no phase and half the amplitude (Re H = 1 / 2)."""
+    fps, v = 100.0, 1.3
+    t = np.arange(1000) / fps
+    f = fe.OneEuroFilter(min_cutoff=1.0, beta=0.0)
+    tau = 1.0 / (2.0 * np.pi)
+    ramp = (v * t)[:, None]
+    mid = slice(300, 700)  # the start-up transients have decayed (0.94^300 ~ 1e-8)
+    np.testing.assert_allclose(f.filter(ramp, fps)[mid], ramp[mid] - v * tau, atol=1e-6)
+    np.testing.assert_allclose(f.filter(ramp, fps, zero_lag=True)[mid], ramp[mid], atol=1e-6)
+    wave = np.sin(2.0 * np.pi * t)[:, None]  # at the cutoff
+    y = f.filter(wave, fps, zero_lag=True)[mid, 0]
+    gain, quad = np.linalg.lstsq(
+        np.column_stack([wave[mid, 0], np.cos(2.0 * np.pi * t[mid])]), y, rcond=None
+    )[0]
+    assert gain == pytest.approx(0.5, abs=0.02) and abs(quad) < 1e-3  # no phase
+    dropout = wave.copy()
+    dropout[400:403] = np.nan
+    assert np.array_equal(np.isnan(f.filter(dropout, fps, zero_lag=True)), np.isnan(dropout))
+
+
 def test_one_euro_filter_keeps_dropouts_out_of_its_state():
     x = np.sin(np.linspace(0, 3, 40))[:, None].repeat(2, axis=1)
     x[10:13, 0] = np.nan  # a dropout

@@ -434,18 +434,22 @@ def test_cli_refine_reads_every_written_format(short_walk, tmp_path, fmt: str, s
 
 
 def test_cli_smooth_on_filters_any_input(short_walk, tmp_path, capsys) -> None:
-    """`--smooth on` filters a motion file too (auto leaves motion capture as it is)."""
+    """`--smooth on` and `zero-lag` filter a motion file too (auto leaves motion capture
+    as it is)."""
     from physdyn.cli import main
 
     motion, _ = short_walk
     src = physdyn.formats.write(tmp_path / "in.npz", motion.slice(0, 40), format="physdyn")
     poses = {}
-    for smooth in ("auto", "on"):
+    for smooth in ("auto", "on", "zero-lag"):
         out = tmp_path / f"{smooth}.npz"
         assert main(["refine", str(src), "--smooth", smooth, "--out", str(out)]) == 0
-        assert ("smoothed:" in capsys.readouterr().out) == (smooth == "on")
+        printed = capsys.readouterr().out
+        assert ("smoothed:" in printed) == (smooth != "auto")
+        assert ("zero-lag (forward and backward)" in printed) == (smooth == "zero-lag")
         poses[smooth] = RefinedMotion.load(out).poses
     assert not np.allclose(poses["auto"], poses["on"])
+    assert not np.allclose(poses["on"], poses["zero-lag"])
 
 
 def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys) -> None:
