@@ -931,6 +931,13 @@ CONFIG_SWEEP = (
     ("w_drift 100", {"w_drift": 100.0}),
     ("w_drift 400", {"w_drift": 400.0}),
 )
+#: The same, refined on the ground truth's labels (the 5 cm rule the metrics score on)
+#: instead of labels estimated from the input: what better contact labels would buy.
+GT_LABEL_SWEEP = (
+    ("`default`, the ground truth's labels", {}),
+    ("slide_gate 0.08 m, the ground truth's labels", {"slide_gate": 0.08}),
+    ("slide_gate None, the ground truth's labels", {"slide_gate": None}),
+)
 
 
 def config_sweep_table(
@@ -946,11 +953,16 @@ def config_sweep_table(
         "|---" * (len(keys) + 2) + "|",
         "| input | " + " | ".join(f"{inp[k]:.3g}" for k in keys) + " | |",
     ]
-    for label, kw in CONFIG_SWEEP:
+    runs = [(label, kw, False) for label, kw in CONFIG_SWEEP]
+    runs += [(label, kw, True) for label, kw in GT_LABEL_SWEEP]
+    for label, kw, gt_labels in runs:
         cfg = replace(physdyn.Config.default(), **kw)
         seqs = []
         for body, est, _, truth in cases:
-            res = physdyn.refine(est, body=body, scene=scene, config=cfg, progress=False)
+            labels = truth["contacts"] if gt_labels else None
+            res = physdyn.refine(
+                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
+            )
             pts = body.point_positions(res.q)[:, 24:]
             seqs.append({**truth, "pred": res.joints, "pred_feet": pts})
         m = evaluate_many(seqs, fps=FPS)
@@ -1596,7 +1608,10 @@ frame, DESIGN.md §8's rule without labels).
 {types}
 
 `default` with one refinement knob changed (flat scene, the same inputs and predicted
-labels; targets as above, against the input row):
+labels; targets as above, against the input row). The last rows are refined on the
+ground truth's labels instead (not available to a user: they show what better contact
+labels would buy; no-sliding applied to labelled points higher above the floor pays
+for less sliding with W-MPJPE):
 
 {knobs}
 

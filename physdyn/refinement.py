@@ -42,11 +42,13 @@ from physdyn.scene import Scene
 __all__ = [
     "BODY_KEYS",
     "REFERENCE_FILLED",
+    "WALKABLE_NORMAL",
     "RefinedMotion",
     "reference_motion",
     "refine",
     "result_body",
     "subject_body",
+    "walkable",
 ]
 
 #: Least n_y of the surface a foot point can stand on: cos 45 deg (:func:`walkable`).
