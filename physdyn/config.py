@@ -60,12 +60,14 @@ Presets:
   walk of the tests, the root residual pulling down with 252 N (w_ang 12,
   kp_ang 900 and w_drift 25 on the same target: 1.07 and 44 N; the default:
   0.97 and 22 N up): the tracking was paid for with opposing virtual and
-  contact forces. On the demo's synthetic corruption DESIGN.md's weights
-  score better in W-MPJPE (114.6 against 121.1 mm), worse in MPJPE (40.1
-  against 39.8), PA-MPJPE (31.5 against 30.2), sliding (1.5 against 0.9 mm)
-  and forces (99th percentile of the ground reaction 2.9 against 1.9 body
-  weights): these weights fit one
-  error model. See benchmarks/RESULTS.md for the full tables.
+  contact forces. When these weights were chosen (before the tilt correction
+  and the foot lock), DESIGN.md's weights scored better on the demo's
+  synthetic corruption in W-MPJPE (114.6 against 121.1 mm), worse in MPJPE
+  (40.1 against 39.8), PA-MPJPE (31.5 against 30.2), sliding (1.5 against 0.9
+  mm) and forces (99th percentile of the ground reaction 2.9 against 1.9 body
+  weights): these weights fit one error model. ``physdyn demo`` now reports
+  W-MPJPE 111.3, MPJPE 39.7, PA-MPJPE 29.8 and sliding 0.8 mm for the default.
+  See benchmarks/RESULTS.md for the full tables.
 * The ablations on top of ``paper()``: :meth:`only_angular`, :meth:`only_linear`,
   :meth:`no_scene_no_root`.
 """

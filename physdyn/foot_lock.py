@@ -34,8 +34,9 @@ The inverse kinematics is damped least squares on the leg's own joints (hip,
 knee, ankle, foot: 12 of the body's 75 velocity coordinates per leg), started
 from the reference pose, so the pelvis and the upper body keep the reference's
 configuration and the smallest leg motion that holds the foot is taken (on the
-accuracy benchmark's estimates, share 0.75, 30 fps: each leg joint turned by 1 deg
-at the median, 10-16 deg at the 99th percentile, 25 deg at most). It runs
+accuracy benchmark's flat estimates, share 0.75, on ``refine``'s 60 Hz reference: each
+leg joint turned by 0.9 deg at the median, 16 deg at the 99th percentile, 32 deg at
+most). It runs
 on all frames at once: the leg chain's poses come from the body's vectorised
 forward kinematics, its Jacobian and integration are written out in numpy
 (``_Leg``; the tests hold them to Pinocchio's points, Jacobians and
