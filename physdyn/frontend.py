@@ -475,12 +475,15 @@ class Foothold:
         centre: (3,) the foot's median centre (x, z) over the plant and the box
             top (y) [m].
         heading: Yaw of the heel-to-toe direction [rad] (:meth:`Scene.box`'s ``yaw``).
+        feet: (2, 3) the heel's and the toe's median positions over the plant [m],
+            which the box covers; None: a box of the default size on ``centre``.
     """
 
     side: int
     frames: tuple[int, int]
     centre: np.ndarray
     heading: float
+    feet: np.ndarray | None = None
 
 
 class _SpeedOnly:
@@ -541,11 +544,13 @@ def find_footholds(
                 mid = np.median(0.5 * (heel[a:b] + toe[a:b]), axis=0)
                 along = np.median(toe[a:b] - heel[a:b], axis=0)  # the foot's own heading
                 reach = float(np.max(motion.pelvis[a:b, 1])) - top  # pelvis above the plant
-                plants.append((int(a), int(b), side, np.array([mid[0], top, mid[2]]), along, reach))
+                sole = np.median(np.stack([heel[a:b], toe[a:b]], axis=1), axis=0)  # (2, 3)
+                centre = np.array([mid[0], top, mid[2]])
+                plants.append((int(a), int(b), side, centre, along, reach, sole))
     plants.sort(key=lambda p: (p[0], p[1]))
     standing = float(np.median([p[5] for p in plants])) if plants else 0.0
     holds = []
-    for i, (a, b, side, centre, along, reach) in enumerate(plants):
+    for i, (a, b, side, centre, along, reach, sole) in enumerate(plants):
         if rise is not None and (centre[1] <= rise or reach < support * standing):
             continue
         before, after = plants[max(i - 1, 0)][3], plants[min(i + 1, len(plants) - 1)][3]
@@ -553,20 +558,45 @@ def find_footholds(
         if np.hypot(travel[0], travel[2]) < 0.05:  # a lone plant, or standing still
             travel = along
         heading = float(np.arctan2(-travel[2], travel[0]))
-        holds.append(Foothold(side=side, frames=(a, b), centre=centre, heading=heading))
+        holds.append(Foothold(side=side, frames=(a, b), centre=centre, heading=heading, feet=sole))
     return holds
 
 
-def foothold_scene(footholds: list[Foothold], length: float = 0.28, width: float = 0.20) -> Scene:
+def foothold_scene(
+    footholds: list[Foothold], length: float = 0.28, width: float = 0.20, margin: float = 0.08
+) -> Scene:
     """A floor at y = 0 and a box under each foothold, from the floor to its top.
 
-    Each box is centred on its foothold and turned to its heading; 0.28 m long, a
-    stair tread's depth. The refined foot stands where the foot lock plants it,
-    which is not exactly the box's centre (the two are medians over runs found
-    differently), and a foot point off a box's edge may not stand
-    (:func:`physdyn.refinement.walkable`). Feet's share of the body weight / foot
-    sliding on the hand labels [mm] of the PHALP stair climb (the two feet's plants
-    0.21 m apart across at the median, 0.17 m along), ``default`` preset:
+    Each box is turned to its foothold's heading and covers the plant's heel and toe
+    (:attr:`Foothold.feet`) with ``margin`` around them, and is at least ``length``
+    long (0.28 m, a stair tread's depth) and ``width`` wide; a foothold without
+    ``feet`` gets the least box, centred on it. The refined foot stands where the
+    foot lock plants it, which is not exactly where the box was found (the two are
+    medians over runs found differently), and a foot point off a box's edge may not
+    stand (:func:`physdyn.refinement.walkable`); a monocular estimate's feet are
+    turned 25-60 deg off the direction of travel, so a box centred on the foot's
+    centre left its heel or toe over the edge.
+
+    On the PHALP stair climb (the two feet's plants 0.21 m apart across at the
+    median, 0.17 m along), ``default`` preset, feet's share of the body weight / foot
+    sliding on the hand labels [mm] / root residual [N], measured once:
+
+    ==================  ================  ================  ================
+    smoothing           centred 0.28 x    covering, margin  covering, margin
+                        0.20 m            0.06 m            0.08 m
+    ==================  ================  ================  ================
+    causal (default)    0.96 / 6.4 / 199  0.97 / 5.8 / 213  0.96 / 6.3 / 197
+    zero-lag            0.86 / 8.5 / 247  0.96 / 7.5 / 193  0.96 / 7.1 / 208
+    ==================  ================  ================  ================
+
+    Margins 0.04-0.10 m gave the causal track 0.94-0.97 of the body weight; 0.12 m,
+    0.87, and 0.56 on the zero-lag track: larger boxes catch the other foot's plant on
+    the step below. Single runs move by a tenth of the body weight when a box moves by
+    a centimetre; with every box shifted by up to 1.5 cm (10 random draws, measured
+    once) covering boxes gave the causal track 0.94 at the median and 0.90 at worst
+    (centred: 0.95 and 0.68; foot sliding at worst 7.1 against 13.4 mm), the zero-lag
+    track 0.92 and 0.79 (centred: 0.86 and 0.65), the unsmoothed track 0.83 and 0.68
+    (centred: 0.82 and 0.73). Centred boxes, by size (causal track, one run each):
 
     ==========  ==========  ==========  ==========  ===========
     width       0.20 long   0.24 long   0.28 long   0.32 long
@@ -578,16 +608,16 @@ def foothold_scene(footholds: list[Foothold], length: float = 0.28, width: float
     0.26 m      0.80 / 10.5 0.89 / 7.1  0.92 / 6.6  0.76 / 12.6
     ==========  ==========  ==========  ==========  ===========
 
-    Longer and wider boxes catch the other foot's plant on the step below. On the
-    synthetic walk up the demo's stairs (4 seeds) 0.28 m against 0.24 m gave the
-    feet 0.96-1.00 of the body weight against 0.90-0.98; there widths 0.14, 0.20
-    and 0.9 times the stance width had given the same share (0.94-0.99, 0.24 m
-    long), so the width is not adapted to the stance.
+    On the synthetic walk up the demo's stairs (4 seeds) centred boxes 0.28 m long
+    gave the feet 0.96-1.00 of the body weight, 0.24 m long 0.90-0.98, covering boxes
+    (margin 0.08 m) 0.97-0.98; there widths 0.14, 0.20 and 0.9 times the stance width
+    had given the same share (0.94-0.99, 0.24 m long).
 
     Args:
         footholds: From :func:`find_footholds`.
-        length: Box length along the heading [m] (a foot and a margin).
-        width: Box width across it [m] (a foot and an estimate's lateral drift).
+        length: Least box length along the heading [m].
+        width: Least box width across it [m].
+        margin: Room around the plant's heel and toe [m].
 
     Returns:
         ``Scene.flat()`` when there is no foothold, else the composed scene.
@@ -600,9 +630,18 @@ def foothold_scene(footholds: list[Foothold], length: float = 0.28, width: float
     boxes = []
     for f in footholds:
         x, top, z = f.centre
-        lo = (x - 0.5 * length, 0.0, z - 0.5 * width)
-        hi = (x + 0.5 * length, top, z + 0.5 * width)
-        boxes.append(Scene.box(lo, hi, yaw=f.heading, name=f"foothold {f.frames}"))
+        size = np.array([length, width])
+        if f.feet is not None:
+            # The heel and toe in the box's frame: along the heading, and across it.
+            c, s = np.cos(f.heading), np.sin(f.heading)
+            axes = np.array([[c, -s], [s, c]])  # rows: along, across, in (x, z)
+            local = f.feet[:, [0, 2]] @ axes.T  # (2, 2)
+            lo, hi = local.min(axis=0) - margin, local.max(axis=0) + margin
+            size = np.maximum(hi - lo, size)
+            x, z = 0.5 * (lo + hi) @ axes
+        lo3 = (x - 0.5 * size[0], 0.0, z - 0.5 * size[1])
+        hi3 = (x + 0.5 * size[0], top, z + 0.5 * size[1])
+        boxes.append(Scene.box(lo3, hi3, yaw=f.heading, name=f"foothold {f.frames}"))
     tops = [100 * f.centre[1] for f in footholds]
     name = f"floor + {len(boxes)} footholds ({min(tops):.0f}-{max(tops):.0f} cm up)"
     return Scene.compose(floor, *boxes, name=name)

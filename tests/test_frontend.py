@@ -268,6 +268,36 @@ def test_footholds_of_a_walk_up_stairs_are_its_treads():
     assert float(found.height(x + 0.5, z)) == 0.0  # half a metre to the side: floor
 
 
+def test_a_foothold_box_covers_the_heel_and_toe_of_a_turned_foot():
+    """A foot turned 63 deg off the direction of travel (+x): its box, turned to the
+    travel, covers the heel and toe with the 8 cm margin across (a centred 0.28 x 0.20 m
+    box leaves the toe over its edge) and is the least length, 0.28 m, along."""
+    from dataclasses import replace
+
+    from physdyn.frontend import Foothold, foothold_scene
+
+    heel, toe = np.array([0.0, 0.3, 0.0]), np.array([0.08, 0.3, -0.16])
+    hold = Foothold(
+        side=0, frames=(0, 10), centre=0.5 * (heel + toe), heading=0.0, feet=np.stack([heel, toe])
+    )
+    covering, centred = foothold_scene([hold]), foothold_scene([replace(hold, feet=None)])
+    ring = [(dx, dz) for dx in (-0.07, 0.0, 0.07) for dz in (-0.07, 0.0, 0.07)]
+    for x, _, z in (heel, toe):
+        h = covering.height([x + dx for dx, _ in ring], [z + dz for _, dz in ring])
+        np.testing.assert_allclose(h, 0.3, atol=1e-6)
+    assert float(centred.height(toe[0], toe[2] - 0.07)) == pytest.approx(0.0, abs=1e-6)
+    # Along: 0.28 m around the span's middle (x = 0.04); across: the span and the margin.
+    for x, z, top in (
+        (0.04 + 0.135, -0.08, 0.3),
+        (0.04 + 0.145, -0.08, 0.0),
+        (0.04, -0.24 + 0.005, 0.3),
+        (0.04, -0.24 - 0.005, 0.0),
+        (0.04, 0.08 - 0.005, 0.3),
+        (0.04, 0.08 + 0.005, 0.0),
+    ):
+        assert float(covering.height(x, z)) == pytest.approx(top, abs=1e-6), (x, z)
+
+
 def test_footholds_of_an_estimate_and_of_a_flat_walk():
     """A corrupted estimate of the walk up stairs finds the same plants a few cm off; a
     walk on the flat floor finds none, and its scene is the floor itself."""
