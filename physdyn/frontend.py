@@ -756,10 +756,12 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: PHALP tracks"): unsmoothed, the walk's input jitter is 204 (10 m/s^3; the
 #: benchmark's simulated 4D-Humans + SLAM estimates: 7.3). With 1 Hz and 0.7, against
 #: the same refinement of the unsmoothed track (measured once, on the code of
-#: RESULTS.md): ``default``'s root residual 485 -> 158 N on the walk and 584 -> 199 N
-#: on the stair climb, the refined jitter 61 -> 28 and 69 -> 37, foot sliding on the
-#: hand labels 16.0 -> 13.2 and 9.6 -> 6.4 mm, the feet's share of the body weight
-#: 0.95 -> 0.96 and 0.90 -> 0.96 (the smoothed rows are RESULTS.md's). Measured once,
+#: RESULTS.md): ``default``'s root residual 485 -> 158 N on the walk and 721 -> 197 N
+#: on the stair climb, the refined jitter 61 -> 28 and 80 -> 38, foot sliding on the
+#: hand labels 16.0 -> 13.2 and 14.4 -> 6.3 mm, the feet's share of the body weight
+#: 0.95 -> 0.96 and 0.73 -> 0.96 (the smoothed rows are RESULTS.md's; with its boxes
+#: shifted by up to 1.5 cm the unsmoothed climb's share is 0.83 at the median, 0.68 at
+#: worst: :func:`foothold_scene`). Measured once,
 #: in a scan not kept in the benchmark, on earlier code (the root residual 506 ->
 #: 162 N on the walk): 0.68 body weights of the unsmoothed walk's residual were
 #: horizontal (its refined pelvis accelerating sideways at 7.9 m/s^2 at the median);
@@ -772,7 +774,8 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: better on simulated raw tracks scored on their ground truth (refined PA-MPJPE
 #: 51.9 against 57.7 mm, RTE 1.22 against 1.40 %, foot sliding 6.2 against 8.9 mm;
 #: W-MPJPE 165 against 152) and mixed on the real ones (the walk slides 12.0 against
-#: 13.2 mm; the stair climb's feet carry 0.86 of the body weight against 0.96):
+#: 13.2 mm, the stair climb 7.1 against 6.3 mm with a root residual of 208 against
+#: 197 N):
 #: RESULTS.md, "Front-end smoothing of raw per-frame tracks". It stays an option.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
