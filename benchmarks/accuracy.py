@@ -940,11 +940,29 @@ GT_LABEL_SWEEP = (
 )
 
 
+def _refined_item(
+    est: physdyn.Motion,
+    body: physdyn.Humanoid,
+    truth: dict[str, Any],
+    config: physdyn.Config | None = None,
+    contacts: np.ndarray | None = None,
+) -> tuple[dict[str, Any], Any]:
+    """``refine`` an estimate on its case's scene: the ``evaluate_many`` item and the result.
+
+    ``truth`` is a :func:`flat_cases` case's ground-truth fields; the item scores the
+    refined joints and the body's own sole points against them.
+    """
+    res = physdyn.refine(
+        est, body=body, scene=truth["scene"], config=config, contacts=contacts, progress=False
+    )
+    pts = body.point_positions(res.q)[:, 24:]
+    return {**truth, "pred": res.joints, "pred_feet": pts}, res
+
+
 def config_sweep_table(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]], seeds: tuple[int, ...]
 ) -> str:
     """`default` with one knob changed: its metrics and the targets it meets (flat floor)."""
-    scene = physdyn.Scene.flat()
     cases = flat_cases(motions, seeds)
     inp = _inputs_pooled(cases)
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "foot_sliding", "penetration_pct")
@@ -960,11 +978,7 @@ def config_sweep_table(
         seqs = []
         for body, est, _, truth in cases:
             labels = truth["contacts"] if gt_labels else None
-            res = physdyn.refine(
-                est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
-            )
-            pts = body.point_positions(res.q)[:, 24:]
-            seqs.append({**truth, "pred": res.joints, "pred_feet": pts})
+            seqs.append(_refined_item(est, body, truth, cfg, labels)[0])
         m = evaluate_many(seqs, fps=FPS)
         met = [name for name, ok in TARGETS if ok(inp, m)]
         lines.append(
@@ -1014,7 +1028,6 @@ def smoothing_table(
     of :data:`SMOOTHINGS` says, then refined with ``default``: the smoothed input's
     metrics and the refined motion's.
     """
-    scene = physdyn.Scene.flat()
     cases = flat_cases(motions, seeds, RAW_TRACK_ERRORS)
     keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding")
     head = " | ".join(f"input {k}" for k in keys) + " | " + " | ".join(keys)
@@ -1030,10 +1043,9 @@ def smoothing_table(
                 est = smooth_motion(est, cutoff, beta, zero_lag=zero_lag)
             pts = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
             ins.append({**truth, "pred": pts[:, :24], "pred_feet": pts[:, 24:]})
-            res = physdyn.refine(est, body=body, scene=scene, progress=False)
-            pts = body.point_positions(res.q)[:, 24:]
-            outs.append({**truth, "pred": res.joints, "pred_feet": pts})
-            d = res.physics(scene)
+            item, res = _refined_item(est, body, truth)
+            outs.append(item)
+            d = res.physics(truth["scene"])
             phys.append((len(res.q), d["weight_share_mean"], d["root_force_mean"]))
         i, o = evaluate_many(ins, fps=FPS), evaluate_many(outs, fps=FPS)
         n, share, root = np.array(phys).T  # frame-weighted over the sequences

@@ -485,10 +485,10 @@ def _run_refine(args: argparse.Namespace) -> int:
     if args.smooth in ("on", "zero-lag") or (
         args.smooth == "auto" and formats.is_estimate(args.input, fmt)
     ):
-        from physdyn.frontend import ESTIMATE_SMOOTHING, ZERO_LAG_SMOOTHING, smooth_estimate
+        from physdyn.frontend import estimate_smoothing, smooth_estimate
 
         motion = smooth_estimate(motion, zero_lag=zero_lag)
-        cutoff, beta = ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
+        cutoff, beta = estimate_smoothing(zero_lag)
         kind = "zero-lag (forward and backward) " if zero_lag else ""
         print(
             f"smoothed: {kind}One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} "

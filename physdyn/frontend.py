@@ -43,6 +43,7 @@ __all__ = [
     "auto_scene",
     "camera_to_world_points",
     "camera_to_world_pose",
+    "estimate_smoothing",
     "find_footholds",
     "fit_floor",
     "foot_points",
@@ -733,13 +734,13 @@ class OneEuroFilter:
         sig = np.asarray(signal, dtype=np.float64)
         if not len(sig):
             return sig.copy()
-        self.reset()
-        forward = np.stack([self(s, 1.0 / fps) for s in sig])
-        if not zero_lag:
-            return forward
-        self.reset()
-        backward = np.stack([self(s, 1.0 / fps) for s in sig[::-1]])[::-1]
-        return 0.5 * (forward + backward)
+
+        def run(samples: np.ndarray) -> np.ndarray:
+            self.reset()
+            return np.stack([self(s, 1.0 / fps) for s in samples])
+
+        forward = run(sig)
+        return 0.5 * (forward + run(sig[::-1])[::-1]) if zero_lag else forward
 
 
 def _project_so3(M: np.ndarray) -> np.ndarray:
@@ -822,13 +823,22 @@ def smooth_motion(
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
 
 
+def estimate_smoothing(zero_lag: bool = False) -> tuple[float, float]:
+    """The One-Euro settings of :func:`smooth_estimate`: (minimum cutoff [Hz], beta).
+
+    :data:`ESTIMATE_SMOOTHING`, or with ``zero_lag`` :data:`ZERO_LAG_SMOOTHING`.
+    """
+    return ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
+
+
 def smooth_estimate(motion: Motion, zero_lag: bool = False) -> Motion:
     """How ``physdyn refine --smooth`` smooths a per-frame estimate before refining it.
 
     :func:`smooth_motion` at :data:`ESTIMATE_SMOOTHING` (minimum cutoff 1 Hz, beta
-    0.7), or with ``zero_lag`` the two-way filter at :data:`ZERO_LAG_SMOOTHING`.
+    0.7), or with ``zero_lag`` the two-way filter at :data:`ZERO_LAG_SMOOTHING`
+    (:func:`estimate_smoothing`).
     """
-    cutoff, beta = ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
+    cutoff, beta = estimate_smoothing(zero_lag)
     return smooth_motion(motion, min_cutoff=cutoff, beta=beta, zero_lag=zero_lag)
 
 

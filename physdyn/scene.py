@@ -445,9 +445,6 @@ class _Floor:
         )
         return trimesh.Trimesh(v, np.array([[0, 2, 1], [0, 3, 2]]), process=False)
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        return points[:, 1] - self.height
-
     def nearest_surface(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         up = np.zeros((len(points), 3))
         up[:, 1] = 1.0
@@ -1251,11 +1248,7 @@ class Scene:
             InputError: Wrong shape or NaN/inf.
         """
         p = _points(points)
-        flat = p.reshape(-1, 3)
-        out = np.full(len(flat), np.inf)
-        for s in self.solids:
-            np.minimum(out, s.signed_distance(flat), out=out)
-        return out.reshape(p.shape[:-1])
+        return self.nearest_surface(p.reshape(-1, 3))[0].reshape(p.shape[:-1])
 
     def nearest_surface(self, points: Any) -> tuple[np.ndarray, np.ndarray]:
         """Signed distance [m] of points to the scene and the normal of what is nearest.
