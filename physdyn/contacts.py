@@ -151,7 +151,9 @@ class ContactEstimator:
     The gap between enter and exit thresholds is what stops the label from
     flickering on a noisy signal. A low point of the foot that is
     ``stance_ratio`` times slower than the other is in contact too (the stance
-    foot of a gait, whatever error swings both feet). Then non-contact gaps shorter than
+    foot of a gait, whatever error swings both feet), and so is a point held
+    slow and level for ``still_time`` at any height below ``still_height`` (a
+    planted foot that the estimate floats). Then non-contact gaps shorter than
     ``min_gap`` are filled (a stance is not interrupted by one noisy frame)
     and contacts shorter than ``min_contact`` are dropped (a swing foot
     grazing the floor is not a stance). Runs touching the first or last frame
@@ -207,6 +209,26 @@ class ContactEstimator:
             (clips: 8.58 -> 8.56; ``Config.foot_lock`` off); the PHALP walk's
             labels did not change.
         stance_speed: Speed cap of that rule [m/s].
+        still_time: A point whose foot stays slower than ``enter_speed``
+            horizontally and ``still_vertical`` vertically, lower than
+            ``still_height`` above the surface, for at least this long [s] is
+            in contact however high it is; ``None`` turns the rule off. A
+            monocular estimate's planted foot can float 10-30 cm above the
+            floor for a whole stance (a depth error after a jump, a tilt that
+            lifts one foot of a double stance) and the height rules then miss
+            it; a swing foot is never that slow for that long, a foot held up
+            in the air (a dance pose) is, and gets labelled. On the accuracy
+            benchmark's estimates (flat floor, 3 seeds, labels as ``refine``
+            estimates them after its tilt rounds) 0.3 s took recall from 0.923
+            to 0.962 at precision 0.877 -> 0.872, and the ground-truth contacts
+            missed entirely from 13 to 6 of 234. Over 10 seeds (a scratch run,
+            flat floor) ``default``'s foot sliding went from 6.32 to 5.47 mm,
+            MPJPE from 97.0 to 91.3 and W-MPJPE from 161 to 155, for PA-MPJPE
+            55.2 -> 55.6; 0.5 s gave 5.64 mm, a vertical cap of 0.3 m/s 5.79
+            and one of 0.8 m/s 5.33 with PA-MPJPE 55.7. The real PHALP tracks'
+            labels did not change.
+        still_vertical: Vertical speed cap of that rule [m/s].
+        still_height: Clearance cap of that rule [m].
     """
 
     enter_height: float = 0.06
@@ -222,6 +244,9 @@ class ContactEstimator:
     landing_lead: float = 0.07
     stance_ratio: float | None = 2.0
     stance_speed: float = 1.5
+    still_time: float | None = 0.3
+    still_vertical: float = 0.5
+    still_height: float = 0.35
 
     def __post_init__(self) -> None:
         for name in (
@@ -231,6 +256,8 @@ class ContactEstimator:
             "exit_speed",
             "speed_window",
             "stance_speed",
+            "still_vertical",
+            "still_height",
             "height_scale",
             "speed_scale",
         ):
@@ -242,6 +269,15 @@ class ContactEstimator:
         ):
             raise InputError(
                 "ContactEstimator", "stance_ratio", "None or a number >= 1", repr(self.stance_ratio)
+            )
+        if self.still_time is not None and not (
+            np.isfinite(self.still_time) and self.still_time >= 0
+        ):
+            raise InputError(
+                "ContactEstimator",
+                "still_time",
+                "None or a duration >= 0 [s]",
+                repr(self.still_time),
             )
         for name in ("min_contact", "min_gap", "height_window", "landing_lead"):
             v = getattr(self, name)
@@ -274,6 +310,7 @@ class ContactEstimator:
         speed = _horizontal_speed(p, f, self.speed_window)  # (T, 4)
         state = np.zeros((T, 4), dtype=bool)
         stance = self._stance_foot(speed) & (clearance < self.exit_height)
+        stance |= self._still(clearance, speed, f)
         for k in range(4):
             state[:, k] = _hysteresis(
                 clearance[:, k],
@@ -297,6 +334,20 @@ class ContactEstimator:
             (v_mid - speed) / self.speed_scale
         )
         return np.where(state, np.maximum(soft, 0.5), np.minimum(soft, 0.499))
+
+    def _still(self, clearance: np.ndarray, speed: np.ndarray, fps: float) -> np.ndarray:
+        """(T, 4) points of a foot held still for ``still_time``, however high."""
+        out = np.zeros(speed.shape, dtype=bool)
+        if self.still_time is None:
+            return out
+        foot = np.repeat(np.minimum(speed[:, 0::2], speed[:, 1::2]), 2, axis=1)
+        rise = np.abs(_central_rate(clearance, fps, self.speed_window))
+        still = (foot < self.enter_speed) & (rise < self.still_vertical)
+        still &= clearance < self.still_height
+        n = max(1, _frames(self.still_time, fps))
+        for k in range(4):
+            out[:, k] = _drop_short_runs(still[:, k], True, n, False)
+        return out
 
     def _stance_foot(self, speed: np.ndarray) -> np.ndarray:
         """(T, 4) points of the foot ``stance_ratio`` times slower than the other."""
@@ -355,18 +406,22 @@ def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)[:, None]
 
 
-def _horizontal_speed(p: np.ndarray, fps: float, window: float) -> np.ndarray:
-    """(T, 4) horizontal (x, z) speed [m/s] by a central difference over ~``window`` seconds."""
-    T = p.shape[0]
+def _central_rate(x: np.ndarray, fps: float, window: float) -> np.ndarray:
+    """Rate of change of ``x`` along axis 0 [1/s]: a central difference over ~``window`` s."""
+    T = x.shape[0]
     if T < 2:
-        return np.zeros((T, 4))
+        return np.zeros_like(x)
     half = max(1, _frames(0.5 * window, fps))
     idx = np.arange(T)
     lo = np.clip(idx - half, 0, T - 1)
     hi = np.clip(idx + half, 0, T - 1)
-    d = p[hi][..., [0, 2]] - p[lo][..., [0, 2]]
-    dt = (hi - lo)[:, None] / fps
-    return np.linalg.norm(d, axis=-1) / dt
+    dt = ((hi - lo) / fps).reshape(-1, *([1] * (x.ndim - 1)))
+    return (x[hi] - x[lo]) / dt
+
+
+def _horizontal_speed(p: np.ndarray, fps: float, window: float) -> np.ndarray:
+    """(T, 4) horizontal (x, z) speed [m/s] by a central difference over ~``window`` seconds."""
+    return np.linalg.norm(_central_rate(p[..., [0, 2]], fps, window), axis=-1)
 
 
 def _hysteresis(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +175,39 @@ def test_stance_rule_labels_the_slower_foot_under_a_common_swing():
     assert not (ContactEstimator(landing_lead=0.0)(q, fps, Scene.flat()) >= 0.5).any()
     with pytest.raises(InputError, match="stance_ratio"):
         ContactEstimator(stance_ratio=0.5)
+
+
+def test_still_rule_labels_a_foot_held_still_however_high():
+    """An estimate's planted foot can float 20 cm above the floor (a depth or tilt
+    error) and swing at 0.3 m/s: too high for the height rule. Held that slow and level
+    for ``still_time`` it is in contact; a foot that moves on, rises, hovers for less
+    than ``still_time`` or stands higher than ``still_height`` is not."""
+    fps, T = 30.0, 60
+    t = np.arange(T) / fps
+    p = np.zeros((T, 4, 3))
+    p[:, :, 1] = 0.2  # every point 20 cm up
+    p[:, :2, 0] = 0.3 * t[:, None]  # left foot: slow swing of a planted foot
+    p[:, 2:, 0] = 1.5 * t[:, None]  # right foot: a swinging foot's speed
+    base = ContactEstimator(landing_lead=0.0)
+    off = replace(base, still_time=None)(p, fps, Scene.flat()) >= 0.5
+    assert not off.any()  # too high for the other rules
+    on = base(p, fps, Scene.flat()) >= 0.5
+    assert on[:, :2].all() and not on[:, 2:].any()
+    # Rising at 0.6 m/s: not held level (below still_height for 12 frames).
+    rising = p.copy()
+    rising[:, :2, 1] = 0.1 + 0.6 * t[:, None]
+    assert not (base(rising, fps, Scene.flat()) >= 0.5).any()
+    assert (replace(base, still_vertical=1.0)(rising, fps, Scene.flat()) >= 0.5)[:8, :2].all()
+    # Still for 6 frames (0.2 s) between two 1.5 m/s moves: shorter than still_time.
+    brief = p.copy()
+    brief[:, :2, 0] = (1.5 * np.clip(t - 1.0, 0.0, None) + 1.5 * np.minimum(t, 0.8))[:, None]
+    assert not (base(brief, fps, Scene.flat()) >= 0.5)[:, :2].any()
+    # Higher than still_height.
+    assert not (base(p + [0.0, 0.3, 0.0], fps, Scene.flat()) >= 0.5).any()
+    with pytest.raises(InputError, match="still_height"):
+        ContactEstimator(still_height=0.0)
+    with pytest.raises(InputError, match="still_time"):
+        ContactEstimator(still_time=-0.1)
 
 
 def test_contacts_bad_input():
