@@ -1282,7 +1282,18 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FILE",
         help="add a motion capture file of your own (BVH, AMASS .npz, ...); repeatable",
     )
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=len(SEEDS),
+        metavar="N",
+        help=f"error-model seeds 0..N-1 (default {len(SEEDS)}, RESULTS.md's; with another "
+        "number --write leaves RESULTS.md as it is)",
+    )
     args = ap.parse_args(argv)
+    if args.seeds < 1:
+        print(f"accuracy: --seeds {args.seeds}: at least 1 seed is needed", file=sys.stderr)
+        return 2
     for path in args.motion:
         if not path.exists():
             print(f"accuracy: --motion {path}: no such file", file=sys.stderr)
@@ -1292,7 +1303,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     t_start = time.perf_counter()
     params = EstimatorErrors()
-    seeds = SEEDS[:1] if args.quick else SEEDS
+    seeds = SEEDS[:1] if args.quick else tuple(range(args.seeds))
+    custom = args.motion or seeds != SEEDS
     try:
         motions = load_motions(args.quick, tuple(args.motion))
     except physdyn.InputError as exc:
@@ -1301,7 +1313,15 @@ def main(argv: list[str] | None = None) -> int:
     names = [n for n, _, _ in motions]
     per_scene: dict[str, dict[tuple[str, int], Any]] = {}
     placements: dict[str, dict[str, str]] = {}
-    out_dir = OUT / "user" if args.motion else OUT / "quick" if args.quick else OUT
+    out_dir = (
+        OUT / "user"
+        if args.motion
+        else OUT / "quick"
+        if args.quick
+        else OUT / f"seeds{args.seeds}"
+        if custom
+        else OUT
+    )
     for mname, gt, body in motions:
         qg = body.q_from_smpl(gt.poses, gt.pelvis)
         feet = body.point_positions(qg)[:, 24:]
@@ -1400,9 +1420,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + planted)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
-    if args.write and args.motion:
-        print(f"--motion given: JSON written to {out_dir}, RESULTS.md left as it is")
-    if args.write and not args.quick and not args.motion:
+    if args.write and custom and not args.quick:
+        print(f"--motion or --seeds given: JSON written to {out_dir}, RESULTS.md left as it is")
+    if args.write and not args.quick and not custom:
         text = report(
             parts,
             per_scene,

@@ -43,6 +43,8 @@ def test_a_missing_motion_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFix
     missing = tmp_path / "nope.bvh"
     assert bench.main(["--quick", "--motion", str(missing)]) == 2
     assert f"--motion {missing}: no such file" in capsys.readouterr().err
+    assert bench.main(["--quick", "--seeds", "0"]) == 2
+    assert "--seeds 0: at least 1 seed" in capsys.readouterr().err
 
 
 def test_the_chained_walk_is_the_recordings_cycle_walking_straight_on() -> None:
