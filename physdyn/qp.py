@@ -213,16 +213,18 @@ class FrameSolution:
 def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit tangents (K, 3) orthogonal to unit normals n (K, 3), with t1 x t2 = n.
 
-    t1 is e_x projected on the tangent plane, t2 = n x t1. The normals of a
-    walkable surface point up (the height map's always do), so e_x is never
-    parallel to n.
+    t1 is e_x projected on the tangent plane, t2 = n x t1; where n is within
+    acos(0.9) (26 deg) of the x axis (a wall facing +-x: a foot point beside a
+    riser takes the mesh's normal there) e_z is projected instead, so the
+    projection never vanishes.
     """
     nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-    inv = 1.0 / np.sqrt(1.0 - nx * nx)
-    t1 = np.empty_like(n)
-    t1[:, 0] = (1.0 - nx * nx) * inv  # e_x - (n . e_x) n, normalised
-    t1[:, 1] = -nx * ny * inv
-    t1[:, 2] = -nx * nz * inv
+    along_x = np.abs(nx) > 0.9
+    a = np.zeros_like(n)
+    a[~along_x, 0] = 1.0
+    a[along_x, 2] = 1.0
+    t1 = a - np.sum(a * n, axis=1, keepdims=True) * n
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     t2 = np.empty_like(n)
     t2[:, 0] = ny * t1[:, 2] - nz * t1[:, 1]
     t2[:, 1] = nz * t1[:, 0] - nx * t1[:, 2]

@@ -770,7 +770,7 @@ def _refine(
             if sol is not None:
                 v_new = v + dt * sol.a
                 q_new = pin.integrate(model, q, dt * v_new)
-                ok = bool(np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new)))
+                ok = all(np.isfinite(x).all() for x in (q_new, v_new, sol.forces, sol.tau))
             else:
                 ok = False
             if ok:

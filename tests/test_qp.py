@@ -16,7 +16,7 @@ import physdyn
 from physdyn import _qp_kernel
 from physdyn.config import Config
 from physdyn.errors import InputError
-from physdyn.qp import FrameQP, FrameReference
+from physdyn.qp import FrameQP, FrameReference, tangents
 from physdyn.refinement import _SceneQuery, reference_motion
 from physdyn.scene import Scene
 from physdyn.synthetic import walk
@@ -124,3 +124,21 @@ def test_touchdown_lead_draws_an_approaching_point_down(frames: list[tuple]) -> 
     a = qps[0].assemble(s, q, v, later, surf)[0]
     b = qps[1].assemble(s, q, v, later, surf)[0]
     np.testing.assert_allclose(b.H, a.H, rtol=0, atol=1e-12 * np.abs(a.H).max())
+
+
+def test_tangents_are_an_orthonormal_frame_for_any_normal() -> None:
+    """Up, tilted, and wall normals facing +-x and +-z (a foot point beside a riser):
+    t1, t2 unit, orthogonal to n and to each other, t1 x t2 = n; up normals keep t1 in
+    the x-y plane (e_x projected)."""
+    rng = np.random.default_rng(3)
+    walls = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0], [0.95, 0.3122, 0]])
+    n = np.concatenate([[[0.0, 1.0, 0.0]], walls, rng.standard_normal((50, 3))])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t1, t2 = tangents(n)
+    assert np.all(np.isfinite(t1)) and np.all(np.isfinite(t2))
+    np.testing.assert_allclose(np.linalg.norm(t1, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(t2, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.sum(t1 * n, axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.sum(t2 * n, axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.cross(t1, t2), n, atol=1e-12)
+    np.testing.assert_allclose(t1[0], [1.0, 0.0, 0.0], atol=1e-15)

@@ -291,6 +291,30 @@ def test_failing_frames_fall_back_and_are_dumped(short_walk, tmp_path) -> None:
     assert data["H"].shape == (91, 91) and data["C"].shape[1] == 91
 
 
+def test_a_solution_with_nan_forces_falls_back(short_walk, monkeypatch) -> None:
+    """A QP answer that is not finite anywhere (here its forces) is a failed frame: the
+    reference step is taken and the sequence goes on with finite forces everywhere."""
+    from physdyn.qp import FrameQP
+
+    motion, body = short_walk
+    solve = FrameQP.solve
+    calls = {"n": 0}
+
+    def broken(self, *args, **kw):
+        sol = solve(self, *args, **kw)
+        calls["n"] += 1
+        if sol is not None and calls["n"] == 5:
+            return replace(sol, forces=np.full_like(sol.forces, np.nan))
+        return sol
+
+    monkeypatch.setattr(FrameQP, "solve", broken)
+    r = physdyn.refine(motion.slice(0, 12), body=body, progress=False)
+    _sane(r)
+    assert np.isfinite(r.contact_forces).all()
+    assert r.status[4] == QPStatus.FALLBACK_REFERENCE
+    assert np.sum(r.status == QPStatus.FALLBACK_REFERENCE) == 1
+
+
 # --------------------------------------------------------------- command line
 def test_cli_refine(short_walk, tmp_path) -> None:
     from physdyn.cli import main
