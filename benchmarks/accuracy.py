@@ -1,13 +1,14 @@
 """Accuracy benchmark: real motion + the estimator-error model -> refine -> metrics (DESIGN.md §11).
 
-Run: ``python benchmarks/accuracy.py [--write] [--quick] [--motion FILE ...]``.
+Run: ``python benchmarks/accuracy.py [--write] [--quick] [--seeds N] [--motion FILE ...]``.
 
 For each real motion of ``../shared/data`` (CMU 131_01 walk and AIST++ gWA
 dance, both decimated to 30 fps, the video rate of the paper's inputs) and each
 scene (flat; stairs beside the path; a room with a step stool and a step; the
 samurai monastery mesh of ``pybullet_data``, when installed), the
 clean motion is grounded on the scene, turned into 4D-Humans + SLAM-like
-estimates by :func:`physdyn.estimate.simulate_estimate` (seeds 0, 1, 2), and
+estimates by :func:`physdyn.estimate.simulate_estimate` (seeds 0, 1, 2; ``--seeds N``:
+0..N-1, reported in ``accuracy/seedsN/RESULTS.md``), and
 refined with the presets ``paper``, ``default`` and the paper's ablations.
 Tables pool the two motions and the three seeds, frame-weighted.
 
@@ -376,7 +377,8 @@ def run_sequence(
 
     ``gt_contacts`` adds the row "default (GT contacts)" when ``default`` is run, and
     ``PAPER_PLAIN`` (``paper`` given the labels of the speed rule alone, without
-    ``ContactEstimator.landing_lead`` and ``stance_ratio``) when ``paper`` is.
+    ``ContactEstimator.landing_lead``, ``stance_ratio`` and ``still_time``) when ``paper``
+    is.
     """
     fps = gt.fps
     qg = body.q_from_smpl(gt.poses, gt.pelvis)
@@ -428,7 +430,7 @@ def run_sequence(
     if gt_contacts and "default" in configs:  # what better labels would buy (not the paper's)
         runs.append(("default (GT contacts)", "default", gt_labels))
     if gt_contacts and "paper" in configs:  # the baseline on the labels it was measured with
-        speed_rule = ContactEstimator(landing_lead=0.0, stance_ratio=None)
+        speed_rule = ContactEstimator(landing_lead=0.0, stance_ratio=None, still_time=None)
         plain = estimate_contacts(Pe[:, 24:], fps, scene, speed_rule)
         runs.append((PAPER_PLAIN, "paper", plain))
     for row_name, cfg_name, labels in runs:
@@ -1062,6 +1064,44 @@ def smoothing_table(
 
 #: Real 4D-Humans / PHALP tracks of ``../shared/data/estimator`` with their hand labels.
 REAL_TRACKS = ("phalp_walk", "phalp_stair_up")
+#: Foothold boxes moved by up to BOX_SHIFT [m] along x and z, BOX_DRAWS draws (seeded).
+BOX_SHIFT, BOX_DRAWS = 0.015, 10
+
+
+def shifted_boxes(
+    motion: physdyn.Motion,
+    body: physdyn.Humanoid,
+    holds: list[Any],
+    hand: np.ndarray,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``default`` on ``--scene auto``'s boxes, each moved by up to :data:`BOX_SHIFT`.
+
+    Where a box is found is uncertain by centimetres (a median over a plant); this
+    shows how much the result depends on it.
+
+    Returns:
+        (BOX_DRAWS,) foot sliding on the hand labels [mm] and (BOX_DRAWS,) the feet's
+        share of the body weight.
+    """
+    from physdyn.frontend import foothold_scene
+    from physdyn.metrics import foot_sliding
+
+    rng = np.random.default_rng(seed)
+    slides, shares = [], []
+    for _ in range(BOX_DRAWS):
+        moved = []
+        for h in holds:
+            d = np.zeros(3)
+            d[[0, 2]] = rng.uniform(-BOX_SHIFT, BOX_SHIFT, 2)
+            moved.append(
+                replace(h, centre=h.centre + d, feet=None if h.feet is None else h.feet + d)
+            )
+        scene = foothold_scene(moved)
+        res = physdyn.refine(motion, body=body, scene=scene, progress=False)
+        slides.append(foot_sliding(body.point_positions(res.q)[:, 24:], contacts=hand))
+        shares.append(res.physics(scene)["weight_share_mean"])
+    return np.array(slides), np.array(shares)
 
 
 def real_tracks_table() -> str:
@@ -1108,7 +1148,7 @@ def real_tracks_table() -> str:
         raw = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         for zero_lag in (False, True):
-            motion, scene, _, _ = auto_scene(smooth_estimate(raw, zero_lag=zero_lag))
+            motion, scene, _, holds = auto_scene(smooth_estimate(raw, zero_lag=zero_lag))
             body = subject_body(motion)
             inputs = (
                 [("input, zero-lag smoothed", motion)]
@@ -1139,6 +1179,15 @@ def real_tracks_table() -> str:
                 label = f"{cfg}, zero-lag smoothed" if zero_lag else cfg
                 sliding = foot_sliding(pts, contacts=hand)
                 row(name, label, sliding, jitter(res.joints, res.fps), res.physics(scene))
+            if holds:
+                slides, shares = shifted_boxes(motion, body, holds, hand)
+                notes.append(
+                    f"{name}, `default`{', zero-lag smoothed' if zero_lag else ''}, its "
+                    f"{len(holds)} boxes each moved by up to {100 * BOX_SHIFT:g} cm along x and z "
+                    f"({BOX_DRAWS} draws): foot sliding {np.median(slides):.1f} mm at the median, "
+                    f"{slides.max():.1f} at worst; the feet's share {np.median(shares):.2f} at the "
+                    f"median, {shares.min():.2f} at worst"
+                )
             if zero_lag:
                 continue
             on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
@@ -1149,7 +1198,7 @@ def real_tracks_table() -> str:
                 f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
                 f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
             )
-    return "\n".join(lines) + "\n\n" + "; ".join(notes) + "."
+    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}." for n in notes)
 
 
 #: DeepMimic's reference clips in ``pybullet_data`` (motion capture retargeted to its
@@ -1288,7 +1337,7 @@ def main(argv: list[str] | None = None) -> int:
         default=len(SEEDS),
         metavar="N",
         help=f"error-model seeds 0..N-1 (default {len(SEEDS)}, RESULTS.md's; with another "
-        "number --write leaves RESULTS.md as it is)",
+        "number --write writes the report to accuracy/seedsN/RESULTS.md instead)",
     )
     args = ap.parse_args(argv)
     if args.seeds < 1:
@@ -1420,10 +1469,11 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + planted)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
-    if args.write and custom and not args.quick:
-        print(f"--motion or --seeds given: JSON written to {out_dir}, RESULTS.md left as it is")
-    if args.write and not args.quick and not custom:
+    if args.write and args.motion:
+        print(f"--motion given: JSON written to {out_dir}, RESULTS.md left as it is")
+    if args.write and not args.quick and not args.motion:
         text = report(
+            seeds,
             parts,
             per_scene,
             names,
@@ -1444,11 +1494,17 @@ def main(argv: list[str] | None = None) -> int:
             types,
             planted,
         )
-        _report.write_section("Accuracy", text)
+        if custom:  # --seeds N: a report of its own beside the JSON
+            path = out_dir / "RESULTS.md"
+            path.write_text(f"# Accuracy on seeds 0-{seeds[-1]}\n{text}")
+            print(f"--seeds {args.seeds}: report written to {path}, RESULTS.md left as it is")
+        else:
+            _report.write_section("Accuracy", text)
     return 0
 
 
 def report(
+    seed_list: tuple[int, ...],
     parts: list[str],
     per_scene: dict[str, Any],
     names: list[str],
@@ -1484,9 +1540,11 @@ def report(
         ", ".join(k for k in CAL_KEYS if not 0.7 * PAPER_4DH[k] <= pooled[k] <= 1.3 * PAPER_4DH[k])
         or "none"
     )
-    seeds = ", ".join(str(s) for s in SEEDS)
+    seeds = ", ".join(str(s) for s in seed_list)
+    option = "" if seed_list == SEEDS else f" --seeds {len(seed_list)}"
+    command = f"OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py --write{option}"
     return f"""
-Command: `OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py --write` ({today}, {wall:.0f} s wall)
+Command: `{command}` ({today}, {wall:.0f} s wall)
 
 Machine: {mach}; single process
 
@@ -1507,7 +1565,7 @@ refine` does, not the ground truth's; `refine` runs a 30 fps input at 60 Hz
 Metrics: `physdyn.metrics.evaluate(pred, gt, 30, scene, contacts=gt_labels, pred_feet=,
 gt_feet=)` on the body's own joints and sole points (`body.point_positions`), with
 `gt_labels = labels_from_ground_truth(gt sole points, scene)` (the 5 cm rule), pooled over
-both motions and the {len(SEEDS)} seeds, frame-weighted (`evaluate_many`). Per-sequence
+both motions and the {len(seed_list)} seeds, frame-weighted (`evaluate_many`). Per-sequence
 numbers, physics diagnostics, solver statuses and timings: `benchmarks/accuracy/*.json`.
 
 Scene placements (chosen so that the ground-truth motion itself is consistent with the
@@ -1519,9 +1577,10 @@ Row "default (GT contacts)" is `default` given the ground-truth labels instead o
 the predicted ones (not the paper's setting; it shows what better contact labels buy).
 Row "{PAPER_PLAIN}" is `paper` given the labels of the contact estimator's speed
 rule alone, without `ContactEstimator.landing_lead` (0.07 s: a contact starts over the
-low frames before the foot slows) and `stance_ratio` (the foot twice as slow as the
-other is planted): `paper` gates contact by the label alone, so the earlier labels
-freeze feet that are not down yet (its W-MPJPE {paper_w:.0f} against {plain_w:.0f}),
+low frames before the foot slows), `stance_ratio` (the foot twice as slow as the
+other is planted) and `still_time` (a foot held slow and level for 0.3 s is planted at
+any height below 35 cm): `paper` gates contact by the label alone, so the extra labels
+freeze feet that are not down (its W-MPJPE {paper_w:.0f} against {plain_w:.0f}),
 while `default` gates by the state's height and gains from them.
 Penetration % counts every frame whose lowest sole point is below the surface at all
 (min c < 0, DESIGN.md §8): `default`'s penetrating frames on the flat floor are at most
@@ -1603,7 +1662,10 @@ their hand-annotated contacts. `--scene auto` fits the floor to the feet and put
 box under each plant standing more than 8 cm above it (`physdyn.frontend.auto_scene`;
 the scenes found are named under the table). On its one fitted floor alone (before
 2026-12-17) the stair climb's feet carried 0.13 of the body weight, `default` slid
-26.8 mm and the root residual averaged 1018 N:
+26.8 mm and the root residual averaged 1018 N. Where `--scene auto` puts a box is a
+median over a plant, uncertain by centimetres, and a refined foot that stands near a
+box's edge is sensitive to it; the last notes under the table refine the climb again
+with each box moved at random by up to {100 * BOX_SHIFT:g} cm (`accuracy.shifted_boxes`):
 
 {real}
 
@@ -1616,7 +1678,7 @@ pelvis on average). `--smooth zero-lag` runs it forward and backward and takes t
 ground-truth motion, so the two are compared on simulated raw tracks: the error model
 with no temporal smoothing and its white noise raised until the input's jitter is the
 real walk's (`accuracy.RAW_TRACK_ERRORS`: {_raw_errors()}), flat floor, seeds
-{", ".join(map(str, SEEDS))} pooled; the first six columns score the smoothed input, the
+{seeds} pooled; the first six columns score the smoothed input, the
 others `default`'s refinement of it:
 
 {smoothing}

@@ -48,8 +48,10 @@ Presets:
   by ``refine`` (twice)
   w_drift 200                                92.3  52.1  151.6  1.20  15.4   6.4  1.3 %
   feet's heights held in the foot lock       92.8  52.2  148.5  1.20  15.0   6.2  1.1 %
-  (``foot_lock.HOLD``; the default)
-  these without ``ground_reference``        98.8   54.4  177    1.21  -     4.88  2.5 %
+  (``foot_lock.HOLD``)
+  labels with ``still_time`` 0.3 s (the      88.8  52.5  155.5  1.20  15.2   5.5  1.6 %
+  default)
+  these without ``ground_reference``        94.1   54.2  177    1.21  -     4.23  2.7 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
   A stronger angular term keeps the pose of the estimate (PA-MPJPE), root

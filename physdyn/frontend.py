@@ -773,11 +773,15 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: and then backward (no lag), 1 Hz with 0.3 left the stair climb's feet 0.35 of the
 #: body weight. The zero-lag mean of the two passes (:data:`ZERO_LAG_SMOOTHING`) is
 #: better on simulated raw tracks scored on their ground truth (refined PA-MPJPE
-#: 51.9 against 57.7 mm, RTE 1.22 against 1.40 %, foot sliding 6.2 against 8.9 mm;
-#: W-MPJPE 165 against 152) and mixed on the real ones (the walk slides 12.0 against
-#: 13.2 mm, the stair climb 7.1 against 6.3 mm with a root residual of 208 against
-#: 197 N):
-#: RESULTS.md, "Front-end smoothing of raw per-frame tracks". It stays an option.
+#: 52.4 against 57.8 mm, RTE 1.22 against 1.40 %, foot sliding 5.4 against 8.4 mm;
+#: W-MPJPE 162 against 147; on seeds 3-9, measured once: PA-MPJPE 56.7 against 61.6,
+#: sliding 5.4 against 8.0, W-MPJPE 157 against 155) and mixed on the real ones (the
+#: walk slides 12.0 against 13.2 mm, the stair climb 7.1 against 6.3 mm with a root
+#: residual of 208 against 197 N; with the climb's boxes each moved by up to 1.5 cm,
+#: 10 draws, 7.8 mm at the median and 18.9 at worst against 6.4 and 8.3: in the worst
+#: draws a zero-lag toe went 20 cm inside a box beside its plant and the QP lifted
+#: the body onto the box in one frame): RESULTS.md, "Real 4D-Humans / PHALP tracks"
+#: and "Front-end smoothing of raw per-frame tracks". It stays an option.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
 

@@ -8,6 +8,7 @@ missing file is one clear error with exit code 2.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -126,6 +127,14 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert float(stair_default[2]) > 0.8  # measured 0.96
     assert float(stair_default[0]) < 0.6 * float(stair_in[0])
     assert "9 footholds" in table
+    # Robust to where the boxes are: moved by up to 1.5 cm, the causal climb's feet still
+    # carry the body (measured: 0.92 at worst of 10 draws).
+    moved = re.search(
+        r"phalp_stair_up, `default`, its \d+ boxes .*?the feet's share ([\d.]+) at the median, "
+        r"([\d.]+) at worst",
+        table,
+    )
+    assert moved is not None and float(moved.group(2)) > 0.8
     assert "precision" in table and "recall" in table
 
 
