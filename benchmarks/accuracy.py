@@ -1127,7 +1127,7 @@ def real_tracks_table() -> str:
         "root_force_airborne (N) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    notes = []
+    notes, moved_notes = [], []
 
     def row(
         name: str, label: str, sliding: float, jit: float, d: dict[str, float] | None = None
@@ -1181,7 +1181,7 @@ def real_tracks_table() -> str:
                 row(name, label, sliding, jitter(res.joints, res.fps), res.physics(scene))
             if holds:
                 slides, shares = shifted_boxes(motion, body, holds, hand)
-                notes.append(
+                moved_notes.append(
                     f"{name}, `default`{', zero-lag smoothed' if zero_lag else ''}, its "
                     f"{len(holds)} boxes each moved by up to {100 * BOX_SHIFT:g} cm along x and z "
                     f"({BOX_DRAWS} draws): foot sliding {np.median(slides):.1f} mm at the median, "
@@ -1198,7 +1198,7 @@ def real_tracks_table() -> str:
                 f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
                 f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
             )
-    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}." for n in notes)
+    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}." for n in notes + moved_notes)
 
 
 #: DeepMimic's reference clips in ``pybullet_data`` (motion capture retargeted to its
