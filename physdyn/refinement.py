@@ -65,6 +65,11 @@ _OVERHANG_CHECK = 0.15
 _LEVEL_NORMAL = 0.95
 
 
+#: A foot point is checked for a wall beside it (:meth:`_SceneQuery._beside_wall`)
+#: where the height map within _WALL_RANGE [m] rises more than _WALL_RISE [m] above it.
+_WALL_RANGE, _WALL_RISE = 0.10, 0.10
+_RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
+
 #: Rounds of tilt correction and contact estimation when the labels are estimated
 #: (``Config.tilt_correction``): the second round's labels see the corrected feet.
 TILT_ROUNDS = 2
@@ -568,6 +573,11 @@ class _SceneQuery:
         # are what the height map has right.
         steep = (n[:N_CONTACT, 1] < WALKABLE_NORMAL) & (d[:N_CONTACT] < _OVERHANG_CHECK)
         steep[k] = False
+        wall, dw, nw = self._beside_wall(p[:N_CONTACT], d[:N_CONTACT])
+        wall[k] = False
+        steep &= ~wall
+        i = np.flatnonzero(wall)
+        d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
         if steep.any():
             i = np.flatnonzero(steep)
             distance, normal = self.scene.nearest_surface(p[i])
@@ -585,6 +595,54 @@ class _SceneQuery:
             drop = near[sd > d[near] + 0.02]
             d[drop], clear[drop] = 1e6, np.inf
         return p, clear, n, d
+
+    def _beside_wall(
+        self, feet: np.ndarray, d: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Foot points beside a wall, well below the top behind it, and that wall.
+
+        The height map sees only what is under a point. A swing foot driven into the
+        side of a box is over the floor one step and, the next, over the box and a rise
+        deep inside it, and the QP then lifts it onto the top in one step: the body
+        jumped 18 cm and diverged (a reset) on the accuracy benchmark's room scene
+        (the AIST++ dance, seed 3, a foot into the stool), and a toe of the PHALP stair
+        climb went 20 cm into the box beside its own and lifted the body onto it. So
+        where the height map within :data:`_WALL_RANGE` rises more than
+        :data:`_WALL_RISE` above a foot point, each mesh's nearest surface is asked;
+        where that surface has a top more than :data:`_WALL_RISE` above the point
+        behind it and is nearer than the height map says (outside: a smaller distance;
+        inside: a shallower depth), it is the point's row: the wall keeps the point
+        out, or pushes it back out sideways. A point less than :data:`_WALL_RISE`
+        below the top is left to the height map and steps onto the top (a swing foot
+        whose reference cuts a step's edge by a few centimetres; a wall there held
+        the PHALP climb's feet in front of their boxes).
+
+        Args:
+            feet: (4, 3) foot points [m].
+            d: (4,) their height-map distances [m].
+
+        Returns:
+            (4,) bool, the points beside a wall; (4,) the wall's signed distance [m]
+            and (4, 3) its outward normal there (where the bool is set).
+        """
+        ring = feet[:, None, [0, 2]] + _WALL_RANGE * _RING  # (N, 8, 2)
+        h = self.scene.height(ring[..., 0], ring[..., 1])
+        near = np.flatnonzero(h.max(axis=1) > feet[:, 1] + _WALL_RISE)
+        best = np.full(len(feet), np.inf)
+        normal = np.zeros((len(feet), 3))
+        if near.size == 0:
+            return best < np.inf, best, normal
+        p, dh = feet[near], d[near]
+        for solid in self.scene.meshes:
+            dm, nm = solid.nearest_surface(p)
+            # 1 cm behind this solid's nearest surface point, away from the point.
+            out = nm[:, [0, 2]] / np.maximum(np.linalg.norm(nm[:, [0, 2]], axis=1), 1e-9)[:, None]
+            behind = (p - dm[:, None] * nm)[:, [0, 2]] - 0.01 * out
+            top = self.scene.height(behind[:, 0], behind[:, 1])
+            nearer = (dm < dh - 0.01) | ((dm < 0.0) & (dm > dh + 0.01))
+            wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near])
+            best[near[wall]], normal[near[wall]] = dm[wall], nm[wall]
+        return best < np.inf, best, normal
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
         """Q shifted up so no point is below the surface (clearance along y)."""

@@ -315,6 +315,60 @@ def test_a_solution_with_nan_forces_falls_back(short_walk, monkeypatch) -> None:
     assert np.sum(r.status == QPStatus.FALLBACK_REFERENCE) == 1
 
 
+def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
+    """Beside a 40 cm box, 20 cm below its top, a foot point's row is the box's side,
+    outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 5 cm
+    below the top it is left to the height map (it may step onto the top)."""
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    feet = np.array(
+        [
+            [0.53, 0.20, 0.25],  # 3 cm beside the side, 20 cm below the top
+            [0.49, 0.20, 0.25],  # 1 cm inside the side, 20 cm below the top
+            [0.53, 0.35, 0.25],  # 3 cm beside the side, 5 cm below the top
+            [2.0, 0.01, 0.0],  # on the floor, far away
+        ]
+    )
+    surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
+    np.testing.assert_allclose(surf.distance[:4], [0.03, -0.01, 0.35, 0.01], atol=1e-9)
+    np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
+
+
+def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
+    cmu_walk, monkeypatch
+) -> None:
+    """A 30 cm post 12 cm ahead of the right toe in its fastest swing: on the height map
+    alone the QP lifts the foot 15 cm in one step (measured) as the toe enters the post
+    from the side; with the wall rows no foot point rises more than the height left to
+    the height map (``_WALL_RISE``) in a step."""
+    from physdyn import refinement
+    from physdyn.scene import Scene
+
+    clean, body = cmu_walk
+    m = clean.slice(100, 280)
+    feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+    t = int(np.argmax(np.linalg.norm(np.diff(feet[:, 3, [0, 2]], axis=0), axis=1)))
+    ahead = feet[t + 3, 3] - feet[t, 3]
+    ahead[1] = 0.0
+    c = feet[t, 3] + 0.12 * ahead / np.linalg.norm(ahead)
+    post = Scene.box((c[0] - 0.06, 0.0, c[2] - 0.06), (c[0] + 0.06, 0.30, c[2] + 0.06))
+    scene = Scene.compose(Scene.flat(), post)
+
+    def largest_rise() -> float:
+        r = physdyn.refine(m, body=body, scene=scene, progress=False)
+        _sane(r)
+        assert np.all(r.status == QPStatus.SOLVED)
+        return float(np.abs(np.diff(body.point_positions(r.q)[:, 24:, 1], axis=0)).max())
+
+    rise = largest_rise()
+    assert rise < refinement._WALL_RISE + 0.01  # measured 0.089 m
+    monkeypatch.setattr(refinement, "_WALL_RISE", np.inf)
+    assert largest_rise() > rise + 0.03  # measured 0.149 m
+
+
 # --------------------------------------------------------------- command line
 def test_cli_refine(short_walk, tmp_path) -> None:
     from physdyn.cli import main
