@@ -777,11 +777,13 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: W-MPJPE 162 against 147; on seeds 3-9, measured once: PA-MPJPE 56.7 against 61.6,
 #: sliding 5.4 against 8.0, W-MPJPE 157 against 155) and mixed on the real ones (the
 #: walk slides 12.0 against 13.2 mm, the stair climb 7.1 against 6.3 mm with a root
-#: residual of 208 against 197 N; with the climb's boxes each moved by up to 1.5 cm,
-#: 10 draws, 7.8 mm at the median and 18.9 at worst against 6.4 and 8.3: in the worst
-#: draws a zero-lag toe went 20 cm inside a box beside its plant and the QP lifted
-#: the body onto the box in one frame): RESULTS.md, "Real 4D-Humans / PHALP tracks"
-#: and "Front-end smoothing of raw per-frame tracks". It stays an option.
+#: residual of 204 against 197 N; with the climb's boxes each moved by up to 1.5 cm,
+#: 10 draws, 7.3 mm at the median and 12.1 at worst against 6.4 and 8.3, the feet's
+#: share 0.91 and 0.80 against 0.95 and 0.92; 18.9 mm at worst before foot points
+#: saw the walls beside them, when a zero-lag toe went 20 cm into the box beside its
+#: own and the QP lifted the body onto it in one frame): RESULTS.md, "Real
+#: 4D-Humans / PHALP tracks" and "Front-end smoothing of raw per-frame tracks". It
+#: stays an option.
 ESTIMATE_SMOOTHING = (1.0, 0.7)
 
 
