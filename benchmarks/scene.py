@@ -118,8 +118,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
 
     Before: the numpy height-map query and the mesh check of every joint within
     15 cm of the surface; now: the compiled query, and the mesh check only where it
-    can drop a row (below the height map's top or above a steep cell). Runs
-    alternate, in one process; the fastest of each is kept.
+    can drop a row (below the height map's top or above a steep cell); and now
+    without the foot points' wall check. Runs alternate, in one process; the fastest
+    of each is kept.
     """
     from physdyn import _surface_kernel, refinement
     from physdyn.bench import bench_motion
@@ -131,22 +132,25 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     compiled = best(lambda: [hm.surface(x, z) for _ in range(1000)]) / 1000
     numpy_ = best(lambda: [hm._surface_numpy(x, z) for _ in range(1000)]) / 1000
     refinement.refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT
-    level, kernel = refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE
-    times: dict[bool, list[float]] = {True: [], False: []}
+    level, kernel, rise = refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE, refinement._WALL_RISE
+    times: dict[str, list[float]] = {"before": [], "now": [], "no walls": []}
     joints = {}
     try:
         for _ in range(repeat):
-            for now in (False, True):
-                refinement._LEVEL_NORMAL = level if now else np.inf
-                _surface_kernel.AVAILABLE = kernel and now
+            for run in times:
+                refinement._LEVEL_NORMAL = np.inf if run == "before" else level
+                _surface_kernel.AVAILABLE = kernel and run != "before"
+                refinement._WALL_RISE = np.inf if run == "no walls" else rise
                 t0 = time.perf_counter()
                 res = refinement.refine(motion, body=body, scene=scene, progress=False)
-                times[now].append(time.perf_counter() - t0)
-                joints[now] = res.joints
+                times[run].append(time.perf_counter() - t0)
+                joints[run] = res.joints
     finally:
         refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE = level, kernel
-    before, after = min(times[False]), min(times[True])
-    diff = np.abs(joints[True] - joints[False]).max()
+        refinement._WALL_RISE = rise
+    before, after, walls_off = (min(times[k]) for k in ("before", "now", "no walls"))
+    diff = np.abs(joints["now"] - joints["before"]).max()
+    moved = np.abs(joints["now"] - joints["no walls"]).max()
     return [
         f"| optimizer's per-frame height-map query (28 points, demo stairs): compiled "
         f"| {compiled * 1e6:.1f} µs | numpy {numpy_ * 1e6:.1f} µs: {numpy_ / compiled:.0f}x |",
@@ -155,6 +159,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
         f"of every joint within 15 cm): {before:.2f} s ({frames / before:,.0f} frames/s); "
         f"{before / after:.2f}x, best of {repeat} alternating runs; joints within "
         f"{diff * 1e3:.1g} mm |",
+        f"| the same, without the wall rows of foot points beside a riser "
+        f"(`_SceneQuery._beside_wall`) | {walls_off:.2f} s | with them {after / walls_off:.2f}x "
+        f"the time; joints moved by up to {moved * 1e3:.0f} mm |",
     ]
 
 

@@ -219,12 +219,17 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     projection never vanishes.
     """
     nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    inv = 1.0 / np.sqrt(np.maximum(1.0 - nx * nx, 1e-12))
+    t1 = np.empty_like(n)
+    t1[:, 0] = (1.0 - nx * nx) * inv  # e_x - (n . e_x) n, normalised
+    t1[:, 1] = -nx * ny * inv
+    t1[:, 2] = -nx * nz * inv
     along_x = np.abs(nx) > 0.9
-    a = np.zeros_like(n)
-    a[~along_x, 0] = 1.0
-    a[along_x, 2] = 1.0
-    t1 = a - np.sum(a * n, axis=1, keepdims=True) * n
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    if along_x.any():  # e_z - (n . e_z) n instead
+        m = n[along_x]
+        t = -m[:, 2:3] * m
+        t[:, 2] += 1.0
+        t1[along_x] = t / np.linalg.norm(t, axis=1, keepdims=True)
     t2 = np.empty_like(n)
     t2[:, 0] = ny * t1[:, 2] - nz * t1[:, 1]
     t2[:, 1] = nz * t1[:, 0] - nx * t1[:, 2]

@@ -573,11 +573,13 @@ class _SceneQuery:
         # are what the height map has right.
         steep = (n[:N_CONTACT, 1] < WALKABLE_NORMAL) & (d[:N_CONTACT] < _OVERHANG_CHECK)
         steep[k] = False
-        wall, dw, nw = self._beside_wall(p[:N_CONTACT], d[:N_CONTACT])
-        wall[k] = False
-        steep &= ~wall
-        i = np.flatnonzero(wall)
-        d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
+        walls = self._beside_wall(p[:N_CONTACT], d[:N_CONTACT])
+        if walls is not None:
+            wall, dw, nw = walls
+            wall[k] = False
+            steep &= ~wall
+            i = np.flatnonzero(wall)
+            d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
         if steep.any():
             i = np.flatnonzero(steep)
             distance, normal = self.scene.nearest_surface(p[i])
@@ -598,7 +600,7 @@ class _SceneQuery:
 
     def _beside_wall(
         self, feet: np.ndarray, d: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Foot points beside a wall, well below the top behind it, and that wall.
 
         The height map sees only what is under a point. A swing foot driven into the
@@ -622,23 +624,31 @@ class _SceneQuery:
             d: (4,) their height-map distances [m].
 
         Returns:
-            (4,) bool, the points beside a wall; (4,) the wall's signed distance [m]
-            and (4, 3) its outward normal there (where the bool is set).
+            None when no point is beside such a wall; else (4,) bool, the points that
+            are, (4,) the wall's signed distance [m] and (4, 3) its outward normal
+            there (where the bool is set).
         """
-        ring = feet[:, None, [0, 2]] + _WALL_RANGE * _RING  # (N, 8, 2)
-        h = self.scene.height(ring[..., 0], ring[..., 1])
-        near = np.flatnonzero(h.max(axis=1) > feet[:, 1] + _WALL_RISE)
+        # A wall can only be nearer than the height map says within d - 1 cm of a
+        # point above it, and a point on (or 1 cm into) a surface has no wall to see.
+        high = self.scene.highest_near(feet[:, 0], feet[:, 2], _WALL_RANGE)
+        asked = np.flatnonzero((np.abs(d) > 0.01) & (high > feet[:, 1] + _WALL_RISE))
+        if asked.size == 0:
+            return None
+        reach = np.where(d[asked] > 0.0, np.minimum(_WALL_RANGE, d[asked] - 0.01), _WALL_RANGE)
+        ring = (feet[asked][:, None, [0, 2]] + reach[:, None, None] * _RING).reshape(-1, 2)
+        h = self.scene.surface(ring[:, 0], ring[:, 1])[0].reshape(-1, len(_RING))
+        near = asked[(reach > 0.0) & (h.max(axis=1) > feet[asked, 1] + _WALL_RISE)]
+        if near.size == 0:
+            return None
         best = np.full(len(feet), np.inf)
         normal = np.zeros((len(feet), 3))
-        if near.size == 0:
-            return best < np.inf, best, normal
         p, dh = feet[near], d[near]
         for solid in self.scene.meshes:
             dm, nm = solid.nearest_surface(p)
             # 1 cm behind this solid's nearest surface point, away from the point.
             out = nm[:, [0, 2]] / np.maximum(np.linalg.norm(nm[:, [0, 2]], axis=1), 1e-9)[:, None]
             behind = (p - dm[:, None] * nm)[:, [0, 2]] - 0.01 * out
-            top = self.scene.height(behind[:, 0], behind[:, 1])
+            top = self.scene.surface(behind[:, 0], behind[:, 1])[0]
             nearer = (dm < dh - 0.01) | ((dm < 0.0) & (dm > dh + 0.01))
             wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near])
             best[near[wall]], normal[near[wall]] = dm[wall], nm[wall]
@@ -828,7 +838,8 @@ def _refine(
             if sol is not None:
                 v_new = v + dt * sol.a
                 q_new = pin.integrate(model, q, dt * v_new)
-                ok = all(np.isfinite(x).all() for x in (q_new, v_new, sol.forces, sol.tau))
+                # NaN and inf propagate into a sum: one test for the whole answer.
+                ok = bool(np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()))
             else:
                 ok = False
             if ok:

@@ -250,6 +250,30 @@ class HeightMap:
             return h, n
         return self._surface_numpy(x, z)
 
+    def local_max(self, radius: float) -> HeightMap:
+        """The map of the highest height within ``radius`` of each node (cached per radius).
+
+        ``grid'[i, j] = max grid[i + a, j + b]`` over |a| dx <= r, |b| dz <= r, with r
+        ``radius`` rounded up to whole cells: a square around the node, so its
+        bilinear height at (x, z) is at least every node height within ``radius``
+        of (x, z) less one cell.
+
+        Args:
+            radius: [m], >= 0.
+
+        Returns:
+            A :class:`HeightMap` on the same grid.
+        """
+        cache = self.__dict__.setdefault("_local_max", {})
+        if radius not in cache:
+            from scipy.ndimage import maximum_filter
+
+            dx, dz = self.spacing
+            size = (2 * int(np.ceil(radius / dx)) + 1, 2 * int(np.ceil(radius / dz)) + 1)
+            grid = maximum_filter(self.grid, size=size, mode="nearest")
+            cache[radius] = HeightMap(self.bounds, self.resolution, grid)
+        return cache[radius]
+
     @cached_property
     def _bounds(self) -> np.ndarray:
         return np.array(self.bounds)
@@ -1156,6 +1180,16 @@ class Scene:
             n[:, 1] = 1.0
             return np.full(x.shape, self._top_floor), n
         return self._default_map.surface(x, z)
+
+    def highest_near(self, x: np.ndarray, z: np.ndarray, radius: float) -> np.ndarray:
+        """(N,) the highest surface within about ``radius`` [m] of 1-D arrays x, z (no validation).
+
+        :meth:`HeightMap.local_max` of the default height map, queried as
+        :meth:`surface` is (the optimizer's per-frame check for a wall nearby).
+        """
+        if self.is_flat:
+            return np.full(x.shape, self._top_floor)
+        return self._default_map.local_max(radius).surface(x, z)[0]
 
     @cached_property
     def _default_map(self) -> HeightMap:

@@ -482,3 +482,23 @@ def test_scene_from_triangles():
         Scene.from_triangles(v, np.zeros((0, 3), int))
     with pytest.raises(InputError, match="vertices"):
         Scene.from_triangles(np.full((4, 3), np.nan), f)
+
+
+def test_local_max_spreads_each_height_over_the_radius_by_hand() -> None:
+    """A 0.3 m spike at one node of a 0.1 m grid: within 0.15 m (2 cells) every node
+    sees it, beyond it none; the same map comes back for the same radius; a flat
+    scene's highest surface near anywhere is its floor."""
+    grid = np.zeros((11, 11))
+    grid[5, 5] = 0.3
+    hm = HeightMap((0.0, 0.0, 1.0, 1.0), (11, 11), grid)
+    near = hm.local_max(0.15)
+    expected = np.zeros((11, 11))
+    expected[3:8, 3:8] = 0.3
+    np.testing.assert_array_equal(near.grid, expected)
+    assert hm.local_max(0.15) is near
+    np.testing.assert_allclose(
+        near.surface(np.array([0.35, 0.8]), np.array([0.7, 0.5]))[0], [0.3, 0.0]
+    )
+    np.testing.assert_array_equal(
+        Scene.flat(0.2).highest_near(np.zeros(3), np.ones(3), 0.1), [0.2, 0.2, 0.2]
+    )
