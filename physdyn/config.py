@@ -284,7 +284,7 @@ class Config:
             accepted only when the KKT conditions hold to ``eps_abs``. 0 solves
             every frame with ProxSuite. On the optimizer benchmark's 1500 recorded
             QPs, 3 / 5 / 10 / 20 trials were accepted on 89 / 98 / 99.7 / 99.7 % of
-            the frames and took 0.49 / 0.34 / 0.31 / 0.31x the time of ProxSuite
+            the frames and took 0.50 / 0.35 / 0.31 / 0.31x the time of ProxSuite
             alone (benchmarks/RESULTS.md, "QP solver"): a refused hot start costs
             its trials and then ProxSuite's solve.
         lift_margin: Clearance added when lifting a state out of the scene [m].
