@@ -607,8 +607,9 @@ class _SceneQuery:
         side of a box is over the floor one step and, the next, over the box and a rise
         deep inside it, and the QP then lifts it onto the top in one step: the body
         jumped 18 cm and diverged (a reset) on the accuracy benchmark's room scene
-        (the AIST++ dance, seed 3, a foot into the stool), and a toe of the PHALP stair
-        climb went 20 cm into the box beside its own and lifted the body onto it. So
+        (the AIST++ dance, seed 3, a swing foot into the side of an object), and a toe
+        of the PHALP stair climb went 20 cm into the box beside its own and lifted the
+        body onto it (its boxes moved by 1.5 cm). So
         where the height map within :data:`_WALL_RANGE` rises more than
         :data:`_WALL_RISE` above a foot point, each mesh's nearest surface is asked;
         where that surface has a top more than :data:`_WALL_RISE` above the point

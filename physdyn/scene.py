@@ -254,9 +254,9 @@ class HeightMap:
         """The map of the highest height within ``radius`` of each node (cached per radius).
 
         ``grid'[i, j] = max grid[i + a, j + b]`` over |a| dx <= r, |b| dz <= r, with r
-        ``radius`` rounded up to whole cells: a square around the node, so its
-        bilinear height at (x, z) is at least every node height within ``radius``
-        of (x, z) less one cell.
+        ``radius`` rounded up to whole cells: a square around each node, so the
+        bilinear height of the new map at (x, z) is at least the height of every
+        node within ``radius`` less one cell of (x, z) along each axis.
 
         Args:
             radius: [m], >= 0.
