@@ -70,6 +70,10 @@ _LEVEL_NORMAL = 0.95
 _WALL_RANGE, _WALL_RISE = 0.10, 0.10
 _RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
 
+#: Depth below the height map's top [m] past which grounding asks the mesh how deep a
+#: foot point really is (:func:`ground_reference`).
+_DEEP_INSIDE = 0.03
+
 #: Rounds of tilt correction and contact estimation when the labels are estimated
 #: (``Config.tilt_correction``): the second round's labels see the corrected feet.
 TILT_ROUNDS = 2
@@ -404,7 +408,16 @@ def ground_reference(
     with ``c_k = y_k - h(x_k, z_k)``, smoothed by a Gaussian of ``sigma`` [s]
     (``Config.ground_smoothing``: the depth is mostly the estimate's leg-pose
     error, which a slow lift keeps out of the root's height);
-    it is never negative (a reference above the floor may be jumping).
+    it is never negative (a reference above the floor may be jumping). A point
+    more than :data:`_DEEP_INSIDE` below the top is as deep as the mesh says
+    (``max(c_k, sd_k)``, the signed distance): a foot 2 cm inside a stair's side is
+    2 cm inside, not the 40 cm below its top that the height map sees. On the
+    accuracy benchmark's stairs, where a monocular estimate's foot strays into the
+    stairs beside the path, the height map's depth had lifted the walk's pelvis by
+    up to 9.7 cm over two seconds, and this took RTE from 1.088 to 1.056 % on 10
+    seeds (1.092 to 1.057 in the room; the input's: 1.069) and, on the 3 seeds of
+    RESULTS.md, from 1.229 to 1.197 % with W-MPJPE 160.4 -> 153.0 and PA-MPJPE
+    52.73 -> 52.82.
 
     Args:
         ref: The output of :func:`reference_motion`.
@@ -418,8 +431,13 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = scene.clearance(feet).min(axis=1)
-    lift = np.maximum(-clearance, 0.0)
+    clearance = scene.clearance(feet)  # (T, 4)
+    deep = clearance < -_DEEP_INSIDE
+    if deep.any() and not scene.is_flat:
+        # A point deep below the top near a solid's side is that far inside, not
+        # the rise: the way out is sideways (the wall rows take it there).
+        clearance[deep] = np.maximum(clearance[deep], scene.signed_distance(feet[deep]))
+    lift = np.maximum(-clearance.min(axis=1), 0.0)
     if len(lift) > 1 and sigma > 0:
         lift = gaussian_filter1d(lift, sigma * fps, mode="nearest")
     root = ref["root"].copy()

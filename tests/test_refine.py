@@ -619,6 +619,25 @@ def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
     assert abs(lift.mean() - depth.mean()) < 0.1 * depth.mean()
 
 
+def test_ground_reference_lifts_a_foot_inside_a_wall_by_its_true_depth() -> None:
+    """A foot point 2 cm inside the side of a 50 cm box is 40 cm below its top: the
+    reference is raised by the 2 cm it is inside (sigma 0), not by the 40 cm; a point
+    sunk 4 cm into the floor beside it still raises it by 4 cm."""
+    from physdyn.refinement import ground_reference
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (1.0, 0.5, 1.0)))
+    points = np.zeros((3, 28, 3))
+    points[:, :24] = [3.0, 1.0, 3.0]  # the joints, far away
+    points[:, 24:] = [2.0, 0.02, 2.0]  # feet on the floor
+    points[0, 24] = [0.98, 0.10, 0.5]  # a heel 2 cm inside the box's side
+    points[1, 24] = [2.0, -0.04, 2.0]  # a heel 4 cm into the floor
+    ref = {"points": points, "root": np.zeros((3, 3))}
+    assert scene.clearance(points[0, 24]) == pytest.approx(-0.40)
+    lift = ground_reference(ref, scene, 30.0, sigma=0.0)["root"][:, 1]
+    np.testing.assert_allclose(lift, [0.02, 0.04, 0.0], atol=1e-6)
+
+
 def test_root_lookahead_keeps_the_last_velocity() -> None:
     from physdyn.refinement import root_lookahead
 
@@ -658,12 +677,19 @@ def test_mesh_check_of_joints_skips_level_cells_with_the_same_result(monkeypatch
     queried, dropped = [], []
     sd, measure = Scene.signed_distance, _SceneQuery._measure
 
+    inside = [False]  # count the per-frame query's mesh checks only (not the grounding's)
+
     def counted(self, points):
-        queried.append(len(points))
+        if inside[0]:
+            queried.append(len(points))
         return sd(self, points)
 
     def measured(self, points):
-        out = measure(self, points)
+        inside[0] = True
+        try:
+            out = measure(self, points)
+        finally:
+            inside[0] = False
         dropped.append(int(np.sum(out[3] > 1e5)))
         return out
 
