@@ -757,7 +757,7 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: PHALP tracks"): unsmoothed, the walk's input jitter is 204 (10 m/s^3; the
 #: benchmark's simulated 4D-Humans + SLAM estimates: 7.3). With 1 Hz and 0.7, against
 #: the same refinement of the unsmoothed track (measured once, on the code of
-#: RESULTS.md): ``default``'s root residual 485 -> 158 N on the walk and 721 -> 197 N
+#: RESULTS.md): ``default``'s root residual 485 -> 158 N on the walk and 721 -> 198 N
 #: on the stair climb, the refined jitter 61 -> 28 and 80 -> 38, foot sliding on the
 #: hand labels 16.0 -> 13.2 and 14.4 -> 6.3 mm, the feet's share of the body weight
 #: 0.95 -> 0.96 and 0.73 -> 0.96 (the smoothed rows are RESULTS.md's; with its boxes
@@ -777,9 +777,9 @@ def _project_so3(M: np.ndarray) -> np.ndarray:
 #: W-MPJPE 162 against 147; on seeds 3-9, measured once: PA-MPJPE 56.7 against 61.6,
 #: sliding 5.4 against 8.0, W-MPJPE 157 against 155) and mixed on the real ones (the
 #: walk slides 12.0 against 13.2 mm, the stair climb 7.1 against 6.3 mm with a root
-#: residual of 204 against 197 N; with the climb's boxes each moved by up to 1.5 cm,
-#: 10 draws, 7.3 mm at the median and 12.1 at worst against 6.4 and 8.3, the feet's
-#: share 0.91 and 0.80 against 0.95 and 0.92; 18.9 mm at worst before foot points
+#: residual of 203 against 198 N; with the climb's boxes each moved by up to 1.5 cm,
+#: 10 draws, 7.2 mm at the median and 11.0 at worst against 6.4 and 8.3, the feet's
+#: share 0.93 and 0.89 against 0.96 and 0.92; 18.9 mm at worst before foot points
 #: saw the walls beside them, when a zero-lag toe went 20 cm into the box beside its
 #: own and the QP lifted the body onto it in one frame): RESULTS.md, "Real
 #: 4D-Humans / PHALP tracks" and "Front-end smoothing of raw per-frame tracks". It
