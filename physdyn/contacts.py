@@ -216,7 +216,7 @@ class ContactEstimator:
             monocular estimate's planted foot can float 10-30 cm above the
             floor for a whole stance (a depth error after a jump, a tilt that
             lifts one foot of a double stance) and the height rules then miss
-            it; a swing foot is never that slow for that long, a foot held up
+            it; a swing foot is rarely that slow for that long, a foot held up
             in the air (a dance pose) is, and gets labelled. On the accuracy
             benchmark's estimates (flat floor, 3 seeds, labels as ``refine``
             estimates them after its tilt rounds) 0.3 s took recall from 0.923
