@@ -819,15 +819,7 @@ def physics_diagnostics(
     tau = check_shape(tau, (T, None), "tau", "physics_diagnostics")
     if tau.shape[1] < 6:
         raise InputError("physics_diagnostics", "tau", f"({T}, 75)", f"{tau.shape}")
-    if normals is None:
-        n = np.zeros_like(f)
-        n[..., 1] = 1.0
-    else:
-        n = check_shape(normals, (T, 4, 3), "normals", "physics_diagnostics")
-        norm = np.linalg.norm(n, axis=-1, keepdims=True)
-        if np.any(norm < 1e-12):
-            raise InputError("physics_diagnostics", "normals", "non-zero vectors", "a zero normal")
-        n = n / norm
+    n = _unit_normals(normals, f.shape, "physics_diagnostics")
     mass = float(mass)
     if not np.isfinite(mass) or mass <= 0:
         raise InputError("physics_diagnostics", "mass", "a positive mass [kg]", repr(mass))
@@ -864,6 +856,19 @@ def _airborne(fn: np.ndarray, mass: float) -> np.ndarray:
     return fn.sum(axis=-1) < AIRBORNE_SHARE * mass * _G
 
 
+def _unit_normals(normals: Any, shape: tuple[int, ...], source: str) -> np.ndarray:
+    """(T, 4, 3) unit normals under the foot points: ``normals`` normalised, or +y."""
+    if normals is None:
+        n = np.zeros(shape)
+        n[..., 1] = 1.0
+        return n
+    n = check_shape(normals, shape, "normals", source)
+    norm = np.linalg.norm(n, axis=-1, keepdims=True)
+    if np.any(norm < 1e-12):
+        raise InputError(source, "normals", "non-zero vectors", "a zero normal")
+    return n / norm
+
+
 def airborne_frames(contact_forces: Any, mass: float, normals: Any = None) -> np.ndarray:
     """(T,) bool: the frames in which the feet do not push.
 
@@ -876,10 +881,7 @@ def airborne_frames(contact_forces: Any, mass: float, normals: Any = None) -> np
         normals: (T, 4, 3) unit surface normals under the points, or None for +y.
     """
     f = check_shape(contact_forces, (None, 4, 3), "contact_forces", "airborne_frames")
-    if normals is None:
-        return _airborne(f[..., 1], float(mass))
-    n = check_shape(normals, f.shape, "normals", "airborne_frames")
-    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    n = _unit_normals(normals, f.shape, "airborne_frames")
     return _airborne((f * n).sum(axis=-1), float(mass))
 
 

@@ -648,7 +648,8 @@ class _SceneQuery:
             there (where the bool is set).
         """
         # A wall can only be nearer than the height map says within d - 1 cm of a
-        # point above it, and a point on (or 1 cm into) a surface has no wall to see.
+        # point above it (> 0, as |d| > 1 cm), and a point on (or 1 cm into) a surface
+        # has no wall to see.
         high = self.scene.highest_near(feet[:, 0], feet[:, 2], _WALL_RANGE)
         asked = np.flatnonzero((np.abs(d) > 0.01) & (high > feet[:, 1] + _WALL_RISE))
         if asked.size == 0:
@@ -656,7 +657,7 @@ class _SceneQuery:
         reach = np.where(d[asked] > 0.0, np.minimum(_WALL_RANGE, d[asked] - 0.01), _WALL_RANGE)
         ring = (feet[asked][:, None, [0, 2]] + reach[:, None, None] * _RING).reshape(-1, 2)
         h = self.scene.surface(ring[:, 0], ring[:, 1])[0].reshape(-1, len(_RING))
-        near = asked[(reach > 0.0) & (h.max(axis=1) > feet[asked, 1] + _WALL_RISE)]
+        near = asked[h.max(axis=1) > feet[asked, 1] + _WALL_RISE]
         if near.size == 0:
             return None
         best = np.full(len(feet), np.inf)
