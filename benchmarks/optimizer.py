@@ -60,7 +60,14 @@ from physdyn.config import Config  # noqa: E402
 from physdyn.contacts import labels_from_ground_truth  # noqa: E402
 from physdyn.dynamics import DynamicsState  # noqa: E402
 from physdyn.motion import Motion  # noqa: E402
-from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface, tangents  # noqa: E402
+from physdyn.qp import (  # noqa: E402
+    N_CONTACT,
+    FrameQP,
+    FrameReference,
+    QPStatus,
+    Surface,
+    tangents,
+)
 from physdyn.refinement import RefinedMotion, frame_reference, tracked_reference  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
@@ -427,12 +434,13 @@ def replay(
     eom, cone = np.full(n, np.nan), np.full(n, np.nan)
     statuses: dict[str, int] = {}
     sizes = set()
+    anchor = None
     for t in range(T):
         q, v = result.q[t], result.v[t]
         c0 = time.perf_counter()
         s = dyn.compute(q, v)
         surf = flat_surface(s.positions, scene, qp.radius)
-        fr = frame_reference(ref, t)
+        fr = frame_reference(ref, t, anchor)
         c1 = time.perf_counter()
         problem, G = qp.assemble(s, q, v, fr, surf)
         c2 = time.perf_counter()
@@ -444,6 +452,9 @@ def replay(
         t_dyn[t], t_asm[t], t_sol[t] = c1 - c0, c2 - c1, c3 - c2
         if sol is not None:
             acc[t], status[t] = sol.a, sol.status
+        # The run's anchors, from its own statuses, so the replay assembles its QPs.
+        solved = result.status[t] == QPStatus.SOLVED
+        anchor = problem.anchors if solved else None
         i = slot.get(t)
         if i is None:
             continue

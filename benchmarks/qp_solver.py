@@ -72,7 +72,13 @@ from optimizer import (  # noqa: E402  (benchmarks/optimizer.py, beside this scr
 from physdyn.active_set import hot_start  # noqa: E402
 from physdyn.body import Humanoid  # noqa: E402
 from physdyn.config import Config  # noqa: E402
-from physdyn.qp import INF, PRECONDITIONER_INTERVAL, FrameProblem, FrameQP  # noqa: E402
+from physdyn.qp import (  # noqa: E402
+    INF,
+    PRECONDITIONER_INTERVAL,
+    FrameProblem,
+    FrameQP,
+    QPStatus,
+)
 from physdyn.refinement import frame_reference  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
@@ -116,6 +122,7 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
     qp = FrameQP(model, cfg, 1.0 / result.fps, body.joint_radius, rot)
     dyn, scene = body.dynamics(), Scene.flat()
     problems = []
+    anchor = None
     for t in range(result.n_frames):
         q, v = result.q[t], result.v[t]
         s = dyn.compute(q, v)
@@ -123,10 +130,12 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
             s,
             q,
             v,
-            frame_reference(ref, t),
+            frame_reference(ref, t, anchor),
             flat_surface(s.positions, scene, qp.radius),
         )
         problems.append(problem)
+        solved = result.status[t] == QPStatus.SOLVED
+        anchor = problem.anchors if solved else None
     # Coordinates outside the support of every foot point: root and legs are 0..29.
     foot_support = set()
     for name in body.point_names[24:]:

@@ -41,6 +41,7 @@ PAR = (
     "no_sliding",
     "slide_gate",
     "slide_eps",
+    "anchor_reach",
     "non_penetration",
     "gate_distance",
     "force_cap",
@@ -68,6 +69,7 @@ def _fill_rows(
     G: np.ndarray,
     t1: np.ndarray,
     t2: np.ndarray,
+    anchor: np.ndarray,
     w_tau: np.ndarray,
     lin_joints: np.ndarray,
     par: np.ndarray,
@@ -78,9 +80,14 @@ def _fill_rows(
     hi: np.ndarray,
     T_f: np.ndarray,
     push: np.ndarray,
+    planted: np.ndarray,
+    anchor_next: np.ndarray,
 ) -> int:
-    """Fill X, y (rows, n), C (n_in, n), lo, hi (n_in,), T_f (nv, 16), push (4,); return the rows.
+    """Fill the rows and bounds of one frame; return the number of rows of X, y filled.
 
+    Fills X, y (rows, n), C (n_in, n), lo, hi (n_in,), T_f (nv, 16), push, planted
+    (4,) and anchor_next (4, 3) (:attr:`physdyn.qp.FrameProblem.anchors`);
+    ``anchor`` (4, 3) is where each foot point was planted, NaN where it was not.
     The force columns of points that may not push are left zero in C (their
     f_k = 0 is imposed by :func:`add_diagonal_terms`' decoupling).
 
@@ -95,9 +102,9 @@ def _fill_rows(
     w_lin, kp_lin, kd_lin, relative = par[1], par[2], par[3], par[4] > 0.5
     w_drift = par[5]
     w_touch, touch_range, touch_time = par[6], par[7], par[8]
-    no_sliding, slide_gate, slide_eps = par[14] > 0.5, par[15], par[16]
-    non_penetration, gate_distance = par[17] > 0.5, par[18]
-    force_cap, root_cap, inf = par[19], par[20], par[21]
+    no_sliding, slide_gate, slide_eps, reach = par[14] > 0.5, par[15], par[16], par[17]
+    non_penetration, gate_distance = par[18] > 0.5, par[19]
+    force_cap, root_cap, inf = par[20], par[21], par[22]
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -178,7 +185,9 @@ def _fill_rows(
     lo[:] = -inf
     hi[:] = inf
     for k in range(K):
-        planted = contact[k] and dist[k] <= slide_gate
+        planted[k] = no_sliding and contact[k] and dist[k] <= slide_gate
+        if not planted[k]:
+            anchor_next[k, :] = np.nan
         f1 = 0.0
         f2 = 0.0
         p = 24 + k
@@ -189,7 +198,17 @@ def _fill_rows(
             C[K + k, c] = dt * a2
             f1 += a1 * v[c]
             f2 += a2 * v[c]
-        if no_sliding and planted:
+        if planted[k]:
+            d2 = 0.0
+            for i in range(3):
+                d2 += (pos[p, i] - anchor[k, i]) ** 2
+            keep = d2 <= reach * reach  # False where NaN: no anchor
+            for i in range(3):
+                anchor_next[k, i] = anchor[k, i] if keep else pos[p, i]
+                if keep:  # t . (p - p_anchor) / dt
+                    e = (pos[p, i] - anchor[k, i]) / dt
+                    f1 += t1[k, i] * e
+                    f2 += t2[k, i] * e
             lo[k], hi[k] = -slide_eps - f1, slide_eps - f1
             lo[K + k], hi[K + k] = -slide_eps - f2, slide_eps - f2
     for i in range(28):

@@ -25,8 +25,11 @@ so every term is an analytic least-squares residual ``w (A x - b)``:
 
 Constraints (rows present every frame so the QP keeps its dimensions):
 
-* no sliding (2 rows per foot point): |t . J (v + dt a)| <= eps for points
-  labelled in contact and near the surface;
+* no sliding (2 rows per foot point): |t . J (v + dt a) + t . (p - p_anchor) / dt| <= eps
+  for points labelled in contact and near the surface, p_anchor where the point
+  was planted (:attr:`FrameProblem.anchors`; none on its first frame): the linear
+  rows alone let a planted point creep by the step's second-order term, up to
+  15 mm over a 1.6 s stance on the CMU walk;
 * non-penetration (foot points and the 24 joints with their radii):
   n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface
   (both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which
@@ -123,6 +126,9 @@ class FrameReference:
         contact: (4,) bool, points labelled in contact.
         approach: (4,) bool, points labelled in contact now or within
             ``Config.touch_lead``: the touchdown term draws them down; None = ``contact``.
+        anchor: (4, 3) where each foot point was planted [m], NaN where it is not
+            (the previous frame's :attr:`FrameProblem.anchors`): the no-sliding rows
+            hold a planted point there, not only still; None = no anchors.
     """
 
     q: np.ndarray
@@ -133,6 +139,7 @@ class FrameReference:
     root_next2: np.ndarray
     contact: np.ndarray
     approach: np.ndarray | None = None
+    anchor: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,6 +163,12 @@ class FrameProblem:
     contact-force caps (4), root-force caps (3). ``push`` (4,) bool marks the
     points that may push; the force coefficients of the others are decoupled
     (identity block of H, zero in g and in every row of C), so they solve to 0.
+    ``planted`` (4,) bool marks the points the no-sliding rows hold, ``anchors``
+    (4, 3) where they are held [m] (NaN for the others): the frame's anchor of a
+    point, if it had one within :data:`ANCHOR_REACH` of where it is, else where it
+    is. If the frame is solved with every row (:attr:`QPStatus.SOLVED`) these are
+    the next frame's ``FrameReference.anchor``; after a relaxed or failed frame the
+    feet moved as the relaxed problem or the reference let them, and it has none.
 
     Kept so a failing frame can be saved and investigated (:meth:`save`).
     """
@@ -168,6 +181,8 @@ class FrameProblem:
     l: np.ndarray  # noqa: E741  (ProxSuite's name for the lower bound)
     u: np.ndarray
     push: np.ndarray
+    planted: np.ndarray
+    anchors: np.ndarray
 
     def save(self, path: str | os.PathLike[str], **extra: np.ndarray) -> Path:
         """Write the problem (and any extra arrays) to an ``.npz`` file, atomically."""
@@ -181,6 +196,8 @@ class FrameProblem:
             l=self.l,
             u=self.u,
             push=self.push,
+            planted=self.planted,
+            anchors=self.anchors,
             **extra,
         )
 
@@ -235,6 +252,11 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t2[:, 1] = nz * t1[:, 0] - nx * t1[:, 2]
     t2[:, 2] = nx * t1[:, 1] - ny * t1[:, 0]
     return t1, t2
+
+
+#: Farthest a planted point may be from its anchor along the surface [m] before it
+#: is planted again where it is: the no-sliding rows then ask for no catch-up jump.
+ANCHOR_REACH = 0.01
 
 
 class FrameQP:
@@ -335,6 +357,7 @@ class FrameQP:
             "no_sliding": float(c.no_sliding),
             "slide_gate": inf_or(c.slide_gate),
             "slide_eps": c.slide_eps,
+            "anchor_reach": ANCHOR_REACH,
             "non_penetration": float(c.non_penetration),
             "gate_distance": inf_or(c.gate_distance),
             "force_cap": self._force_cap,
@@ -344,6 +367,7 @@ class FrameQP:
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
         self._par = np.array([par[name] for name in _qp_kernel.PAR])
         self._lin_i64 = self.lin_joints.astype(np.int64)
+        self._no_anchor = np.full((N_CONTACT, 3), np.nan)
         self._rot_i64 = self.rot.astype(np.int64)
         self._since_preconditioner = 0
         # The last solution's tight rows (+1 upper, -1 lower): the hot start's guess.
@@ -435,6 +459,8 @@ class FrameQP:
         C, lo, hi = np.empty((n_in, self.n)), np.empty(n_in), np.empty(n_in)
         T_f = np.empty((self.nv, self.nf))
         push = np.empty(N_CONTACT, dtype=np.bool_)
+        planted = np.empty(N_CONTACT, dtype=np.bool_)
+        anchors = np.empty((N_CONTACT, 3))
         r = _qp_kernel.fill_rows(
             s.M,
             s.h,
@@ -454,6 +480,7 @@ class FrameQP:
             G,
             t1,
             t2,
+            self._no_anchor if ref.anchor is None else ref.anchor,
             self._w_tau,
             self._lin_i64,
             self._par,
@@ -464,6 +491,8 @@ class FrameQP:
             hi,
             T_f,
             push,
+            planted,
+            anchors,
         )
         Xr = self._X[:r]
         H = Xr.T @ Xr
@@ -473,7 +502,7 @@ class FrameQP:
             H, g, ang, self._rot_i64, surf.distance, GtG1, push, self._par
         )
         A_eq, b_eq = self._equality(R, root_target)
-        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push, planted, anchors), G
 
     def linear_pd_rows(
         self, s: DynamicsState, ref: FrameReference
@@ -589,12 +618,22 @@ class FrameQP:
         C[: 2 * N_CONTACT, :nv] = dt * np.concatenate(
             [np.einsum("ki,kij->kj", t1, Jf), np.einsum("ki,kij->kj", t2, Jf)]
         )
+        planted = np.zeros(N_CONTACT, dtype=bool)
+        feet = s.positions[24:]
+        anchors = np.full((N_CONTACT, 3), np.nan)
         if cfg.no_sliding:
             planted = ref.contact.copy()
             if cfg.slide_gate is not None:
                 planted &= d <= cfg.slide_gate
             slide = np.concatenate([planted, planted])
             ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:N_CONTACT], free[:N_CONTACT]]))
+            anchors[planted] = feet[planted]
+            if ref.anchor is not None:  # t . (p - p_anchor) / dt where the anchor is kept
+                e = feet - ref.anchor
+                keep = planted & (np.einsum("ki,ki->k", e, e) <= ANCHOR_REACH**2)  # NaN: False
+                anchors[keep] = ref.anchor[keep]
+                e = np.where(keep[:, None], e, 0.0) / dt
+                ft += np.einsum("ki,ki->k", tang, np.concatenate([e, e]))
             lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
             hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
         pen = slice(2 * N_CONTACT, self._f_row0)
@@ -628,7 +667,7 @@ class FrameQP:
             lo[self._f_row0 + N_EDGES * k : self._f_row0 + N_EDGES * (k + 1)] = -INF
 
         A_eq, b_eq = self._equality(R, root_target)
-        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push), G
+        return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push, planted, anchors), G
 
     def root_target(
         self, q: np.ndarray, v: np.ndarray, ref: FrameReference, R: np.ndarray

@@ -531,8 +531,14 @@ def walkable(ref: FrameReference, surf: Surface) -> FrameReference:
     return replace(ref, contact=ref.contact & ~steep, approach=approach)
 
 
-def frame_reference(ref: dict[str, np.ndarray], t: int) -> FrameReference:
-    """Frame t of a :func:`tracked_reference` as the QP reads it."""
+def frame_reference(
+    ref: dict[str, np.ndarray], t: int, anchor: np.ndarray | None = None
+) -> FrameReference:
+    """Frame t of a :func:`tracked_reference` as the QP reads it.
+
+    ``anchor`` (4, 3) [m]: where the foot points were planted, the previous frame's
+    :attr:`physdyn.qp.FrameProblem.anchors` (None: none).
+    """
     return FrameReference(
         q=ref["q"][t],
         v=ref["v"][t],
@@ -542,6 +548,7 @@ def frame_reference(ref: dict[str, np.ndarray], t: int) -> FrameReference:
         root_next2=ref["ahead"][t + 2],
         contact=ref["contact"][t],
         approach=ref["approach"][t],
+        anchor=anchor,
     )
 
 
@@ -831,6 +838,7 @@ def _refine(
 
     q = query.lift(body, ref["q"][0], cfg.lift_margin)
     v = ref["v"][0].copy()
+    anchor: np.ndarray | None = None  # where the planted foot points were planted
     bar = _progress(T, progress)
     # The per-frame matrices are tiny: a threaded BLAS only waits for the other
     # core (20x slower on a loaded 2-core machine), so run the loop on one thread.
@@ -844,13 +852,15 @@ def _refine(
                 > cfg.reset_distance
             )
             if reset:
+                anchor = None
                 # A diverged state (a joint metres away) is restarted from the reference.
                 q, v = query.lift(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
             surf = query(s.positions)
-            problem, G = qp.assemble(s, q, v, walkable(frame_reference(ref, t), surf), surf)
+            fr = walkable(frame_reference(ref, t, anchor), surf)
+            problem, G = qp.assemble(s, q, v, fr, surf)
             c2 = time.perf_counter()
             Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
             sol = qp.solve(problem, G, s.h, s.M, Jc)
@@ -862,6 +872,8 @@ def _refine(
                 ok = bool(np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()))
             else:
                 ok = False
+            solved = ok and sol.status == QPStatus.SOLVED
+            anchor = problem.anchors if solved else None
             if ok:
                 forces[t], tau[t] = sol.forces, sol.tau
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time

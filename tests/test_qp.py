@@ -1,8 +1,8 @@
 """The compiled QP assembly (physdyn._qp_kernel) against the numpy reference of FrameQP.
 
 Every preset, on a floor and on a ramp (tilted pyramids), with hovering and
-planted feet and random states: H, g, A, b, C, l, u and the force map agree to
-rounding.
+planted feet (some away from their anchors) and random states: H, g, A, b, C, l,
+u and the force map agree to rounding.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import physdyn
 from physdyn import _qp_kernel
 from physdyn.config import Config
 from physdyn.errors import InputError
-from physdyn.qp import FrameQP, FrameReference, tangents
+from physdyn.qp import ANCHOR_REACH, FrameQP, FrameReference, tangents
 from physdyn.refinement import _SceneQuery, reference_motion
 from physdyn.scene import Scene
 from physdyn.synthetic import walk
@@ -39,6 +39,9 @@ def frames() -> list[tuple]:
         q[1] += rng.uniform(-0.03, 0.08)  # some feet below, some hovering
         v = ref["v"][t] + 0.3 * rng.standard_normal(body.model.nv)
         contact = rng.random(4) < 0.7
+        s = dyn.compute(q, v)
+        # Every third frame has points planted a few mm from where they are now.
+        anchor = s.positions[24:] + rng.uniform(-0.004, 0.004, (4, 3)) if i % 3 == 0 else None
         fr = FrameReference(
             q=ref["q"][t],
             v=ref["v"][t],
@@ -47,9 +50,10 @@ def frames() -> list[tuple]:
             root_next=ref["q"][t + 1, :3],
             root_next2=ref["q"][t + 2, :3],
             contact=contact,
+            anchor=anchor,
         )
         scene = Scene.flat() if i % 2 else Scene.ramp(rise=0.4, length=2.0, origin=(-1.0, 0, -1.0))
-        out.append((q, v, dyn.compute(q, v), fr, scene))
+        out.append((q, v, s, fr, scene))
     return out
 
 
@@ -66,7 +70,7 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
     ref_qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numpy")
     fast_qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numba")
-    tilted = hovering = 0
+    tilted = hovering = anchored = 0
     for q, v, s, fr, scene in frames:
         surf = _SceneQuery(scene, ref_qp.radius)(s.positions)
         tilted += int(not np.allclose(surf.normal[:4], [0, 1, 0]))
@@ -75,6 +79,9 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
         Q, G2 = fast_qp.assemble(s, q, v, fr, surf)
         np.testing.assert_array_equal(G, G2)
         np.testing.assert_array_equal(P.push, Q.push)
+        np.testing.assert_array_equal(P.planted, Q.planted)
+        np.testing.assert_array_equal(P.anchors, Q.anchors)
+        anchored += int(fr.anchor is not None and P.planted.any())
         for name in ("H", "g", "A", "b", "C", "l", "u"):
             a, b = getattr(P, name), getattr(Q, name)
             assert a.shape == b.shape, name
@@ -82,6 +89,7 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
             scale = max(1.0, float(finite.max())) if finite.size else 1.0
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * scale, err_msg=name)
     assert tilted > 0 and hovering > 0, "the frames should cover tilted and hovering feet"
+    assert anchored > 0, "and planted points away from their anchors"
 
 
 def test_backend_choice() -> None:
@@ -142,3 +150,55 @@ def test_tangents_are_an_orthonormal_frame_for_any_normal() -> None:
     np.testing.assert_allclose(np.sum(t2 * n, axis=1), 0.0, atol=1e-12)
     np.testing.assert_allclose(np.cross(t1, t2), n, atol=1e-12)
     np.testing.assert_allclose(t1[0], [1.0, 0.0, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_anchors_follow_the_planted_points(frames: list[tuple], backend: str) -> None:
+    """A held point keeps its anchor, one just planted is anchored where it is, one not
+    held has none; past ANCHOR_REACH a point is anchored again where it is."""
+    if backend == "numba" and not _qp_kernel.AVAILABLE:
+        pytest.skip("numba is not installed")
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    qp = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend=backend)
+    q, v, s, fr, scene = frames[1]
+    surf = _SceneQuery(scene, qp.radius)(s.positions)
+    feet = s.positions[24:]
+    contact = np.ones(4, dtype=bool)
+    near = surf.distance[:4] <= Config.default().slide_gate
+    assert near.sum() >= 2, "the frame should have two feet points near the floor"
+    first = qp.assemble(s, q, v, replace(fr, contact=contact, anchor=None), surf)[0]
+    np.testing.assert_array_equal(first.planted, near)
+    np.testing.assert_array_equal(first.anchors[near], feet[near])  # planted where they are
+    assert np.isnan(first.anchors[~near]).all()
+    i, j = np.flatnonzero(near)[:2]
+    anchor = np.full((4, 3), np.nan)
+    anchor[i] = feet[i] + [0.002, 0.0, 0.0]  # within reach: kept
+    anchor[j] = feet[j] + [2 * ANCHOR_REACH, 0.0, 0.0]  # out of reach: planted again
+    anchor[~near] = feet[~near]  # not held now: dropped
+    later = qp.assemble(s, q, v, replace(fr, contact=contact, anchor=anchor), surf)[0]
+    np.testing.assert_array_equal(later.anchors[i], anchor[i])
+    np.testing.assert_array_equal(later.anchors[j], feet[j])
+    assert np.isnan(later.anchors[~near]).all()
+
+
+def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tuple]) -> None:
+    """The rows bound t . J v_next to -t . (p - p_anchor) / dt +- eps: a point 3 mm from its
+    anchor along t1 is sent back in one step."""
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    qp = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend="numpy")
+    q, v, s, fr, scene = frames[1]
+    surf = _SceneQuery(scene, qp.radius)(s.positions)
+    free = replace(fr, anchor=None)
+    P0, _ = qp.assemble(s, q, v, free, surf)
+    k = int(np.flatnonzero(P0.planted)[0])
+    t1, _ = tangents(surf.normal[:4])
+    anchor = np.full((4, 3), np.nan)
+    anchor[k] = s.positions[24 + k] - 0.003 * t1[k]
+    P1, _ = qp.assemble(s, q, v, replace(fr, anchor=anchor), surf)
+    shift = np.zeros(8)
+    shift[k] = 0.003 * 60  # [m/s]: the 3 mm closed in one 1/60 s step
+    np.testing.assert_allclose(P1.l[:8], P0.l[:8] - shift, atol=1e-12)
+    np.testing.assert_allclose(P1.u[:8], P0.u[:8] - shift, atol=1e-12)
+    np.testing.assert_array_equal(P1.l[8:], P0.l[8:])

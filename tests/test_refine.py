@@ -107,6 +107,24 @@ def test_walk_planted_feet_do_not_slide(noisy_walk) -> None:
     assert np.percentile(slide, 95) < 2e-3
 
 
+def test_walk_planted_feet_stay_where_they_were_planted(noisy_walk) -> None:
+    """Held still frame by frame is not enough: over a stance a planted point must not
+    creep. The linear no-sliding rows alone let the CMU walk's heels creep by up to
+    14 mm; the anchors hold them within 1 mm until the last 0.1 s of the stance
+    (where the foot rolls off fast, the step's second-order term is 1-2 mm a frame)."""
+    _, _, body, r = noisy_walk
+    feet = body.point_positions(r.q)[:, 24:]
+    touching = (r.contact_labels >= 0.5) & (feet[..., 1] < 0.01)
+    creep = []
+    for k in range(4):
+        edges = np.diff(np.r_[0, touching[:, k].astype(int), 0])
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            if b - a >= 30:  # stances of 0.5 s and longer, up to 0.1 s before they end
+                creep.append(np.linalg.norm(feet[b - 7, k, [0, 2]] - feet[a, k, [0, 2]]))
+    assert len(creep) >= 4
+    assert max(creep) < 1.5e-3, np.round(np.sort(creep) * 1000, 1)
+
+
 def test_walk_no_penetration_after_first_frame(noisy_walk) -> None:
     _, bad, body, r = noisy_walk
     sunk = body.point_positions(body.q_from_smpl(bad.poses, bad.pelvis))[:, 24:, 1]
