@@ -199,16 +199,17 @@ def _fill_rows(
             f1 += a1 * v[c]
             f2 += a2 * v[c]
         if planted[k]:
-            d2 = 0.0
+            e1 = 0.0  # how far the point slid from its anchor, along t1 and t2
+            e2 = 0.0
             for i in range(3):
-                d2 += (pos[p, i] - anchor[k, i]) ** 2
-            keep = d2 <= reach * reach  # False where NaN: no anchor
+                e1 += t1[k, i] * (pos[p, i] - anchor[k, i])
+                e2 += t2[k, i] * (pos[p, i] - anchor[k, i])
+            keep = e1 * e1 + e2 * e2 <= reach * reach  # False where NaN: no anchor
             for i in range(3):
                 anchor_next[k, i] = anchor[k, i] if keep else pos[p, i]
-                if keep:  # t . (p - p_anchor) / dt
-                    e = (pos[p, i] - anchor[k, i]) / dt
-                    f1 += t1[k, i] * e
-                    f2 += t2[k, i] * e
+            if keep:  # t . (p - p_anchor) / dt
+                f1 += e1 / dt
+                f2 += e2 / dt
             lo[k], hi[k] = -slide_eps - f1, slide_eps - f1
             lo[K + k], hi[K + k] = -slide_eps - f2, slide_eps - f2
     for i in range(28):

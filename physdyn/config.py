@@ -49,8 +49,9 @@ Presets:
   w_drift 200                                92.3  52.1  151.6  1.20  15.4   6.4  1.3 %
   feet's heights held in the foot lock       92.8  52.2  148.5  1.20  15.0   6.2  1.1 %
   (``foot_lock.HOLD``)
-  labels with ``still_time`` 0.3 s (the      88.8  52.5  155.5  1.20  15.2   5.5  1.6 %
-  default)
+  labels with ``still_time`` 0.3 s          88.8  52.5  155.5  1.20  15.2   5.5  1.6 %
+  no-sliding rows anchored                  88.6  52.6  150.6  1.20  15.2   5.4  1.3 %
+  (``slide_anchors``; the default)
   these without ``ground_reference``        94.1   54.2  177    1.21  -     4.23  2.7 %
   ========================================  =====  ====  =====  ====  ====  ====  =====
 
@@ -259,6 +260,16 @@ class Config:
         contact_threshold: A label >= this is "in contact".
         no_sliding: Add the no-sliding rows for points in contact.
         slide_eps: Tangential velocity allowed in contact [m/s].
+        slide_anchors: The no-sliding rows hold a planted point where it was
+            planted, not only still (``FrameReference.anchor``); off in ``paper``,
+            whose rows bound the velocity alone. The velocity rows miss the
+            step's second-order term: on the accuracy benchmark's CMU walk (flat
+            floor, 3 seeds, refined at 60 Hz) planted points crept by up to 15 mm
+            over holds of a second or more without anchors; with them 22 of 23
+            such holds end within 1 mm of where they began (one 4.9 mm). The
+            metrics moved little: MPJPE 88.8 -> 88.6, PA-MPJPE 52.5 -> 52.6,
+            W-MPJPE 155.5 -> 150.6, sliding 5.46 -> 5.41 mm, penetrating frames
+            1.6 -> 1.3 %.
         slide_gate: No-sliding applies to a labelled point only while it is within
             this distance of the surface [m]; ``None`` follows the label alone (the
             paper). A point in the air cannot be planted: with label-only rows, a
@@ -337,6 +348,7 @@ class Config:
     contact_threshold: float = 0.5
     no_sliding: bool = True
     slide_eps: float = 1e-3
+    slide_anchors: bool = True
     slide_gate: float | None = 0.03
     non_penetration: bool = True
     use_scene: bool = True
@@ -404,6 +416,7 @@ class Config:
             root_kp=None,
             gate_distance=None,
             slide_gate=None,
+            slide_anchors=False,
             max_force=None,
             max_root_force=None,
         )

@@ -27,9 +27,10 @@ Constraints (rows present every frame so the QP keeps its dimensions):
 
 * no sliding (2 rows per foot point): |t . J (v + dt a) + t . (p - p_anchor) / dt| <= eps
   for points labelled in contact and near the surface, p_anchor where the point
-  was planted (:attr:`FrameProblem.anchors`; none on its first frame): the linear
-  rows alone let a planted point creep by the step's second-order term, up to
-  15 mm over a 1.6 s stance on the CMU walk;
+  was planted (:attr:`FrameProblem.anchors`; none on its first frame, nor with
+  ``Config.slide_anchors`` off, as in ``paper``): the linear
+  rows alone let a planted point creep by the step's second-order term (up to
+  15 mm over a stance of the accuracy benchmark's CMU walk; ``Config.slide_anchors``);
 * non-penetration (foot points and the 24 joints with their radii):
   n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface
   (both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which
@@ -165,10 +166,11 @@ class FrameProblem:
     (identity block of H, zero in g and in every row of C), so they solve to 0.
     ``planted`` (4,) bool marks the points the no-sliding rows hold, ``anchors``
     (4, 3) where they are held [m] (NaN for the others): the frame's anchor of a
-    point, if it had one within :data:`ANCHOR_REACH` of where it is, else where it
-    is. If the frame is solved with every row (:attr:`QPStatus.SOLVED`) these are
-    the next frame's ``FrameReference.anchor``; after a relaxed or failed frame the
-    feet moved as the relaxed problem or the reference let them, and it has none.
+    point, if it had one within :data:`ANCHOR_REACH` of where it is along the
+    surface, else where it is. If the frame is solved with every row
+    (:attr:`QPStatus.SOLVED`) these are the next frame's ``FrameReference.anchor``;
+    after a relaxed or failed frame the feet moved as the relaxed problem or the
+    reference let them, and it has none.
 
     Kept so a failing frame can be saved and investigated (:meth:`save`).
     """
@@ -254,8 +256,8 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, t2
 
 
-#: Farthest a planted point may be from its anchor along the surface [m] before it
-#: is planted again where it is: the no-sliding rows then ask for no catch-up jump.
+#: Farthest a planted point may slide from its anchor (along the surface) [m] before
+#: it is planted again where it is: the no-sliding rows never ask for a catch-up jump.
 ANCHOR_REACH = 0.01
 
 
@@ -459,6 +461,7 @@ class FrameQP:
         C, lo, hi = np.empty((n_in, self.n)), np.empty(n_in), np.empty(n_in)
         T_f = np.empty((self.nv, self.nf))
         push = np.empty(N_CONTACT, dtype=np.bool_)
+        anchor = ref.anchor if self.cfg.slide_anchors else None
         planted = np.empty(N_CONTACT, dtype=np.bool_)
         anchors = np.empty((N_CONTACT, 3))
         r = _qp_kernel.fill_rows(
@@ -480,7 +483,7 @@ class FrameQP:
             G,
             t1,
             t2,
-            self._no_anchor if ref.anchor is None else ref.anchor,
+            self._no_anchor if anchor is None else anchor,
             self._w_tau,
             self._lin_i64,
             self._par,
@@ -628,12 +631,13 @@ class FrameQP:
             slide = np.concatenate([planted, planted])
             ft = np.einsum("ki,ki->k", tang, np.concatenate([free[:N_CONTACT], free[:N_CONTACT]]))
             anchors[planted] = feet[planted]
-            if ref.anchor is not None:  # t . (p - p_anchor) / dt where the anchor is kept
-                e = feet - ref.anchor
-                keep = planted & (np.einsum("ki,ki->k", e, e) <= ANCHOR_REACH**2)  # NaN: False
-                anchors[keep] = ref.anchor[keep]
-                e = np.where(keep[:, None], e, 0.0) / dt
-                ft += np.einsum("ki,ki->k", tang, np.concatenate([e, e]))
+            anchor = ref.anchor if cfg.slide_anchors else None
+            if anchor is not None:  # t . (p - p_anchor) / dt where the anchor is kept
+                e = feet - anchor
+                slid = np.einsum("ki,ki->k", tang, np.concatenate([e, e]))  # along t1, t2
+                keep = planted & (slid[:N_CONTACT] ** 2 + slid[N_CONTACT:] ** 2 <= ANCHOR_REACH**2)
+                anchors[keep] = anchor[keep]
+                ft += np.where(np.concatenate([keep, keep]), slid, 0.0) / dt  # NaN: not kept
             lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
             hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
         pen = slice(2 * N_CONTACT, self._f_row0)

@@ -202,3 +202,9 @@ def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tu
     np.testing.assert_allclose(P1.l[:8], P0.l[:8] - shift, atol=1e-12)
     np.testing.assert_allclose(P1.u[:8], P0.u[:8] - shift, atol=1e-12)
     np.testing.assert_array_equal(P1.l[8:], P0.l[8:])
+    # Off (the paper's velocity rows): the anchor changes nothing.
+    cfg = replace(Config.default(), slide_anchors=False)
+    off = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numpy")
+    P2, _ = off.assemble(s, q, v, replace(fr, anchor=anchor), surf)
+    np.testing.assert_array_equal(P2.l, P0.l)
+    assert not Config.paper().slide_anchors

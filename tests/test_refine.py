@@ -107,22 +107,33 @@ def test_walk_planted_feet_do_not_slide(noisy_walk) -> None:
     assert np.percentile(slide, 95) < 2e-3
 
 
-def test_walk_planted_feet_stay_where_they_were_planted(noisy_walk) -> None:
-    """Held still frame by frame is not enough: over a stance a planted point must not
-    creep. The linear no-sliding rows alone let the CMU walk's heels creep by up to
-    14 mm; the anchors hold them within 1 mm until the last 0.1 s of the stance
-    (where the foot rolls off fast, the step's second-order term is 1-2 mm a frame)."""
-    _, _, body, r = noisy_walk
+def _stance_creep(body: physdyn.Humanoid, r: RefinedMotion) -> np.ndarray:
+    """How far each planted foot point of a stance of 0.5 s or longer moved [m], from
+    where it was planted (labelled and within ``slide_gate``) to 0.1 s before the
+    stance ends (where the foot rolls off fast, the step's second-order term is
+    1-2 mm a frame)."""
     feet = body.point_positions(r.q)[:, 24:]
-    touching = (r.contact_labels >= 0.5) & (feet[..., 1] < 0.01)
+    planted = (r.contact_labels >= 0.5) & (feet[..., 1] <= r.config.slide_gate)
     creep = []
     for k in range(4):
-        edges = np.diff(np.r_[0, touching[:, k].astype(int), 0])
+        edges = np.diff(np.r_[0, planted[:, k].astype(int), 0])
         for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-            if b - a >= 30:  # stances of 0.5 s and longer, up to 0.1 s before they end
+            if b - a >= 30:
                 creep.append(np.linalg.norm(feet[b - 7, k, [0, 2]] - feet[a, k, [0, 2]]))
-    assert len(creep) >= 4
-    assert max(creep) < 1.5e-3, np.round(np.sort(creep) * 1000, 1)
+    return np.array(creep)
+
+
+def test_walk_planted_feet_stay_where_they_were_planted(noisy_walk) -> None:
+    """Held still frame by frame is not enough: over a stance a planted point must not
+    creep. The velocity rows alone (``slide_anchors`` off) let the heels creep by
+    centimetres; the anchors hold them where they were planted."""
+    _, bad, body, r = noisy_walk
+    creep = _stance_creep(body, r)
+    assert len(creep) >= 6
+    assert creep.max() < 1.5e-3, np.round(np.sort(creep) * 1000, 1)
+    cfg = replace(Config.default(), slide_anchors=False)
+    loose = _stance_creep(body, physdyn.refine(bad, body=body, config=cfg, progress=False))
+    assert loose.max() > 5e-3, np.round(np.sort(loose) * 1000, 1)
 
 
 def test_walk_no_penetration_after_first_frame(noisy_walk) -> None:
