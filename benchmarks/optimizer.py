@@ -22,7 +22,7 @@ Measured:
    root entries are penalised, or with ``--root-residual hard`` constrained to
    zero), the friction cone as linear inequalities on lambda (the published
    4-face pyramid along +y: |lambda_x|, |lambda_z| <= mu lambda_y), the same PD and
-   regulariser costs and the same no-sliding / non-penetration rows, solved with
+   regulariser costs and the same no-sliding (anchored) and non-penetration rows, solved with
    ``qpsolvers.solve_problem(..., solver="clarabel")`` (no warm start: clarabel
    has none). Only build + solve is timed for both; the dynamics pass
    (``Dynamics.compute``), which both need, is reported separately.
@@ -61,6 +61,7 @@ from physdyn.contacts import labels_from_ground_truth  # noqa: E402
 from physdyn.dynamics import DynamicsState  # noqa: E402
 from physdyn.motion import Motion  # noqa: E402
 from physdyn.qp import (  # noqa: E402
+    ANCHOR_REACH,
     N_CONTACT,
     FrameQP,
     FrameReference,
@@ -309,11 +310,20 @@ def baseline_problem(
         if cfg.slide_gate is not None:
             planted &= d <= cfg.slide_gate
         t1, t2 = tangents(surf.normal[:N_CONTACT])
+        anchor = ref.anchor if cfg.slide_anchors else None
         for k in np.flatnonzero(planted):
-            for t in (t1[k], t2[k]):
+            # physdyn's anchors (Config.slide_anchors): the same rows, shifted by the
+            # point's slide from where it was planted, if within ANCHOR_REACH.
+            slid = np.zeros(2)
+            if anchor is not None and np.isfinite(anchor[k]).all():
+                e = s.positions[24 + k] - anchor[k]
+                slid = np.array([t1[k] @ e, t2[k] @ e])
+                if slid @ slid > ANCHOR_REACH**2:
+                    slid[:] = 0.0
+            for t, e_t in zip((t1[k], t2[k]), slid, strict=True):
                 row = np.zeros(n)
                 row[ia] = dt * (t @ J_all[k])
-                ft = float(t @ free[k])
+                ft = float(t @ free[k]) + e_t / dt
                 G_rows.append(np.stack([row, -row]))
                 h_rows.append(np.array([cfg.slide_eps - ft, cfg.slide_eps + ft]))
     if cfg.non_penetration:
