@@ -344,6 +344,38 @@ def test_a_solution_with_nan_forces_falls_back(short_walk, monkeypatch) -> None:
     assert np.sum(r.status == QPStatus.FALLBACK_REFERENCE) == 1
 
 
+def test_anchors_carry_over_only_from_a_frame_solved_with_every_row(
+    cmu_walk, monkeypatch
+) -> None:
+    """Each frame's reference holds the previous frame's anchors; after a frame solved
+    without its no-sliding rows (relaxed) the feet moved freely and there are none."""
+    from physdyn.qp import FrameQP
+
+    motion, body = cmu_walk  # its first frames: standing, the feet planted
+    assemble, solve = FrameQP.assemble, FrameQP.solve
+    seen: list[tuple[np.ndarray | None, np.ndarray]] = []  # (anchor given, anchors made)
+
+    def spy(self, s, q, v, ref, surf):
+        problem, G = assemble(self, s, q, v, ref, surf)
+        seen.append((ref.anchor, problem.anchors))
+        return problem, G
+
+    def relaxed_at_6(self, *args, **kw):
+        sol = solve(self, *args, **kw)
+        if sol is not None and len(seen) == 7:
+            return replace(sol, status=QPStatus.RELAXED_NO_SLIDING)
+        return sol
+
+    monkeypatch.setattr(FrameQP, "assemble", spy)
+    monkeypatch.setattr(FrameQP, "solve", relaxed_at_6)
+    r = physdyn.refine(motion.slice(0, 12), body=body, contacts=np.ones((12, 4)), progress=False)
+    assert r.status[6] == QPStatus.RELAXED_NO_SLIDING
+    assert seen[0][0] is None and seen[7][0] is None  # the first frame, after the relaxed one
+    for t in (1, 2, 3, 8, 9):
+        assert seen[t][0] is not None and np.isfinite(seen[t - 1][1]).any()
+        np.testing.assert_array_equal(seen[t][0], seen[t - 1][1])
+
+
 def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     """Beside a 40 cm box, 20 cm below its top, a foot point's row is the box's side,
     outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 5 cm
