@@ -28,9 +28,9 @@ Constraints (rows present every frame so the QP keeps its dimensions):
 * no sliding (2 rows per foot point): |t . J (v + dt a) + t . (p - p_anchor) / dt| <= eps
   for points labelled in contact and near the surface, p_anchor where the point
   was planted (:attr:`FrameProblem.anchors`; none on its first frame, nor with
-  ``Config.slide_anchors`` off, as in ``paper``): the linear
-  rows alone let a planted point creep by the step's second-order term (up to
-  15 mm over a stance of the accuracy benchmark's CMU walk; ``Config.slide_anchors``);
+  ``Config.slide_anchors`` off, as in ``paper``): the velocity rows alone let a
+  planted point creep by the step's second-order term, up to 15 mm over a stance
+  of the accuracy benchmark's CMU walk;
 * non-penetration (foot points and the 24 joints with their radii):
   n . J (v + dt a) >= -d / dt, d the distance to the tangent plane of the surface
   (both rows bound the point's displacement over this step, dt J(q) v_{t+1}, which

@@ -344,9 +344,7 @@ def test_a_solution_with_nan_forces_falls_back(short_walk, monkeypatch) -> None:
     assert np.sum(r.status == QPStatus.FALLBACK_REFERENCE) == 1
 
 
-def test_anchors_carry_over_only_from_a_frame_solved_with_every_row(
-    cmu_walk, monkeypatch
-) -> None:
+def test_anchors_carry_over_only_from_a_frame_solved_with_every_row(cmu_walk, monkeypatch) -> None:
     """Each frame's reference holds the previous frame's anchors; after a frame solved
     without its no-sliding rows (relaxed) the feet moved freely and there are none."""
     from physdyn.qp import FrameQP
