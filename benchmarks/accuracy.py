@@ -663,6 +663,45 @@ def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[s
     return "\n".join(lines)
 
 
+#: Depths [m] beyond which a sole point counts as penetrating in :func:`penetration_table`.
+PENETRATION_TOLERANCES = (0.0, 0.001, 0.005)
+
+
+def penetration_table(per_scene: dict[str, dict[tuple[str, int], Any]]) -> str:
+    """Frames with a sole point in the scene, by how deep it must be and how depth is read.
+
+    DESIGN.md §8 counts a frame when its lowest sole point is below the surface at all,
+    by the vertical clearance ``c = y - h(x, z)`` (``penetration_pct``). Beside a riser
+    that clearance is the height of the step above the point, so a toe 1 mm into a
+    stair's side counts as deep as the step is high; the true depth is the scene's
+    signed distance (:meth:`physdyn.Scene.signed_distance`). Pooled over the motions and
+    seeds, frame-weighted.
+    """
+    heads = [f"c < -{1000 * d:g} mm" if d else "c < 0 (DESIGN.md)" for d in PENETRATION_TOLERANCES]
+    lines = [
+        "| scene | row | "
+        + " | ".join(f"% frames, {h}" for h in heads)
+        + " | % frames, inside by > 1 mm (signed distance) | deepest c (mm) "
+        "| deepest inside (mm) |",
+        "|" + "---|" * (len(heads) + 5),
+    ]
+    for sc, runs in per_scene.items():
+        for row in ("ground truth", "input", "default"):
+            seqs = [r["seqs"][row] for r in runs.values()]
+            scene = seqs[0]["scene"]
+            c = np.concatenate([foot_clearance(q["pred_feet"], q["scene"]) for q in seqs])
+            feet = np.concatenate([q["pred_feet"] for q in seqs])
+            sd = scene.signed_distance(feet.reshape(-1, 3)).reshape(feet.shape[:2]).min(axis=1)
+            cells = [f"{100 * np.mean(c < -d):.1f}" for d in PENETRATION_TOLERANCES]
+            cells += [
+                f"{100 * np.mean(sd < -0.001):.1f}",
+                f"{1000 * max(0.0, -float(c.min())):.1f}",
+                f"{1000 * max(0.0, -float(sd.min())):.1f}",
+            ]
+            lines.append(f"| {sc} | {row} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 CAL_KEYS = ("MPJPE", "PA-MPJPE", "W-MPJPE", "RTE", "jitter", "foot_sliding", "penetration_pct")
 
 
@@ -1733,6 +1772,17 @@ less than {1000 * PLANTED_STEP:g} mm to the next frame):
 A refinement whose planted feet stood where the ground truth's do would push from above
 1 cm as often; one that put them on the floor would sit lower than the ground truth and
 score worse on the metrics that compare the root's height (RTE, W-MPJPE).
+
+#### Penetration at a tolerance
+
+The share of frames with a sole point in the scene, by how deep it must be to count and
+by how depth is read: DESIGN.md §8's vertical clearance `c = y - h(x, z)` of the lowest
+sole point (the tables' "Penetration %" is its first column), and the scene's signed
+distance, the point's true depth inside a solid. Beside a riser the vertical clearance
+is the step's height above the point: a toe 1 mm into a stair's side counts as 17 cm
+deep.
+
+{penetration_table(per_scene)}
 """
 
 

@@ -180,3 +180,29 @@ def test_smoothing_table_scores_the_lag_of_the_causal_filter(monkeypatch) -> Non
     assert zero[1] < causal[1]  # input PA-MPJPE
     assert zero[7] < causal[7]  # refined PA-MPJPE
     assert zero[3] < causal[3]  # input RTE
+
+
+def test_penetration_table_counts_depth_by_tolerance_and_by_signed_distance() -> None:
+    """By hand: 4 frames beside a 17 cm box on a floor. Frame 0 stands on the floor,
+    frame 1 has a heel 2 mm into the floor, frame 2 a toe 0.5 mm into the box's side
+    (17 cm below its top: the vertical clearance says -170 mm), frame 3 a toe 6 mm
+    into the floor."""
+    acc = load_benchmark("accuracy")
+    scene = physdyn.Scene.compose(
+        physdyn.Scene.flat(), physdyn.Scene.box((0.0, 0.0, 0.0), (1.0, 0.17, 1.0))
+    )
+    feet = np.tile(
+        [[-0.3, 0.0, 0.5], [-0.1, 0.0, 0.5], [-0.3, 0.0, 0.3], [-0.1, 0.0, 0.3]], (4, 1, 1)
+    )
+    feet[1, 0, 1] = -0.002
+    feet[2, 1] = [0.0005, 0.0, 0.5]  # inside the box's side by 0.5 mm, on the floor
+    feet[3, 3, 1] = -0.006
+    seq = {"pred_feet": feet, "scene": scene}
+    runs = {("m", 0): {"seqs": {"ground truth": seq, "input": seq, "default": seq}}}
+    rows = [
+        line for line in acc.penetration_table({"box": runs}).splitlines() if "| input |" in line
+    ]
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    # c < 0: frames 1, 2, 3; c < -1 mm: 1, 2, 3; c < -5 mm: 2, 3; inside by > 1 mm: 1, 3;
+    # deepest c -170 mm (frame 2), deepest inside 6 mm (frame 3).
+    assert cells[2:] == ["75.0", "75.0", "50.0", "50.0", "170.0", "6.0"]
