@@ -569,11 +569,19 @@ class _SceneQuery:
         self.scene = scene
         self.radius = radius  # (28,) foot points 0, then joint radii
 
-    def __call__(self, points: np.ndarray) -> Surface:
-        _, _, n, d = self._measure(points)
+    def __call__(self, points: np.ndarray, step: np.ndarray | None = None) -> Surface:
+        """Rows of the 28 points (24 joints, then the 4 foot points, at ``points``).
+
+        ``step`` (4, 3): each foot point's displacement this step if it kept its
+        velocity [m] (``dt`` times its velocity); a wall it would run into is its row
+        (:meth:`_wall_ahead`). None: no look ahead.
+        """
+        _, _, n, d = self._measure(points, step)
         return Surface(d, n)
 
-    def _measure(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _measure(
+        self, points: np.ndarray, step: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Points (28, 3) reordered feet first, clearances [m], normals, distances [m].
 
         The clearance is the vertical gap above the surface minus the radius (inf
@@ -599,6 +607,8 @@ class _SceneQuery:
         steep = (n[:N_CONTACT, 1] < WALKABLE_NORMAL) & (d[:N_CONTACT] < _OVERHANG_CHECK)
         steep[k] = False
         walls = self._beside_wall(p[:N_CONTACT], d[:N_CONTACT])
+        if step is not None:
+            walls = self._wall_ahead(p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, walls)
         if walls is not None:
             wall, dw, nw = walls
             wall[k] = False
@@ -680,6 +690,101 @@ class _SceneQuery:
             wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near])
             best[near[wall]], normal[near[wall]] = dm[wall], nm[wall]
         return best < np.inf, best, normal
+
+    def _wall_ahead(
+        self,
+        feet: np.ndarray,
+        d: np.ndarray,
+        n: np.ndarray,
+        step: np.ndarray,
+        walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``walls`` with the walls the foot points would run into this step added.
+
+        A swing foot crosses 4-14 cm in a step at 60 Hz. A wall farther away than the
+        surface under it is not its row (:meth:`_beside_wall`), and the row on that
+        surface leaves it free to move sideways: on the accuracy benchmark's stairs
+        (the CMU walk, seed 2) a toe moving at 3.8 m/s went 2.7 cm into a riser, 14 cm
+        below its top, in one step. So a point that would move more than 1 cm is
+        checked where it would be, ``p' = p + step``: where ``p'`` is inside a wall
+        (:meth:`_beside_wall` there), the side the step enters by (:meth:`_entry`: its
+        point ``q`` and normal ``n_w``) is the point's row, at ``n_w . (p - q)`` from
+        ``p``, if the step crosses it deeper than it would the point's own row
+        (``n_w . (p' - q) < d + n . step``). Only a point whose ``p'`` is under the
+        height map's top, with ground more than :data:`_WALL_RISE` above it near, is
+        asked (one compiled height-map query each): on the demo's stair walk the look
+        ahead costs 1 % of the refinement's time.
+
+        Args:
+            feet: (4, 3) foot points [m].
+            d: (4,) the distances of their rows so far [m].
+            n: (4, 3) the normals of those rows.
+            step: (4, 3) their displacements this step at their velocities [m].
+            walls: :meth:`_beside_wall`'s answer at ``feet``.
+
+        Returns:
+            As :meth:`_beside_wall`, with the walls ahead added.
+        """
+        moving = np.flatnonzero(np.einsum("ki,ki->k", step, step) > 1e-4)  # > 1 cm
+        if walls is not None:
+            moving = moving[~walls[0][moving]]
+        if moving.size == 0:
+            return walls
+        ahead = feet[moving] + step[moving]
+        high = self.scene.highest_near(ahead[:, 0], ahead[:, 2], _WALL_RANGE)
+        rising = high > ahead[:, 1] + _WALL_RISE  # no wall near otherwise (_beside_wall)
+        if not rising.any():
+            return walls
+        moving, ahead = moving[rising], ahead[rising]
+        h, up = self.scene.surface(ahead[:, 0], ahead[:, 2])
+        d_map = up[:, 1] * (ahead[:, 1] - h)
+        under = d_map < -0.01  # p' inside a solid is under the height map's top
+        if not under.any():
+            return walls
+        moving, ahead, d_map = moving[under], ahead[under], d_map[under]
+        found = self._beside_wall(ahead, d_map)
+        if found is None:
+            return walls
+        hit, d_ahead, _ = found
+        wall, dw, nw = (
+            (np.zeros(len(feet), bool), np.full(len(feet), np.inf), np.zeros((len(feet), 3)))
+            if walls is None
+            else walls
+        )
+        for j in np.flatnonzero(hit & (d_ahead < 0.0)):
+            i = moving[j]
+            entry = self._entry(feet[i], step[i])
+            if entry is None:
+                continue
+            q, nq = entry
+            row = nq @ (feet[i] - q)  # the side's plane, from p
+            if row + nq @ step[i] < d[i] + n[i] @ step[i]:  # it, not the row, would be crossed
+                wall[i], dw[i], nw[i] = True, row, nq
+        return (wall, dw, nw) if wall.any() else None
+
+    def _entry(self, p: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Where the segment p -> p + step enters the scene, and the side it enters by.
+
+        Bisection on the signed distance (p outside, p + step inside) to 1/64 of the
+        step; the nearest surface there is the face crossed. The nearest surface of
+        p + step itself can be another face: 2 cm above the floor inside a box, the
+        box's bottom. None where the face crossed is not a side (a top or an
+        underside, ``|n_y| >= WALKABLE_NORMAL``).
+        """
+        lo, hi = 0.0, 1.0
+        if self.scene.signed_distance((p + step)[None])[0] >= 0.0:
+            return None
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            if self.scene.signed_distance((p + mid * step)[None])[0] < 0.0:
+                hi = mid
+            else:
+                lo = mid
+        c = p + hi * step
+        sd, nc = self.scene.nearest_surface(c[None])
+        if abs(nc[0, 1]) >= WALKABLE_NORMAL:
+            return None
+        return c - sd[0] * nc[0], nc[0]
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
         """Q shifted up so no point is below the surface (clearance along y)."""
@@ -858,7 +963,7 @@ def _refine(
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
-            surf = query(s.positions)
+            surf = query(s.positions, dt * s.velocities[24:])
             fr = walkable(frame_reference(ref, t, anchor), surf)
             problem, G = qp.assemble(s, q, v, fr, surf)
             c2 = time.perf_counter()

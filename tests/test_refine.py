@@ -396,6 +396,32 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
 
 
+def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
+    """2 cm above the floor and 5 cm beside a 40 cm box's side, a toe's row is the floor;
+    moving 8 cm towards the box in this step (4.8 m/s at 60 Hz) it would end 3 cm inside,
+    so its row is the side, 5 cm away; moving along the side, or 3 cm, it is the floor."""
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    feet = np.array([[0.55, 0.02, 0.25], [2.0, 0.01, 0.0], [2.5, 0.01, 0.0], [3.0, 0.01, 0.0]])
+    points = np.concatenate([joints, feet])
+    query = _SceneQuery(scene, np.zeros(28))
+    still = query(points)
+    np.testing.assert_allclose(still.distance[0], 0.02, atol=1e-9)
+    towards = np.zeros((4, 3))
+    towards[0] = [-0.08, 0.0, 0.0]
+    surf = query(points, towards)
+    np.testing.assert_allclose(surf.distance[0], 0.05, atol=1e-9)
+    np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(surf.distance[1:4], still.distance[1:4])
+    for step in ([0.0, 0.0, 0.08], [-0.03, 0.0, 0.0]):  # along the side; not reaching it
+        moved = np.zeros((4, 3))
+        moved[0] = step
+        np.testing.assert_allclose(query(points, moved).distance[0], 0.02, atol=1e-9)
+
+
 def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
     cmu_walk, monkeypatch
 ) -> None:
@@ -743,10 +769,10 @@ def test_mesh_check_of_joints_skips_level_cells_with_the_same_result(monkeypatch
             queried.append(len(points))
         return sd(self, points)
 
-    def measured(self, points):
+    def measured(self, points, step=None):
         inside[0] = True
         try:
-            out = measure(self, points)
+            out = measure(self, points, step)
         finally:
             inside[0] = False
         dropped.append(int(np.sum(out[3] > 1e5)))
