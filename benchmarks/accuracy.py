@@ -687,11 +687,11 @@ def penetration_table(per_scene: dict[str, dict[tuple[str, int], Any]]) -> str:
     ]
     for sc, runs in per_scene.items():
         for row in ("ground truth", "input", "default"):
-            seqs = [r["seqs"][row] for r in runs.values()]
-            scene = seqs[0]["scene"]
+            seqs = [r["seqs"][row] for r in runs.values()]  # each with its own placement
             c = np.concatenate([foot_clearance(q["pred_feet"], q["scene"]) for q in seqs])
-            feet = np.concatenate([q["pred_feet"] for q in seqs])
-            sd = scene.signed_distance(feet.reshape(-1, 3)).reshape(feet.shape[:2]).min(axis=1)
+            sd = np.concatenate(
+                [q["scene"].signed_distance(q["pred_feet"]).min(axis=1) for q in seqs]
+            )
             cells = [f"{100 * np.mean(c < -d):.1f}" for d in PENETRATION_TOLERANCES]
             cells += [
                 f"{100 * np.mean(sd < -0.001):.1f}",

@@ -197,12 +197,23 @@ def test_penetration_table_counts_depth_by_tolerance_and_by_signed_distance() ->
     feet[1, 0, 1] = -0.002
     feet[2, 1] = [0.0005, 0.0, 0.5]  # inside the box's side by 0.5 mm, on the floor
     feet[3, 3, 1] = -0.006
-    seq = {"pred_feet": feet, "scene": scene}
-    runs = {("m", 0): {"seqs": {"ground truth": seq, "input": seq, "default": seq}}}
+    # A second sequence on a flat floor (each motion has its own placement): its toe at
+    # x = 3 cm, 5 cm up, is in the air there, though 3 cm inside the first scene's box.
+    on_floor = feet.copy()
+    on_floor[2, 1] = [0.03, 0.05, 0.5]
+    seqs = [
+        {"pred_feet": feet, "scene": scene},
+        {"pred_feet": on_floor, "scene": physdyn.Scene.flat()},
+    ]
+    runs = {
+        ("m", i): {"seqs": {"ground truth": q, "input": q, "default": q}}
+        for i, q in enumerate(seqs)
+    }
     rows = [
         line for line in acc.penetration_table({"box": runs}).splitlines() if "| input |" in line
     ]
     cells = [c.strip() for c in rows[0].strip("|").split("|")]
-    # c < 0: frames 1, 2, 3; c < -1 mm: 1, 2, 3; c < -5 mm: 2, 3; inside by > 1 mm: 1, 3;
-    # deepest c -170 mm (frame 2), deepest inside 6 mm (frame 3).
-    assert cells[2:] == ["75.0", "75.0", "50.0", "50.0", "170.0", "6.0"]
+    # Of the 8 frames: c < 0 and c < -1 mm: 1, 2, 3, then the flat floor's 1, 3; c < -5 mm:
+    # 2, 3 and 3; inside by > 1 mm: 1, 3 and 1, 3; deepest c -170 mm (frame 2 beside the
+    # box), deepest inside 6 mm (frame 3).
+    assert cells[2:] == ["62.5", "62.5", "37.5", "50.0", "170.0", "6.0"]
