@@ -265,7 +265,7 @@ class Config:
             whose rows bound the velocity alone. The velocity rows miss the
             step's second-order term: on the accuracy benchmark's CMU walk (flat
             floor, 3 seeds, refined at 60 Hz) planted points crept by up to 15 mm
-            over holds of a second or more without anchors; with them 22 of 23
+            over holds of a second or more without anchors; with them 21 of 22
             such holds end within 1 mm of where they began (one 4.9 mm). The
             metrics moved little: MPJPE 88.8 -> 88.6, PA-MPJPE 52.5 -> 52.6,
             W-MPJPE 155.5 -> 150.6, sliding 5.46 -> 5.41 mm, penetrating frames
