@@ -258,6 +258,8 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: Farthest a planted point may slide from its anchor (along the surface) [m] before
 #: it is planted again where it is: the no-sliding rows never ask for a catch-up jump.
+#: 0.5, 1, 2 and 5 cm gave the accuracy benchmark's flat floor (3 seeds) the same
+#: metrics to 3 digits (measured once): a held point is rarely more than 5 mm away.
 ANCHOR_REACH = 0.01
 
 
