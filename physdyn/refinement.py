@@ -713,7 +713,8 @@ class _SceneQuery:
         (``n_w . (p' - q) < d + n . step``). Only a point whose ``p'`` is under the
         height map's top, with ground more than :data:`_WALL_RISE` above it near, is
         asked (one compiled height-map query each): on the demo's stair walk the look
-        ahead costs 1 % of the refinement's time.
+        ahead cost 1-5 % of the refinement's time (runs alternating in one process, on
+        a shared machine; 4 % without these two pre-checks).
 
         Args:
             feet: (4, 3) foot points [m].
