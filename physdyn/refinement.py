@@ -924,6 +924,7 @@ def _refine(
     rot = np.concatenate([[3, 4, 5], np.arange(6, model.nv)])
     qp = FrameQP(model, cfg, dt, body.joint_radius, rot)
     query = _SceneQuery(scene, qp.radius)
+    look_ahead = not scene.is_flat  # a flat floor has no walls to look ahead for
     dump = Path(dump_failures) if dump_failures is not None else None
 
     q_out = np.empty((T, model.nq))
@@ -964,7 +965,7 @@ def _refine(
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
-            surf = query(s.positions, dt * s.velocities[24:])
+            surf = query(s.positions, dt * s.velocities[24:] if look_ahead else None)
             fr = walkable(frame_reference(ref, t, anchor), surf)
             problem, G = qp.assemble(s, q, v, fr, surf)
             c2 = time.perf_counter()
