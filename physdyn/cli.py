@@ -48,7 +48,7 @@ def _add_urdf(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--mass", type=float, default=70.0, help="subject mass [kg] (default 70)")
     p.add_argument("--gender", choices=["neutral", "male", "female"], default="neutral")
-    p.add_argument("--out", required=True, help="output .urdf path")
+    p.add_argument("-o", "--out", required=True, help="output .urdf path")
 
 
 def _run_urdf(args: argparse.Namespace) -> int:
@@ -64,6 +64,32 @@ def _run_urdf(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- eval
+def _common_scene(scenes: dict[str, Any]) -> Any:
+    """The one scene the result files of ``eval`` carry (None if none does).
+
+    Raises:
+        InputError: Two files refined on different scenes (the metrics need one:
+            pass ``--scene``).
+    """
+    if not scenes:
+        return None
+    # Geometry only (floor heights, triangles): two names for the same stairs agree.
+    grid = ((2, 2), 0.0, (0.0, 0.0, 1.0, 1.0))
+    (first, scene), *others = scenes.items()
+    for path, other in others:
+        if other.content_hash(*grid) != scene.content_hash(*grid):
+            raise InputError(
+                path,
+                "scene",
+                f"the scene {first} was refined on ({scene.name}), or --scene to score both on one",
+                other.name,
+            )
+    print(
+        f"scene: {scene.name} (the one {first} was refined on; --scene to change)", file=sys.stderr
+    )
+    return scene
+
+
 def _add_eval(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "eval",
@@ -81,7 +107,8 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--scene",
         default=None,
-        help="flat | stairs | MESH file for the penetration metrics (default: floor at y = 0)",
+        help="flat | stairs | MESH file for the penetration metrics (default: the scene the "
+        "physdyn results among the files were refined on, else a floor at y = 0)",
     )
     p.add_argument(
         "--contacts",
@@ -109,9 +136,14 @@ def _run_eval(args: argparse.Namespace) -> int:
 
     from physdyn import metrics
     from physdyn.refinement import result_body
+    from physdyn.scene import Scene
+
+    stored_scenes: dict[str, Scene] = {}
 
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
         """Joints (T, 24, 3), fps, contact labels and exact sole points (T, 4, 3) of a file.
+
+        A physdyn result's scene goes into ``stored_scenes``.
 
         An .npz with 'joints' (a physdyn result or motion file) is scored as it is, on
         its own body's soles when it carries one (a result); any other motion file
@@ -135,6 +167,9 @@ def _run_eval(args: argparse.Namespace) -> int:
             contacts = np.asarray(data["contacts"]) if "contacts" in data else None
             body = result_body(data) if "q" in data else None
             feet = None if body is None else body.point_positions(data["q"])[:, 24:]
+            stored = Scene.from_arrays(data, path)
+            if stored is not None:
+                stored_scenes[path] = stored
         else:
             motion = formats.read(path)
             body = subject_body(motion)
@@ -186,17 +221,13 @@ def _run_eval(args: argparse.Namespace) -> int:
                 f"{contacts.shape}",
             )
 
-    scene = None
-    if args.scene is not None:
-        from physdyn.scene import Scene
-
-        scene = Scene.from_spec(args.scene)
+    loaded = [load(path) for path in args.pred]
+    scene = Scene.from_spec(args.scene) if args.scene is not None else _common_scene(stored_scenes)
 
     rows: dict[str, dict[str, float]] = {}
     joints_of: dict[str, np.ndarray] = {}
     feet_of: dict[str, np.ndarray] = {}
-    for path in args.pred:
-        joints, pfps, _, feet = load(path)
+    for path, (joints, pfps, _, feet) in zip(args.pred, loaded, strict=True):
         if joints.shape[0] != T:
             raise InputError(
                 path, "joints", f"({T}, 24, 3) (as many frames as {args.gt})", f"{joints.shape}"
@@ -294,7 +325,8 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
         "--scene",
         default=None,
         help="flat | stairs | auto (footholds found again on the result's raised plants, as "
-        "`refine --scene auto` finds them) | MESH file (default: a floor grid at y = 0)",
+        "`refine --scene auto` finds them) | MESH file (default: the scene a physdyn result "
+        "was refined on, which it carries; else a floor grid at y = 0)",
     )
     p.add_argument(
         "--height",
@@ -308,7 +340,7 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--force-scale", type=float, default=0.001, help="arrow length [m/N]")
     p.add_argument("--max-fps", type=float, default=30.0, help="highest displayed frame rate")
-    p.add_argument("--out", required=True, metavar="viewer.html", help="output HTML file")
+    p.add_argument("-o", "--out", required=True, metavar="viewer.html", help="output HTML file")
     p.add_argument("--plots", default=None, metavar="DIR", help="also write diagnostic PNGs here")
 
 
@@ -353,10 +385,13 @@ def _run_view(args: argparse.Namespace) -> int:
             poses=poses, pelvis=pelvis, fps=result["fps"], joints=body.joint_positions(result["q"])
         )
         scene = foothold_scene(find_footholds(refined))
-    elif args.scene is not None:
+    else:
         from physdyn.scene import Scene
 
-        scene = Scene.from_spec(args.scene)
+        if args.scene is not None:
+            scene = Scene.from_spec(args.scene)
+        else:
+            scene = Scene.from_arrays(raw, args.result)  # the one it was refined on
 
     ref, gt = extra.get("reference"), extra.get("gt")
     out = view_result(
@@ -443,7 +478,7 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="save the QP of every frame that needed the fallback",
     )
-    p.add_argument("--out", required=True, metavar="OUT.npz", help="result file")
+    p.add_argument("-o", "--out", required=True, metavar="OUT.npz", help="result file")
 
 
 def _read_labels(path: str) -> object:
@@ -582,7 +617,7 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
         "and the chosen one, score both against the ground truth, and write result.npz, "
         "viewer.html, plots/ and report.md. Needs no data files.",
     )
-    p.add_argument("--out", default="physdyn-demo", metavar="DIR", help="output folder")
+    p.add_argument("-o", "--out", default="physdyn-demo", metavar="DIR", help="output folder")
     p.add_argument(
         "--preset", default="default", help="preset compared with 'paper' (default: default)"
     )

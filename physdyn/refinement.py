@@ -147,6 +147,11 @@ class RefinedMotion:
             frame dynamics,
             assembly, solve, integration.
         body: The humanoid the motion was refined on.
+        scene: The scene given to :func:`refine` (the floor y = 0 when none
+            was), also with ``Config.use_scene`` off, where the optimizer
+            ignores it: the world the motion is in. Saved with the result;
+            ``physdyn view`` and ``physdyn eval`` use it when given no
+            ``--scene``. None for a result file written before 2026-12-18.
     """
 
     q: np.ndarray
@@ -165,6 +170,7 @@ class RefinedMotion:
     config: Config
     body: Humanoid
     timings: dict[str, float] = field(default_factory=dict)
+    scene: Scene | None = None
 
     @property
     def n_frames(self) -> int:
@@ -175,7 +181,8 @@ class RefinedMotion:
         """:func:`physdyn.metrics.physics_diagnostics` of this motion on ``scene``.
 
         The foot points are the body's own sole points; their surface normals and
-        clearances come from ``scene`` (None: the floor y = 0), the mass from the
+        clearances come from ``scene`` (None: the scene it was refined on, else
+        the floor y = 0), the mass from the
         body and the friction coefficient from the configuration.
 
         Returns:
@@ -183,7 +190,7 @@ class RefinedMotion:
         """
         from physdyn.metrics import physics_diagnostics
 
-        scene = Scene.flat() if scene is None else scene
+        scene = scene or self.scene or Scene.flat()
         feet = self.body.point_positions(self.q)[:, 24:]
         x, z = feet[..., 0], feet[..., 2]
         return physics_diagnostics(
@@ -231,6 +238,7 @@ class RefinedMotion:
             mass=np.asarray(self.body.mass),
             gender=np.asarray(self.body.gender),
             height=np.asarray(self.body.height),
+            **({} if self.scene is None else self.scene.to_arrays()),
         )
 
     @classmethod
@@ -275,6 +283,7 @@ class RefinedMotion:
             )
             kkt = data["kkt_solves"] if "kkt_solves" in data.files else np.zeros_like(iters)
             timings = json.loads(str(data["timings"])) if "timings" in data.files else {}
+            scene = Scene.from_arrays(data, str(path))
         return cls(
             q=arrays["q"],
             v=arrays["v"],
@@ -292,6 +301,7 @@ class RefinedMotion:
             config=Config.from_json(str(arrays["config"]), str(path)),
             timings=timings,
             body=result_body(arrays),
+            scene=scene,
         )
 
 
@@ -898,6 +908,7 @@ def _refine_upsampled(
         config=cfg,
         body=r.body,
         timings=r.timings,
+        scene=r.scene,
     )
 
 
@@ -914,6 +925,7 @@ def _refine(
     T, fps, dt = motion.n_frames, motion.fps, motion.dt
     if body is None:
         body = subject_body(motion)
+    world = Scene.flat() if scene is None else scene  # what the result is scored on
     c0 = time.perf_counter()
     ref, scene = tracked_reference(motion, body, scene, cfg, contacts)
     reference_time = time.perf_counter() - c0
@@ -1028,4 +1040,5 @@ def _refine(
         config=cfg,
         body=body,
         timings=timings,
+        scene=world,
     )

@@ -36,6 +36,7 @@ Height-map conventions (apply to every scene with a mesh):
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import time
 from collections.abc import Sequence
@@ -53,6 +54,7 @@ from physdyn.io import atomic_savez
 __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_RESOLUTION",
+    "SCENE_KEYS",
     "UNDER_DEPTH",
     "Z_UP_TO_Y_UP",
     "HeightMap",
@@ -67,6 +69,8 @@ DEFAULT_MARGIN = 0.5
 #: checked against the mesh: under a table top it stands on what is below it [m].
 UNDER_DEPTH = 0.02
 _HASH_VERSION = b"physdyn-heightmap-v1"
+#: The keys of a scene in an ``.npz`` (:meth:`Scene.to_arrays`; result files carry them).
+SCENE_KEYS = ("scene", "scene_vertices", "scene_faces")
 
 # z-up -> y-up: a proper rotation of -90 degrees about x, (x, y, z) -> (x, z, -y).
 # The z-up "up" axis (0, 0, 1) becomes (0, 1, 0); the z-up "forward" y becomes -z.
@@ -771,7 +775,8 @@ class Scene:
             centre = 0.5 * (lo_ + hi_)
             turn = trimesh.transformations.rotation_matrix(yaw, [0.0, 1.0, 0.0], centre)
             mesh.apply_transform(turn)
-        name = kw.pop("name", f"box({tuple(np.round(lo_, 3))}, {tuple(np.round(hi_, 3))})")
+        corners = [tuple(float(c) for c in np.round(v, 3)) for v in (lo_, hi_)]
+        name = kw.pop("name", f"box({corners[0]}, {corners[1]})")
         return cls((_MeshSolid(mesh, "box", name),), name=name, **kw)
 
     @classmethod
@@ -974,6 +979,98 @@ class Scene:
             )
         name = kw.pop("name", "mesh")
         return cls((_MeshSolid(mesh, "mesh", source),), name=name, **kw)
+
+    # --------------------------------------------------------------- file form
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The scene as ``.npz`` arrays: the :data:`SCENE_KEYS` of a result file.
+
+        ``scene`` is a JSON string with ``name``, ``resolution``, ``margin`` and,
+        in order, one entry per solid: ``{"floor": height [m], "size": [m]}`` or
+        ``{"mesh": kind, "source": ..., "vertices": V_k, "faces": F_k}``.
+        ``scene_vertices`` (sum V_k, 3) [m] and ``scene_faces`` (sum F_k, 3)
+        hold the meshes' triangles one after the other, each mesh's indices
+        counted from its own first vertex. :meth:`from_arrays` rebuilds the same
+        geometry bit for bit (same heights, distances and height-map hash).
+        """
+        solids: list[dict[str, Any]] = []
+        verts, faces = [np.zeros((0, 3))], [np.zeros((0, 3), dtype=np.int64)]
+        for s in self.solids:
+            if isinstance(s, _Floor):
+                solids.append({"floor": s.height, "size": s.size})
+            else:
+                v = np.asarray(s.mesh.vertices, dtype=np.float64)
+                f = np.asarray(s.mesh.faces, dtype=np.int64)
+                solids.append(
+                    {"mesh": s.kind, "source": s.source, "vertices": len(v), "faces": len(f)}
+                )
+                verts.append(v)
+                faces.append(f)
+        spec = {
+            "name": self.name,
+            "resolution": self.resolution,
+            "margin": self.margin,
+            "solids": solids,
+        }
+        return {
+            "scene": np.asarray(json.dumps(spec)),
+            "scene_vertices": np.concatenate(verts),
+            "scene_faces": np.concatenate(faces),
+        }
+
+    @classmethod
+    def from_arrays(cls, data: Any, source: str = "arrays") -> Scene | None:
+        """The scene stored by :meth:`to_arrays`, or None when ``data`` has no ``scene``.
+
+        Args:
+            data: A mapping or an open ``.npz`` with the :data:`SCENE_KEYS`.
+            source: The file, for messages.
+
+        Raises:
+            InputError: A ``scene`` entry that :meth:`to_arrays` did not write
+                (bad JSON, a missing array, counts that do not add up).
+        """
+        keys = data.files if hasattr(data, "files") else data
+        if "scene" not in keys:
+            return None
+        try:
+            spec = json.loads(str(data["scene"]))
+            solids_spec = list(spec["solids"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise InputError(
+                source, "scene", "the JSON of Scene.to_arrays", f"{exc.__class__.__name__}: {exc}"
+            ) from None
+        for k in SCENE_KEYS[1:]:
+            if k not in keys:
+                raise InputError(source, k, "the scene's triangles", "no such key")
+        verts = np.asarray(data["scene_vertices"], dtype=np.float64).reshape(-1, 3)
+        faces = np.asarray(data["scene_faces"]).reshape(-1, 3)
+        import trimesh
+
+        solids: list[Any] = []
+        v0 = f0 = 0
+        try:
+            for entry in solids_spec:
+                if "floor" in entry:
+                    solids.append(_Floor(float(entry["floor"]), float(entry["size"])))
+                    continue
+                nv, nf = int(entry["vertices"]), int(entry["faces"])
+                f = faces[f0 : f0 + nf].astype(np.int64)
+                if len(f) != nf or v0 + nv > len(verts) or (nf and (f.min() < 0 or f.max() >= nv)):
+                    raise ValueError(f"mesh {len(solids)}: counts do not match the arrays")
+                # process=False: the stored arrays are already the merged mesh.
+                mesh = trimesh.Trimesh(verts[v0 : v0 + nv], f, process=False)
+                solids.append(_MeshSolid(mesh, str(entry["mesh"]), str(entry.get("source", ""))))
+                v0, f0 = v0 + nv, f0 + nf
+        except (ValueError, KeyError, TypeError) as exc:
+            raise InputError(
+                source, "scene", "solids matching scene_vertices / scene_faces", str(exc)
+            ) from None
+        return cls(
+            tuple(solids),
+            resolution=int(spec.get("resolution", DEFAULT_RESOLUTION)),
+            margin=float(spec.get("margin", DEFAULT_MARGIN)),
+            name=str(spec.get("name", "scene")),
+        )
 
     # ------------------------------------------------------------- properties
     @property

@@ -474,6 +474,42 @@ def test_cli_refine(short_walk, tmp_path) -> None:
     assert main(["refine", str(tmp_path / "missing.npz"), "--out", str(bad_out)]) == 2
 
 
+def test_result_file_keeps_the_scene_it_was_refined_on(short_walk, tmp_path) -> None:
+    """Saved and loaded with the result: the scene given to refine, also by a preset that
+    ignores it (its penetration is scored on the world, not on the optimizer's floor)."""
+    motion, body = short_walk
+    stairs = Scene.stairs(origin=(0.0, 0.0, 5.0))
+    m = motion.slice(0, 30)
+    for preset, scene, name in (
+        ("default", stairs, stairs.name),
+        ("no_scene_no_root", stairs, stairs.name),
+        ("default", None, "flat(height=0)"),
+    ):
+        r = physdyn.refine(m, body=body, scene=scene, config=Config.preset(preset), progress=False)
+        back = RefinedMotion.load(r.save(tmp_path / f"{preset}.npz"))
+        assert back.scene is not None and back.scene.name == name, preset
+        np.testing.assert_equal(back.physics(), r.physics())
+    floor = physdyn.Scene.flat(height=-0.5)
+    assert back.physics(floor)["force_above_1cm"] > r.physics()["force_above_1cm"]
+
+
+def test_cli_eval_wants_one_scene_for_results_refined_on_two(short_walk, tmp_path, capsys):
+    from physdyn.cli import main
+
+    motion, body = short_walk
+    m = motion.slice(0, 30)
+    gt = m.save(tmp_path / "gt.npz")
+    preds = []
+    for name, scene in (("flat", None), ("stairs", Scene.stairs(origin=(0.0, 0.0, 5.0)))):
+        r = physdyn.refine(corrupt(m, seed=1), body=body, scene=scene, progress=False)
+        preds.append(str(r.save(tmp_path / f"{name}.npz")))
+    capsys.readouterr()
+    assert main(["eval", *preds, str(gt)]) == 2
+    err = capsys.readouterr().err
+    assert "stairs.npz" in err and "--scene" in err and "flat.npz" in err
+    assert main(["eval", *preds, str(gt), "--scene", "flat"]) == 0
+
+
 def test_low_frame_rate_is_upsampled_and_returned_at_its_own_rate(short_walk) -> None:
     motion, body = short_walk
     slow = motion.resample(motion.fps / 2)  # a 30 fps video
@@ -569,10 +605,29 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
         else:
             assert "plants above the floor: floor + 9 footholds" in printed.out
     assert shares["one floor"] < MIN_WEIGHT_SHARE < 0.8 < shares["auto"]
-    # The viewer finds the footholds again on the refined plants.
+    # The result carries its footholds: the viewer shows them and eval scores on them.
+    import json
+
+    from test_viz import manifest
+
+    auto = tmp_path / "auto.npz"
+    stored = RefinedMotion.load(auto).scene
+    assert stored is not None and stored.name.startswith("floor + 9 footholds")
     html = tmp_path / "stairs.html"
-    assert main(["view", str(tmp_path / "auto.npz"), "--scene", "auto", "--out", str(html)]) == 0
+    assert main(["view", str(auto), "-o", str(html)]) == 0
+    assert manifest(html.read_text())["scene"] == stored.name
+    # ... and found again on the refined plants for a file that carries none.
+    assert main(["view", str(auto), "--scene", "auto", "--out", str(html)]) == 0
     assert html.stat().st_size > 100_000
+    capsys.readouterr()
+    above = {}
+    for scene in ([], ["--scene", "flat"]):
+        assert main(["eval", str(auto), str(auto), "--json", *scene]) == 0
+        printed = capsys.readouterr()
+        above[bool(scene)] = json.loads(printed.out)["auto"]["above_mm"]
+        assert ("the one" in printed.err and stored.name in printed.err) == (not scene)
+    # On the floor alone the feet on the boxes stand 0.64 m above it (measured).
+    assert above[False] < 20.0 and above[True] > 300.0
 
 
 @pytest.mark.parametrize(

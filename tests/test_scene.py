@@ -502,3 +502,56 @@ def test_local_max_spreads_each_height_over_the_radius_by_hand() -> None:
     np.testing.assert_array_equal(
         Scene.flat(0.2).highest_near(np.zeros(3), np.ones(3), 0.1), [0.2, 0.2, 0.2]
     )
+
+
+# ------------------------------------------------------------------ file form
+def test_scene_round_trips_through_arrays(tmp_path):
+    """What a result file stores rebuilds the same geometry: every solid in order, the
+    same heights and distances, the same height-map hash (so the disk cache hits)."""
+    square = Scene.from_triangles(
+        np.array([[-1, 0.5, -1], [1, 0.5, -1], [1, 0.5, 1], [-1, 0.5, 1]], float),
+        np.array([[0, 2, 1], [0, 3, 2]]),
+        name="square",
+    )
+    scenes = [
+        Scene.flat(0.25, size=20.0),
+        Scene.stairs(origin=(0.3, 0.1, 1.0), direction=(1.0, 0.0, 1.0), resolution=256),
+        Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.4, 0.45, 0.4), yaw=0.3), square),
+    ]
+    pts = RNG.uniform([-1.5, -0.2, -1.5], [2.5, 1.0, 2.5], (500, 3))
+    for scene in scenes:
+        np.savez(tmp_path / "s.npz", **scene.to_arrays())
+        with np.load(tmp_path / "s.npz", allow_pickle=False) as data:
+            back = Scene.from_arrays(data, "s.npz")
+        assert back is not None
+        assert (back.name, back.resolution, back.margin) == (
+            scene.name,
+            scene.resolution,
+            scene.margin,
+        )
+        assert [type(s) for s in back.solids] == [type(s) for s in scene.solids]
+        assert [f.size for f in back.floors] == [f.size for f in scene.floors]
+        assert [m.kind for m in back.meshes] == [m.kind for m in scene.meshes]
+        grid = ((64, 64), 0.5, scene.default_bounds())
+        assert back.content_hash(*grid) == scene.content_hash(*grid)
+        np.testing.assert_array_equal(back.signed_distance(pts), scene.signed_distance(pts))
+        np.testing.assert_array_equal(
+            back.height(pts[:, 0], pts[:, 2]), scene.height(pts[:, 0], pts[:, 2])
+        )
+    assert Scene.from_arrays({"fps": np.asarray(30.0)}) is None
+
+
+def test_scene_from_arrays_names_what_is_wrong():
+    good = Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (1, 1, 1))).to_arrays()
+    cases = {
+        "scene_faces": {**good, "scene_faces": good["scene_faces"][:-1]},
+        "scene": {**good, "scene": np.asarray("{not json")},
+        "indices": {**good, "scene_faces": good["scene_faces"] + 100},
+    }
+    for case, data in cases.items():
+        with pytest.raises(InputError, match=r"bad\.npz.*'scene'") as err:
+            Scene.from_arrays(data, "bad.npz")
+        assert "expected" in str(err.value), case
+    missing = {k: v for k, v in good.items() if k != "scene_vertices"}
+    with pytest.raises(InputError, match="scene_vertices"):
+        Scene.from_arrays(missing, "bad.npz")

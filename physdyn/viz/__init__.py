@@ -19,6 +19,7 @@ from physdyn.viz.meshcat_view import (
     display_frames,
     export_html,
     result_arrays,
+    result_scene,
     serve,
     view_result,
 )
@@ -46,6 +47,7 @@ __all__ = [
     "plot_root_residual",
     "plot_solve_time",
     "result_arrays",
+    "result_scene",
     "serve",
     "view_result",
 ]

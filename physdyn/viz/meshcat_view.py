@@ -61,6 +61,7 @@ __all__ = [
     "display_frames",
     "export_html",
     "result_arrays",
+    "result_scene",
     "serve",
     "view_result",
 ]
@@ -770,6 +771,7 @@ def build_viewer(
             "forces": contact_forces is not None,
             "root_force": root_force is not None,
             "force_scale_m_per_N": force_scale,
+            "scene": getattr(scene, "name", None if scene is None else "mesh"),
         }
     return vis
 
@@ -904,6 +906,27 @@ _RESULT_KEYS = (
 )
 
 
+def result_scene(result: Any, source: str = "result") -> Any:
+    """The scene a result was refined on, or None if it carries none.
+
+    Args:
+        result: ``RefinedMotion`` (its ``scene``), a mapping or ``NpzFile`` with
+            the result file's :data:`physdyn.scene.SCENE_KEYS`, or a path to one.
+        source: Name used in error messages.
+    """
+    from physdyn.scene import Scene
+
+    if isinstance(result, (str, os.PathLike)):
+        src = str(result)
+        if not Path(src).is_file():
+            raise InputError(src, "(file)", "an existing .npz file", "no such file")
+        with np.load(src, allow_pickle=False) as data:
+            return Scene.from_arrays(data, src) if hasattr(data, "files") else None
+    if hasattr(result, "files") or isinstance(result, Mapping):
+        return Scene.from_arrays(result, source)
+    return getattr(result, "scene", None)
+
+
 def result_arrays(
     result: Any, body: Humanoid | None = None, source: str = "result"
 ) -> dict[str, Any]:
@@ -1020,7 +1043,8 @@ def view_result(
             optionally ``contact_forces`` (T, 4, 3) N, ``contact_labels`` (T, 4),
             ``tau`` (T, 75) (its root residual force is drawn at the pelvis).
         body: The body.
-        scene: Scene, ``trimesh.Trimesh`` or ``None`` (floor grid at y = 0).
+        scene: Scene, ``trimesh.Trimesh`` or ``None``: the scene the result
+            carries (:func:`result_scene`), else a floor grid at y = 0.
         reference_q: (T2, 99) the reference (input) motion, drawn blue, transparent.
         gt_q: (T3, 99) ground truth, drawn green, transparent.
         out: Output ``.html``.
@@ -1032,6 +1056,8 @@ def view_result(
         The path written.
     """
     r = result_arrays(result, body)
+    if scene is None:
+        scene = result_scene(result)
     overlays = list(kwargs.pop("overlays", ()))
     if reference_q is not None:
         overlays.append(

@@ -293,7 +293,8 @@ def plot_all(
     Args:
         result: Result-like (see :func:`physdyn.viz.meshcat_view.result_arrays`).
         body: The body (mass for the body weight; foot points for clearance).
-        scene: Scene with ``height(x, z)`` or ``None`` (floor at y = 0).
+        scene: Scene with ``height(x, z)`` or ``None``: the scene the result
+            carries (:func:`physdyn.viz.meshcat_view.result_scene`), else the floor y = 0.
         outdir: Output folder (created).
 
     Returns:
@@ -301,9 +302,11 @@ def plot_all(
         path, for those the result has data for (clearance always).
     """
     from physdyn.viz.meshcat_view import FOOT_POINTS as _FP
-    from physdyn.viz.meshcat_view import result_arrays
+    from physdyn.viz.meshcat_view import result_arrays, result_scene
 
     r = result_arrays(result, body)
+    if scene is None:
+        scene = result_scene(result)
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     mass = float(body.total_mass)
