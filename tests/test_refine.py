@@ -96,6 +96,31 @@ def test_walk_forces_inside_friction_cone_and_never_pull(noisy_walk) -> None:
     assert 0.85 < share < 1.15
 
 
+def test_walk_obeys_the_equation_of_motion_frame_by_frame(noisy_walk) -> None:
+    """What the result file says is one consistent trajectory, checked with Pinocchio
+    itself (RNEA and frame Jacobians, not physdyn's compiled pass): the semi-implicit
+    step q[t+1] = q[t] + dt v[t+1] on the group, and with a = (v[t+1] - v[t]) / dt,
+    M(q) a + h(q, v) = tau[t] + sum_k J_k(q)^T f_k[t] (tau[t, :6] the root residual).
+    Measured: 0 and 7e-12."""
+    import pinocchio as pin
+
+    _, _, body, r = noisy_walk
+    assert np.all(r.status == QPStatus.SOLVED)  # a fallback frame takes the reference step
+    model, dt = body.model, 1.0 / r.fps
+    data = model.createData()
+    frames = [model.getFrameId(n) for n in body.point_names[24:]]
+    for t in range(r.n_frames - 1):
+        step = pin.integrate(model, r.q[t], dt * r.v[t + 1])
+        assert np.abs(pin.difference(model, step, r.q[t + 1])).max() < 1e-9
+        tau = pin.rnea(model, data, r.q[t], r.v[t], (r.v[t + 1] - r.v[t]) / dt).copy()
+        pin.computeJointJacobians(model, data, r.q[t])
+        pin.updateFramePlacements(model, data)
+        for k, frame in enumerate(frames):
+            jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+            tau -= jac.T @ r.contact_forces[t, k]
+        np.testing.assert_allclose(tau, r.tau[t], atol=1e-8, err_msg=f"frame {t}")
+
+
 def test_walk_planted_feet_do_not_slide(noisy_walk) -> None:
     _, _, body, r = noisy_walk
     feet = body.point_positions(r.q)[:, 24:]
