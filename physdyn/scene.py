@@ -764,9 +764,10 @@ class Scene:
         import trimesh
 
         lo_, hi_ = _vec3(lo, "lo", "Scene.box"), _vec3(hi, "hi", "Scene.box")
+        corners = [tuple(float(c) for c in np.round(v, 3)) for v in (lo_, hi_)]
         if not np.all(hi_ > lo_):
             raise InputError(
-                "Scene.box", "hi", f"every coordinate > lo {tuple(lo_)}", f"{tuple(hi_)}"
+                "Scene.box", "hi", f"every coordinate > lo {corners[0]}", f"{corners[1]}"
             )
         if not np.isfinite(yaw):
             raise InputError("Scene.box", "yaw", "a finite angle [rad]", repr(yaw))
@@ -775,7 +776,6 @@ class Scene:
             centre = 0.5 * (lo_ + hi_)
             turn = trimesh.transformations.rotation_matrix(yaw, [0.0, 1.0, 0.0], centre)
             mesh.apply_transform(turn)
-        corners = [tuple(float(c) for c in np.round(v, 3)) for v in (lo_, hi_)]
         name = kw.pop("name", f"box({corners[0]}, {corners[1]})")
         return cls((_MeshSolid(mesh, "box", name),), name=name, **kw)
 
