@@ -625,6 +625,12 @@ class _SceneQuery:
             steep &= ~wall
             i = np.flatnonzero(wall)
             d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
+        if step is not None:
+            skip = np.zeros(N_CONTACT, bool) if walls is None else walls[0].copy()
+            skip[k] = True
+            i, dt_, nt = self._top_ahead(p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, skip)
+            steep[i] = False
+            d[i], n[i] = dt_, nt  # the clearance (the force gate) stays the gap below p
         if steep.any():
             i = np.flatnonzero(steep)
             distance, normal = self.scene.nearest_surface(p[i])
@@ -772,6 +778,45 @@ class _SceneQuery:
             if row + nq @ step[i] < d[i] + n[i] @ step[i]:  # it, not the row, would be crossed
                 wall[i], dw[i], nw[i] = True, row, nq
         return (wall, dw, nw) if wall.any() else None
+
+    def _top_ahead(
+        self, feet: np.ndarray, d: np.ndarray, n: np.ndarray, step: np.ndarray, skip: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Foot points that would cut a low top's edge this step, and that top's rows.
+
+        A top less than :data:`_WALL_RISE` above a point is no wall
+        (:meth:`_beside_wall`): the point is to step onto it. But the row of a point
+        beside it is the surface under the point, so a swing toe moving over the top's
+        edge enters the solid, and only the next step lifts it out: 4 frames of the
+        real PHALP stair climb had a toe 0.4-2.2 cm inside its box's top edge. So a
+        point that would move more than 1 cm and end more than 1 cm under the height
+        map's walkable top at ``p' = p + step``, where its own row would let it, takes
+        that top's tangent plane (at ``p'``, height ``h'``, normal ``n'``) as its row,
+        ``n' . (p - (x', h', z'))`` from ``p``: the step lifts it over the edge.
+
+        Args:
+            feet: (4, 3) foot points [m].
+            d: (4,) the distances of their rows so far [m].
+            n: (4, 3) the normals of those rows.
+            step: (4, 3) their displacements this step at their velocities [m].
+            skip: (4,) points whose row is decided already (a wall, an overhang).
+
+        Returns:
+            The indices of the points that take a top's row, its distance from each
+            [m] and its normal (k, 3).
+        """
+        moving = np.flatnonzero((np.einsum("ki,ki->k", step, step) > 1e-4) & ~skip)
+        if moving.size == 0:
+            return moving, np.zeros(0), np.zeros((0, 3))
+        ahead = feet[moving] + step[moving]
+        h, up = self.scene.surface(ahead[:, 0], ahead[:, 2])
+        gap = h - ahead[:, 1]  # how far p' is under the top
+        own = d[moving] + np.einsum("ki,ki->k", n[moving], step[moving])  # own row at p'
+        cut = (gap > 0.01) & (gap < _WALL_RISE) & (up[:, 1] >= WALKABLE_NORMAL) & (own > -0.01)
+        i = moving[cut]
+        top = ahead[cut].copy()
+        top[:, 1] = h[cut]
+        return i, np.einsum("ki,ki->k", up[cut], feet[i] - top), up[cut]
 
     def _entry(self, p: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Where the segment p -> p + step enters the scene, and the side it enters by.

@@ -447,6 +447,37 @@ def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
         np.testing.assert_allclose(query(points, moved).distance[0], 0.02, atol=1e-9)
 
 
+def test_a_fast_foot_point_steps_over_a_low_top_it_would_cut_this_step() -> None:
+    """3 cm below a 10 cm box's top and 5 cm beside it, a toe's row is the floor, 7 cm
+    below; moving 8 cm towards the box in this step it would end 3 cm inside, so its row
+    is the top, 3 cm above it (the step lifts it over the edge), while its clearance,
+    which gates its force, stays its gap to the floor; moving along the side, or 3 cm,
+    or towards a box whose top is 20 cm above it (a wall), it is not the top."""
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    feet = np.array([[0.55, 0.07, 0.25], [2.0, 0.01, 0.0], [2.5, 0.01, 0.0], [3.0, 0.01, 0.0]])
+    points = np.concatenate([joints, feet])
+    low = _SceneQuery(
+        Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.1, 0.5))), np.zeros(28)
+    )
+    towards = np.zeros((4, 3))
+    towards[0] = [-0.08, 0.0, 0.0]
+    _, clear, normal, distance = low._measure(points, towards)
+    np.testing.assert_allclose(distance[0], -0.03, atol=1e-9)
+    np.testing.assert_allclose(normal[0], [0.0, 1.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(clear[0], 0.07, atol=1e-9)
+    np.testing.assert_allclose(distance[1:4], [0.01, 0.01, 0.01], atol=1e-9)
+    for step in ([0.0, 0.0, 0.08], [-0.03, 0.0, 0.0]):  # along the side; not reaching it
+        moved = np.zeros((4, 3))
+        moved[0] = step
+        np.testing.assert_allclose(low(points, moved).distance[0], 0.07, atol=1e-9)
+    high = Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.27, 0.5)))
+    surf = _SceneQuery(high, np.zeros(28))(points, towards)
+    np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-9)  # its side
+
+
 def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
     cmu_walk, monkeypatch
 ) -> None:
@@ -636,8 +667,13 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
     from test_viz import manifest
 
     auto = tmp_path / "auto.npz"
-    stored = RefinedMotion.load(auto).scene
+    refined = RefinedMotion.load(auto)
+    stored = refined.scene
     assert stored is not None and stored.name.startswith("floor + 9 footholds")
+    # No sole point ends a step inside a box (a swing toe cut a top's edge by up to 22 mm
+    # before the look ahead of _SceneQuery._top_ahead).
+    soles = refined.body.point_positions(refined.q)[:, 24:].reshape(-1, 3)
+    assert stored.signed_distance(soles).min() > -0.001
     html = tmp_path / "stairs.html"
     assert main(["view", str(auto), "-o", str(html)]) == 0
     assert manifest(html.read_text())["scene"] == stored.name
