@@ -120,6 +120,13 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
     p.add_argument("--markdown", action="store_true", help="print a Markdown table")
     p.add_argument(
+        "--physics",
+        action="store_true",
+        help="also the physics diagnostics of each physdyn result (root residual force and "
+        "torque, the feet's share of the body weight, force applied above 1 cm, airborne "
+        "frames, friction-cone violations), on the same scene",
+    )
+    p.add_argument(
         "--plots",
         default=None,
         metavar="DIR",
@@ -135,10 +142,11 @@ def _run_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn import metrics
-    from physdyn.refinement import result_body
+    from physdyn.refinement import RefinedMotion, result_body
     from physdyn.scene import Scene
 
     stored_scenes: dict[str, Scene] = {}
+    results: set[str] = set()  # the files that are physdyn results (forces, torques)
 
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
         """Joints (T, 24, 3), fps, contact labels and exact sole points (T, 4, 3) of a file.
@@ -170,6 +178,8 @@ def _run_eval(args: argparse.Namespace) -> int:
             stored = Scene.from_arrays(data, path)
             if stored is not None:
                 stored_scenes[path] = stored
+            if body is not None and {"tau", "contact_forces", "config"} <= set(data):
+                results.add(path)
         else:
             motion = formats.read(path)
             body = subject_body(motion)
@@ -225,6 +235,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     scene = Scene.from_spec(args.scene) if args.scene is not None else _common_scene(stored_scenes)
 
     rows: dict[str, dict[str, float]] = {}
+    physics: dict[str, dict[str, float]] = {}
     joints_of: dict[str, np.ndarray] = {}
     feet_of: dict[str, np.ndarray] = {}
     for path, (joints, pfps, _, feet) in zip(args.pred, loaded, strict=True):
@@ -252,14 +263,25 @@ def _run_eval(args: argparse.Namespace) -> int:
         joints_of[name] = joints
         if feet is not None:
             feet_of[name] = feet
+        if args.physics and path in results:
+            physics[name] = RefinedMotion.load(path).physics(scene)
 
     if args.json:
         clean = {
-            n: {k: (v if math.isfinite(v) else None) for k, v in m.items()} for n, m in rows.items()
+            n: {
+                k: (v if math.isfinite(v) else None) for k, v in {**m, **physics.get(n, {})}.items()
+            }
+            for n, m in rows.items()
         }
         print(json.dumps(clean, indent=2))
     else:
         print(metrics.format_table(rows, markdown=args.markdown))
+        if args.physics:
+            print("\nPhysics of the physdyn results (forces N, torques N m, shares 0..1):\n")
+            if physics:
+                print(metrics.format_table(physics, args.markdown, metrics.PHYSICS_COLUMNS))
+            else:
+                print("(no PRED is a physdyn result: no forces to show)")
     if args.plots:
         from physdyn.viz import plot_comparison
 

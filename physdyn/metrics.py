@@ -40,6 +40,7 @@ __all__ = [
     "AIRBORNE_SHARE",
     "COLUMNS",
     "METRIC_KEYS",
+    "PHYSICS_COLUMNS",
     "above_mm",
     "airborne_frames",
     "evaluate",
@@ -90,6 +91,17 @@ COLUMNS: tuple[tuple[str, str, int], ...] = (
     ("Penetration %", "penetration_pct", 1),
     ("Penetration mm", "penetration_mm", 1),
     ("Above mm", "above_mm", 1),
+)
+#: The physics table of ``physdyn eval --physics`` (:func:`physics_diagnostics`' keys):
+#: (header, key, decimals).
+PHYSICS_COLUMNS: tuple[tuple[str, str, int], ...] = (
+    ("Root force N", "root_force_mean", 0),
+    ("Root torque N m", "root_torque_mean", 0),
+    ("Weight share", "weight_share_mean", 2),
+    ("Force above 1 cm", "force_above_1cm", 2),
+    ("Airborne", "airborne_share", 3),
+    ("Root force airborne N", "root_force_airborne", 0),
+    ("Friction violations", "friction_violation", 3),
 )
 
 _MM = 1000.0
@@ -906,7 +918,11 @@ def _cell(value: Any, decimals: int) -> str:
     return "n/a" if not np.isfinite(v) else f"{v:.{decimals}f}"
 
 
-def format_table(rows: Mapping[str, Mapping[str, Any]], markdown: bool = False) -> str:
+def format_table(
+    rows: Mapping[str, Mapping[str, Any]],
+    markdown: bool = False,
+    columns: Sequence[tuple[str, str, int]] = COLUMNS,
+) -> str:
     """A table shaped like the paper's Tables 1 and 2.
 
     Rows are methods (in the order of ``rows``), columns MPJPE, PA-MPJPE,
@@ -917,18 +933,20 @@ def format_table(rows: Mapping[str, Mapping[str, Any]], markdown: bool = False) 
     Args:
         rows: Method name -> metrics dict (as returned by :func:`evaluate`).
         markdown: A Markdown (GitHub) table instead of aligned plain text.
+        columns: (header, key, decimals) per column; :data:`PHYSICS_COLUMNS`
+            for :func:`physics_diagnostics` dicts.
 
     Returns:
         The table, lines joined by newlines (no trailing newline).
     """
-    header = ["Method", *(h for h, _, _ in COLUMNS)]
+    header = ["Method", *(h for h, _, _ in columns)]
     body = [
-        [str(name), *(_cell(m.get(key), d) for _, key, d in COLUMNS)] for name, m in rows.items()
+        [str(name), *(_cell(m.get(key), d) for _, key, d in columns)] for name, m in rows.items()
     ]
     if markdown:
         lines = [
             "| " + " | ".join(header) + " |",
-            "|" + "|".join([":---", *["---:"] * len(COLUMNS)]) + "|",
+            "|" + "|".join([":---", *["---:"] * len(columns)]) + "|",
         ]
         lines += ["| " + " | ".join(r) + " |" for r in body]
         return "\n".join(lines)

@@ -748,6 +748,17 @@ def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys)
     expected = 100.0 * np.mean(soles < 0)
     assert res["penetration_pct"] == pytest.approx(expected)
     assert res["penetration_mm"] == pytest.approx(1000 * np.mean(np.maximum(0, -soles)))
+    # --physics: the result's diagnostics on the same scene; a motion file has none.
+    assert main(["eval", str(pred), str(gt), str(gt), "--physics", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    expected = r.physics()
+    for key, value in expected.items():
+        assert rows["pred"][key] == (None if np.isnan(value) else pytest.approx(value)), key
+    assert "root_force_mean" not in rows["gt"]
+    assert main(["eval", str(pred), str(gt), "--physics"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    head = next(i for i, line in enumerate(table) if line.startswith("Method  Root force N"))
+    assert table[head + 2].split()[:2] == ["pred", f"{expected['root_force_mean']:.0f}"]
 
 
 @pytest.mark.filterwarnings("ignore:.*SMPL-H")  # the AMASS file's hand joints are dropped
