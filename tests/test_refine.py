@@ -88,9 +88,12 @@ def test_walk_forces_inside_friction_cone_and_never_pull(noisy_walk) -> None:
     n[..., 1] = 1.0
     assert np.all(_in_cone(r.contact_forces, n, r.config.mu))
     assert r.contact_forces[..., 1].min() >= 0.0
-    # A point labelled "no contact" never pushes.
+    # A point labelled "no contact" never pushes, nor one farther than the gate from the
+    # floor (DESIGN.md §12: the published code gated by the label alone).
     off = r.contact_labels < r.config.contact_threshold
     assert np.all(r.contact_forces[off] == 0.0)
+    far = body.point_positions(r.q)[:, 24:, 1] > r.config.gate_distance
+    assert far.sum() > 500 and np.all(r.contact_forces[far] == 0.0)  # 749 (t, k) above it
     # Over the walk the ground carries the body's weight on average.
     share = r.contact_forces[..., 1].sum(axis=1).mean() / (body.total_mass * G)
     assert 0.85 < share < 1.15
