@@ -626,10 +626,10 @@ class _SceneQuery:
             i = np.flatnonzero(wall)
             d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
         if step is not None:
-            skip = np.zeros(N_CONTACT, bool) if walls is None else walls[0].copy()
+            # Over a steep cell the mesh decides (below), as for a point standing still.
+            skip = steep.copy() if walls is None else steep | walls[0]
             skip[k] = True
             i, dt_, nt = self._top_ahead(p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, skip)
-            steep[i] = False
             d[i], n[i] = dt_, nt  # the clearance (the force gate) stays the gap below p
         if steep.any():
             i = np.flatnonzero(steep)
@@ -799,7 +799,8 @@ class _SceneQuery:
             d: (4,) the distances of their rows so far [m].
             n: (4, 3) the normals of those rows.
             step: (4, 3) their displacements this step at their velocities [m].
-            skip: (4,) points whose row is decided already (a wall, an overhang).
+            skip: (4,) points whose row is decided otherwise (a wall, an overhang, a
+                steep cell's mesh surface).
 
         Returns:
             The indices of the points that take a top's row, its distance from each

@@ -479,6 +479,21 @@ def test_a_fast_foot_point_steps_over_a_low_top_it_would_cut_this_step() -> None
     high = Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.27, 0.5)))
     surf = _SceneQuery(high, np.zeros(28))(points, towards)
     np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-9)  # its side
+    # Over the height map's steep cell at a riser's edge (0.7 mm from the side, 7.8 cm
+    # below a 17 cm top), moving 2.2 cm into it along a slant, the mesh decides, as for
+    # a point standing still: the side, not the top 7.8 cm up (which, on the accuracy
+    # benchmark's stairs, let a heel push 1,800 N vertically there).
+    riser = _SceneQuery(
+        Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.17, 0.5))), np.zeros(28)
+    )
+    edge = points.copy()
+    edge[24] = [0.50073, 0.092, 0.25]
+    assert riser.scene.normal(edge[24:25, 0], edge[24:25, 2])[0, 1] < 0.7
+    slant = np.zeros((4, 3))
+    slant[0] = [-0.009, 0.0, 0.02]
+    surf = riser(edge, slant)
+    np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(surf.distance[0], 0.00073, atol=1e-6)
 
 
 def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
