@@ -180,10 +180,14 @@ class RefinedMotion:
     def physics(self, scene: Scene | None = None) -> dict[str, float]:
         """:func:`physdyn.metrics.physics_diagnostics` of this motion on ``scene``.
 
-        The foot points are the body's own sole points; their surface normals and
-        clearances come from ``scene`` (None: the scene it was refined on, else
-        the floor y = 0), the mass from the
-        body and the friction coefficient from the configuration.
+        The foot points are the body's own sole points; their clearances come from
+        ``scene`` (None: the scene it was refined on, else the floor y = 0), the
+        mass from the body and the friction coefficient from the configuration.
+        The friction cone of a pushing point is around the normal of the surface
+        it touches as the QP models it (:class:`_SceneQuery`, without its look
+        ahead): the height map's, but the mesh's over a height map's steep cell
+        (a riser's edge, where the bilinear cell's tilted normal is no surface:
+        it flagged vertical forces there) or beside a wall.
 
         Returns:
             The diagnostics dict, ``force_above_1cm`` included.
@@ -191,12 +195,17 @@ class RefinedMotion:
         from physdyn.metrics import physics_diagnostics
 
         scene = scene or self.scene or Scene.flat()
-        feet = self.body.point_positions(self.q)[:, 24:]
-        x, z = feet[..., 0], feet[..., 2]
+        points = self.body.point_positions(self.q)
+        feet = points[:, 24:]
+        normals = scene.normal(feet[..., 0], feet[..., 2])
+        if not scene.is_flat:
+            query = _SceneQuery(scene, np.zeros(len(self.body.point_names)))
+            for t in np.flatnonzero(np.any(self.contact_forces != 0.0, axis=(1, 2))):
+                normals[t] = query._measure(points[t], feet_only=True)[2][:N_CONTACT]
         return physics_diagnostics(
             self.contact_forces,
             self.tau,
-            normals=scene.normal(x, z),
+            normals=normals,
             mass=self.body.total_mass,
             mu=self.config.mu,
             clearance=scene.clearance(feet),
@@ -590,13 +599,14 @@ class _SceneQuery:
         return Surface(d, n)
 
     def _measure(
-        self, points: np.ndarray, step: np.ndarray | None = None
+        self, points: np.ndarray, step: np.ndarray | None = None, feet_only: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Points (28, 3) reordered feet first, clearances [m], normals, distances [m].
 
         The clearance is the vertical gap above the surface minus the radius (inf
         for a joint whose row is dropped); distance and normal are the tangent
         plane's, the height map's unless the mesh says otherwise (below).
+        ``feet_only``: the joints' entries are the height map's, unchecked.
         """
         p = np.concatenate([points[24:], points[:24]])
         h, n = self.scene.surface(p[:, 0], p[:, 2])
@@ -635,6 +645,8 @@ class _SceneQuery:
             i = np.flatnonzero(steep)
             distance, normal = self.scene.nearest_surface(p[i])
             d[i], n[i], clear[i] = distance, normal, distance
+        if feet_only:
+            return p, clear, n, d
         # A joint under an overhang (a hand under a table), beside a riser, or above a
         # riser's steep height-map cell sees a distance the mesh does not have: trust
         # the mesh there and drop the row. A point above a level cell of the height map

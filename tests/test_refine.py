@@ -231,6 +231,39 @@ def test_result_physics_is_the_diagnostics_of_its_soles_on_the_scene(short_walk)
     assert r.physics() == pytest.approx(r.physics(Scene.flat()), **exact)
 
 
+def test_physics_judges_a_push_at_a_riser_edge_on_the_surface_it_touches(short_walk) -> None:
+    """A heel 0.2 mm inside a turned box's top edge stands on its top, but the height map's
+    cell there is the riser's (its normal horizontal): a vertical push is in the top's
+    friction cone, which physics() checks, not in the cell's (it flagged 7e-05 of the
+    10-seed stairs' pushes of `paper`)."""
+    from physdyn.metrics import physics_diagnostics
+
+    motion, body = short_walk
+    r = physdyn.refine(motion.slice(0, 40), body=body, progress=False)
+    t = int(np.flatnonzero(r.contact_forces[:, 0, 1] > 50.0)[0])  # the left heel pushes
+    one = replace(
+        r,
+        **{
+            k: getattr(r, k)[t : t + 1]
+            for k in ("q", "v", "poses", "pelvis", "joints", "tau", "status", "solve_time")
+        },
+    )
+    forces = np.zeros((1, 4, 3))
+    forces[0, 0] = r.contact_forces[t, 0]
+    q = one.q.copy()
+    q[0, :3] += np.array([0.44627, -0.0002, -0.24514]) - body.point_positions(q)[0, 24]
+    one = replace(one, q=q, contact_forces=forces)
+    scene = Scene.compose(
+        Scene.flat(-0.17), Scene.box((-0.5, -0.17, -0.5), (0.5, 0.0, 0.5), yaw=0.7)
+    )
+    heel = body.point_positions(q)[:, 24:]
+    cell = scene.normal(heel[..., 0], heel[..., 2])
+    assert cell[0, 0, 1] < 0.1 and scene.signed_distance(heel[0, :1])[0] == pytest.approx(-2e-4)
+    kw = {"mass": body.total_mass, "mu": r.config.mu}
+    assert physics_diagnostics(forces, one.tau, normals=cell, **kw)["friction_violation"] == 0.25
+    assert one.physics(scene)["friction_violation"] == 0.0
+
+
 def test_result_round_trip(cmu_walk, tmp_path) -> None:
     clean, body = cmu_walk
     r = physdyn.refine(clean.slice(0, 60), body=body, progress=False)
