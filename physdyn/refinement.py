@@ -194,7 +194,8 @@ class RefinedMotion:
         """
         from physdyn.metrics import physics_diagnostics
 
-        scene = scene or self.scene or Scene.flat()
+        if scene is None:
+            scene = Scene.flat() if self.scene is None else self.scene
         points = self.body.point_positions(self.q)
         feet = points[:, 24:]
         normals = scene.normal(feet[..., 0], feet[..., 2])
