@@ -1750,7 +1750,9 @@ for less sliding with W-MPJPE):
 
 #### Physics diagnostics
 
-`physics_diagnostics` of the refined motions, means over the seeds; forces N, torques N m;
+`RefinedMotion.physics` of the refined motions, means over the seeds; forces N, torques N m;
+normal forces and friction cones are about the surface each foot point touches as the QP
+models it (the mesh's over a riser's steep height-map cell, a wall's side beside it);
 `force_above_1cm` is the share of the normal contact impulse applied at foot points more
 than 1 cm above the surface (the QP lets a labelled point within `gate_distance`, 3 cm,
 push; `paper` gates by the label alone); `airborne_share` the frames where the feet push
