@@ -640,8 +640,10 @@ class _SceneQuery:
             # Over a steep cell the mesh decides (below), as for a point standing still.
             skip = steep.copy() if walls is None else steep | walls[0]
             skip[k] = True
-            i, dt_, nt = self._top_ahead(p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, skip)
-            d[i], n[i] = dt_, nt  # the clearance (the force gate) stays the gap below p
+            i, d_top, n_top = self._top_ahead(
+                p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, skip
+            )
+            d[i], n[i] = d_top, n_top  # the clearance (the force gate) stays the gap below p
         if steep.any():
             i = np.flatnonzero(steep)
             distance, normal = self.scene.nearest_surface(p[i])
@@ -805,7 +807,11 @@ class _SceneQuery:
         point that would move more than 1 cm and end more than 1 cm under the height
         map's walkable top at ``p' = p + step``, where its own row would let it, takes
         that top's tangent plane (at ``p'``, height ``h'``, normal ``n'``) as its row,
-        ``n' . (p - (x', h', z'))`` from ``p``: the step lifts it over the edge.
+        ``n' . (p - (x', h', z'))`` from ``p``: the step lifts it over the edge. The
+        lift takes that one step, and the root residual spikes there (up to 2,051 N
+        for a frame on the climb); asking each step for ``1/k`` of the depth at
+        ``p + k step`` (k <= 4) halved the spike but cost the feet 5 % of their share
+        of the body weight on the climb, and a toe still ended 2 mm inside.
 
         Args:
             feet: (4, 3) foot points [m].
