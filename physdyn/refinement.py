@@ -807,11 +807,14 @@ class _SceneQuery:
         point that would move more than 1 cm and end more than 1 cm under the height
         map's walkable top at ``p' = p + step``, where its own row would let it, takes
         that top's tangent plane (at ``p'``, height ``h'``, normal ``n'``) as its row,
-        ``n' . (p - (x', h', z'))`` from ``p``: the step lifts it over the edge. The
-        lift takes that one step, and the root residual spikes there (up to 2,051 N
-        for a frame on the climb); asking each step for ``1/k`` of the depth at
-        ``p + k step`` (k <= 4) halved the spike but cost the feet 5 % of their share
-        of the body weight on the climb, and a toe still ended 2 mm inside.
+        ``n' . (p - (x', h', z'))`` from ``p``: the step lifts it over the edge.
+
+        The lift takes that one step, and the forces spike there: on the climb the
+        root residual up to 2,051 N for a frame and the feet's vertical force up to
+        4.1 body weights (2.2 without the look ahead). Asking each step for ``1/k``
+        of the depth at ``p + k step`` (k <= 4) halved the residual's spike but cost
+        the feet 5 % of their share of the body weight, and a toe still ended 2 mm
+        inside.
 
         Args:
             feet: (4, 3) foot points [m].
