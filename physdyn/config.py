@@ -228,6 +228,9 @@ class Config:
         ground_reference: Raise the root targets where the reference's feet are
             inside the scene (:func:`physdyn.refinement.ground_reference`), so root
             supervision does not pull the body into the floor; False = the paper.
+        swing_clearance: Raise an unlabelled foot of the reference where it cuts an
+            object's top, before the edge (:func:`physdyn.swing.clear_tops`), so
+            the QP does not lift it over the edge in one step; False = the paper.
         ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
             reference's penetration depth, which is mostly its leg-pose error: a
             slow lift corrects the sunk pelvis without copying that error into
@@ -339,6 +342,7 @@ class Config:
     root_kp: float | None = 400.0
     root_kd: float = 40.0
     ground_reference: bool = True
+    swing_clearance: bool = True
     ground_smoothing: float = 1.0
     root_lead: RootLead = "next"
     mu: float = 0.6
@@ -410,6 +414,7 @@ class Config:
             foot_lock=0.0,
             tilt_correction=False,
             ground_reference=False,
+            swing_clearance=False,
             w_ang=1.0,
             root="hard",
             root_lead="explicit",

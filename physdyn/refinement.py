@@ -523,6 +523,17 @@ def tracked_reference(
     ref = _reference_of(q, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing)
     if cfg.ground_reference:
         ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
+    if cfg.swing_clearance and not scene.is_flat:
+        from physdyn.swing import clear_tops
+
+        offset = ref["root"] - ref["q"][:, :3]  # smoothing and grounding, as tracked
+        q_clear = clear_tops(ref["q"], in_contact, body, scene, fps, offset)
+        if not np.array_equal(q_clear, ref["q"]):
+            root = ref["root"]
+            ref = _reference_of(
+                q_clear, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing
+            )
+            ref["root"] = root
     approach = in_contact.copy()
     for k in range(1, round(cfg.touch_lead * fps) + 1):  # labelled within the lead time
         approach[:-k] |= in_contact[k:]
