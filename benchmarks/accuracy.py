@@ -1120,14 +1120,15 @@ def shifted_boxes(
     shows how much the result depends on it.
 
     Returns:
-        (BOX_DRAWS,) foot sliding on the hand labels [mm] and (BOX_DRAWS,) the feet's
-        share of the body weight.
+        (BOX_DRAWS,) foot sliding on the hand labels [mm], (BOX_DRAWS,) the feet's
+        share of the body weight and (BOX_DRAWS,) the deepest a sole point ends
+        inside the scene (signed distance) [mm].
     """
     from physdyn.frontend import foothold_scene
     from physdyn.metrics import foot_sliding
 
     rng = np.random.default_rng(seed)
-    slides, shares = [], []
+    slides, shares, depths = [], [], []
     for _ in range(BOX_DRAWS):
         moved = []
         for h in holds:
@@ -1138,9 +1139,11 @@ def shifted_boxes(
             )
         scene = foothold_scene(moved)
         res = physdyn.refine(motion, body=body, scene=scene, progress=False)
-        slides.append(foot_sliding(body.point_positions(res.q)[:, 24:], contacts=hand))
+        soles = body.point_positions(res.q)[:, 24:]
+        slides.append(foot_sliding(soles, contacts=hand))
         shares.append(res.physics(scene)["weight_share_mean"])
-    return np.array(slides), np.array(shares)
+        depths.append(max(0.0, -1000.0 * float(scene.signed_distance(soles.reshape(-1, 3)).min())))
+    return np.array(slides), np.array(shares), np.array(depths)
 
 
 def real_tracks_table() -> str:
@@ -1219,13 +1222,14 @@ def real_tracks_table() -> str:
                 sliding = foot_sliding(pts, contacts=hand)
                 row(name, label, sliding, jitter(res.joints, res.fps), res.physics(scene))
             if holds:
-                slides, shares = shifted_boxes(motion, body, holds, hand)
+                slides, shares, depths = shifted_boxes(motion, body, holds, hand)
                 moved_notes.append(
                     f"{name}, `default`{', zero-lag smoothed' if zero_lag else ''}, its "
                     f"{len(holds)} boxes each moved by up to {100 * BOX_SHIFT:g} cm along x and z "
                     f"({BOX_DRAWS} draws): foot sliding {np.median(slides):.1f} mm at the median, "
                     f"{slides.max():.1f} at worst; the feet's share {np.median(shares):.2f} at the "
-                    f"median, {shares.min():.2f} at worst"
+                    f"median, {shares.min():.2f} at worst; the deepest sole point inside a box "
+                    f"{np.median(depths):.1f} mm at the median, {depths.max():.1f} at worst"
                 )
             if zero_lag:
                 continue
