@@ -228,9 +228,6 @@ class Config:
         ground_reference: Raise the root targets where the reference's feet are
             inside the scene (:func:`physdyn.refinement.ground_reference`), so root
             supervision does not pull the body into the floor; False = the paper.
-        swing_clearance: Raise an unlabelled foot of the reference where it cuts an
-            object's top, before the edge (:func:`physdyn.swing.clear_tops`), so
-            the QP does not lift it over the edge in one step; False = the paper.
         ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
             reference's penetration depth, which is mostly its leg-pose error: a
             slow lift corrects the sunk pelvis without copying that error into
@@ -246,6 +243,9 @@ class Config:
             w_touch 10), which climbs
             stairs, W-MPJPE went from 125.3 to 122.1 mm and the feet's mean
             height above the scene from 4.4 to 7.0 mm (MPJPE 41.0 both).
+        swing_clearance: Raise an unlabelled foot of the reference where it cuts an
+            object's top, before the edge (:func:`physdyn.swing.clear_tops`), so
+            the QP does not lift it over the edge in one step; False = the paper.
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
@@ -342,8 +342,8 @@ class Config:
     root_kp: float | None = 400.0
     root_kd: float = 40.0
     ground_reference: bool = True
-    swing_clearance: bool = True
     ground_smoothing: float = 1.0
+    swing_clearance: bool = True
     root_lead: RootLead = "next"
     mu: float = 0.6
     max_force: float | None = 5.0

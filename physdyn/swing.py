@@ -14,6 +14,16 @@ ankle and foot joints, heel and toe together, their horizontal positions held),
 the lift faded in and out with a raised cosine over ``blend`` seconds, so the QP
 tracks a foot that rises before the edge. Floors are not tops: a swing foot in
 the floor is grounding's and the non-penetration rows' business.
+
+On the real PHALP stair climb (``--scene auto``'s 9 boxes) the feet's vertical
+force peaked at 4.1 body weights with the one-step lift alone and at 2.8 with
+this (2.2 before either, when the toes cut 2 cm into the boxes), the mean root
+residual was 214 N against 193 (195). A 0.1 s fade and a 1 cm margin gave 3.7
+body weights and a toe 3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s,
+2 cm: 2.9 and none. The known failure: with the boxes moved by up to 1.5 cm, one
+zero-lag draw in ten holds a toe at a box's side (its steep height-map cell)
+while the lifted reference goes on over the top, and the step that takes the toe
+off that cell pulls it 7.6 cm into the box.
 """
 
 from __future__ import annotations
