@@ -67,7 +67,11 @@ _LEVEL_NORMAL = 0.95
 
 #: A foot point is checked for a wall beside it (:meth:`_SceneQuery._beside_wall`)
 #: where the height map within _WALL_RANGE [m] rises more than _WALL_RISE [m] above it.
-_WALL_RANGE, _WALL_RISE = 0.10, 0.10
+#: 10 cm until the reference lifted its swing feet (:mod:`physdyn.swing`); with that
+#: lift, 5 cm took the real stair climb's force peak from 2.8 to 2.0 body weights and
+#: its moved-box zero-lag draws' deepest toe from 75.6 to 26.1 mm (a toe pulled into a
+#: box after a steep cell held it; measured once; the benchmark scenes within 0.03 mm).
+_WALL_RANGE, _WALL_RISE = 0.10, 0.05
 _RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
 
 #: Depth below the height map's top [m] past which grounding asks the mesh how deep a

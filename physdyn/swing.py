@@ -42,7 +42,9 @@ if TYPE_CHECKING:
 __all__ = ["BLEND", "MARGIN", "MAX_DEPTH", "clear_tops", "top_lifts"]
 
 #: Fade of a lift [s], the clearance a lifted foot gets above the top [m], and the
-#: deepest cut lifted [m] (deeper is a wall: :data:`physdyn.refinement._WALL_RISE`).
+#: deepest cut lifted [m]. Cuts deeper than :data:`physdyn.refinement._WALL_RISE`
+#: (5 cm) are walls to the QP: it holds the foot at the side while the lifted
+#: reference takes it up, then steps it over the top.
 BLEND, MARGIN, MAX_DEPTH = 0.3, 0.02, 0.10
 
 

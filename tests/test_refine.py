@@ -214,7 +214,9 @@ def test_result_physics_is_the_diagnostics_of_its_soles_on_the_scene(short_walk)
     from physdyn.metrics import physics_diagnostics
 
     motion, body = short_walk
-    scene = Scene.ramp(origin=(0.0, 0.0, float(motion.pelvis[0, 2])))
+    # A gentle slope the feet stand on and in by millimetres: no wall near them, so the
+    # surface each pushing point touches is the height map's (see the riser-edge test).
+    scene = Scene.ramp(rise=0.05, origin=(0.0, -0.005, float(motion.pelvis[0, 2])))
     r = physdyn.refine(motion.slice(0, 40), body=body, progress=False)
     feet = body.point_positions(r.q)[:, 24:]
     x, z = feet[..., 0], feet[..., 2]
@@ -437,8 +439,9 @@ def test_anchors_carry_over_only_from_a_frame_solved_with_every_row(cmu_walk, mo
 
 def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     """Beside a 40 cm box, 20 cm below its top, a foot point's row is the box's side,
-    outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 5 cm
-    below the top it is left to the height map (it may step onto the top)."""
+    outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 3 cm
+    below the top (less than _WALL_RISE, 5 cm) it is left to the height map (it may
+    step onto the top)."""
     from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
 
@@ -448,12 +451,12 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
         [
             [0.53, 0.20, 0.25],  # 3 cm beside the side, 20 cm below the top
             [0.49, 0.20, 0.25],  # 1 cm inside the side, 20 cm below the top
-            [0.53, 0.35, 0.25],  # 3 cm beside the side, 5 cm below the top
+            [0.53, 0.37, 0.25],  # 3 cm beside the side, 3 cm below the top
             [2.0, 0.01, 0.0],  # on the floor, far away
         ]
     )
     surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
-    np.testing.assert_allclose(surf.distance[:4], [0.03, -0.01, 0.35, 0.01], atol=1e-9)
+    np.testing.assert_allclose(surf.distance[:4], [0.03, -0.01, 0.37, 0.01], atol=1e-9)
     np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
 
 
@@ -556,9 +559,9 @@ def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
         return float(np.abs(np.diff(body.point_positions(r.q)[:, 24:, 1], axis=0)).max())
 
     rise = largest_rise()
-    assert rise < refinement._WALL_RISE + 0.01  # measured 0.089 m
+    assert rise < refinement._WALL_RISE + 0.01  # measured 0.059 m (0.089 with a 10 cm rise)
     monkeypatch.setattr(refinement, "_WALL_RISE", np.inf)
-    assert largest_rise() > rise + 0.03  # measured 0.149 m
+    assert largest_rise() > rise + 0.03  # measured 0.210 m
 
 
 # --------------------------------------------------------------- command line
