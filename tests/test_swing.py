@@ -80,8 +80,9 @@ def test_clear_tops_raises_the_foot_by_bending_its_leg_only() -> None:
 def test_the_real_stair_climb_steps_over_its_box_edges_without_a_jerk() -> None:
     """The real PHALP climb on `--scene auto`'s boxes: with the swing feet raised in the
     reference, the feet's vertical force peaks lower and the root residual is smaller
-    than when the QP lifts them over the edges in one step (measured: peak 2.79 against
-    4.09 body weights, residual 193 against 214 N)."""
+    than without (measured: peak 1.99 against 2.95 body weights, residual 191 against
+    241 N; with a 10 cm _WALL_RISE, where the QP lifted them over the edges in one step:
+    2.79 against 4.09, 193 against 214 N)."""
     from conftest import shared_file
 
     from physdyn import frontend
