@@ -16,14 +16,17 @@ tracks a foot that rises before the edge. Floors are not tops: a swing foot in
 the floor is grounding's and the non-penetration rows' business.
 
 On the real PHALP stair climb (``--scene auto``'s 9 boxes) the feet's vertical
-force peaked at 4.1 body weights with the one-step lift alone and at 2.8 with
-this (2.2 before either, when the toes cut 2 cm into the boxes), the mean root
-residual was 214 N against 193 (195). A 0.1 s fade and a 1 cm margin gave 3.7
+force peaked at 4.1 body weights with the QP's one-step lift alone, and with
+this lift at 2.8 while the QP's walls started 10 cm under a top and 2.0 with
+them at 5 cm (:data:`physdyn.refinement._WALL_RISE`: the QP now holds the foot at
+the side until the lifted reference takes it within 5 cm of the top); 2.2 before
+either, when the toes cut 2 cm into the boxes. The mean root residual: 214, 193,
+191 N (195). Tuned with the 10 cm walls: a 0.1 s fade and a 1 cm margin gave 3.7
 body weights and a toe 3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s,
-2 cm: 2.9 and none. The known failure: with the boxes moved by up to 1.5 cm, one
-zero-lag draw in ten holds a toe at a box's side (its steep height-map cell)
-while the lifted reference goes on over the top, and the step that takes the toe
-off that cell pulls it 7.6 cm into the box.
+2 cm: 2.9 and none. With the boxes moved by up to 1.5 cm, one zero-lag draw in ten
+ends a toe 26.1 mm inside a box (75.6 with the 10 cm walls: a toe held at a box's
+side by its steep height-map cell while the lifted reference went on over the
+top, pulled in by the step that took it off that cell).
 """
 
 from __future__ import annotations
