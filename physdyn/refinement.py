@@ -829,10 +829,9 @@ class _SceneQuery:
         4.1 body weights (2.2 without the look ahead). The reference's swing
         clearance (:mod:`physdyn.swing`) lifts the foot before the edge, and this
         row is then the last guard (2.0 body weights at the peak, with the 5 cm
-        :data:`_WALL_RISE`). Asking each step for ``1/k``
-        of the depth at ``p + k step`` (k <= 4) halved the residual's spike but cost
-        the feet 5 % of their share of the body weight, and a toe still ended 2 mm
-        inside.
+        :data:`_WALL_RISE`). Asking each step for ``1/k`` of the depth at
+        ``p + k step`` (k <= 4) instead halved the residual's spike but cost the feet
+        5 % of their share of the body weight, and a toe still ended 2 mm inside.
 
         Args:
             feet: (4, 3) foot points [m].
