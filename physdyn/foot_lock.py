@@ -189,12 +189,7 @@ def lock_feet(
         target[..., [0, 2]] += shift[moved, None]
         rows = np.tile([1.0, hold, 1.0], 2)  # heel x, y, z, toe x, y, z
         qm = qs[moved].copy()
-        for _ in range(iterations):
-            pts, origins, rots = leg.kinematics(qm)
-            A = rows[:, None] * leg.jacobian(pts, origins, rots)  # (M, 6, 12)
-            r = rows * (target - pts).reshape(len(qm), 6)
-            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + damping * np.eye(6), r[..., None])
-            leg.integrate(qm, (A.transpose(0, 2, 1) @ y)[..., 0])
+        leg.reach(qm, target, rows, iterations, damping)
         out[moved[:, None], leg.q_cols] = qm[:, leg.q_cols]
     return out
 
@@ -240,6 +235,33 @@ class _Leg:
                     rots[:, j].transpose(0, 2, 1), lever[:, None]
                 ).transpose(0, 2, 1)
         return A.reshape(T, 6, 12)
+
+    def reach(
+        self,
+        q: np.ndarray,
+        target: np.ndarray,
+        weights: np.ndarray,
+        iterations: int,
+        damping: float,
+    ) -> None:
+        """Damped Gauss-Newton steps of the leg towards heel and toe targets, in place.
+
+        Each step solves ``min ||W (target - p - A w)||^2 + damping ||w||^2`` for the
+        leg's joint rotations w (:meth:`jacobian`, :meth:`integrate`).
+
+        Args:
+            q: (M, 99) configurations, changed in place.
+            target: (M, 2, 3) heel and toe targets [m].
+            weights: (6,) weights W of heel x, y, z, toe x, y, z.
+            iterations: Gauss-Newton steps.
+            damping: Damping of the least squares [m^2].
+        """
+        for _ in range(iterations):
+            pts, origins, rots = self.kinematics(q)
+            A = weights[:, None] * self.jacobian(pts, origins, rots)  # (M, 6, 12)
+            r = weights * (target - pts).reshape(len(q), 6)
+            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + damping * np.eye(6), r[..., None])
+            self.integrate(q, (A.transpose(0, 2, 1) @ y)[..., 0])
 
     def integrate(self, q: np.ndarray, w: np.ndarray) -> None:
         """q_j <- q_j exp(w_j) for the 4 joints, in place; w (T, 12) [rad]."""

@@ -152,11 +152,6 @@ def clear_tops(
         pts, _, _ = leg.kinematics(qm)
         target = pts.copy()  # heel and toe raised together, held horizontally
         target[..., 1] += lifts[moved, side, None]
-        for _ in range(iterations):
-            pts, origins, rots = leg.kinematics(qm)
-            A = leg.jacobian(pts, origins, rots)  # (M, 6, 12)
-            r = (target - pts).reshape(len(qm), 6)
-            y = np.linalg.solve(A @ A.transpose(0, 2, 1) + DAMPING * np.eye(6), r[..., None])
-            leg.integrate(qm, (A.transpose(0, 2, 1) @ y)[..., 0])
+        leg.reach(qm, target, np.ones(6), iterations, DAMPING)
         out[moved[:, None], leg.q_cols] = qm[:, leg.q_cols]
     return out
