@@ -72,6 +72,9 @@ _LEVEL_NORMAL = 0.95
 #: its moved-box zero-lag draws' deepest toe from 75.6 to 26.1 mm (a toe pulled into a
 #: box after a steep cell held it; measured once; the benchmark scenes within 0.03 mm).
 _WALL_RANGE, _WALL_RISE = 0.10, 0.05
+#: A foot point that would move more than this in a step is looked ahead for
+#: (:meth:`_SceneQuery._wall_ahead`, :meth:`_SceneQuery._top_ahead`) [m].
+_LOOK_AHEAD_STEP = 0.01
 _RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
 
 #: Depth below the height map's top [m] past which grounding asks the mesh how deep a
@@ -644,7 +647,10 @@ class _SceneQuery:
         steep[k] = False
         walls = self._beside_wall(p[:N_CONTACT], d[:N_CONTACT])
         if step is not None:
-            walls = self._wall_ahead(p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, walls)
+            moving = np.einsum("ki,ki->k", step, step) > _LOOK_AHEAD_STEP**2
+            walls = self._wall_ahead(
+                p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, moving, walls
+            )
         if walls is not None:
             wall, dw, nw = walls
             wall[k] = False
@@ -653,10 +659,12 @@ class _SceneQuery:
             d[i], n[i], clear[i] = dw[i], nw[i], dw[i]
         if step is not None:
             # Over a steep cell the mesh decides (below), as for a point standing still.
-            skip = steep.copy() if walls is None else steep | walls[0]
-            skip[k] = True
+            asked = moving & ~steep
+            asked[k] = False
+            if walls is not None:
+                asked &= ~walls[0]
             i, d_top, n_top = self._top_ahead(
-                p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, skip
+                p[:N_CONTACT], d[:N_CONTACT], n[:N_CONTACT], step, asked
             )
             d[i], n[i] = d_top, n_top  # the clearance (the force gate) stays the gap below p
         if steep.any():
@@ -743,6 +751,7 @@ class _SceneQuery:
         d: np.ndarray,
         n: np.ndarray,
         step: np.ndarray,
+        moving: np.ndarray,
         walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """``walls`` with the walls the foot points would run into this step added.
@@ -767,14 +776,13 @@ class _SceneQuery:
             d: (4,) the distances of their rows so far [m].
             n: (4, 3) the normals of those rows.
             step: (4, 3) their displacements this step at their velocities [m].
+            moving: (4,) bool, the points that move more than :data:`_LOOK_AHEAD_STEP`.
             walls: :meth:`_beside_wall`'s answer at ``feet``.
 
         Returns:
             As :meth:`_beside_wall`, with the walls ahead added.
         """
-        moving = np.flatnonzero(np.einsum("ki,ki->k", step, step) > 1e-4)  # > 1 cm
-        if walls is not None:
-            moving = moving[~walls[0][moving]]
+        moving = np.flatnonzero(moving if walls is None else moving & ~walls[0])
         if moving.size == 0:
             return walls
         ahead = feet[moving] + step[moving]
@@ -810,7 +818,7 @@ class _SceneQuery:
         return (wall, dw, nw) if wall.any() else None
 
     def _top_ahead(
-        self, feet: np.ndarray, d: np.ndarray, n: np.ndarray, step: np.ndarray, skip: np.ndarray
+        self, feet: np.ndarray, d: np.ndarray, n: np.ndarray, step: np.ndarray, asked: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Foot points that would cut a low top's edge this step, and that top's rows.
 
@@ -838,14 +846,15 @@ class _SceneQuery:
             d: (4,) the distances of their rows so far [m].
             n: (4, 3) the normals of those rows.
             step: (4, 3) their displacements this step at their velocities [m].
-            skip: (4,) points whose row is decided otherwise (a wall, an overhang, a
-                steep cell's mesh surface).
+            asked: (4,) bool, the points that move more than :data:`_LOOK_AHEAD_STEP`
+                and whose row is not decided otherwise (a wall, an overhang, a steep
+                cell's mesh surface).
 
         Returns:
             The indices of the points that take a top's row, its distance from each
             [m] and its normal (k, 3).
         """
-        moving = np.flatnonzero((np.einsum("ki,ki->k", step, step) > 1e-4) & ~skip)
+        moving = np.flatnonzero(asked)
         if moving.size == 0:
             return moving, np.zeros(0), np.zeros((0, 3))
         ahead = feet[moving] + step[moving]
@@ -1012,7 +1021,7 @@ def _refine(
         body = subject_body(motion)
     world = Scene.flat() if scene is None else scene  # what the result is scored on
     c0 = time.perf_counter()
-    ref, scene = tracked_reference(motion, body, scene, cfg, contacts)
+    ref, scene = tracked_reference(motion, body, world, cfg, contacts)
     reference_time = time.perf_counter() - c0
     labels = ref["labels"]
 
