@@ -395,7 +395,8 @@ def _run_view(args: argparse.Namespace) -> int:
         if path is not None:
             extra[key] = result_arrays(_load_npz(path), body, source=path)
 
-    scene = None
+    from physdyn.scene import Scene
+
     if args.scene == "auto":
         # What `refine --scene auto` stood the motion on: its plants' footholds (the
         # result is already levelled on its floor).
@@ -407,13 +408,10 @@ def _run_view(args: argparse.Namespace) -> int:
             poses=poses, pelvis=pelvis, fps=result["fps"], joints=body.joint_positions(result["q"])
         )
         scene = foothold_scene(find_footholds(refined))
+    elif args.scene is not None:
+        scene = Scene.from_spec(args.scene)
     else:
-        from physdyn.scene import Scene
-
-        if args.scene is not None:
-            scene = Scene.from_spec(args.scene)
-        else:
-            scene = Scene.from_arrays(raw, args.result)  # the one it was refined on
+        scene = Scene.from_arrays(raw, args.result)  # the one it was refined on
 
     ref, gt = extra.get("reference"), extra.get("gt")
     out = view_result(
