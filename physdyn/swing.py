@@ -23,10 +23,12 @@ the side until the lifted reference takes it within 5 cm of the top); 2.2 before
 either, when the toes cut 2 cm into the boxes. The mean root residual: 214, 193,
 191 N (195). Tuned with the 10 cm walls: a 0.1 s fade and a 1 cm margin gave 3.7
 body weights and a toe 3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s,
-2 cm: 2.9 and none. With the boxes moved by up to 1.5 cm, one zero-lag draw in ten
-ends a toe 26.1 mm inside a box (75.6 with the 10 cm walls: a toe held at a box's
-side by its steep height-map cell while the lifted reference went on over the
-top, pulled in by the step that took it off that cell).
+2 cm: 2.9 and none. With the boxes moved by up to 1.5 cm, two zero-lag draws in
+ten end a toe 26 mm inside a box: when the toe's label starts the lift stops, its
+reference drops 6.5 cm into the box in one step, and the refined toe jumps 15 cm
+sideways onto it (with the 10 cm walls, 75.6 mm: a toe held at a box's side by
+its steep height-map cell while the lifted reference went on over the top, pulled
+in by the step that took it off that cell).
 """
 
 from __future__ import annotations
