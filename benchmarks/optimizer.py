@@ -69,7 +69,12 @@ from physdyn.qp import (  # noqa: E402
     Surface,
     tangents,
 )
-from physdyn.refinement import RefinedMotion, frame_reference, tracked_reference  # noqa: E402
+from physdyn.refinement import (  # noqa: E402
+    RefinedMotion,
+    carried_anchors,
+    frame_reference,
+    tracked_reference,
+)
 from physdyn.scene import Scene  # noqa: E402
 
 RESULTS = _report.RESULTS
@@ -463,8 +468,7 @@ def replay(
         if sol is not None:
             acc[t], status[t] = sol.a, sol.status
         # The run's anchors, from its own statuses, so the replay assembles its QPs.
-        solved = result.status[t] == QPStatus.SOLVED
-        anchor = problem.anchors if solved else None
+        anchor = carried_anchors(problem, int(result.status[t]))
         i = slot.get(t)
         if i is None:
             continue

@@ -77,9 +77,8 @@ from physdyn.qp import (  # noqa: E402
     PRECONDITIONER_INTERVAL,
     FrameProblem,
     FrameQP,
-    QPStatus,
 )
-from physdyn.refinement import frame_reference  # noqa: E402
+from physdyn.refinement import carried_anchors, frame_reference  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 
@@ -134,8 +133,7 @@ def record(frames: int, procedural: bool = False) -> tuple[Chain, str]:
             flat_surface(s.positions, scene, qp.radius),
         )
         problems.append(problem)
-        solved = result.status[t] == QPStatus.SOLVED
-        anchor = problem.anchors if solved else None
+        anchor = carried_anchors(problem, int(result.status[t]))
     # Coordinates outside the support of every foot point: root and legs are 0..29.
     foot_support = set()
     for name in body.point_names[24:]:

@@ -36,7 +36,7 @@ from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
-from physdyn.qp import N_CONTACT, FrameQP, FrameReference, QPStatus, Surface
+from physdyn.qp import N_CONTACT, FrameProblem, FrameQP, FrameReference, QPStatus, Surface
 from physdyn.scene import Scene
 
 __all__ = [
@@ -590,6 +590,18 @@ def frame_reference(
     )
 
 
+def carried_anchors(problem: FrameProblem, status: int) -> np.ndarray | None:
+    """The anchors frame t passes to frame t + 1 (its ``FrameReference.anchor``).
+
+    A frame solved with every row (``status & 15 == QPStatus.SOLVED``; a frame whose
+    reference was filled counts) passes its :attr:`physdyn.qp.FrameProblem.anchors`.
+    After a relaxed, failed or reset frame the feet moved as no no-sliding row held
+    them, so the next frame plants them again where they are (None). A result's saved
+    ``status`` is all it takes: replays of a run rebuild its QPs with this rule.
+    """
+    return problem.anchors if status & 15 == QPStatus.SOLVED else None
+
+
 def _progress(total: int, enabled: bool | None) -> Any:
     if enabled is None:
         enabled = sys.stderr.isatty()
@@ -1085,8 +1097,6 @@ def _refine(
                 ok = bool(np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()))
             else:
                 ok = False
-            solved = ok and sol.status == QPStatus.SOLVED
-            anchor = problem.anchors if solved else None
             if ok:
                 forces[t], tau[t] = sol.forces, sol.tau
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
@@ -1105,6 +1115,7 @@ def _refine(
                 status[t] = QPStatus.RESET_DIVERGED
             if ref["missing"][t]:
                 status[t] |= REFERENCE_FILLED
+            anchor = carried_anchors(problem, int(status[t]))
             q, v = q_new, v_new
             timings["dynamics"] += c1 - c0
             timings["assembly"] += c2 - c1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ import physdyn
 from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.qp import QPStatus
-from physdyn.refinement import REFERENCE_FILLED, RefinedMotion
+from physdyn.refinement import REFERENCE_FILLED, RefinedMotion, carried_anchors
 from physdyn.scene import Scene
 
 G = 9.81
@@ -435,6 +436,24 @@ def test_anchors_carry_over_only_from_a_frame_solved_with_every_row(cmu_walk, mo
     for t in (1, 2, 3, 8, 9):
         assert seen[t][0] is not None and np.isfinite(seen[t - 1][1]).any()
         np.testing.assert_array_equal(seen[t][0], seen[t - 1][1])
+    # The saved statuses are all a replay needs to pass the same anchors on.
+    for t in range(11):
+        passed = carried_anchors(SimpleNamespace(anchors=seen[t][1]), int(r.status[t]))
+        if seen[t + 1][0] is None:
+            assert passed is None, t
+        else:
+            np.testing.assert_array_equal(passed, seen[t + 1][0])
+
+
+def test_carried_anchors_read_the_qp_bits_of_a_status() -> None:
+    """A filled frame solved with every row passes its anchors on; a relaxed, failed
+    or reset one does not."""
+    made = SimpleNamespace(anchors=np.arange(12.0).reshape(4, 3))
+    assert carried_anchors(made, QPStatus.SOLVED) is made.anchors
+    assert carried_anchors(made, QPStatus.SOLVED | REFERENCE_FILLED) is made.anchors
+    for code in (1, 2, 3, 4, 5):
+        assert carried_anchors(made, code) is None
+        assert carried_anchors(made, code | REFERENCE_FILLED) is None
 
 
 def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
