@@ -86,6 +86,7 @@ from typing import Any, Literal
 
 from physdyn.errors import InputError
 from physdyn.io import atomic_write_text
+from physdyn.scene import BESIDE_DEPTH
 
 __all__ = ["PRESETS", "Config"]
 
@@ -246,6 +247,23 @@ class Config:
         swing_clearance: Raise an unlabelled foot of the reference where it cuts an
             object's top, before the edge (:func:`physdyn.swing.clear_tops`), so
             the QP does not lift it over the edge in one step; False = the paper.
+        beside_depth: Where a reference foot point inside a solid stands, for its
+            contact labels, the tilt correction and grounding: more than this
+            below the top [m] and nearer one of the solid's sides, it is beside
+            the solid, its clearance the one found out through that side on the
+            height map (:meth:`physdyn.scene.Scene.clearance`); ``None`` = below
+            the top (the paper). On the accuracy benchmark's stairs a drifting
+            estimate's foot stood still 6 cm inside a stair's side, 19 cm below
+            its top, 15 cm above the floor: it was labelled in contact there, and
+            the tilt and grounding raised it onto the stair, 34 cm above the floor
+            the ground truth walked on. 0.10 m (:data:`physdyn.scene.BESIDE_DEPTH`,
+            the deepest cut :mod:`physdyn.swing` lifts) took ``default``'s MPJPE
+            there from 91.3 to 89.8 mm, PA-MPJPE from 52.87 to 52.57 and W-MPJPE
+            from 154.6 to 151.5 (3 seeds; 10 seeds: MPJPE 93.2 -> 91.8, PA-MPJPE
+            55.72 -> 55.57, the room's MPJPE 92.4 -> 91.4); 0.05 and 0.15 m gave
+            90.4 and 89.6 mm. Shallower depths also moved the real PHALP climb's
+            feet off the boxes they land on (foot sliding on its hand labels 5.27
+            -> 5.46 mm at 0.03 m, 5.55 at 0.05); at 0.10 it is as it was.
         root_lead: ``"next"``: reach r_{t+1} after this step (consistent with the
             semi-implicit step); ``"explicit"``: the paper's (r_{t+2} - r_{t+1}) / dt.
         mu: Friction coefficient of the 4-edge pyramids.
@@ -344,6 +362,7 @@ class Config:
     ground_reference: bool = True
     ground_smoothing: float = 1.0
     swing_clearance: bool = True
+    beside_depth: float | None = BESIDE_DEPTH
     root_lead: RootLead = "next"
     mu: float = 0.6
     max_force: float | None = 5.0
@@ -415,6 +434,7 @@ class Config:
             tilt_correction=False,
             ground_reference=False,
             swing_clearance=False,
+            beside_depth=None,
             w_ang=1.0,
             root="hard",
             root_lead="explicit",

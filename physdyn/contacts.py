@@ -298,14 +298,16 @@ class ContactEstimator:
                 f"{self.exit_speed}",
             )
 
-    def __call__(self, points: Any, fps: float, scene: Any) -> np.ndarray:
+    def __call__(
+        self, points: Any, fps: float, scene: Any, beside_depth: float | None = None
+    ) -> np.ndarray:
         """See :func:`estimate_contacts`."""
         p = _check_points(points)
         f = float(fps)
         if not np.isfinite(f) or f <= 0:
             raise InputError("argument", "fps", "a positive frame rate [1/s]", f"{fps!r}")
         T = p.shape[0]
-        clearance = scene.clearance(p)  # (T, 4)
+        clearance = _clearance(scene, p, beside_depth)  # (T, 4)
         clearance = _moving_average(clearance, _frames(self.height_window, f))
         speed = _horizontal_speed(p, f, self.speed_window)  # (T, 4)
         state = np.zeros((T, 4), dtype=bool)
@@ -363,7 +365,11 @@ class ContactEstimator:
 
 
 def estimate_contacts(
-    points: Any, fps: float, scene: Any, estimator: ContactEstimator | None = None
+    points: Any,
+    fps: float,
+    scene: Any,
+    estimator: ContactEstimator | None = None,
+    beside_depth: float | None = None,
 ) -> np.ndarray:
     """Contact probabilities from clearance above the scene and horizontal speed.
 
@@ -374,6 +380,9 @@ def estimate_contacts(
         scene: A :class:`physdyn.scene.Scene`.
         estimator: Thresholds and durations (:class:`ContactEstimator`);
             default values when None.
+        beside_depth: A point this far below a top [m], nearer a side of the solid,
+            is beside it: its clearance is measured out through that side
+            (:meth:`physdyn.scene.Scene.clearance`); None: below the top.
 
     Returns:
         (T, 4) probabilities in [0, 1]; a value >= 0.5 means "in contact" by
@@ -383,7 +392,17 @@ def estimate_contacts(
     Raises:
         InputError: Wrong shape, NaN, or a non-positive fps.
     """
-    return (estimator or ContactEstimator())(points, fps, scene)
+    return (estimator or ContactEstimator())(points, fps, scene, beside_depth)
+
+
+def _clearance(scene: Any, points: np.ndarray, beside_depth: float | None) -> np.ndarray:
+    """``scene.clearance``, given ``beside_depth`` only when it is set.
+
+    A duck-typed scene (``physdyn.frontend._SpeedOnly``) need not take it.
+    """
+    if beside_depth is None:
+        return scene.clearance(points)
+    return scene.clearance(points, beside_depth=beside_depth)
 
 
 def _frames(seconds: float, fps: float) -> int:

@@ -37,7 +37,7 @@ from physdyn.errors import InputError
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameProblem, FrameQP, FrameReference, QPStatus, Surface
-from physdyn.scene import Scene
+from physdyn.scene import WALKABLE_NORMAL, Scene
 
 __all__ = [
     "BODY_KEYS",
@@ -51,8 +51,6 @@ __all__ = [
     "walkable",
 ]
 
-#: Least n_y of the surface a foot point can stand on: cos 45 deg (:func:`walkable`).
-WALKABLE_NORMAL = float(np.cos(np.radians(45.0)))
 
 #: Flag OR-ed into a frame's status when its reference was missing and interpolated.
 REFERENCE_FILLED = 16
@@ -422,7 +420,11 @@ def root_lookahead(root: np.ndarray) -> np.ndarray:
 
 
 def ground_reference(
-    ref: dict[str, np.ndarray], scene: Scene, fps: float, sigma: float = 1.0
+    ref: dict[str, np.ndarray],
+    scene: Scene,
+    fps: float,
+    sigma: float = 1.0,
+    beside_depth: float | None = None,
 ) -> dict[str, np.ndarray]:
     """The reference with its root targets raised where its feet are inside the scene.
 
@@ -451,6 +453,9 @@ def ground_reference(
         scene: The scene.
         fps: Frame rate of the reference [1/s].
         sigma: Smoothing of the lift [s].
+        beside_depth: A point this far below a top [m], nearer a side of the solid,
+            is beside it, not sunk: its clearance is measured out through that side
+            (:meth:`physdyn.scene.Scene.clearance`, ``Config.beside_depth``).
 
     Returns:
         A copy of ``ref`` with ``root`` (T, 3) raised along y [m].
@@ -458,7 +463,7 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = scene.clearance(feet)  # (T, 4)
+    clearance = scene.clearance(feet, beside_depth=beside_depth)  # (T, 4)
     deep = clearance < -_DEEP_INSIDE
     if deep.any() and not scene.is_flat:
         # A point deep below the top near a solid's side is that far inside, not
@@ -515,21 +520,23 @@ def tracked_reference(
         scene = Scene.flat(height=float(np.min(foot_ref[..., 1])))
     labels = motion.contacts if contacts is None else contacts
     estimated = labels is None
+    beside = cfg.beside_depth
     if estimated:
-        labels = estimate_contacts(foot_ref, fps, scene)
+        labels = estimate_contacts(foot_ref, fps, scene, beside_depth=beside)
     labels = _checked_labels(labels, motion)
     if cfg.tilt_correction:
         q_est = q
         for _ in range(TILT_ROUNDS if estimated else 1):
-            q = correct_tilt(q_est, labels >= cfg.contact_threshold, body, scene, fps)
+            on = labels >= cfg.contact_threshold
+            q = correct_tilt(q_est, on, body, scene, fps, beside_depth=beside)
             if estimated:  # the corrected body's feet, labelled again
-                labels = estimate_contacts(body.foot_positions(q), fps, scene)
+                labels = estimate_contacts(body.foot_positions(q), fps, scene, beside_depth=beside)
     in_contact = labels >= cfg.contact_threshold
     if cfg.foot_lock > 0:
         q = lock_feet(q, in_contact, body, fps, share=cfg.foot_lock)
     ref = _reference_of(q, missing, body, fps, cfg.velocity_smoothing, cfg.root_smoothing)
     if cfg.ground_reference:
-        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing)
+        ref = ground_reference(ref, scene, fps, cfg.ground_smoothing, beside)
     if cfg.swing_clearance and not scene.is_flat:
         from physdyn.swing import clear_tops
 

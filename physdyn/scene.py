@@ -52,10 +52,13 @@ from physdyn.errors import InputError, check_finite, check_shape
 from physdyn.io import atomic_savez
 
 __all__ = [
+    "BESIDE_DEPTH",
+    "BESIDE_REACH",
     "DEFAULT_MARGIN",
     "DEFAULT_RESOLUTION",
     "SCENE_KEYS",
     "UNDER_DEPTH",
+    "WALKABLE_NORMAL",
     "Z_UP_TO_Y_UP",
     "HeightMap",
     "Scene",
@@ -68,6 +71,14 @@ DEFAULT_MARGIN = 0.5
 #: A point deeper than this below the height map's top, in a scene with overhangs, is
 #: checked against the mesh: under a table top it stands on what is below it [m].
 UNDER_DEPTH = 0.02
+#: Least n_y of the surface a foot point can stand on, cos 45 deg: a surface steeper
+#: than this is a side.
+WALKABLE_NORMAL = float(np.cos(np.radians(45.0)))
+#: Deepest a foot point is taken as sunk into a top [m]: deeper, and nearer a side of
+#: the solid than its top, it is beside the solid (:meth:`Scene.clearance`).
+BESIDE_DEPTH = 0.10
+#: Farthest that rule looks sideways for the way out [m].
+BESIDE_REACH = 0.30
 _HASH_VERSION = b"physdyn-heightmap-v1"
 #: The keys of a scene in an ``.npz`` (:meth:`Scene.to_arrays`; result files carry them).
 SCENE_KEYS = ("scene", "scene_vertices", "scene_faces")
@@ -1296,7 +1307,7 @@ class Scene:
     def _top_floor(self) -> float:
         return max(f.height for f in self.floors)
 
-    def clearance(self, points: Any) -> np.ndarray:
+    def clearance(self, points: Any, beside_depth: float | None = None) -> np.ndarray:
         """Clearance [m] of points (..., 3) above what is under them -> (...).
 
         The vertical gap ``y - h(x, z)`` to the height map; in a scene with overhangs
@@ -1305,13 +1316,54 @@ class Scene:
         distance: a foot under a table stands on the floor, not 70 cm inside the
         table top (a point deep inside a solid beside one of its walls then also
         gets its distance to the wall rather than its depth below the top).
+
+        ``beside_depth`` [m] asks where a point inside a solid stands. A point more
+        than ``beside_depth`` below the top that is nearer a side of the solid than
+        its top is beside the solid rather than sunk into it: its clearance is the
+        one at the nearest spot, horizontally, where it would be less than
+        ``beside_depth`` below the height map (:meth:`_beside`). A monocular
+        estimate's foot 6 cm inside a stair's side and 19 cm below its top is a foot
+        beside the stairs placed 6 cm off, not one 19 cm too low. None (the default,
+        and what the metrics score): the gap below the top.
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
         flat = c.reshape(-1)
-        under, distance, _ = self.under_overhang(p.reshape(-1, 3), flat)
+        pf = p.reshape(-1, 3)
+        under, distance, _ = self.under_overhang(pf, flat)
         flat[under] = distance
+        if beside_depth is not None and not self.is_flat:
+            deep = np.flatnonzero(flat < -beside_depth)
+            if deep.size:
+                flat[deep] = self._beside(pf[deep], flat[deep], beside_depth)
         return flat.reshape(c.shape)
+
+    def _beside(self, points: np.ndarray, clearance: np.ndarray, depth: float) -> np.ndarray:
+        """The clearances (N,) of points (N, 3) deep below a top, out beside the solid.
+
+        Rings of radius r = 1, 2, ... cm around each point, 16 directions each, up
+        to its depth below the top ``-clearance`` (a side nearer than the top) and
+        :data:`BESIDE_REACH`: from the smallest r where some direction puts the point
+        less than ``depth`` below the height map, its clearance is the largest
+        found on that ring and the next two (the 2 cm beyond take it across the
+        height map's steep cell at the side, where the heights are a blend of the
+        top and the floor); a point with no such ring keeps its clearance. The
+        height map sees a solid's sides wherever they are, also at the floor, where
+        a mesh's nearest face would be the solid's bottom.
+        """
+        angle = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+        radii = np.arange(1, round(BESIDE_REACH / 0.01) + 1) * 0.01
+        dx = radii[:, None] * np.cos(angle)  # (R, 16)
+        dz = radii[:, None] * np.sin(angle)
+        x = points[:, 0, None, None] + dx
+        z = points[:, 2, None, None] + dz
+        out = points[:, 1, None, None] - self.height(x, z)  # (N, R, 16)
+        best = out.max(axis=2)  # (N, R)
+        ok = (best > -depth) & (radii < -clearance[:, None])
+        found = ok.any(axis=1)
+        ring = np.argmax(ok, axis=1)[:, None] + np.arange(3)  # (N, 3)
+        beyond = np.take_along_axis(best, np.minimum(ring, len(radii) - 1), axis=1)
+        return np.where(found, beyond.max(axis=1), clearance)
 
     def under_overhang(
         self, points: np.ndarray, clearance: np.ndarray

@@ -39,6 +39,7 @@ import numpy as np
 
 from physdyn.errors import InputError, check_shape
 from physdyn.foot_lock import DAMPING, _Leg
+from physdyn.scene import BESIDE_DEPTH
 
 if TYPE_CHECKING:
     from physdyn.body import Humanoid
@@ -47,10 +48,12 @@ if TYPE_CHECKING:
 __all__ = ["BLEND", "MARGIN", "MAX_DEPTH", "clear_tops", "top_lifts"]
 
 #: Fade of a lift [s], the clearance a lifted foot gets above the top [m], and the
-#: deepest cut lifted [m]. Cuts deeper than :data:`physdyn.refinement._WALL_RISE`
-#: (5 cm) are walls to the QP: it holds the foot at the side while the lifted
-#: reference takes it up, then steps it over the top.
-BLEND, MARGIN, MAX_DEPTH = 0.3, 0.02, 0.10
+#: deepest cut lifted [m]: :data:`physdyn.scene.BESIDE_DEPTH`, deeper than which a
+#: reference foot near a side is beside the solid (``Config.beside_depth``). Cuts
+#: deeper than :data:`physdyn.refinement._WALL_RISE` (5 cm) are walls to the QP: it
+#: holds the foot at the side while the lifted reference takes it up, then steps it
+#: over the top.
+BLEND, MARGIN, MAX_DEPTH = 0.3, 0.02, BESIDE_DEPTH
 
 
 def top_lifts(

@@ -104,6 +104,7 @@ def correct_tilt(
     smoothing: float = SMOOTHING,
     damping: float = DAMPING,
     iterations: int = 2,
+    beside_depth: float | None = None,
 ) -> np.ndarray:
     """The configurations with the body tilted about its pelvis onto its contacts.
 
@@ -117,6 +118,9 @@ def correct_tilt(
         smoothing: Gaussian standard deviation of the tilt over time [s] (0: none).
         damping: lambda of the per-frame fit [m^2] (see :func:`tilt_angles`).
         iterations: Passes, each fitted on the body the previous one corrected.
+        beside_depth: A point this far below a top [m], nearer a side of the solid,
+            is beside it (:meth:`physdyn.scene.Scene.clearance`): it is tilted onto
+            the surface out through that side; None: onto the top.
 
     Returns:
         (T, 99) configurations: only the root orientation (columns 3:7) changes.
@@ -138,7 +142,7 @@ def correct_tilt(
     sigma = smoothing * float(fps)
     for _ in range(int(iterations)):
         feet = body.foot_positions(qs)
-        clearance = scene.clearance(feet)
+        clearance = scene.clearance(feet, beside_depth=beside_depth)
         tilt = tilt_angles(feet, qs[:, :3], on, clearance, damping)
         if sigma > 0 and T > 1:
             weight = gaussian_filter1d(labelled, sigma, mode="nearest")

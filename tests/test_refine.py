@@ -456,6 +456,31 @@ def test_carried_anchors_read_the_qp_bits_of_a_status() -> None:
         assert carried_anchors(made, code | REFERENCE_FILLED) is None
 
 
+def test_a_foot_planted_inside_a_box_side_stands_beside_the_box(cmu_walk) -> None:
+    """The CMU walk's first 40 frames (standing) with a 30 cm box whose side runs 3 cm
+    past the right foot: the foot is inside it, 27-30 cm below its top, as a drifting
+    estimate's foot inside a stair. ``Config.beside_depth`` takes it for a foot beside
+    the box: it stays on the floor, out of the box after the first frame, the pelvis
+    at its height. Measuring below the top (None, the paper's way) labels it on the
+    top and raises the body onto the box."""
+    motion, body = cmu_walk
+    m = replace(motion.slice(0, 40), contacts=None)
+    feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
+    edge = float(feet[:, 2:, 0].max()) + 0.03
+    scene = Scene.compose(Scene.flat(), Scene.box((-0.6, 0.0, -2.4), (edge, 0.3, -1.3)))
+    assert (scene.signed_distance(feet[:, 2:].reshape(-1, 3)) < 0).all()  # inside the box
+    pelvis = float(m.pelvis[:, 1].mean())
+    r = physdyn.refine(m, body=body, scene=scene, progress=False)
+    right = body.point_positions(r.q)[:, 26:]
+    assert np.median(right[..., 1]) < 0.04 and right[..., 1].max() < 0.1
+    assert scene.signed_distance(right[1:].reshape(-1, 3)).min() > -1e-3
+    assert abs(r.pelvis[:, 1].mean() - pelvis) < 0.02
+    below_top = replace(Config.default(), beside_depth=None)
+    raised = physdyn.refine(m, body=body, scene=scene, config=below_top, progress=False)
+    assert raised.pelvis[:, 1].mean() > pelvis + 0.1
+    assert np.median(body.point_positions(raised.q)[:, 26:, 1]) > 0.25
+
+
 def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     """Beside a 40 cm box, 20 cm below its top, a foot point's row is the box's side,
     outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 3 cm

@@ -555,3 +555,34 @@ def test_scene_from_arrays_names_what_is_wrong():
     missing = {k: v for k, v in good.items() if k != "scene_vertices"}
     with pytest.raises(InputError, match="scene_vertices"):
         Scene.from_arrays(missing, "bad.npz")
+
+
+def test_clearance_beside_a_solid_is_measured_out_through_its_side() -> None:
+    """With ``beside_depth``, a point more than that below a box's top and nearer its
+    side than its top has the clearance of the spot just outside the side; a point
+    nearer the top, or shallower, keeps its depth below the top."""
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    p = np.array(
+        [
+            [0.48, 0.15, 0.25],  # 2 cm inside the +x side, 15 cm above the floor
+            [0.30, 0.15, 0.48],  # 2 cm inside the +z side
+            [0.48, 0.00, 0.25],  # 2 cm inside the side, on the floor
+            [0.48, -0.02, 0.25],  # the same, 2 cm into the floor
+            [0.25, 0.28, 0.25],  # centre, 12 cm below the top: the sides are 25 cm away
+            [0.48, 0.35, 0.25],  # 5 cm below the top: shallower than beside_depth
+            [0.80, 0.10, 0.25],  # outside, above the floor
+        ]
+    )
+    np.testing.assert_allclose(
+        scene.clearance(p), [-0.25, -0.25, -0.4, -0.42, -0.12, -0.05, 0.1], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        scene.clearance(p, beside_depth=0.1), [0.15, 0.15, 0.0, -0.02, -0.12, -0.05, 0.1], atol=1e-9
+    )
+    # The rule looks 30 cm sideways (BESIDE_REACH): 25 cm inside a 1 m box's side is
+    # beside it, 35 cm inside is sunk 90 cm.
+    tall = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (2.0, 1.0, 2.0)))
+    inside = np.array([[1.75, 0.1, 1.0], [1.65, 0.1, 1.0]])
+    np.testing.assert_allclose(tall.clearance(inside, beside_depth=0.1), [0.1, -0.9], atol=1e-9)
+    flat = Scene.flat()
+    np.testing.assert_allclose(flat.clearance(p, beside_depth=0.1), p[:, 1], atol=1e-12)

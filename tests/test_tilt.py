@@ -129,9 +129,9 @@ def test_given_labels_are_kept_and_estimated_ones_redone(walk, monkeypatch) -> N
     seen: list[np.ndarray] = []
     estimate = physdyn.contacts.estimate_contacts
 
-    def spy(points, fps, scene, *args):
+    def spy(points, fps, scene, *args, **kw):
         seen.append(np.array(points))
-        return estimate(points, fps, scene, *args)
+        return estimate(points, fps, scene, *args, **kw)
 
     monkeypatch.setattr(physdyn.contacts, "estimate_contacts", spy)
     bare = replace(est, contacts=None)
