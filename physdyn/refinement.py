@@ -755,12 +755,19 @@ class _SceneQuery:
         p, dh = feet[near], d[near]
         for solid in self.scene.meshes:
             dm, nm = solid.nearest_surface(p)
+            lost = np.zeros(len(p), dtype=bool)
+            under = np.flatnonzero((dm < 0.0) & (nm[:, 1] < -WALKABLE_NORMAL))
+            if under.size:
+                # Inside near a solid's bottom (a foot on the floor inside a box): the
+                # bottom is no wall; the side is the way out the height map finds.
+                found, r, u, _ = self.scene.way_out(p[under], dh[under], 0.01)
+                dm[under], nm[under], lost[under] = -r, u, ~found
             # 1 cm behind this solid's nearest surface point, away from the point.
             out = nm[:, [0, 2]] / np.maximum(np.linalg.norm(nm[:, [0, 2]], axis=1), 1e-9)[:, None]
             behind = (p - dm[:, None] * nm)[:, [0, 2]] - 0.01 * out
             top = self.scene.surface(behind[:, 0], behind[:, 1])[0]
             nearer = (dm < dh - 0.01) | ((dm < 0.0) & (dm > dh + 0.01))
-            wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near])
+            wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near]) & ~lost
             best[near[wall]], normal[near[wall]] = dm[wall], nm[wall]
         return best < np.inf, best, normal
 
@@ -911,9 +918,14 @@ class _SceneQuery:
         return c - sd[0] * nc[0], nc[0]
 
     def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
-        """Q shifted up so no point is below the surface (clearance along y)."""
-        _, clear, _, _ = self._measure(body.point_positions(q))
-        low = float(clear.min())
+        """Q shifted up so no point is below the surface it stands on (along y).
+
+        Only rows on a surface a point can stand on count: a point inside a wall
+        is pushed out sideways by the QP's rows, and raising the body would only
+        take it deeper behind the wall.
+        """
+        _, clear, n, _ = self._measure(body.point_positions(q))
+        low = float(np.min(clear, where=n[:, 1] >= WALKABLE_NORMAL, initial=np.inf))
         if low < 0:
             q = q.copy()
             q[1] += margin - low

@@ -1321,7 +1321,7 @@ class Scene:
         than ``beside_depth`` below the top that is nearer a side of the solid than
         its top is beside the solid rather than sunk into it: its clearance is the
         one at the nearest spot, horizontally, where it would be less than
-        ``beside_depth`` below the height map (:meth:`_beside`). A monocular
+        ``beside_depth`` below the height map (:meth:`way_out`). A monocular
         estimate's foot 6 cm inside a stair's side and 19 cm below its top is a foot
         beside the stairs placed 6 cm off, not one 19 cm too low. None (the default,
         and what the metrics score): the gap below the top.
@@ -1335,35 +1335,51 @@ class Scene:
         if beside_depth is not None and not self.is_flat:
             deep = np.flatnonzero(flat < -beside_depth)
             if deep.size:
-                flat[deep] = self._beside(pf[deep], flat[deep], beside_depth)
+                flat[deep] = self.way_out(pf[deep], flat[deep], beside_depth)[3]
         return flat.reshape(c.shape)
 
-    def _beside(self, points: np.ndarray, clearance: np.ndarray, depth: float) -> np.ndarray:
-        """The clearances (N,) of points (N, 3) deep below a top, out beside the solid.
+    def way_out(
+        self, points: Any, clearance: Any, depth: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The nearest way out sideways of points (N, 3) deep below a top.
 
         Rings of radius r = 1, 2, ... cm around each point, 16 directions each, up
         to its depth below the top ``-clearance`` (a side nearer than the top) and
-        :data:`BESIDE_REACH`: from the smallest r where some direction puts the point
-        less than ``depth`` below the height map, its clearance is the largest
-        found on that ring and the next two (the 2 cm beyond take it across the
-        height map's steep cell at the side, where the heights are a blend of the
-        top and the floor); a point with no such ring keeps its clearance. The
-        height map sees a solid's sides wherever they are, also at the floor, where
-        a mesh's nearest face would be the solid's bottom.
+        :data:`BESIDE_REACH`: the way out is the smallest r at which some direction
+        puts the point less than ``depth`` below the height map, along the direction
+        that puts it highest there. The height map sees a solid's sides wherever
+        they are, also at the floor, where a mesh's nearest face is the solid's
+        bottom.
+
+        Args:
+            points: (N, 3) world [m].
+            clearance: (N,) their clearances below the top [m] (negative).
+            depth: How far below the height map a point may still be, out there [m].
+
+        Returns:
+            ``found`` (N,) bool; ``r`` (N,) the ring's radius [m]; ``u`` (N, 3) the
+            horizontal unit direction out; ``c`` (N,) the clearance out there: the
+            largest on that ring and the next two (the 2 cm beyond take it across
+            the height map's steep cell at the side, where the heights blend the top
+            and the floor). Where nothing is found: 0, 0 and ``clearance``.
         """
+        p = check_shape(points, (None, 3), "points", "Scene.way_out")
+        c0 = np.asarray(clearance, dtype=np.float64).reshape(len(p))
         angle = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
         radii = np.arange(1, round(BESIDE_REACH / 0.01) + 1) * 0.01
-        dx = radii[:, None] * np.cos(angle)  # (R, 16)
-        dz = radii[:, None] * np.sin(angle)
-        x = points[:, 0, None, None] + dx
-        z = points[:, 2, None, None] + dz
-        out = points[:, 1, None, None] - self.height(x, z)  # (N, R, 16)
+        x = p[:, 0, None, None] + radii[:, None] * np.cos(angle)  # (N, R, 16)
+        z = p[:, 2, None, None] + radii[:, None] * np.sin(angle)
+        out = p[:, 1, None, None] - self.height(x, z)
         best = out.max(axis=2)  # (N, R)
-        ok = (best > -depth) & (radii < -clearance[:, None])
+        ok = (best > -depth) & (radii < -c0[:, None])
         found = ok.any(axis=1)
-        ring = np.argmax(ok, axis=1)[:, None] + np.arange(3)  # (N, 3)
-        beyond = np.take_along_axis(best, np.minimum(ring, len(radii) - 1), axis=1)
-        return np.where(found, beyond.max(axis=1), clearance)
+        first = np.argmax(ok, axis=1)
+        rows = np.arange(len(p))
+        ring = np.minimum(first[:, None] + np.arange(3), len(radii) - 1)  # (N, 3)
+        beyond = np.take_along_axis(best, ring, axis=1).max(axis=1)
+        a = angle[np.argmax(out[rows, first], axis=1)]
+        u = np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], axis=1) * found[:, None]
+        return found, np.where(found, radii[first], 0.0), u, np.where(found, beyond, c0)
 
     def under_overhang(
         self, points: np.ndarray, clearance: np.ndarray

@@ -461,8 +461,9 @@ def test_a_foot_planted_inside_a_box_side_stands_beside_the_box(cmu_walk) -> Non
     past the right foot: the foot is inside it, 27-30 cm below its top, as a drifting
     estimate's foot inside a stair. ``Config.beside_depth`` takes it for a foot beside
     the box: it stays on the floor, out of the box after the first frame, the pelvis
-    at its height. Measuring below the top (None, the paper's way) labels it on the
-    top and raises the body onto the box."""
+    at its height (the first frame is the reference as it is: raising it would not
+    take the foot out of the box's side). Measuring below the top (None, the paper's
+    way) labels it on the top and raises the body onto the box."""
     motion, body = cmu_walk
     m = replace(motion.slice(0, 40), contacts=None)
     feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
@@ -472,7 +473,7 @@ def test_a_foot_planted_inside_a_box_side_stands_beside_the_box(cmu_walk) -> Non
     pelvis = float(m.pelvis[:, 1].mean())
     r = physdyn.refine(m, body=body, scene=scene, progress=False)
     right = body.point_positions(r.q)[:, 26:]
-    assert np.median(right[..., 1]) < 0.04 and right[..., 1].max() < 0.1
+    assert np.median(right[..., 1]) < 0.04 and right[..., 1].max() < 0.05
     assert scene.signed_distance(right[1:].reshape(-1, 3)).min() > -1e-3
     assert abs(r.pelvis[:, 1].mean() - pelvis) < 0.02
     below_top = replace(Config.default(), beside_depth=None)
@@ -502,6 +503,29 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
     np.testing.assert_allclose(surf.distance[:4], [0.03, -0.01, 0.37, 0.01], atol=1e-9)
     np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
+
+
+def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -> None:
+    """On the floor 2 cm inside a box's side, the mesh's nearest face is the box's
+    bottom, whose row would push the point down through the floor: the row is the
+    side the height map finds the way out by (3 cm: the first 1 cm ring past the
+    side's steep cell)."""
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    found, r, u, c = scene.way_out(np.array([[0.48, 0.0, 0.25]]), np.array([-0.4]), 0.01)
+    assert found[0] and r[0] == pytest.approx(0.03)
+    np.testing.assert_allclose(u[0], [1.0, 0.0, 0.0], atol=1e-12)
+    assert c[0] == pytest.approx(0.0, abs=1e-9)
+    _, normal = scene.nearest_surface(np.array([[0.48, 0.005, 0.25]]))
+    np.testing.assert_allclose(normal[0], [0.0, -1.0, 0.0])  # the bottom is nearest
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    feet = np.array([[0.48, 0.005, 0.25], [2.0, 0.01, 0.0], [2.1, 0.01, 0.0], [2.2, 0.01, 0.0]])
+    query = _SceneQuery(scene, np.zeros(28))
+    surf = query(np.concatenate([joints, feet]))
+    assert surf.distance[0] == pytest.approx(-0.03)
+    np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-12)
 
 
 def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
