@@ -67,7 +67,7 @@ from physdyn.metrics import (
     format_table,
     rte_errors,
 )
-from physdyn.refinement import subject_body
+from physdyn.refinement import subject_body, substeps
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
@@ -1117,18 +1117,23 @@ def shifted_boxes(
     """``default`` on ``--scene auto``'s boxes, each moved by up to :data:`BOX_SHIFT`.
 
     Where a box is found is uncertain by centimetres (a median over a plant); this
-    shows how much the result depends on it.
+    shows how much the result depends on it. The track is refined at the rate of
+    ``refine``'s loop (30 fps: resampled to 60 fps, which is what ``refine`` does
+    inside), so that the depth is read at every step of the loop, not only at the
+    frames a 30 fps result returns; sliding is scored on those frames.
 
     Returns:
         (BOX_DRAWS,) foot sliding on the hand labels [mm], (BOX_DRAWS,) the feet's
-        share of the body weight and (BOX_DRAWS,) the deepest a sole point ends
-        inside the scene (signed distance) [mm].
+        share of the body weight and (BOX_DRAWS,) the deepest a sole point ends a
+        step inside the scene (signed distance) [mm].
     """
     from physdyn.frontend import foothold_scene
     from physdyn.metrics import foot_sliding
 
     rng = np.random.default_rng(seed)
     slides, shares, depths = [], [], []
+    k = substeps(motion.fps)
+    fine = motion.resample(k * motion.fps) if k > 1 else motion
     for _ in range(BOX_DRAWS):
         moved = []
         for h in holds:
@@ -1138,9 +1143,9 @@ def shifted_boxes(
                 replace(h, centre=h.centre + d, feet=None if h.feet is None else h.feet + d)
             )
         scene = foothold_scene(moved)
-        res = physdyn.refine(motion, body=body, scene=scene, progress=False)
+        res = physdyn.refine(fine, body=body, scene=scene, progress=False)
         soles = body.point_positions(res.q)[:, 24:]
-        slides.append(foot_sliding(soles, contacts=hand))
+        slides.append(foot_sliding(soles[::k], contacts=hand))
         shares.append(res.physics(scene)["weight_share_mean"])
         depths.append(max(0.0, -1000.0 * float(scene.signed_distance(soles.reshape(-1, 3)).min())))
     return np.array(slides), np.array(shares), np.array(depths)
@@ -1228,7 +1233,8 @@ def real_tracks_table() -> str:
                     f"{len(holds)} boxes each moved by up to {100 * BOX_SHIFT:g} cm along x and z "
                     f"({BOX_DRAWS} draws): foot sliding {np.median(slides):.1f} mm at the median, "
                     f"{slides.max():.1f} at worst; the feet's share {np.median(shares):.2f} at the "
-                    f"median, {shares.min():.2f} at worst; the deepest sole point inside a box "
+                    f"median, {shares.min():.2f} at worst; the deepest a sole point ends a "
+                    f"step of the {substeps(motion.fps) * motion.fps:g} Hz loop inside a box "
                     f"{np.median(depths):.1f} mm at the median, {depths.max():.1f} at worst"
                 )
             if zero_lag:

@@ -119,8 +119,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     Before: the numpy height-map query and the mesh check of every joint within
     15 cm of the surface; now: the compiled query, and the mesh check only where it
     can drop a row (below the height map's top or above a steep cell); and now
-    without the foot points' wall check. Runs alternate, in one process; the fastest
-    of each is kept.
+    without the foot points' wall check, and without the check of where the answer
+    takes the foot points. Runs alternate, in one process; the fastest of each is
+    kept.
     """
     from physdyn import _surface_kernel, refinement
     from physdyn.bench import bench_motion
@@ -133,7 +134,8 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     numpy_ = best(lambda: [hm._surface_numpy(x, z) for _ in range(1000)]) / 1000
     refinement.refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT
     level, kernel, rise = refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE, refinement._WALL_RISE
-    times: dict[str, list[float]] = {"before": [], "now": [], "no walls": []}
+    sides = refinement._SceneQuery.sides_entered
+    times: dict[str, list[float]] = {"before": [], "now": [], "no walls": [], "no sides": []}
     joints = {}
     try:
         for _ in range(repeat):
@@ -141,6 +143,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
                 refinement._LEVEL_NORMAL = np.inf if run == "before" else level
                 _surface_kernel.AVAILABLE = kernel and run != "before"
                 refinement._WALL_RISE = np.inf if run == "no walls" else rise
+                refinement._SceneQuery.sides_entered = (  # type: ignore[method-assign]
+                    (lambda *_: None) if run == "no sides" else sides
+                )
                 t0 = time.perf_counter()
                 res = refinement.refine(motion, body=body, scene=scene, progress=False)
                 times[run].append(time.perf_counter() - t0)
@@ -148,9 +153,13 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     finally:
         refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE = level, kernel
         refinement._WALL_RISE = rise
-    before, after, walls_off = (min(times[k]) for k in ("before", "now", "no walls"))
+        refinement._SceneQuery.sides_entered = sides  # type: ignore[method-assign]
+    before, after, walls_off, sides_off = (
+        min(times[k]) for k in ("before", "now", "no walls", "no sides")
+    )
     diff = np.abs(joints["now"] - joints["before"]).max()
     moved = np.abs(joints["now"] - joints["no walls"]).max()
+    resolved = np.abs(joints["now"] - joints["no sides"]).max()
     return [
         f"| optimizer's per-frame height-map query (28 points, demo stairs): compiled "
         f"| {compiled * 1e6:.1f} µs | numpy {numpy_ * 1e6:.1f} µs: {numpy_ / compiled:.0f}x |",
@@ -162,6 +171,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
         f"| the same, without the wall rows of foot points beside a riser "
         f"(`_SceneQuery._beside_wall`) | {walls_off:.2f} s | with them {after / walls_off:.2f}x "
         f"the time; joints moved by up to {moved * 1e3:.0f} mm |",
+        f"| the same, without the second solve of a frame whose answer steps a foot point "
+        f"into a solid's side (`_SceneQuery.sides_entered`) | {sides_off:.2f} s | with it "
+        f"{after / sides_off:.2f}x the time; joints moved by up to {resolved * 1e3:.0f} mm |",
     ]
 
 

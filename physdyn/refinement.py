@@ -862,10 +862,12 @@ class _SceneQuery:
         root residual up to 2,051 N for a frame and the feet's vertical force up to
         4.1 body weights (2.2 without the look ahead). The reference's swing
         clearance (:mod:`physdyn.swing`) lifts the foot before the edge, and this
-        row is then the last guard (2.0 body weights at the peak, with the 5 cm
-        :data:`_WALL_RISE`). Asking each step for ``1/k`` of the depth at
-        ``p + k step`` (k <= 4) instead halved the residual's spike but cost the feet
-        5 % of their share of the body weight, and a toe still ended 2 mm inside.
+        row is then the last guard but one (2.0 body weights at the peak of the
+        30 fps frames, with the 5 cm :data:`_WALL_RISE`); the last is
+        :meth:`sides_entered`, on the step the QP's answer takes. Asking each step
+        for ``1/k`` of the depth at ``p + k step`` (k <= 4) instead halved the
+        residual's spike but cost the feet 5 % of their share of the body weight,
+        and a toe still ended 2 mm inside.
 
         Args:
             feet: (4, 3) foot points [m].
@@ -892,6 +894,44 @@ class _SceneQuery:
         top = ahead[cut].copy()
         top[:, 1] = h[cut]
         return i, np.einsum("ki,ki->k", up[cut], feet[i] - top), up[cut]
+
+    def sides_entered(self, feet: np.ndarray, ends: np.ndarray, surf: Surface) -> Surface | None:
+        """``surf`` with the sides the foot points' answered steps enter as their rows.
+
+        The rows look ahead by each point's velocity (:meth:`_wall_ahead`,
+        :meth:`_top_ahead`), but the QP's answer can move a point elsewhere: a swing
+        toe pulled 15 cm sideways in one step, or turned back, entered a box the
+        look ahead had not seen. On the real PHALP climb a toe ended a 60 Hz step
+        24.7 mm inside a box (the 30 fps output skips that step), and with the boxes
+        moved by up to 1.5 cm 12.8 mm at the median of 10 draws. So after the solve,
+        a foot point whose step ``p -> p'`` ends more than 1 mm under the height map
+        and enters a solid by a side (:meth:`_entry`: its point ``q``, normal
+        ``n_w``) takes that side as its row, ``n_w . (p - q)`` from ``p``, and the
+        frame is solved again: the wall stops the point at the side, where the
+        reference's lift (:mod:`physdyn.swing`) and :meth:`_top_ahead` take it over
+        the top in the steps after. Lifting it onto the top there instead (the
+        top's row) raised the feet's force peaks (a one-step lift).
+
+        Args:
+            feet: (4, 3) foot points at the start of the step [m].
+            ends: (4, 3) where the answer takes them [m].
+            surf: The rows the frame was solved with.
+
+        Returns:
+            The new rows, or None when no point enters a solid by a side.
+        """
+        h = self.scene.surface(ends[:, 0], ends[:, 2])[0]  # the compiled query
+        inside = np.flatnonzero(ends[:, 1] - h < -0.001)
+        if inside.size == 0:
+            return None
+        d, n = surf.distance.copy(), surf.normal.copy()
+        entered = False
+        for i in inside:
+            entry = self._entry(feet[i], ends[i] - feet[i])
+            if entry is not None:
+                q, nq = entry
+                d[i], n[i], entered = nq @ (feet[i] - q), nq, True
+        return Surface(d, n) if entered else None
 
     def _entry(self, p: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Where the segment p -> p + step enters the scene, and the side it enters by.
@@ -966,10 +1006,20 @@ def refine(
         InputError: Labels of the wrong shape; nothing else (frames never raise).
     """
     cfg = config or Config.default()
-    if 0 < motion.fps < cfg.min_fps and motion.n_frames > 1:
-        k = int(np.ceil(cfg.min_fps / motion.fps - 1e-9))
+    k = substeps(motion.fps, cfg)
+    if k > 1 and motion.n_frames > 1:
         return _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
     return _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
+
+
+def substeps(fps: float, config: Config | None = None) -> int:
+    """Steps :func:`refine`'s loop takes per frame of a motion at ``fps`` [1/s].
+
+    1 at ``config.min_fps`` or faster; below it the smallest k with ``k fps >=
+    min_fps`` (a 30 fps track is refined at 60 Hz).
+    """
+    low = (config or Config.default()).min_fps
+    return int(np.ceil(low / fps - 1e-9)) if 0 < fps < low else 1
 
 
 def _checked_labels(labels: np.ndarray, motion: Motion) -> np.ndarray:
@@ -1116,6 +1166,19 @@ def _refine(
                 ok = bool(np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()))
             else:
                 ok = False
+            walls = None
+            if ok and look_ahead:  # where the answer takes the foot points, to first order
+                ends = s.positions[24:] + dt * (Jc @ v_new).reshape(N_CONTACT, 3)
+                walls = query.sides_entered(s.positions[24:], ends, surf)
+            if walls is not None:  # the answer steps a foot into a side: stop it there
+                fr = walkable(frame_reference(ref, t, anchor), walls)
+                again, G2 = qp.assemble(s, q, v, fr, walls)
+                sol2 = qp.solve(again, G2, s.h, s.M, Jc)
+                if sol2 is not None:
+                    v2 = v + dt * sol2.a
+                    q2 = pin.integrate(model, q, dt * v2)
+                    if np.isfinite(q2.sum() + v2.sum() + sol2.forces.sum() + sol2.tau.sum()):
+                        problem, sol, v_new, q_new = again, sol2, v2, q2
             if ok:
                 forces[t], tau[t] = sol.forces, sol.tau
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time

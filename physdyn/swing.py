@@ -20,15 +20,20 @@ force peaked at 4.1 body weights with the QP's one-step lift alone, and with
 this lift at 2.8 while the QP's walls started 10 cm under a top and 2.0 with
 them at 5 cm (:data:`physdyn.refinement._WALL_RISE`: the QP now holds the foot at
 the side until the lifted reference takes it within 5 cm of the top); 2.2 before
-either, when the toes cut 2 cm into the boxes. The mean root residual: 214, 193,
-191 N (195). Tuned with the 10 cm walls: a 0.1 s fade and a 1 cm margin gave 3.7
-body weights and a toe 3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s,
-2 cm: 2.9 and none. With the boxes moved by up to 1.5 cm, two zero-lag draws in
-ten end a toe 26 mm inside a box: when the toe's label starts the lift stops, its
-reference drops 6.5 cm into the box in one step, and the refined toe jumps 15 cm
-sideways onto it (with the 10 cm walls, 75.6 mm: a toe held at a box's side by
-its steep height-map cell while the lifted reference went on over the top, pulled
-in by the step that took it off that cell).
+either, when the toes cut 2 cm into the boxes. Those peaks were read at the
+result's 30 fps frames; over every step of the 60 Hz loop, with the lift the 99th
+percentile is 1.77 body weights against 2.65 without, and the mean root residual
+193 N against 245 (``tests/test_swing.py``). Tuned with the 10 cm walls, on the
+30 fps frames: a 0.1 s fade and a 1 cm margin gave 3.7 body weights and a toe
+3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s, 2 cm: 2.9 and none. The
+lift is planned on the reference's feet, and the refined feet are centimetres
+off them: a toe the QP's answer moved sideways or back entered a box at a step
+the look-ahead had not seen (24.7 mm at a 60 Hz step of the climb; 26 mm with
+the boxes moved by up to 1.5 cm, on the zero-lag track: when a toe's label starts
+the lift stops, its reference drops 6.5 cm into the box in one step, and the
+refined toe jumped 15 cm sideways onto the box). The frame is now solved again
+with the side it enters as its row
+(:meth:`physdyn.refinement._SceneQuery.sides_entered`).
 """
 
 from __future__ import annotations

@@ -528,6 +528,33 @@ def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -
     np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-12)
 
 
+def test_a_step_the_answer_takes_into_a_side_makes_that_side_the_row() -> None:
+    """``_SceneQuery.sides_entered``: a toe the answer moves 4 cm into a 40 cm box's
+    side (20 cm below its top) gets the side as its row, 2 cm off; one that ends over
+    the floor, or comes down onto the top from above, keeps its row (None: no second
+    solve)."""
+    from physdyn.qp import Surface
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    query = _SceneQuery(scene, np.zeros(28))
+    surf = Surface(np.full(28, 0.2), np.tile([0.0, 1.0, 0.0], (28, 1)))
+    far = [[2.0, 0.01, 0.0], [2.1, 0.01, 0.0], [2.2, 0.01, 0.0]]
+    feet = np.array([[0.52, 0.2, 0.25], *far])
+    into = feet + [[-0.04, 0.0, 0.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    rows = query.sides_entered(feet, into, surf)
+    assert rows is not None
+    assert rows.distance[0] == pytest.approx(0.02, abs=0.002)  # 1/64 of the step
+    np.testing.assert_allclose(rows.normal[0], [1.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_array_equal(rows.distance[1:], surf.distance[1:])
+    away = feet + [[0.04, 0.0, 0.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    assert query.sides_entered(feet, away, surf) is None
+    above = np.array([[0.25, 0.42, 0.25], *far])
+    down = above + [[0.0, -0.03, 0.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]
+    assert query.sides_entered(above, down, surf) is None
+
+
 def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
     """2 cm above the floor and 5 cm beside a 40 cm box's side, a toe's row is the floor;
     moving 8 cm towards the box in this step (4.8 m/s at 60 Hz) it would end 3 cm inside,
