@@ -319,7 +319,7 @@ class Config:
             the frames and took 0.50 / 0.35 / 0.31 / 0.31x the time of ProxSuite
             alone (benchmarks/RESULTS.md, "QP solver"): a refused hot start costs
             its trials and then ProxSuite's solve.
-        lift_margin: Clearance added when lifting a state out of the scene [m].
+        lift_margin: Clearance added when a state is placed out of the scene [m].
         min_fps: Inputs below this rate are up-sampled by the smallest integer
             factor that reaches it, refined, and returned at their own rate
             (every k-th frame); a 1/30 s step is too long for the contact and PD

@@ -11,8 +11,9 @@ Per frame t (state (q, v), reference at t and the root at t + 1):
 Failure policy: a QP that is infeasible or hits its iteration limit is solved
 again without the no-sliding rows, then without any inequality rows (then, for
 the paper's hard root supervision, without the root equality); if it still
-fails, the next state is the reference's, lifted out of the scene, and the
-frame's status says so. Frames whose reference is NaN (estimator dropouts) are
+fails, the next state is the reference's, placed out of the scene (raised off
+what it stands in, moved out of a wall a foot is inside), and the frame's status
+says so. Frames whose reference is NaN (estimator dropouts) are
 filled by interpolation between their valid neighbours (``REFERENCE_FILLED``
 flag). The loop never raises on a frame and never emits NaN.
 """
@@ -957,18 +958,28 @@ class _SceneQuery:
             return None
         return c - sd[0] * nc[0], nc[0]
 
-    def lift(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
-        """Q shifted up so no point is below the surface it stands on (along y).
+    def place(self, body: Humanoid, q: np.ndarray, margin: float) -> np.ndarray:
+        """Q moved out of the scene: up off what it stands in, out of a wall it is in.
 
-        Only rows on a surface a point can stand on count: a point inside a wall
-        is pushed out sideways by the QP's rows, and raising the body would only
-        take it deeper behind the wall.
+        The body is raised by the deepest clearance of the rows a point can stand
+        on (``margin`` above it), then moved horizontally out of the deepest wall a
+        foot point is inside (its row's normal times its depth): a first frame with
+        a foot inside a box's side would otherwise be pushed out by the QP in one
+        step (13-15 cm on the tests' box beside a standing foot), and raising the
+        body takes such a foot only deeper behind the wall.
         """
-        _, clear, n, _ = self._measure(body.point_positions(q))
-        low = float(np.min(clear, where=n[:, 1] >= WALKABLE_NORMAL, initial=np.inf))
+        _, clear, n, d = self._measure(body.point_positions(q))
+        stand = n[:, 1] >= WALKABLE_NORMAL
+        low = float(np.min(clear, where=stand, initial=np.inf))
+        wall = np.flatnonzero(~stand[:N_CONTACT] & (d[:N_CONTACT] < 0.0))
+        if low >= 0 and wall.size == 0:
+            return q
+        q = q.copy()
         if low < 0:
-            q = q.copy()
             q[1] += margin - low
+        if wall.size:
+            k = wall[np.argmin(d[wall])]
+            q[[0, 2]] += n[k, [0, 2]] * (margin - d[k])
         return q
 
 
@@ -1130,7 +1141,7 @@ def _refine(
         "integration": 0.0,
     }
 
-    q = query.lift(body, ref["q"][0], cfg.lift_margin)
+    q = query.place(body, ref["q"][0], cfg.lift_margin)
     v = ref["v"][0].copy()
     anchor: np.ndarray | None = None  # where the planted foot points were planted
     bar = _progress(T, progress)
@@ -1148,7 +1159,7 @@ def _refine(
             if reset:
                 anchor = None
                 # A diverged state (a joint metres away) is restarted from the reference.
-                q, v = query.lift(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
+                q, v = query.place(body, ref["q"][t], cfg.lift_margin), ref["v"][t].copy()
                 s = dyn.compute(q, v)
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
@@ -1184,10 +1195,10 @@ def _refine(
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
                 kkt[t] = sol.kkt_solves
             else:
-                # Fallback: the reference step, lifted out of the scene.
+                # Fallback: the reference step, placed out of the scene.
                 if dump is not None:
                     problem.save(dump / f"frame_{t:05d}.npz", q=q, v=v)
-                q_new = query.lift(body, ref["q"][t_next], cfg.lift_margin)
+                q_new = query.place(body, ref["q"][t_next], cfg.lift_margin)
                 v_new = ref["v"][t_next].copy()
                 a_fd = (v_new - v) / dt
                 tau[t] = s.M @ a_fd + s.h

@@ -460,10 +460,10 @@ def test_a_foot_planted_inside_a_box_side_stands_beside_the_box(cmu_walk) -> Non
     """The CMU walk's first 40 frames (standing) with a 30 cm box whose side runs 3 cm
     past the right foot: the foot is inside it, 27-30 cm below its top, as a drifting
     estimate's foot inside a stair. ``Config.beside_depth`` takes it for a foot beside
-    the box: it stays on the floor, out of the box after the first frame, the pelvis
-    at its height (the first frame is the reference as it is: raising it would not
-    take the foot out of the box's side). Measuring below the top (None, the paper's
-    way) labels it on the top and raises the body onto the box."""
+    the box: it stays on the floor and out of the box from the first frame on (placed
+    out of the box's side, not raised), the pelvis at its height. Measuring below the
+    top (None, the paper's way) labels it on the top and raises the body onto the
+    box."""
     motion, body = cmu_walk
     m = replace(motion.slice(0, 40), contacts=None)
     feet = body.point_positions(body.q_from_smpl(m.poses, m.pelvis))[:, 24:]
@@ -474,7 +474,7 @@ def test_a_foot_planted_inside_a_box_side_stands_beside_the_box(cmu_walk) -> Non
     r = physdyn.refine(m, body=body, scene=scene, progress=False)
     right = body.point_positions(r.q)[:, 26:]
     assert np.median(right[..., 1]) < 0.04 and right[..., 1].max() < 0.05
-    assert scene.signed_distance(right[1:].reshape(-1, 3)).min() > -1e-3
+    assert scene.signed_distance(right.reshape(-1, 3)).min() > -1e-3
     assert abs(r.pelvis[:, 1].mean() - pelvis) < 0.02
     below_top = replace(Config.default(), beside_depth=None)
     raised = physdyn.refine(m, body=body, scene=scene, config=below_top, progress=False)
