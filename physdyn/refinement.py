@@ -1098,6 +1098,23 @@ def _refine_upsampled(
     )
 
 
+def _stepped(
+    model: pin.Model, q: np.ndarray, v: np.ndarray, dt: float, sol: Any
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The semi-implicit step ``v' = v + dt a``, ``q' = q (+) dt v'`` of a QP answer.
+
+    None when there is no answer or any of the step, the forces or the torques is not
+    finite (NaN and inf propagate into a sum: one test for the whole answer).
+    """
+    if sol is None:
+        return None
+    v_new = v + dt * sol.a
+    q_new = pin.integrate(model, q, dt * v_new)
+    if np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()):
+        return q_new, v_new
+    return None
+
+
 def _refine(
     motion: Motion,
     body: Humanoid | None,
@@ -1170,27 +1187,21 @@ def _refine(
             Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
             sol = qp.solve(problem, G, s.h, s.M, Jc)
             c3 = time.perf_counter()
-            if sol is not None:
-                v_new = v + dt * sol.a
-                q_new = pin.integrate(model, q, dt * v_new)
-                # NaN and inf propagate into a sum: one test for the whole answer.
-                ok = bool(np.isfinite(q_new.sum() + v_new.sum() + sol.forces.sum() + sol.tau.sum()))
-            else:
-                ok = False
-            walls = None
-            if ok and look_ahead:  # where the answer takes the foot points, to first order
-                ends = s.positions[24:] + dt * (Jc @ v_new).reshape(N_CONTACT, 3)
+            stepped = _stepped(model, q, v, dt, sol)
+            if stepped is not None and look_ahead:
+                # Where the answer takes the foot points, to first order: a step into a
+                # solid's side makes that side the point's row, and the frame is solved again.
+                ends = s.positions[24:] + dt * (Jc @ stepped[1]).reshape(N_CONTACT, 3)
                 walls = query.sides_entered(s.positions[24:], ends, surf)
-            if walls is not None:  # the answer steps a foot into a side: stop it there
-                fr = walkable(frame_reference(ref, t, anchor), walls)
-                again, G2 = qp.assemble(s, q, v, fr, walls)
-                sol2 = qp.solve(again, G2, s.h, s.M, Jc)
-                if sol2 is not None:
-                    v2 = v + dt * sol2.a
-                    q2 = pin.integrate(model, q, dt * v2)
-                    if np.isfinite(q2.sum() + v2.sum() + sol2.forces.sum() + sol2.tau.sum()):
-                        problem, sol, v_new, q_new = again, sol2, v2, q2
-            if ok:
+                if walls is not None:
+                    fr = walkable(frame_reference(ref, t, anchor), walls)
+                    again, G2 = qp.assemble(s, q, v, fr, walls)
+                    sol2 = qp.solve(again, G2, s.h, s.M, Jc)
+                    stepped2 = _stepped(model, q, v, dt, sol2)
+                    if stepped2 is not None:
+                        problem, sol, stepped = again, sol2, stepped2
+            if stepped is not None and sol is not None:
+                q_new, v_new = stepped
                 forces[t], tau[t] = sol.forces, sol.tau
                 status[t], iters[t], solve_time[t] = sol.status, sol.iterations, sol.solve_time
                 kkt[t] = sol.kkt_solves
