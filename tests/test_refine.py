@@ -726,6 +726,14 @@ def test_low_frame_rate_is_upsampled_and_returned_at_its_own_rate(short_walk) ->
         slow, body=body, config=replace(Config.default(), min_fps=0.0), progress=False
     )
     assert own.fps == slow.fps and own.n_frames == slow.n_frames
+    # Its every-step trajectory is the refinement of the resampled motion (README).
+    from physdyn.refinement import substeps
+
+    k = substeps(slow.fps)
+    assert k == 2 and substeps(motion.fps) == 1
+    fine = physdyn.refine(slow.resample(k * slow.fps), body=body, progress=False)
+    np.testing.assert_array_equal(fine.q[::k], r.q)
+    np.testing.assert_array_equal(fine.contact_forces[::k], r.contact_forces)
 
 
 def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
