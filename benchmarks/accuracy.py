@@ -330,21 +330,26 @@ def sliding_breakdown(
     above it, or the labels do not hold it.
 
     Returns:
-        case -> [steps, sum of the row's toe displacement, sum of the ground truth's] [m].
+        case -> [steps, sum of the row's toe displacement, sum of the ground truth's,
+        sum of the row's horizontal displacement ``||(dx, dz)||``, sum of its vertical
+        ``|dy|``] [m].
     """
-    out = {case: [0.0, 0.0, 0.0] for case in SLIDE_CASES}
+    out = {case: [0.0, 0.0, 0.0, 0.0, 0.0] for case in SLIDE_CASES}
     steps = foot_sliding_steps(feet, contacts=gt_labels) / 1000.0  # (T-1, 2) [m], NaN: no contact
     gt_steps = foot_sliding_steps(gt_feet, contacts=gt_labels) / 1000.0
     for i, k in enumerate(TOES):
         on = np.isfinite(steps[:, i])
         held = (labels[:-1, k] >= 0.5) & (labels[1:, k] >= 0.5)
         p = feet[:, k]
+        move = np.diff(p, axis=0)
         low = (p[:-1, 1] - scene.height(p[:-1, 0], p[:-1, 2])) <= gate
         for case, mask in zip(SLIDE_CASES, (held & low, held & ~low, ~held), strict=True):
             m = on & mask
             out[case][0] += float(m.sum())
             out[case][1] += float(steps[m, i].sum())
             out[case][2] += float(gt_steps[m, i].sum())
+            out[case][3] += float(np.linalg.norm(move[m][:, [0, 2]], axis=1).sum())
+            out[case][4] += float(np.abs(move[m, 1]).sum())
     return out
 
 
@@ -497,8 +502,9 @@ def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
     """Sliding by case and RTE by axis, pooled over the sequences of one scene."""
     lines = [
         "| row | case (toe steps in GT contact) | share | row's mean step (mm) | "
-        "GT's mean step (mm) | contribution to sliding (mm) |",
-        "|---|---|---|---|---|---|",
+        "its horizontal part | its vertical part | GT's mean step (mm) | "
+        "contribution to sliding (mm) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     rte_lines = ["| row | RTE | vertical part | horizontal part |", "|---|---|---|---|"]
     for row in DIAG_ROWS:
@@ -507,11 +513,14 @@ def diagnosis_tables(runs: dict[tuple[str, int], Any]) -> str:
             continue
         total = sum(d["sliding"][case][0] for d in diags for case in SLIDE_CASES)
         for case in SLIDE_CASES:
-            n, step, gt_step = (sum(d["sliding"][case][i] for d in diags) for i in range(3))
+            n, step, gt_step, hor, vert = (
+                sum(d["sliding"][case][i] for d in diags) for i in range(5)
+            )
             if n == 0:
                 continue
             lines.append(
                 f"| {row} | {case} | {n / total * 100:.0f} % | {step / n * 1000:.1f} | "
+                f"{hor / n * 1000:.1f} | {vert / n * 1000:.1f} | "
                 f"{gt_step / n * 1000:.1f} | {step / total * 1000:.2f} |"
             )
         if row == "ground truth":  # its RTE is 0
@@ -1664,7 +1673,7 @@ effect, inputs only, the same seeds:
 
 {chr(10).join(parts)}
 
-#### Where the two missed targets come from
+#### Where the foot-sliding miss comes from, and RTE's margin
 
 Flat scene, pooled over both motions and the seeds. **Foot sliding**: every toe step
 t -> t+1 that the ground-truth labels count (toe in contact at t and t+1), split by the
@@ -1672,6 +1681,10 @@ labels the row was refined with (the input row: the labels predicted from it; gr
 truth: its own): held in contact with the toe at most `slide_gate`
 ({physdyn.Config.default().slide_gate} m) above the surface at t (the no-sliding rows
 apply), held but higher, or not held. A row's sliding is the sum of its contributions.
+The mean step is split into its horizontal part `||(dx, dz)||` and its vertical part
+`|dy|` (the metric counts both): where the no-sliding rows hold a toe it hardly moves
+horizontally, and what is left is the toe coming down at a heel strike and rising at a
+toe-off, as the ground truth's does.
 
 {diagnosis}
 

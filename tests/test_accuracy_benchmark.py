@@ -223,3 +223,23 @@ def test_penetration_table_counts_depth_by_tolerance_and_by_signed_distance() ->
     # 2, 3 and 3; inside by > 1 mm: 1, 3 and 1, 3; deepest c -170 mm (frame 2 beside the
     # box), deepest inside 6 mm (frame 3).
     assert cells[2:] == ["62.5", "62.5", "37.5", "50.0", "170.0", "6.0"]
+
+
+def test_sliding_breakdown_by_hand() -> None:
+    """Each ground-truth contact step of a toe falls in one case, with its displacement
+    split into horizontal and vertical parts."""
+    bench = load_benchmark("accuracy")
+    feet = np.zeros((4, 4, 3))
+    feet[:, 3] = [1.0, 0.0, 0.0]  # the right toe stands still on the floor
+    # The left toe: 5 mm sideways (3-4-5) 1 cm above the floor, then 4 cm up, then still.
+    feet[0, 1] = [0.0, 0.01, 0.0]
+    feet[1, 1] = [0.003, 0.01, 0.004]
+    feet[2:, 1] = [0.003, 0.05, 0.004]
+    gt_labels = np.ones((4, 4))
+    labels = np.ones((4, 4))
+    labels[3, 1] = 0.0  # the row lets the left toe go for the last step
+    out = bench.sliding_breakdown(feet, labels, feet, gt_labels, physdyn.Scene.flat(), 0.03)
+    low, high, free = (out[c] for c in bench.SLIDE_CASES)
+    np.testing.assert_allclose(low, [5.0, 0.045, 0.045, 0.005, 0.040], atol=1e-12)
+    np.testing.assert_allclose(high, [0.0, 0.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(free, [1.0, 0.0, 0.0, 0.0, 0.0], atol=1e-12)
