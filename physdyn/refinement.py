@@ -911,7 +911,10 @@ class _SceneQuery:
         frame is solved again: the wall stops the point at the side, where the
         reference's lift (:mod:`physdyn.swing`) and :meth:`_top_ahead` take it over
         the top in the steps after. Lifting it onto the top there instead (the
-        top's row) raised the feet's force peaks (a one-step lift).
+        top's row) raised the feet's force peaks (a one-step lift). Now no sole
+        point ends a step of the climb more than 0.9 mm inside a box, its boxes
+        moved or not, causal or zero-lag (RESULTS.md), at 1.01x the time of the
+        demo's stair walk; the step is predicted to first order, ``p + dt J v'``.
 
         Args:
             feet: (4, 3) foot points at the start of the step [m].
