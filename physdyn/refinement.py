@@ -67,9 +67,11 @@ _LEVEL_NORMAL = 0.95
 #: A foot point is checked for a wall beside it (:meth:`_SceneQuery._beside_wall`)
 #: where the height map within _WALL_RANGE [m] rises more than _WALL_RISE [m] above it.
 #: 10 cm until the reference lifted its swing feet (:mod:`physdyn.swing`); with that
-#: lift, 5 cm took the real stair climb's force peak from 2.8 to 2.0 body weights and
-#: its moved-box zero-lag draws' deepest toe from 75.6 to 26.1 mm (a toe pulled into a
-#: box after a steep cell held it; measured once; the benchmark scenes within 0.03 mm).
+#: lift, 5 cm took the real stair climb's force peak from 2.8 to 2.0 body weights (at
+#: the 30 fps frames) and its moved-box zero-lag draws' deepest toe from 75.6 to
+#: 26.1 mm (a toe pulled into a box after a steep cell held it; measured once; the
+#: benchmark scenes within 0.03 mm; 0.9 mm at every 60 Hz step since
+#: :meth:`_SceneQuery.sides_entered`).
 _WALL_RANGE, _WALL_RISE = 0.10, 0.05
 #: A foot point that would move more than this in a step is looked ahead for
 #: (:meth:`_SceneQuery._wall_ahead`, :meth:`_SceneQuery._top_ahead`) [m].
