@@ -471,9 +471,10 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--scene",
-        default="flat",
+        default=None,
         help="flat | stairs | auto (fit the floor to the feet, a box under each plant above "
-        "it) | MESH file",
+        "it) | MESH file; default: auto for a 4D-Humans/PHALP pickle given without --camera "
+        "(a camera-frame track: nothing else says where the floor is), else flat",
     )
     p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
     p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
@@ -549,7 +550,15 @@ def _run_refine(args: argparse.Namespace) -> int:
             f"smoothed: {kind}One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} "
             "(--smooth off)"
         )
-    if args.scene == "auto":
+    scene_spec = args.scene
+    if scene_spec is None:
+        scene_spec = "auto" if fmt == "phalp" and args.camera is None else "flat"
+        if scene_spec == "auto":
+            print(
+                "scene: auto, the floor fitted to the feet (a camera-frame track has no "
+                "floor of its own; --scene flat keeps y = 0)"
+            )
+    if scene_spec == "auto":
         from physdyn.frontend import auto_scene
 
         motion, scene, fit, holds = auto_scene(motion)
@@ -560,7 +569,7 @@ def _run_refine(args: argparse.Namespace) -> int:
         if holds:
             print(f"plants above the floor: {scene.name}")
     else:
-        scene = Scene.from_spec(args.scene, up=args.up, scale=args.scale)
+        scene = Scene.from_spec(scene_spec, up=args.up, scale=args.scale)
     config = Config.load(args.config) if args.config else Config.preset(args.preset)
     contacts = None
     if args.contacts is not None:
@@ -594,6 +603,15 @@ def _run_refine(args: argparse.Namespace) -> int:
         flag = " (reference interpolated)" if int(code) & 16 else ""
         print(f"  status {int(code)}: {count} frames, {name}{flag}")
     _print_support(result, scene)
+    reset = float(np.mean((result.status & 15) == QPStatus.RESET_DIVERGED))
+    if reset > MAX_RESET_SHARE:
+        print(
+            f"warning: {reset:.0%} of the frames diverged from the reference and were reset "
+            "to it: the result is mostly the reference, not a refinement. The scene is "
+            f"probably not where the motion is ({scene.name}); try --scene auto (the floor "
+            "fitted to the feet) or the scene the motion was recorded in",
+            file=sys.stderr,
+        )
     print(f"wrote {out}")
     return 0
 
@@ -601,6 +619,9 @@ def _run_refine(args: argparse.Namespace) -> int:
 #: Below this mean share of the body weight on the feet, ``refine`` warns that the
 #: scene probably misses the support under them (the root residual carries the body).
 MIN_WEIGHT_SHARE = 0.5
+#: Above this share of frames reset to the reference (``QPStatus.RESET_DIVERGED``),
+#: ``refine`` warns that the result is mostly the reference.
+MAX_RESET_SHARE = 0.1
 
 
 def _print_support(result: Any, scene: Any) -> None:

@@ -788,6 +788,31 @@ def test_cli_refine_on_a_real_4dhumans_output(tmp_path, capsys) -> None:
     assert np.mean(r.status == QPStatus.SOLVED) > 0.9
 
 
+def test_cli_refine_fits_the_floor_of_a_camera_frame_track_by_default(tmp_path, capsys) -> None:
+    """Without --scene, a PHALP pickle (no --camera) is refined on the floor fitted to its
+    feet: its camera frame puts the feet 0.9-1.1 m below y = 0. On that y = 0 floor
+    (--scene flat) every frame diverged and was reset to the reference, which `refine`
+    now says."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    out = tmp_path / "walk.npz"
+    assert main(["refine", str(pkl), "--focal", "1500", "--out", str(out)]) == 0
+    printed = capsys.readouterr()
+    assert "scene: auto" in printed.out and "floor fitted to the feet" in printed.out
+    assert "warning" not in printed.err
+    assert np.all(RefinedMotion.load(out).status == QPStatus.SOLVED)
+    flat = tmp_path / "flat.npz"
+    assert main(["refine", str(pkl), "--focal", "1500", "--scene", "flat", "-o", str(flat)]) == 0
+    printed = capsys.readouterr()
+    assert "scene: auto" not in printed.out
+    assert "100% of the frames diverged from the reference" in printed.err
+    assert "--scene auto" in printed.err
+    assert np.all(RefinedMotion.load(flat).status == QPStatus.RESET_DIVERGED)
+
+
 def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> None:
     """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
     the body (and `refine` warns); `--scene auto` also puts a box under each raised
