@@ -582,6 +582,7 @@ def _run_refine(args: argparse.Namespace) -> int:
                 f"{contacts.shape}",
             )
     body = subject_body(motion, mass=args.mass, height=args.height)
+    _warn_if_floating(motion, body, scene, config, args.input)
     t0 = time.perf_counter()
     result = refine(
         motion,
@@ -624,6 +625,33 @@ MIN_WEIGHT_SHARE = 0.5
 MAX_RESET_SHARE = 0.1
 
 
+def _warn_if_floating(motion: Any, body: Any, scene: Any, config: Any, source: str) -> None:
+    """A warning when the input's feet stand above the scene, out of reach of their forces.
+
+    The median over frames of the lowest sole point's clearance: above
+    ``config.gate_distance`` a foot may not push, and the root residual carries the
+    body (AIST++'s dance in ``../shared/data`` stands 0.71 m above y = 0).
+    """
+    import numpy as np
+
+    gate = config.gate_distance
+    if gate is None or not config.use_scene:
+        return
+    feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
+    lowest = scene.clearance(feet).min(axis=1)
+    if not np.isfinite(lowest).any():
+        return
+    height = float(np.nanmedian(lowest))
+    if height > gate:
+        print(
+            f"warning: the feet of {source} stand {height:.2f} m above the scene "
+            f"({scene.name}; median over frames of the lowest sole point), beyond the "
+            f"{gate:g} m within which they may push: its floor is not the scene's. "
+            "--scene auto fits the floor to the feet",
+            file=sys.stderr,
+        )
+
+
 def _print_support(result: Any, scene: Any) -> None:
     """One line of physics diagnostics; a warning when the feet do not carry the body."""
     d = result.physics(scene)
@@ -643,8 +671,8 @@ def _print_support(result: Any, scene: Any) -> None:
         print(
             f"warning: the root residual, not the feet, carries most of the body weight "
             f"(feet {d['weight_share_mean']:.0%}): the scene probably misses the support "
-            "under the feet (stairs, furniture, a slope); pass it with --scene stairs or "
-            "--scene MESH",
+            "under the feet (a floor at another height, stairs, furniture, a slope); "
+            "--scene auto fits a floor and boxes to the feet, --scene MESH passes the scene",
             file=sys.stderr,
         )
 

@@ -813,6 +813,27 @@ def test_cli_refine_fits_the_floor_of_a_camera_frame_track_by_default(tmp_path, 
     assert np.all(RefinedMotion.load(flat).status == QPStatus.RESET_DIVERGED)
 
 
+def test_cli_refine_warns_when_the_feet_stand_above_the_floor(tmp_path, capsys) -> None:
+    """AIST++'s dance stands 0.71 m above y = 0 in its file: on `--scene flat` (motion
+    capture's default) its feet cannot push, and `refine` says so before refining, with
+    the fix; `--scene auto` stands it on the fitted floor (measured: the feet carry 0 %
+    against 92 % of the body weight)."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("motion/aistpp_gWA_dance_smpl.pkl")
+    shares = {}
+    for scene in ("flat", "auto"):
+        out = tmp_path / f"{scene}.npz"
+        assert main(["refine", str(pkl), "--scene", scene, "-o", str(out)]) == 0
+        err = capsys.readouterr().err
+        floating = "stand 0.71 m above the scene" in err and "--scene auto fits" in err
+        assert floating == (scene == "flat"), err
+        shares[scene] = RefinedMotion.load(out).physics()["weight_share_mean"]
+    assert shares["flat"] < 0.1 and shares["auto"] > 0.8
+
+
 def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> None:
     """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
     the body (and `refine` warns); `--scene auto` also puts a box under each raised
