@@ -472,9 +472,11 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--scene",
         default=None,
-        help="flat | stairs | auto (fit the floor to the feet, a box under each plant above "
-        "it) | MESH file; default: auto for a 4D-Humans/PHALP pickle given without --camera "
-        "(a camera-frame track: nothing else says where the floor is), else flat",
+        help="flat | floor (flat, the motion shifted up or down onto it: the 5th percentile "
+        "of its lowest sole point at y = 0) | stairs | auto (fit the floor to the feet, a "
+        "box under each plant above it; the motion is levelled onto it) | MESH file; "
+        "default: auto for a 4D-Humans/PHALP pickle given without --camera (a camera-frame "
+        "track: nothing else says where the floor is), else flat",
     )
     p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
     p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
@@ -568,6 +570,14 @@ def _run_refine(args: argparse.Namespace) -> int:
         )
         if holds:
             print(f"plants above the floor: {scene.name}")
+    elif scene_spec == "floor":
+        from physdyn.estimate import ground_motion
+
+        scene = Scene.flat()
+        before = motion.pelvis[:, 1].copy()
+        motion = ground_motion(motion, subject_body(motion, mass=args.mass, height=args.height))
+        shift = float(np.nanmedian(motion.pelvis[:, 1] - before))
+        print(f"floor: the motion moved by {shift:+.3f} m along y, its feet onto y = 0")
     else:
         scene = Scene.from_spec(scene_spec, up=args.up, scale=args.scale)
     config = Config.load(args.config) if args.config else Config.preset(args.preset)
@@ -647,7 +657,8 @@ def _warn_if_floating(motion: Any, body: Any, scene: Any, config: Any, source: s
             f"warning: the feet of {source} stand {height:.2f} m above the scene "
             f"({scene.name}; median over frames of the lowest sole point), beyond the "
             f"{gate:g} m within which they may push: its floor is not the scene's. "
-            "--scene auto fits the floor to the feet",
+            "--scene floor moves the motion onto y = 0, --scene auto fits the floor to the "
+            "feet",
             file=sys.stderr,
         )
 

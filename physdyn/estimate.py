@@ -331,7 +331,7 @@ def ground_motion(
     q = body.q_from_smpl(motion.poses, motion.pelvis)
     pts = body.point_positions(q)[:, 24:]
     clearance = pts[..., 1] if scene is None else scene.clearance(pts)
-    low = float(np.percentile(clearance.min(axis=1), percentile))
+    low = float(np.nanpercentile(clearance.min(axis=1), percentile))  # NaN: missing frames
     shift = np.array([0.0, low, 0.0])
     joints = None if motion.joints is None else motion.joints - shift
     return replace(motion, pelvis=motion.pelvis - shift, joints=joints)

@@ -816,22 +816,27 @@ def test_cli_refine_fits_the_floor_of_a_camera_frame_track_by_default(tmp_path, 
 def test_cli_refine_warns_when_the_feet_stand_above_the_floor(tmp_path, capsys) -> None:
     """AIST++'s dance stands 0.71 m above y = 0 in its file: on `--scene flat` (motion
     capture's default) its feet cannot push, and `refine` says so before refining, with
-    the fix; `--scene auto` stands it on the fitted floor (measured: the feet carry 0 %
-    against 92 % of the body weight)."""
+    the fixes. `--scene floor` moves it down onto y = 0 (the benchmark's grounding, its
+    frame kept), `--scene auto` levels it onto the floor fitted to its feet, 2.4 deg
+    off its file's horizontal (measured: the feet carry 0 %, 67 % and 92 % of the body
+    weight)."""
     from conftest import shared_file
 
     from physdyn.cli import main
 
     pkl = shared_file("motion/aistpp_gWA_dance_smpl.pkl")
     shares = {}
-    for scene in ("flat", "auto"):
+    for scene in ("flat", "floor", "auto"):
         out = tmp_path / f"{scene}.npz"
         assert main(["refine", str(pkl), "--scene", scene, "-o", str(out)]) == 0
-        err = capsys.readouterr().err
-        floating = "stand 0.71 m above the scene" in err and "--scene auto fits" in err
-        assert floating == (scene == "flat"), err
+        printed = capsys.readouterr()
+        floating = "stand 0.71 m above the scene" in printed.err
+        assert floating == (scene == "flat"), printed.err
+        if floating:
+            assert "--scene floor moves" in printed.err and "--scene auto fits" in printed.err
+        assert ("floor: the motion moved by -0.69" in printed.out) == (scene == "floor")
         shares[scene] = RefinedMotion.load(out).physics()["weight_share_mean"]
-    assert shares["flat"] < 0.1 and shares["auto"] > 0.8
+    assert shares["flat"] < 0.1 < 0.5 < shares["floor"] < shares["auto"]
 
 
 def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> None:
