@@ -915,7 +915,7 @@ class _SceneQuery:
         the top in the steps after. Lifting it onto the top there instead (the
         top's row) raised the feet's force peaks (a one-step lift). Now no sole
         point ends a step of the climb more than 0.9 mm inside a box, its boxes
-        moved or not, causal or zero-lag (RESULTS.md), at 1.01x the time of the
+        moved or not, causal or zero-lag (RESULTS.md), at 1.01-1.02x the time of the
         demo's stair walk; the step is predicted to first order, ``p + dt J v'``.
 
         Args:
