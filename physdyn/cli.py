@@ -552,6 +552,7 @@ def _run_refine(args: argparse.Namespace) -> int:
             f"smoothed: {kind}One-Euro filter, min cutoff {cutoff:g} Hz, beta {beta:g} "
             "(--smooth off)"
         )
+    body = None
     scene_spec = args.scene
     if scene_spec is None:
         scene_spec = "auto" if fmt == "phalp" and args.camera is None else "flat"
@@ -575,7 +576,8 @@ def _run_refine(args: argparse.Namespace) -> int:
 
         scene = Scene.flat()
         before = motion.pelvis[:, 1].copy()
-        motion = ground_motion(motion, subject_body(motion, mass=args.mass, height=args.height))
+        body = subject_body(motion, mass=args.mass, height=args.height)
+        motion = ground_motion(motion, body)  # a vertical shift: the same body
         shift = float(np.nanmedian(motion.pelvis[:, 1] - before))
         print(f"floor: the motion moved by {shift:+.3f} m along y, its feet onto y = 0")
     else:
@@ -591,7 +593,8 @@ def _run_refine(args: argparse.Namespace) -> int:
                 f"an array of shape ({motion.n_frames}, 4) (one row per frame of {args.input})",
                 f"{contacts.shape}",
             )
-    body = subject_body(motion, mass=args.mass, height=args.height)
+    if body is None:
+        body = subject_body(motion, mass=args.mass, height=args.height)
     _warn_if_floating(motion, body, scene, config, args.input)
     t0 = time.perf_counter()
     result = refine(
