@@ -1346,8 +1346,9 @@ class Scene:
         Rings of radius r = 1, 2, ... cm around each point, 16 directions each, up
         to its depth below the top ``-clearance`` (a side nearer than the top) and
         :data:`BESIDE_REACH`: the way out is the smallest r at which some direction
-        puts the point less than ``depth`` below the height map, along the direction
-        that puts it highest there. The height map sees a solid's sides wherever
+        puts the point less than ``depth`` below the height map, along the mean of
+        the directions that do (within 4 deg of a turned box's side normal, where
+        the single best direction was 30 deg off). The height map sees a solid's sides wherever
         they are, also at the floor, where a mesh's nearest face is the solid's
         bottom.
 
@@ -1377,8 +1378,13 @@ class Scene:
         rows = np.arange(len(p))
         ring = np.minimum(first[:, None] + np.arange(3), len(radii) - 1)  # (N, 3)
         beyond = np.take_along_axis(best, ring, axis=1).max(axis=1)
-        a = angle[np.argmax(out[rows, first], axis=1)]
-        u = np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], axis=1) * found[:, None]
+        # The way out: the mean of the directions out on that ring (one direction alone
+        # is up to half the ring's span, 41 deg for a side 3 cm off at r = 4 cm, off it).
+        free = (out[rows, first] > -depth) & found[:, None]  # (N, 16)
+        u = np.zeros((len(p), 3))
+        u[:, 0], u[:, 2] = free @ np.cos(angle), free @ np.sin(angle)
+        norm = np.linalg.norm(u, axis=1, keepdims=True)
+        u = np.where(norm > 1e-9, u / np.maximum(norm, 1e-12), 0.0)
         return found, np.where(found, radii[first], 0.0), u, np.where(found, beyond, c0)
 
     def under_overhang(

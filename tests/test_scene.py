@@ -586,3 +586,22 @@ def test_clearance_beside_a_solid_is_measured_out_through_its_side() -> None:
     np.testing.assert_allclose(tall.clearance(inside, beside_depth=0.1), [0.1, -0.9], atol=1e-9)
     flat = Scene.flat()
     np.testing.assert_allclose(flat.clearance(p, beside_depth=0.1), p[:, 1], atol=1e-12)
+
+
+def test_the_way_out_of_a_turned_box_points_through_its_side() -> None:
+    """``Scene.way_out`` on the floor 3 cm inside a box turned by 30 deg: out by the
+    first ring past the side (4 cm), along the side's normal to within the ring's
+    resolution (the mean of the 16 directions that are out: 3.75 deg here)."""
+    yaw = np.radians(30.0)
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (1.0, 0.4, 1.0), yaw=yaw))
+    normal = np.array([np.cos(yaw), 0.0, -np.sin(yaw)])  # the +x side, turned
+    p = np.array([0.5, 0.01, 0.5]) + 0.47 * normal
+    found, r, u, c = scene.way_out(p[None], scene.clearance(p[None]), 0.01)
+    assert found[0] and r[0] == pytest.approx(0.04)
+    assert np.degrees(np.arccos(u[0] @ normal)) < 5.0
+    assert c[0] == pytest.approx(0.01, abs=1e-9)
+    # Nowhere to go within the reach: not found, the clearance kept.
+    wide = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (2.0, 1.0, 2.0)))
+    q = np.array([[1.0, 0.01, 1.0]])
+    found, r, u, c = wide.way_out(q, wide.clearance(q), 0.01)
+    assert not found[0] and r[0] == 0.0 and not u.any() and c[0] == pytest.approx(-0.99)
