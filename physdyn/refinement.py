@@ -1186,8 +1186,8 @@ def _refine(
             q_out[t], v_out[t] = q, v
             c1 = time.perf_counter()
             surf = query(s.positions, dt * s.velocities[24:] if look_ahead else None)
-            fr = walkable(frame_reference(ref, t, anchor), surf)
-            problem, G = qp.assemble(s, q, v, fr, surf)
+            frame = frame_reference(ref, t, anchor)
+            problem, G = qp.assemble(s, q, v, walkable(frame, surf), surf)
             c2 = time.perf_counter()
             Jc = s.jacobians[24:].reshape(3 * N_CONTACT, model.nv)
             sol = qp.solve(problem, G, s.h, s.M, Jc)
@@ -1199,8 +1199,7 @@ def _refine(
                 ends = s.positions[24:] + dt * (Jc @ stepped[1]).reshape(N_CONTACT, 3)
                 walls = query.sides_entered(s.positions[24:], ends, surf)
                 if walls is not None:
-                    fr = walkable(frame_reference(ref, t, anchor), walls)
-                    again, G2 = qp.assemble(s, q, v, fr, walls)
+                    again, G2 = qp.assemble(s, q, v, walkable(frame, walls), walls)
                     sol2 = qp.solve(again, G2, s.h, s.M, Jc)
                     stepped2 = _stepped(model, q, v, dt, sol2)
                     if stepped2 is not None:

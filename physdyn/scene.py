@@ -1348,9 +1348,9 @@ class Scene:
         :data:`BESIDE_REACH`: the way out is the smallest r at which some direction
         puts the point less than ``depth`` below the height map, along the mean of
         the directions that do (within 4 deg of a turned box's side normal, where
-        the single best direction was 30 deg off). The height map sees a solid's sides wherever
-        they are, also at the floor, where a mesh's nearest face is the solid's
-        bottom.
+        the single best direction was 30 deg off). The height map sees a solid's
+        sides wherever they are, also at the floor, where a mesh's nearest face is
+        the solid's bottom.
 
         Args:
             points: (N, 3) world [m].
