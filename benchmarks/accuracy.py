@@ -608,6 +608,40 @@ def _mean_or_none(vals: list[float | None]) -> float | None:
 PLANTED_STEP = 0.005
 
 
+CLEAN_ROWS = (
+    ("`default`", physdyn.Config.default()),
+    ("`default`, `tilt_correction` off", replace(physdyn.Config.default(), tilt_correction=False)),
+    ("`paper`", physdyn.Config.paper()),
+)
+
+
+def clean_input_table(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
+    """The ground truth itself refined (flat floor, labels estimated by ``refine``).
+
+    What a user refining motion capture gets: how far each row moves a clean motion
+    from itself, and how physical the result is.
+    """
+    keys = ("MPJPE", "PA-MPJPE", "W-MPJPE", "jitter", "foot_sliding", "above_mm")
+    phys = ("weight_share_mean", "root_force_mean", "airborne_share")
+    lines = [
+        "| motion | row | " + " | ".join(keys + phys) + " |",
+        "|" + "---|" * (len(keys) + len(phys) + 2),
+    ]
+    for name, gt, body in motions:
+        truth = flat_truth(gt, body)
+        itself = {**truth, "pred": truth["gt"], "pred_feet": truth["gt_feet"]}
+        rows = [("the ground truth", itself, None)]
+        for label, config in CLEAN_ROWS:
+            item, res = _refined_item(gt, body, truth, config)
+            rows.append((label, item, res.physics(truth["scene"])))
+        for label, item, d in rows:
+            m = evaluate_many([item], fps=FPS)
+            cells = [f"{0.0 if abs(m[k]) < 1e-6 else m[k]:.3g}" for k in keys]  # GT: 1e-13
+            cells += ["", "", ""] if d is None else [f"{d[k]:.3g}" for k in phys]
+            lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def planted_feet_table(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]]) -> str:
     """How high the ground truth's planted feet stand above the floor (flat scene).
 
@@ -817,6 +851,21 @@ def chained_walk(motion: physdyn.Motion, seconds: float) -> tuple[physdyn.Motion
     return chained, seams[seams < n]
 
 
+def flat_truth(
+    gt: physdyn.Motion, body: physdyn.Humanoid, unscored: np.ndarray | None = None
+) -> dict[str, Any]:
+    """The ground-truth fields of an ``evaluate_many`` item on the flat floor: gt,
+    contacts (:func:`gt_labels_of`), scene, gt_feet."""
+    scene = physdyn.Scene.flat()
+    Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
+    return {
+        "gt": Pg[:, :24],
+        "contacts": gt_labels_of(Pg[:, 24:], scene, unscored),
+        "scene": scene,
+        "gt_feet": Pg[:, 24:],
+    }
+
+
 def flat_cases(
     motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid]],
     seeds: tuple[int, ...],
@@ -831,16 +880,9 @@ def flat_cases(
         (body, estimate, the estimate's 28 points (T, 28, 3), the ground-truth fields of
         an ``evaluate_many`` item: gt, contacts, scene, gt_feet).
     """
-    scene = physdyn.Scene.flat()
     cases = []
     for _, gt, body in motions:
-        Pg = body.point_positions(body.q_from_smpl(gt.poses, gt.pelvis))
-        truth = {
-            "gt": Pg[:, :24],
-            "contacts": gt_labels_of(Pg[:, 24:], scene, unscored),
-            "scene": scene,
-            "gt_feet": Pg[:, 24:],
-        }
+        truth = flat_truth(gt, body, unscored)
         for seed in seeds:
             est = simulate(gt, body, seed=seed, params=params or EstimatorErrors()).motion
             Pe = body.point_positions(body.q_from_smpl(est.poses, est.pelvis))
@@ -1525,6 +1567,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n" + types)
     planted = planted_feet_table(motions + (clips or []))
     print("\n" + planted)
+    clean = clean_input_table(motions)
+    print("\n" + clean)
     wall = time.perf_counter() - t_start
     print(f"\ntotal {wall:.0f} s")
     if args.write and args.motion:
@@ -1551,6 +1595,7 @@ def main(argv: list[str] | None = None) -> int:
             smoothing,
             types,
             planted,
+            clean,
         )
         if custom:  # --seeds N: a report of its own beside the JSON
             path = out_dir / "RESULTS.md"
@@ -1582,6 +1627,7 @@ def report(
     smoothing: str,
     types: str,
     planted: str,
+    clean: str,
 ) -> str:
     today = datetime.date.today().isoformat()
     mach = _report.machine(("numpy", "scipy", "pin", "proxsuite", "trimesh", "coal"))
@@ -1797,6 +1843,20 @@ less than {1000 * PLANTED_STEP:g} mm to the next frame):
 A refinement whose planted feet stood where the ground truth's do would push from above
 1 cm as often; one that put them on the floor would sit lower than the ground truth and
 score worse on the metrics that compare the root's height (RTE, W-MPJPE).
+
+#### Refining clean motion capture
+
+What a user who refines motion capture gets: each motion's grounded ground truth given
+to `refine` as the input (flat floor, 30 fps, the labels estimated by `refine`), scored
+against itself; physics diagnostics as above. The tilt correction is tuned on estimates
+that lean by 12-15 deg; on an upright body it only tilts it, so `physdyn refine --tilt
+auto` (its default) turns it off for motion capture files.
+
+{clean}
+
+The dance's feet carry the least of its weight: its planted feet stand above the floor
+(the table before), and where a labelled foot is more than `gate_distance` up the root
+residual holds the body.
 
 #### Penetration at a tolerance
 

@@ -409,7 +409,7 @@ def _run_view(args: argparse.Namespace) -> int:
         )
         scene = foothold_scene(find_footholds(refined))
     elif args.scene is not None:
-        scene = Scene.from_spec(args.scene)
+        scene = Scene.from_spec(args.scene, others=("auto",))
     else:
         scene = Scene.from_arrays(raw, args.result)  # the one it was refined on
 
@@ -468,6 +468,14 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "auto: on for per-frame estimates (a 4D-Humans/PHALP pickle, alone or in a MoviCam "
         "folder), off for motion capture; zero-lag: the filter run forward and backward "
         "(frontend.ZERO_LAG_SMOOTHING), on any input: it does not trail the video",
+    )
+    p.add_argument(
+        "--tilt",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="Config.tilt_correction (the body tilted about its pelvis onto its labelled "
+        "feet); auto: the preset's for per-frame estimates, off for motion capture, whose "
+        "orientation it only disturbs (the --config file's own value with --config)",
     )
     p.add_argument(
         "--scene",
@@ -539,10 +547,9 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["fps"] = args.fps
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
+    estimate = formats.is_estimate(args.input, fmt)
     zero_lag = args.smooth == "zero-lag"
-    if args.smooth in ("on", "zero-lag") or (
-        args.smooth == "auto" and formats.is_estimate(args.input, fmt)
-    ):
+    if args.smooth in ("on", "zero-lag") or (args.smooth == "auto" and estimate):
         from physdyn.frontend import estimate_smoothing, smooth_estimate
 
         motion = smooth_estimate(motion, zero_lag=zero_lag)
@@ -581,8 +588,13 @@ def _run_refine(args: argparse.Namespace) -> int:
         shift = float(np.nanmedian(motion.pelvis[:, 1] - before))
         print(f"floor: the motion moved by {shift:+.3f} m along y, its feet onto y = 0")
     else:
-        scene = Scene.from_spec(scene_spec, up=args.up, scale=args.scale)
-    config = Config.load(args.config) if args.config else Config.preset(args.preset)
+        scene = Scene.from_spec(scene_spec, up=args.up, scale=args.scale, others=("floor", "auto"))
+    config = _tilted(
+        Config.load(args.config) if args.config else Config.preset(args.preset),
+        args.tilt,
+        from_file=args.config is not None,
+        estimate=estimate,
+    )
     contacts = None
     if args.contacts is not None:
         contacts = np.asarray(_read_labels(args.contacts), dtype=np.float64)
@@ -628,6 +640,26 @@ def _run_refine(args: argparse.Namespace) -> int:
         )
     print(f"wrote {out}")
     return 0
+
+
+def _tilted(config: Any, tilt: str, from_file: bool, estimate: bool) -> Any:
+    """``config`` with ``tilt_correction`` as ``--tilt`` says.
+
+    ``auto`` turns the correction off for motion capture given with a preset: it is
+    tuned on monocular estimates that lean by 12-15 deg, and on the accuracy
+    benchmark's clean motion it only tilts an upright body (the CMU walk refined with
+    ``default``: MPJPE 35.5 mm with it, 27.1 without; the AIST++ dance 20.0 and 14.5;
+    benchmarks/RESULTS.md). A ``--config`` file keeps its own value.
+    """
+    from dataclasses import replace
+
+    want = {"on": True, "off": False}.get(tilt)
+    if want is None:
+        if from_file or estimate or not config.tilt_correction:
+            return config
+        print("tilt correction: off for motion capture (--tilt on turns it on)")
+        want = False
+    return replace(config, tilt_correction=want)
 
 
 #: Below this mean share of the body weight on the feet, ``refine`` warns that the

@@ -203,7 +203,10 @@ class Config:
             lean: the error model's trunk is 12-15 deg off at the mean, while on
             the real PHALP walk the fitted tilt is 1.5 deg on average (3 at most)
             and foot sliding on its hand labels moved from 12.9 to 12.7 mm (the
-            track: 48.9), the feet carrying 1.02 of the body weight.
+            track: 48.9), the feet carrying 1.02 of the body weight. On upright
+            motion capture it only tilts the body (the benchmark's clean CMU walk
+            refined with ``default``: MPJPE 35.5 mm, 27.1 without it; the AIST++
+            dance 20.0 and 14.5): ``physdyn refine --tilt auto`` turns it off there.
         root: ``"soft"``, ``"hard"`` (equality) or ``"off"`` root supervision.
         w_drift: Weight of soft root supervision (DESIGN.md: 3; see above). With
             ``tilt_correction`` the reference's root is better and can be followed

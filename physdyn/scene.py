@@ -743,8 +743,23 @@ class Scene:
         return cls((_Floor(h, size),), name=kw.pop("name", f"flat(height={h:g})"), **kw)
 
     @classmethod
-    def from_spec(cls, spec: str, up: str = "y", scale: float = 1.0, **kw: Any) -> Scene:
+    def from_spec(
+        cls,
+        spec: str,
+        up: str = "y",
+        scale: float = 1.0,
+        others: Sequence[str] = (),
+        **kw: Any,
+    ) -> Scene:
         """A scene from a command-line word: ``flat``, ``stairs`` or a mesh file path.
+
+        Args:
+            spec: The word or path.
+            up: Up axis of a mesh file (``y`` or ``z``).
+            scale: Mesh units to metres.
+            others: Words the caller handles itself (``refine``'s ``auto`` and
+                ``floor``), named in the error as accepted.
+            **kw: ``resolution``, ``margin``, ``name``.
 
         Raises:
             InputError: If ``spec`` is none of these (naming the missing file).
@@ -754,9 +769,8 @@ class Scene:
         if spec == "stairs":
             return cls.stairs(**kw)
         if not Path(spec).is_file():
-            raise InputError(
-                spec, "(file)", "flat, stairs or an existing mesh file", "no such file"
-            )
+            words = ", ".join(("flat", "stairs", *others))
+            raise InputError(spec, "(file)", f"{words} or an existing mesh file", "no such file")
         return cls.from_mesh(spec, up=up, scale=scale, **kw)
 
     @classmethod

@@ -802,8 +802,9 @@ def test_cli_refine_fits_the_floor_of_a_camera_frame_track_by_default(tmp_path, 
     assert main(["refine", str(pkl), "--focal", "1500", "--out", str(out)]) == 0
     printed = capsys.readouterr()
     assert "scene: auto" in printed.out and "floor fitted to the feet" in printed.out
-    assert "warning" not in printed.err
+    assert "warning" not in printed.err and "tilt correction: off" not in printed.out
     assert np.all(RefinedMotion.load(out).status == QPStatus.SOLVED)
+    assert RefinedMotion.load(out).config.tilt_correction  # an estimate: the preset's
     flat = tmp_path / "flat.npz"
     assert main(["refine", str(pkl), "--focal", "1500", "--scene", "flat", "-o", str(flat)]) == 0
     printed = capsys.readouterr()
@@ -811,6 +812,45 @@ def test_cli_refine_fits_the_floor_of_a_camera_frame_track_by_default(tmp_path, 
     assert "100% of the frames diverged from the reference" in printed.err
     assert "--scene auto" in printed.err
     assert np.all(RefinedMotion.load(flat).status == QPStatus.RESET_DIVERGED)
+
+
+def test_cli_refine_leaves_the_tilt_of_motion_capture_alone(tmp_path, capsys) -> None:
+    """`--tilt auto` turns the tilt correction off for motion capture: on the CMU BVH
+    (120 fps, its own frame) it only tilts the upright walker (measured: MPJPE 26.6 mm
+    against the file, 33.6 with `--tilt on`)."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+    from physdyn.metrics import mpjpe
+
+    bvh = shared_file("motion/cmu_131_01_walk.bvh")
+    gt = physdyn.formats.read(bvh)
+    errors = {}
+    for tilt in ("auto", "on"):
+        out = tmp_path / f"{tilt}.npz"
+        assert main(["refine", str(bvh), "--tilt", tilt, "-o", str(out)]) == 0
+        said = "tilt correction: off for motion capture" in capsys.readouterr().out
+        assert said == (tilt == "auto")
+        r = RefinedMotion.load(out)
+        assert r.config.tilt_correction == (tilt == "on")
+        errors[tilt] = mpjpe(r.joints, gt.joints)
+    assert errors["auto"] < 0.85 * errors["on"], errors
+
+
+def test_cli_tilt_option_against_presets_and_config_files() -> None:
+    """`--tilt on/off` force the correction; `auto` changes only a preset given with
+    motion capture, never a --config file's value or a preset without the correction."""
+    from physdyn.cli import _tilted
+
+    default, paper = physdyn.Config.default(), physdyn.Config.paper()
+    assert default.tilt_correction and not paper.tilt_correction
+    mocap = {"from_file": False, "estimate": False}
+    assert not _tilted(default, "auto", **mocap).tilt_correction
+    assert _tilted(default, "auto", from_file=False, estimate=True) is default
+    assert _tilted(default, "auto", from_file=True, estimate=False) is default
+    assert _tilted(paper, "auto", **mocap) is paper
+    assert _tilted(paper, "on", **mocap).tilt_correction
+    assert not _tilted(default, "off", from_file=True, estimate=True).tilt_correction
 
 
 def test_cli_refine_warns_when_the_feet_stand_above_the_floor(tmp_path, capsys) -> None:
