@@ -607,7 +607,8 @@ def _run_refine(args: argparse.Namespace) -> int:
             )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
-    _warn_if_floating(motion, body, scene, config, args.input)
+    fixes = _scene_fixes(scene_spec, fmt == "phalp" and args.focal is None)
+    _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
     result = refine(
         motion,
@@ -628,14 +629,13 @@ def _run_refine(args: argparse.Namespace) -> int:
         name = QPStatus.NAMES.get(int(code) & 15, "?")
         flag = " (reference interpolated)" if int(code) & 16 else ""
         print(f"  status {int(code)}: {count} frames, {name}{flag}")
-    _print_support(result, scene)
+    _print_support(result, scene, fixes)
     reset = float(np.mean((result.status & 15) == QPStatus.RESET_DIVERGED))
     if reset > MAX_RESET_SHARE:
         print(
             f"warning: {reset:.0%} of the frames diverged from the reference and were reset "
             "to it: the result is mostly the reference, not a refinement. The scene is "
-            f"probably not where the motion is ({scene.name}); try --scene auto (the floor "
-            "fitted to the feet) or the scene the motion was recorded in",
+            f"probably not where the motion is ({scene.name}): {fixes}",
             file=sys.stderr,
         )
     print(f"wrote {out}")
@@ -670,7 +670,25 @@ MIN_WEIGHT_SHARE = 0.5
 MAX_RESET_SHARE = 0.1
 
 
-def _warn_if_floating(motion: Any, body: Any, scene: Any, config: Any, source: str) -> None:
+def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
+    """What to try when the scene is not where the motion is, for the warnings."""
+    fixes = []
+    if phalp_without_focal:
+        fixes.append(
+            "pass the camera's focal length, --focal PX (the track's depths are PHALP's "
+            "stored ones, for its 256-pixel render)"
+        )
+    if scene_spec not in ("floor", "auto"):
+        fixes.append("--scene floor moves the motion onto y = 0")
+    if scene_spec != "auto":
+        fixes.append("--scene auto fits a floor and boxes to the feet")
+    fixes.append("--scene MESH passes the scene the motion was recorded in")
+    return "; ".join(fixes)
+
+
+def _warn_if_floating(
+    motion: Any, body: Any, scene: Any, config: Any, source: str, fixes: str
+) -> None:
     """A warning when the input's feet stand above the scene, out of reach of their forces.
 
     The median over frames of the lowest sole point's clearance: above
@@ -682,23 +700,23 @@ def _warn_if_floating(motion: Any, body: Any, scene: Any, config: Any, source: s
     gate = config.gate_distance
     if gate is None or not config.use_scene:
         return
-    feet = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))[:, 24:]
+    ok = ~motion.missing
+    feet = body.point_positions(body.q_from_smpl(motion.poses[ok], motion.pelvis[ok]))[:, 24:]
     lowest = scene.clearance(feet).min(axis=1)
     if not np.isfinite(lowest).any():
         return
     height = float(np.nanmedian(lowest))
     if height > gate:
         print(
-            f"warning: the feet of {source} stand {height:.2f} m above the scene "
+            f"warning: the feet of {source} stand {1000 * height:.0f} mm above the scene "
             f"({scene.name}; median over frames of the lowest sole point), beyond the "
-            f"{gate:g} m within which they may push: its floor is not the scene's. "
-            "--scene floor moves the motion onto y = 0, --scene auto fits the floor to the "
-            "feet",
+            f"{1000 * gate:.0f} mm within which they may push: its floor is not the scene's. "
+            f"{fixes[0].upper()}{fixes[1:]}",
             file=sys.stderr,
         )
 
 
-def _print_support(result: Any, scene: Any) -> None:
+def _print_support(result: Any, scene: Any, fixes: str) -> None:
     """One line of physics diagnostics; a warning when the feet do not carry the body."""
     d = result.physics(scene)
     weight = result.body.total_mass * 9.81
@@ -717,8 +735,7 @@ def _print_support(result: Any, scene: Any) -> None:
         print(
             f"warning: the root residual, not the feet, carries most of the body weight "
             f"(feet {d['weight_share_mean']:.0%}): the scene probably misses the support "
-            "under the feet (a floor at another height, stairs, furniture, a slope); "
-            "--scene auto fits a floor and boxes to the feet, --scene MESH passes the scene",
+            f"under the feet (a floor at another height, stairs, furniture, a slope): {fixes}",
             file=sys.stderr,
         )
 
@@ -815,10 +832,62 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     runner = {name: run for _, name, run in _COMMANDS}[args.command]
     try:
+        _check_outputs(args)
         return runner(args)
     except InputError as exc:
         print(f"physdyn {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"physdyn {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:  # a disk that fills up or goes away while writing
+        print(f"physdyn {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+#: The options that name an output, and whether each is a file or a folder.
+_OUTPUTS = {
+    "out": "file",
+    "heightmap": "file",
+    "png": "file",
+    "plots": "dir",
+    "dump_failures": "dir",
+}
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Fail before any work when an output cannot be written.
+
+    A refinement that runs for minutes and then meets a read-only folder, or a
+    folder where a file should go, has wasted them; the folders an output needs are
+    created when it is written.
+
+    Raises:
+        InputError: Naming the option, the path and why it cannot be written.
+    """
+    import tempfile
+    from pathlib import Path
+
+    for name, kind in _OUTPUTS.items():
+        path = getattr(args, name, None)
+        if path is None:
+            continue
+        kind = "dir" if args.command == "demo" and name == "out" else kind
+        flag = "--" + name.replace("_", "-")
+        p = Path(path)
+        if kind == "file" and p.is_dir():
+            raise InputError(path, flag, "a file to write", "a folder")
+        if kind == "dir" and p.exists() and not p.is_dir():
+            raise InputError(path, flag, "a folder to write into", "a file")
+        base = p if kind == "dir" else p.parent
+        while not base.exists() and base != base.parent:
+            base = base.parent
+        if not base.is_dir():
+            raise InputError(path, flag, "a path whose folders can be created", f"{base} is a file")
+        try:
+            tempfile.TemporaryFile(dir=base).close()
+        except OSError as exc:
+            raise InputError(path, flag, "a writable folder", f"{base}: {exc.strerror}") from exc
 
 
 if __name__ == "__main__":

@@ -328,10 +328,11 @@ def ground_motion(
     Returns:
         The shifted motion (``joints`` shifted too when present).
     """
-    q = body.q_from_smpl(motion.poses, motion.pelvis)
+    ok = ~motion.missing
+    q = body.q_from_smpl(motion.poses[ok], motion.pelvis[ok])
     pts = body.point_positions(q)[:, 24:]
     clearance = pts[..., 1] if scene is None else scene.clearance(pts)
-    low = float(np.nanpercentile(clearance.min(axis=1), percentile))  # NaN: missing frames
+    low = float(np.percentile(clearance.min(axis=1), percentile))
     shift = np.array([0.0, low, 0.0])
     joints = None if motion.joints is None else motion.joints - shift
     return replace(motion, pelvis=motion.pelvis - shift, joints=joints)

@@ -433,13 +433,15 @@ def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
     """Rotate the world so the floor normal is +y and shift the floor to y = 0.
 
     The rotation is the minimal one taking ``fit.normal`` to +y (the heading is
-    kept). Joint 0's orientation, the pelvis and ``joints`` are all transformed.
+    kept). Joint 0's orientation, the pelvis and ``joints`` are all transformed;
+    missing frames (NaN) stay missing.
     """
     Q = _rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
     shift = np.array([0.0, fit.offset, 0.0])  # Q maps the plane to y = offset
     poses = motion.poses.copy()
-    poses[:, 0] = Rotation.from_matrix(
-        Q @ Rotation.from_rotvec(poses[:, 0]).as_matrix()
+    ok = np.isfinite(poses[:, 0]).all(axis=1)
+    poses[ok, 0] = Rotation.from_matrix(
+        Q @ Rotation.from_rotvec(poses[ok, 0]).as_matrix()
     ).as_rotvec()
     pelvis = motion.pelvis @ Q.T - shift
     joints = None if motion.joints is None else motion.joints @ Q.T - shift
@@ -452,12 +454,17 @@ def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[M
     :func:`fit_floor` on the motion's :func:`foot_points`, its tilt bounded to
     ``max_tilt_deg`` from the torso's median up direction (:func:`torso_up`: a walk
     up stairs has no single floor plane under its feet), then :func:`level_to_floor`.
+    Missing frames are interpolated for the fit
+    (:func:`physdyn.refinement.fill_missing`) and stay missing in the result.
 
     Returns:
         The levelled motion (floor at y = 0) and the fit.
     """
+    from physdyn.refinement import fill_missing
+
+    whole = fill_missing(motion)
     fit = fit_floor(
-        foot_points(motion), motion.fps, up_hint=torso_up(motion), max_tilt_deg=max_tilt_deg
+        foot_points(whole), motion.fps, up_hint=torso_up(whole), max_tilt_deg=max_tilt_deg
     )
     return level_to_floor(motion, fit), fit
 
@@ -660,14 +667,16 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     Returns:
         The levelled motion, the scene, the floor fit and the footholds.
     """
+    from physdyn.refinement import fill_missing
+
     levelled, fit = level_on_fitted_floor(motion)
-    plants = find_footholds(levelled, rise=None)
+    plants = find_footholds(fill_missing(levelled), rise=None)
     lowest = min((f.centre[1] for f in plants), default=0.0)
     if lowest < -FOOTHOLD_RISE:
         up = np.array([0.0, -lowest, 0.0])
         joints = None if levelled.joints is None else levelled.joints + up
         levelled = replace(levelled, pelvis=levelled.pelvis + up, joints=joints)
-    holds = find_footholds(levelled)
+    holds = find_footholds(fill_missing(levelled))
     return levelled, foothold_scene(holds), fit, holds
 
 

@@ -347,6 +347,28 @@ def _fill_missing(
     return out, pel
 
 
+def fill_missing(motion: Motion) -> Motion:
+    """The motion with its missing frames (NaN pose or pelvis) interpolated.
+
+    The pelvis and ``joints`` linearly, the rotations by normalised quaternion lerp,
+    the ends held: what :func:`refine` tracks through a gap. For the steps that need
+    every frame (a floor fit, a plant's speed); :func:`refine` itself takes the
+    motion with its gaps, to flag them (``REFERENCE_FILLED``). A :class:`Motion`
+    has at least one frame that is not missing.
+    """
+    missing = motion.missing
+    if not missing.any():
+        return motion
+    poses, pelvis = _fill_missing(motion.poses, motion.pelvis, missing)
+    joints = motion.joints
+    if joints is not None:
+        t, good = np.arange(len(missing)), np.flatnonzero(~missing)
+        flat = joints.reshape(len(missing), -1)
+        joints = np.stack([np.interp(t, good, flat[good, c]) for c in range(flat.shape[1])], 1)
+        joints = joints.reshape(motion.joints.shape)
+    return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+
+
 def reference_motion(
     motion: Motion, body: Humanoid, smoothing: float = 0.0, root_smoothing: float | None = None
 ) -> dict[str, np.ndarray]:

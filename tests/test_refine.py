@@ -870,10 +870,12 @@ def test_cli_refine_warns_when_the_feet_stand_above_the_floor(tmp_path, capsys) 
         out = tmp_path / f"{scene}.npz"
         assert main(["refine", str(pkl), "--scene", scene, "-o", str(out)]) == 0
         printed = capsys.readouterr()
-        floating = "stand 0.71 m above the scene" in printed.err
+        floating = "stand 715 mm above the scene" in printed.err
         assert floating == (scene == "flat"), printed.err
         if floating:
-            assert "--scene floor moves" in printed.err and "--scene auto fits" in printed.err
+            assert (
+                "--scene floor moves" in printed.err and "--scene auto fits a floor" in printed.err
+            )
         assert ("floor: the motion moved by -0.69" in printed.out) == (scene == "floor")
         shares[scene] = RefinedMotion.load(out).physics()["weight_share_mean"]
     assert shares["flat"] < 0.1 < 0.5 < shares["floor"] < shares["auto"]
@@ -1229,3 +1231,81 @@ def test_a_foot_point_over_a_steep_cell_sees_the_box_and_may_not_stand_there() -
     np.testing.assert_array_equal(on.approach, [True, False, True, True])
     level = Surface(surf.distance, np.tile([0.0, 1.0, 0.0], (28, 1)))
     assert walkable(ref, level) is ref
+
+
+def test_cli_checks_its_outputs_before_any_work(tmp_path, capsys, monkeypatch) -> None:
+    """An output that cannot be written fails at once, with the option and the reason,
+    not after the refinement (the input is not even read); Ctrl-C is one line, 130."""
+    import physdyn.cli as cli
+
+    not_read = str(tmp_path / "missing.bvh")
+    a_file = tmp_path / "a.txt"
+    a_file.write_text("x")
+    cases = {
+        (
+            "refine",
+            not_read,
+            "-o",
+            str(tmp_path),
+        ): "field '--out': expected a file to write, found a folder",
+        ("refine", not_read, "-o", str(a_file / "r.npz")): f"found {a_file} is a file",
+        (
+            "demo",
+            "--out",
+            str(a_file),
+        ): "field '--out': expected a folder to write into, found a file",
+        ("urdf", "--out", str(tmp_path)): "expected a file to write, found a folder",
+    }
+    for argv, said in cases.items():
+        assert cli.main(list(argv)) == 2, argv
+        err = capsys.readouterr().err
+        assert said in err and "Traceback" not in err, err
+    assert a_file.read_text() == "x"
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_check_outputs", interrupted)
+    assert cli.main(["urdf", "--out", str(tmp_path / "h.urdf")]) == 130
+    assert capsys.readouterr().err.strip() == "physdyn urdf: interrupted"
+
+
+def test_cli_refines_a_motion_file_with_missing_frames_on_every_scene(tmp_path, capsys) -> None:
+    """NaN frames in a motion file are interpolated and flagged on every `--scene`
+    that needs the whole motion (the floating check, `floor`'s shift, `auto`'s fit)."""
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    body = physdyn.Humanoid.default()
+    m = synthetic.walk(body, n_steps=4, fps=30.0)
+    poses, pelvis = m.poses.copy(), m.pelvis.copy()
+    poses[10:13] = np.nan
+    pelvis[20] = np.nan
+    path = replace(m, poses=poses, pelvis=pelvis).save(tmp_path / "gaps.npz")
+    gaps = np.zeros(m.n_frames, bool)
+    gaps[[10, 11, 12, 20]] = True
+    for scene in ("flat", "floor", "auto"):
+        out = tmp_path / f"{scene}.npz"
+        assert main(["refine", str(path), "--scene", scene, "-o", str(out)]) == 0, scene
+        assert "status 16" in capsys.readouterr().out
+        r = RefinedMotion.load(out)
+        assert np.isfinite(r.q).all()
+        np.testing.assert_array_equal((r.status & REFERENCE_FILLED) > 0, gaps)
+
+
+def test_fill_missing_interpolates_and_keeps_what_is_there() -> None:
+    from physdyn.refinement import fill_missing
+
+    T = 5
+    poses = np.zeros((T, 24, 3))
+    poses[:, 0, 1] = np.linspace(0.0, 0.4, T)  # a turn about y
+    pelvis = np.c_[np.arange(T, dtype=float), np.ones(T), np.zeros(T)]
+    joints = np.repeat(pelvis[:, None], 24, axis=1)
+    poses[2], pelvis[2], joints[2] = np.nan, np.nan, np.nan
+    m = physdyn.Motion(poses=poses, pelvis=pelvis, fps=10.0, joints=joints)
+    f = fill_missing(m)
+    np.testing.assert_allclose(f.pelvis[2], [2.0, 1.0, 0.0])
+    np.testing.assert_allclose(f.joints[2], np.tile([2.0, 1.0, 0.0], (24, 1)))
+    np.testing.assert_allclose(f.poses[2, 0], [0.0, 0.2, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(np.delete(f.pelvis, 2, 0), np.delete(pelvis, 2, 0))
+    assert fill_missing(f) is f
