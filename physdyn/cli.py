@@ -113,8 +113,8 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--contacts",
         default=None,
-        help="ground-truth contact labels .npy (T,4) for foot sliding (default: GT's 'contacts' "
-        "if present, else GT toe displacement < 1 cm/frame)",
+        help="ground-truth contact labels for foot sliding: .npy (T,4), .csv, or a .npz with "
+        "'contacts' (default: GT's 'contacts' if present, else GT toe displacement < 1 cm/frame)",
     )
     p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
     p.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
@@ -201,35 +201,29 @@ def _run_eval(args: argparse.Namespace) -> int:
     T = gt.shape[0]
     contacts = gt_contacts
     if args.contacts is not None:
-        if not Path(args.contacts).is_file():
-            raise InputError(args.contacts, "(file)", "an existing .npy file", "no such file")
-        try:
-            contacts = np.load(args.contacts, allow_pickle=False)
-        except Exception as exc:
-            raise InputError(args.contacts, "(file)", "a readable .npy file", repr(exc)) from exc
-        if hasattr(contacts, "files"):
-            with contacts:
-                if "contacts" not in contacts.files:
+        src = args.contacts
+        if not src.endswith(".npz"):
+            contacts = _read_labels(src)
+        else:
+            try:
+                archive = np.load(src, allow_pickle=False)
+            except Exception as exc:
+                raise InputError(src, "(file)", "a readable .npz file", repr(exc)) from exc
+            with archive:
+                if "contacts" not in archive.files:
                     raise InputError(
-                        args.contacts,
+                        src,
                         "contacts",
                         "an array (T, 4)",
-                        f"no such key (keys {sorted(contacts.files)})",
+                        f"no such key (keys {sorted(archive.files)})",
                     )
-                contacts = contacts["contacts"]
-        src = args.contacts
+                contacts = archive["contacts"]
     else:
         src = args.gt
     if contacts is not None:
-        contacts = np.asarray(contacts, dtype=np.float64)
-        if contacts.shape != (T, 4):
-            raise InputError(
-                src,
-                "contacts",
-                f"an array ({T}, 4) (left_heel, left_toe, "
-                "right_heel, right_toe; one row per GT frame)",
-                f"{contacts.shape}",
-            )
+        from physdyn.refinement import checked_labels
+
+        contacts = checked_labels(contacts, T, src, of=f"the ground truth {args.gt}")
 
     loaded = [load(path) for path in args.pred]
     scene = Scene.from_spec(args.scene) if args.scene is not None else _common_scene(stored_scenes)
@@ -523,10 +517,13 @@ def _read_labels(path: str) -> object:
         from physdyn.formats.csv import read_contact_labels
 
         return read_contact_labels(path)
+    if not path.endswith(".npy"):
+        found = f"a '{Path(path).suffix}' file" if Path(path).suffix else "a file without suffix"
+        raise InputError(path, "(file)", "a .npy (T, 4) array or a .csv label file", found)
     try:
         return np.load(path, allow_pickle=False)
     except Exception as exc:
-        raise InputError(path, "(file)", "a (T, 4) .npy array", repr(exc)) from exc
+        raise InputError(path, "(file)", "a (T, 4) .npy array", f"unreadable ({exc})") from exc
 
 
 def _run_refine(args: argparse.Namespace) -> int:
@@ -597,14 +594,11 @@ def _run_refine(args: argparse.Namespace) -> int:
     )
     contacts = None
     if args.contacts is not None:
-        contacts = np.asarray(_read_labels(args.contacts), dtype=np.float64)
-        if contacts.shape != (motion.n_frames, 4):
-            raise InputError(
-                args.contacts,
-                "contacts",
-                f"an array of shape ({motion.n_frames}, 4) (one row per frame of {args.input})",
-                f"{contacts.shape}",
-            )
+        from physdyn.refinement import checked_labels
+
+        contacts = checked_labels(
+            _read_labels(args.contacts), motion.n_frames, args.contacts, of=args.input
+        )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
     fixes = _scene_fixes(scene_spec, fmt == "phalp" and args.focal is None)

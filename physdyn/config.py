@@ -84,6 +84,8 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+
 from physdyn.errors import InputError
 from physdyn.io import atomic_write_text
 from physdyn.scene import BESIDE_DEPTH
@@ -390,9 +392,22 @@ class Config:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            val = getattr(self, f.name)
-            if isinstance(val, float) and val < 0:
-                raise InputError("Config", f.name, "a non-negative number", repr(val))
+            val, kind = getattr(self, f.name), str(f.type)
+            if kind == "bool":
+                if not isinstance(val, bool | np.bool_):
+                    raise InputError("Config", f.name, "true or false", repr(val))
+                object.__setattr__(self, f.name, bool(val))
+            elif kind in ("float", "float | None", "int"):
+                if val is None and kind == "float | None":
+                    continue
+                whole = kind == "int"
+                number = isinstance(val, int | float | np.integer | np.floating)
+                if not number or isinstance(val, bool) or (whole and val != int(val)):
+                    what = {"int": "an integer", "float": "a number"}.get(kind, "a number or none")
+                    raise InputError("Config", f.name, what, repr(val))
+                if not np.isfinite(val) or val < 0:
+                    raise InputError("Config", f.name, "a finite, non-negative number", repr(val))
+                object.__setattr__(self, f.name, int(val) if whole else float(val))
         choices = {
             "lin_mode": ("relative", "velocity"),
             "root": ("soft", "hard", "off"),
@@ -489,7 +504,10 @@ class Config:
             raise InputError(
                 source, unknown[0], f"one of the Config fields {sorted(known)}", "an unknown key"
             )
-        return cls(**data)
+        try:
+            return cls(**data)
+        except InputError as exc:  # the file's name, not "Config"
+            raise InputError(source, exc.field, exc.expected, exc.found, exc.hint) from None
 
     def to_json(self) -> str:
         """JSON text of the config."""

@@ -45,6 +45,7 @@ __all__ = [
     "REFERENCE_FILLED",
     "WALKABLE_NORMAL",
     "RefinedMotion",
+    "checked_labels",
     "reference_motion",
     "refine",
     "result_body",
@@ -548,7 +549,7 @@ def tracked_reference(
     beside = cfg.beside_depth
     if estimated:
         labels = estimate_contacts(foot_ref, fps, scene, beside_depth=beside)
-    labels = _checked_labels(labels, motion)
+    labels = checked_labels(labels, motion.n_frames, of=motion.source or "the motion")
     if cfg.tilt_correction:
         q_est = q
         for _ in range(TILT_ROUNDS if estimated else 1):
@@ -1013,8 +1014,8 @@ class _SceneQuery:
 def refine(
     motion: Motion,
     body: Humanoid | None = None,
-    scene: Scene | None = None,
-    config: Config | None = None,
+    scene: Scene | str | None = None,
+    config: Config | str | None = None,
     contacts: np.ndarray | None = None,
     progress: bool | None = None,
     dump_failures: str | os.PathLike[str] | None = None,
@@ -1025,8 +1026,10 @@ def refine(
         motion: The reference (world frame, y up). NaN frames are filled.
         body: The subject; default fitted from ``motion.joints`` when given, else
             from ``motion.height`` / ``motion.mass``, else :meth:`Humanoid.default`.
-        scene: The scene; default a flat floor at y = 0.
-        config: Weights and switches; default :meth:`Config.default`.
+        scene: The scene, or a word of :meth:`Scene.from_spec` (``"flat"``,
+            ``"stairs"``, a mesh path); default a flat floor at y = 0.
+        config: Weights and switches, or a preset's name (``"paper"``); default
+            :meth:`Config.default`.
         contacts: (T, 4) labels in [0, 1] (left_heel, left_toe, right_heel,
             right_toe); default ``motion.contacts``, else estimated from the
             reference with :func:`physdyn.contacts.estimate_contacts`.
@@ -1041,9 +1044,20 @@ def refine(
         a frame's status is the worst of the sub-steps that lead to it.
 
     Raises:
-        InputError: Labels of the wrong shape; nothing else (frames never raise).
+        InputError: Arguments of the wrong kind, labels of the wrong shape or range;
+            nothing else (frames never raise).
     """
-    cfg = config or Config.default()
+    for name, value, kind, expected in (
+        ("motion", motion, Motion, "a physdyn.Motion (physdyn.formats.read(path) reads a file)"),
+        ("body", body, Humanoid, "a physdyn.Humanoid or None"),
+        ("scene", scene, Scene | str, "a physdyn.Scene, a word such as 'stairs' or None"),
+        ("config", config, Config | str, "a physdyn.Config, a preset's name or None"),
+    ):
+        if not (isinstance(value, kind) or (value is None and name != "motion")):
+            raise InputError("refine", name, expected, f"a {type(value).__name__}")
+    cfg = Config.preset(config) if isinstance(config, str) else config or Config.default()
+    if isinstance(scene, str):
+        scene = Scene.from_spec(scene)
     k = substeps(motion.fps, cfg)
     if k > 1 and motion.n_frames > 1:
         return _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
@@ -1060,16 +1074,35 @@ def substeps(fps: float, config: Config | None = None) -> int:
     return int(np.ceil(low / fps - 1e-9)) if 0 < fps < low else 1
 
 
-def _checked_labels(labels: np.ndarray, motion: Motion) -> np.ndarray:
-    """(T, 4) float labels, or InputError naming the expected shape."""
-    labels = np.asarray(labels, dtype=np.float64)
-    T = motion.n_frames
+def checked_labels(
+    labels: Any, n_frames: int, source: str = "contacts", of: str = "the motion"
+) -> np.ndarray:
+    """(T, 4) float contact labels in [0, 1], one row per frame of ``of`` (T = ``n_frames``).
+
+    Raises:
+        InputError: Naming ``source`` (the label file), the shape or the first value
+            that is not a number in [0, 1].
+    """
+    try:
+        labels = np.asarray(labels, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(source, "contacts", "numbers in [0, 1]", repr(exc)) from None
+    T = int(n_frames)
     if labels.shape != (T, N_CONTACT):
         raise InputError(
+            source,
             "contacts",
-            "contacts",
-            f"an array of shape ({T}, 4) matching the {T} frames of {motion.source}",
+            f"an array of shape ({T}, 4), one row per frame of {of}",
             f"{labels.shape}",
+        )
+    bad = ~((labels >= 0.0) & (labels <= 1.0))  # NaN too
+    if bad.any():
+        t, k = np.argwhere(bad)[0]
+        raise InputError(
+            source,
+            "contacts",
+            "values in [0, 1] (left_heel, left_toe, right_heel, right_toe)",
+            f"{float(labels[t, k])} at frame {t}, column {k} ({int(bad.sum())} such entries)",
         )
     return labels
 
@@ -1087,7 +1120,9 @@ def _refine_upsampled(
     """Refine at k times the input rate and keep every k-th frame (the input's frames)."""
     T = motion.n_frames
     if contacts is not None:
-        contacts = np.repeat(_checked_labels(contacts, motion), k, axis=0)[: (T - 1) * k + 1]
+        contacts = np.repeat(
+            checked_labels(contacts, motion.n_frames, of=motion.source or "the motion"), k, axis=0
+        )[: (T - 1) * k + 1]
     missing = motion.missing
     filled = motion
     if missing.any():

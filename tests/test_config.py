@@ -46,3 +46,28 @@ def test_bad_config() -> None:
         Config.preset("best")
     with pytest.raises(InputError, match="TOML"):
         Config.from_toml("[physdyn\nkp = 1")
+
+
+def test_config_rejects_wrong_types_and_values(tmp_path) -> None:
+    """Every field is checked against its type: numbers finite and non-negative, integers
+    whole, switches true or false; a file's error names the file."""
+    cases = (
+        ({"w_root": -1}, "w_root': expected a finite, non-negative number, found -1"),
+        ({"w_root": "abc"}, "w_root': expected a number, found 'abc'"),
+        ({"w_root": float("nan")}, "expected a finite, non-negative number, found nan"),
+        ({"gate_distance": "x"}, "gate_distance': expected a number or none"),
+        ({"max_iter": 2.5}, "max_iter': expected an integer, found 2.5"),
+        ({"tilt_correction": 1}, "tilt_correction': expected true or false, found 1"),
+    )
+    for kw, said in cases:
+        with pytest.raises(InputError) as err:
+            Config(**kw)
+        assert said in str(err.value), str(err.value)
+    whole = Config(w_root=3, max_iter=50.0)
+    assert isinstance(whole.w_root, float) and isinstance(whole.max_iter, int)
+    assert Config(gate_distance=None).gate_distance is None
+    path = tmp_path / "bad.toml"
+    path.write_text("[physdyn]\nw_root = -1\n")
+    with pytest.raises(InputError) as err:
+        Config.load(path)
+    assert str(err.value).startswith(f"{path}: field 'w_root'")

@@ -1309,3 +1309,50 @@ def test_fill_missing_interpolates_and_keeps_what_is_there() -> None:
     np.testing.assert_allclose(f.poses[2, 0], [0.0, 0.2, 0.0], atol=1e-12)
     np.testing.assert_array_equal(np.delete(f.pelvis, 2, 0), np.delete(pelvis, 2, 0))
     assert fill_missing(f) is f
+
+
+def test_contact_labels_outside_zero_one_are_refused(tmp_path) -> None:
+    """Labels are checked wherever they come from (the API, a .npy, eval's --contacts):
+    NaN or 3.0 would have been stored in the result, which then could not be read."""
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    m = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    for value in (np.nan, 3.0, -0.5):
+        labels = np.full((m.n_frames, 4), 0.5)
+        labels[4, 2] = value
+        with pytest.raises(InputError, match=r"values in \[0, 1\].*at frame 4, column 2"):
+            physdyn.refine(m, contacts=labels, progress=False)
+    path = m.save(tmp_path / "m.npz")
+    bad = tmp_path / "bad.npy"
+    np.save(bad, np.full((m.n_frames, 4), 3.0))
+    assert main(["refine", str(path), "--contacts", str(bad), "-o", str(tmp_path / "r.npz")]) == 2
+    assert not (tmp_path / "r.npz").exists()
+    assert main(["eval", str(path), str(path), "--contacts", str(bad)]) == 2
+    good = tmp_path / "good.csv"
+    rows = ["left_heel_label,left_toe_label,right_heel_label,right_toe_label"]
+    rows += ["1,1,0,0"] * m.n_frames
+    good.write_text("\n".join(rows) + "\n")
+    assert main(["eval", str(path), str(path), "--contacts", str(good)]) == 0
+
+
+def test_refine_takes_preset_and_scene_names_and_refuses_other_kinds() -> None:
+    from physdyn import synthetic
+
+    m = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    r = physdyn.refine(m, scene="stairs", config="paper", progress=False)
+    assert r.config == Config.paper() and r.scene.name.startswith("stairs")
+    cases = (
+        ({"motion": "walk.npz"}, "field 'motion': expected a physdyn.Motion (physdyn.formats"),
+        ({"motion": m, "scene": 3}, "field 'scene': expected a physdyn.Scene"),
+        ({"motion": m, "config": {}}, "field 'config': expected a physdyn.Config, a preset's"),
+        (
+            {"motion": m, "body": "x"},
+            "field 'body': expected a physdyn.Humanoid or None, found a str",
+        ),
+        ({"motion": m, "config": "fast"}, "preset"),
+    )
+    for kw, said in cases:
+        with pytest.raises(InputError) as err:
+            physdyn.refine(progress=False, **kw)
+        assert said in str(err.value), str(err.value)
