@@ -20,21 +20,10 @@ Runner = Callable[[argparse.Namespace], int]
 
 
 def _load_npz(path: str) -> dict:
-    """All arrays of an .npz file, or InputError naming the file and the problem."""
-    from pathlib import Path
+    """All arrays of an .npz file, or InputError naming the file and what it is."""
+    from physdyn.io import load_npz
 
-    import numpy as np
-
-    if not Path(path).is_file():
-        raise InputError(path, "(file)", "an existing .npz file", "no such file")
-    try:
-        data = np.load(path, allow_pickle=False)
-    except Exception as exc:
-        raise InputError(path, "(file)", "a readable .npz file", repr(exc)) from exc
-    if not hasattr(data, "files"):
-        raise InputError(path, "(file)", "an .npz archive", "a single array")
-    with data:
-        return {k: data[k] for k in data.files}
+    return load_npz(path, "a physdyn result or motion .npz")
 
 
 # --------------------------------------------------------------------------- urdf
@@ -385,9 +374,17 @@ def _run_view(args: argparse.Namespace) -> int:
 
     result = result_arrays(raw, body, source=args.result)
     extra = {}
+    length = result["q"].shape[0] / result["fps"]
     for key, path in (("reference", args.reference), ("gt", args.gt)):
         if path is not None:
-            extra[key] = result_arrays(_load_npz(path), body, source=path)
+            extra[key] = arrays = result_arrays(_load_npz(path), body, source=path)
+            other = arrays["q"].shape[0] / arrays["fps"]
+            if abs(other - length) > 0.05 * length:  # the viewer plays all on one clock
+                print(
+                    f"warning: {path} lasts {other:.2f} s and {args.result} {length:.2f} s: "
+                    "they are played from the same start, so one runs out first",
+                    file=sys.stderr,
+                )
 
     from physdyn.scene import Scene
 
@@ -454,6 +451,20 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels",
     )
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
+    p.add_argument(
+        "--track",
+        type=int,
+        default=None,
+        metavar="TID",
+        help="PHALP/4D-Humans track id to refine (default: the first person that appears)",
+    )
+    p.add_argument(
+        "--gaps",
+        choices=["error", "interpolate", "skip"],
+        default=None,
+        help="PHALP/4D-Humans frames where the track is missing: error (the reader's "
+        "default), interpolate (refined through and flagged), skip (an uneven time base)",
+    )
     p.add_argument(
         "--smooth",
         choices=["auto", "on", "off", "zero-lag"],
@@ -542,6 +553,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["focal"] = float(args.focal) if args.focal[0].isdigit() else args.focal
     if args.fps is not None:
         options["fps"] = args.fps
+    if args.track is not None:
+        options["track"] = args.track
+    if args.gaps is not None:
+        options["gaps"] = args.gaps
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     estimate = formats.is_estimate(args.input, fmt)
@@ -602,6 +617,7 @@ def _run_refine(args: argparse.Namespace) -> int:
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
     fixes = _scene_fixes(scene_spec, fmt == "phalp" and args.focal is None)
+    _warn_if_implausible(motion, args.input)
     _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
     result = refine(
@@ -662,6 +678,29 @@ MIN_WEIGHT_SHARE = 0.5
 #: Above this share of frames reset to the reference (``QPStatus.RESET_DIVERGED``),
 #: ``refine`` warns that the result is mostly the reference.
 MAX_RESET_SHARE = 0.1
+
+
+#: Above this pelvis speed [m/s] (sprinters peak near 12), ``refine`` warns of wrong
+#: units or a broken frame: the forces that follow would be meaningless.
+MAX_PELVIS_SPEED = 20.0
+
+
+def _warn_if_implausible(motion: Any, source: str) -> None:
+    """A warning when the pelvis moves faster than a person can."""
+    import numpy as np
+
+    if motion.n_frames < 2:
+        return
+    speed = np.linalg.norm(np.diff(motion.pelvis, axis=0), axis=1) * motion.fps
+    if not np.any(speed > MAX_PELVIS_SPEED):  # NaN (missing frames) compares False
+        return
+    t = int(np.nanargmax(speed))
+    print(
+        f"warning: the pelvis of {source} moves at {speed[t]:.3g} m/s between frames {t} and "
+        f"{t + 1}, faster than a person ({MAX_PELVIS_SPEED:g} m/s): wrong units, a wrong --fps, "
+        "or a broken frame or camera pose there",
+        file=sys.stderr,
+    )
 
 
 def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:

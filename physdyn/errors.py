@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["InputError", "check_finite", "check_shape"]
+__all__ = ["InputError", "check_finite", "check_positive", "check_shape"]
 
 
 class InputError(ValueError):
@@ -83,3 +83,28 @@ def check_finite(arr: Any, field: str, source: str = "argument") -> None:
         raise InputError(
             source, field, "finite values", f"{int(bad.sum())} NaN/inf entries, first at {idx}"
         )
+
+
+def check_positive(
+    value: Any, field: str, source: str = "argument", expected: str = "a positive number"
+) -> float:
+    """One finite number > 0 (a Python number or a one-element numeric array).
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        InputError: For text, an array of several values, NaN/inf, zero or a negative.
+    """
+    import numpy as np
+
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":
+        found = f"text {str(arr.ravel()[0])!r}" if arr.dtype.kind in "US" and arr.size else None
+        raise InputError(source, field, expected, found or repr(value))
+    if arr.size != 1:
+        raise InputError(source, field, f"{expected} (one number)", f"shape {arr.shape}")
+    val = float(arr.reshape(()))
+    if not np.isfinite(val) or val <= 0:
+        raise InputError(source, field, expected, f"{val!r}")
+    return val

@@ -334,6 +334,7 @@ def fit_floor(
     ransac_trials: int = 300,
     max_tilt_deg: float = 45.0,
     seed: int = 0,
+    min_frames: int = 5,
 ) -> FloorFit:
     """Fit the floor to foot points where the feet are slow and low.
 
@@ -346,6 +347,11 @@ def fit_floor(
     refit ``n_iter`` times to the inliers, i.e. candidates closer than
     ``max(3 * 1.4826 * MAD, min_tol)`` to the current plane. Slow-but-high
     points (a foot resting on a chair) and jitter outliers drop out.
+
+    A tilt needs more than a glimpse of the feet: when the low, slow points come
+    from fewer than ``min_frames`` frames, the normal is ``up_hint`` and only the
+    height is fitted (the two feet of a 2-frame clip, one a little higher, had tilted
+    the floor by 10 deg; the real stair climb's floor is fitted to 14 frames).
 
     Args:
         foot_points: (T, k, 3) world foot points [m], roughly y up.
@@ -360,6 +366,7 @@ def fit_floor(
         ransac_trials: Number of RANSAC triplets.
         max_tilt_deg: Largest accepted angle between the normal and ``up_hint``.
         seed: Seed of the RANSAC sampler (the fit is deterministic).
+        min_frames: Fewest frames with candidates for a fitted tilt.
 
     Returns:
         The :class:`FloorFit`.
@@ -386,6 +393,11 @@ def fit_floor(
         raise InputError(
             "fit_floor", "foot_points", "at least 3 low, slow foot points", f"{int(cand.sum())}"
         )
+    if np.count_nonzero(cand.any(axis=1)) < min_frames:
+        off = float(np.median(h[cand]))
+        res = h[cand] - off
+        rms = float(np.sqrt(np.mean(res**2)))
+        return FloorFit(normal=up, offset=off, residual_rms=rms, inliers=cand)
     inl = cand
     n, off = _plane(P[inl], up)
     pts = P[cand]

@@ -1,9 +1,15 @@
-"""Atomic file output: a crash or a bad frame never leaves a half-written file."""
+"""File helpers: atomic output and a checked ``.npz`` loader.
+
+Atomic output: a crash or a bad frame never leaves a half-written file. The loader's
+errors say what a file really is when it is not the ``.npz`` expected.
+"""
 
 from __future__ import annotations
 
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -11,7 +17,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_path", "atomic_savez", "atomic_write", "atomic_write_text"]
+from physdyn.errors import InputError
+
+__all__ = [
+    "atomic_path",
+    "atomic_savez",
+    "atomic_write",
+    "atomic_write_text",
+    "describe_file",
+    "load_npz",
+]
 
 
 @contextmanager
@@ -63,3 +78,75 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) ->
     with atomic_path(path) as tmp:
         write(tmp)
     return path
+
+
+def describe_file(path: str | os.PathLike[str]) -> str:
+    """What a file holds, judged from its first bytes, for the "found ..." of an error.
+
+    Returns:
+        E.g. "an empty file", "a truncated or corrupt zip file", "a zip archive",
+        "a single .npy array", "a pickle", "a BVH motion capture file",
+        "a text file starting 'hello'".
+    """
+    path = Path(path)
+    if path.is_dir():
+        return "a folder"
+    if not path.is_file():
+        return "no such file"
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+    if not head:
+        return "an empty file"
+    if head[:4] in (b"PK\x03\x04", b"PK\x05\x06"):
+        # The zip directory sits at the end: a cut-off download has the magic but not it.
+        return "a zip archive" if zipfile.is_zipfile(path) else "a truncated or corrupt zip file"
+    if head.startswith(b"\x93NUMPY"):
+        return "a single .npy array"
+    if head[:1] == b"\x80":
+        return "a pickle"
+    if head.lstrip().upper().startswith(b"HIERARCHY"):
+        return "a BVH motion capture file"
+    text = head.decode("utf-8", errors="ignore").strip()
+    if text and all(c.isprintable() or c.isspace() for c in text):
+        return f"a text file starting {text[:30]!r}"
+    return f"binary data starting {head[:8]!r}"
+
+
+def load_npz(path: str | os.PathLike[str], expected: str = "a .npz archive") -> dict[str, Any]:
+    """All arrays of an ``.npz`` file, loaded without pickle.
+
+    Args:
+        path: The file.
+        expected: What the caller wants, for the error ("a physdyn result .npz").
+
+    Returns:
+        Dict name -> array.
+
+    Raises:
+        InputError: A missing file, a file that is not a zip archive (naming what
+            it is), a truncated or corrupt archive, or an object (pickled) array.
+    """
+    path = Path(path)
+    src = str(path)
+    what = describe_file(path)
+    if what != "a zip archive":
+        raise InputError(src, "(file)", expected, what)
+    out: dict[str, Any] = {}
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            for key in data.files:
+                try:
+                    out[key] = data[key]
+                except ValueError as exc:
+                    if "allow_pickle" not in str(exc):
+                        raise
+                    raise InputError(
+                        src, key, "a numeric or text array", "an object (pickled) array"
+                    ) from exc
+    except InputError:
+        raise
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
+        raise InputError(
+            src, "(file)", expected, f"a truncated or corrupt zip file ({exc})"
+        ) from exc
+    return out

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from physdyn.errors import InputError, check_shape
-from physdyn.io import atomic_savez
+from physdyn.errors import InputError, check_finite, check_positive, check_shape
+from physdyn.io import atomic_savez, load_npz
 
 __all__ = ["Motion"]
 
@@ -51,32 +51,26 @@ class Motion:
 
     def __post_init__(self) -> None:
         src = self.source
-        poses = np.asarray(self.poses, dtype=np.float64)
+        poses = _numeric(self.poses, "poses", src)
         if poses.ndim == 4 and poses.shape[-2:] == (3, 3):
-            from scipy.spatial.transform import Rotation
-
-            poses = (
-                Rotation.from_matrix(poses.reshape(-1, 3, 3))
-                .as_rotvec()
-                .reshape(poses.shape[0], poses.shape[1], 3)
-            )
+            poses = _rotvec_from_matrices(poses, src)
         if poses.ndim == 2 and poses.shape[1] == 72:
             poses = poses.reshape(-1, 24, 3)
         poses = check_shape(poses, (None, 24, 3), "poses", src, allow_nan=True)
         T = poses.shape[0]
         if T < 1:
             raise InputError(src, "poses", "at least 1 frame", "0 frames")
-        pelvis = check_shape(self.pelvis, (T, 3), "pelvis", src, allow_nan=True)
+        pelvis = check_shape(
+            _numeric(self.pelvis, "pelvis", src), (T, 3), "pelvis", src, allow_nan=True
+        )
         if (np.isnan(poses).any(axis=(1, 2)) | np.isnan(pelvis).any(axis=1)).all():
             raise InputError(src, "poses", "at least one frame without NaN", "every frame NaN")
-        fps = float(self.fps)
-        if not np.isfinite(fps) or fps <= 0:
-            raise InputError(src, "fps", "a positive frame rate", f"{self.fps!r}")
+        fps = check_positive(self.fps, "fps", src, "a positive frame rate")
         object.__setattr__(self, "poses", poses)
         object.__setattr__(self, "pelvis", pelvis)
         object.__setattr__(self, "fps", fps)
         if self.contacts is not None:
-            c = np.asarray(self.contacts, dtype=np.float64)
+            c = _numeric(self.contacts, "contacts", src)
             if c.shape != (T, 4):
                 raise InputError(
                     src,
@@ -85,25 +79,26 @@ class Motion:
                     "left_toe, right_heel, right_toe)",
                     f"{c.shape}",
                 )
-            if not np.all(np.isfinite(c)) or c.min() < 0 or c.max() > 1:
-                raise InputError(
-                    src, "contacts", "values in [0, 1]", f"range [{c.min()}, {c.max()}]"
-                )
+            _check_unit_range(c, "contacts", src)
             object.__setattr__(self, "contacts", c)
         if self.joints is not None:
-            joints = check_shape(self.joints, (T, 24, 3), "joints", src, allow_nan=True)
+            joints = check_shape(
+                _numeric(self.joints, "joints", src), (T, 24, 3), "joints", src, allow_nan=True
+            )
             object.__setattr__(self, "joints", joints)
         if self.confidence is not None:
-            object.__setattr__(
-                self, "confidence", check_shape(self.confidence, (T,), "confidence", src)
-            )
+            conf = _numeric(self.confidence, "confidence", src)
+            conf = check_shape(conf, (T,), "confidence", src)
+            _check_unit_range(conf, "confidence", src)
+            object.__setattr__(self, "confidence", conf)
+        if self.betas is not None:
+            betas = _numeric(self.betas, "betas", src).ravel()
+            check_finite(betas, "betas", src)
+            object.__setattr__(self, "betas", betas)
         for name in ("height", "mass"):
             val = getattr(self, name)
             if val is not None:
-                val = float(val)
-                if not np.isfinite(val) or val <= 0:
-                    raise InputError(src, name, "a positive number", f"{val!r}")
-                object.__setattr__(self, name, val)
+                object.__setattr__(self, name, check_positive(val, name, src))
 
     @property
     def n_frames(self) -> int:
@@ -213,31 +208,87 @@ class Motion:
         """Read a physdyn motion (or result) file.
 
         Raises:
-            InputError: If the file is missing or lacks ``poses``, ``pelvis`` or ``fps``.
+            InputError: If the file is missing, is not a readable ``.npz`` (the
+                error says what it is), holds an object array, lacks ``poses``,
+                ``pelvis`` or ``fps``, or has a field the constructor rejects.
         """
         path = Path(path)
         if not path.is_file():
             raise InputError(str(path), "(file)", "an existing .npz motion file", "no such file")
-        try:
-            data = np.load(path, allow_pickle=False)
-        except Exception as exc:
-            raise InputError(str(path), "(file)", "a readable .npz file", repr(exc)) from exc
-        with data:
-            for key in ("poses", "pelvis", "fps"):
-                if key not in data.files:
-                    raise InputError(
-                        str(path),
-                        key,
-                        "a physdyn motion file with poses, pelvis, fps",
-                        f"keys {sorted(data.files)}",
-                    )
-            opt = {k: data[k] for k in ("contacts", "joints", "betas", "confidence") if k in data}
-            scal = {k: float(data[k]) for k in ("height", "mass") if k in data}
-            return cls(
-                poses=data["poses"],
-                pelvis=data["pelvis"],
-                fps=float(data["fps"]),
-                source=str(path),
-                **opt,
-                **scal,
-            )
+        data = load_npz(path, "a physdyn motion .npz (poses, pelvis, fps)")
+        for key in ("poses", "pelvis", "fps"):
+            if key not in data:
+                raise InputError(
+                    str(path),
+                    key,
+                    "a physdyn motion file with poses, pelvis, fps",
+                    f"keys {sorted(data)}",
+                )
+        opt = {
+            k: data[k]
+            for k in ("contacts", "joints", "betas", "confidence", "height", "mass")
+            if k in data
+        }
+        return cls(
+            poses=data["poses"], pelvis=data["pelvis"], fps=data["fps"], source=str(path), **opt
+        )
+
+
+def _describe(value: np.ndarray) -> str:
+    """A short "found ..." for a value that is not a number or numeric array."""
+    if value.dtype.kind in "US":
+        return f"text {str(value.ravel()[0])!r}" if value.size else "empty text"
+    return f"{value.dtype} values"
+
+
+def _numeric(value: object, field: str, source: str) -> np.ndarray:
+    """``value`` as a float64 array, or InputError for ragged or non-numeric input."""
+    try:
+        arr = np.asarray(value)
+    except ValueError as exc:  # numpy refuses ragged nested lists
+        raise InputError(
+            source, field, "a numeric array", "ragged nested sequences (rows of different lengths)"
+        ) from exc
+    if arr.dtype.kind not in "biuf":
+        raise InputError(source, field, "a numeric array", _describe(arr))
+    return arr.astype(np.float64)
+
+
+def _check_unit_range(a: np.ndarray, field: str, source: str) -> None:
+    """Probabilities: finite and in [0, 1]; the error names the first bad frame."""
+    check_finite(a, field, source)
+    bad = (a < 0) | (a > 1)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputError(
+            source,
+            field,
+            "values in [0, 1]",
+            f"{int(bad.sum())} outside, first {a[idx]:g} at {idx}",
+        )
+
+
+def _rotvec_from_matrices(R: np.ndarray, source: str) -> np.ndarray:
+    """(T, J, 3) axis-angle from (T, J, 3, 3) rotation matrices.
+
+    A frame with a NaN matrix becomes a missing (NaN) frame rather than feeding
+    NaN to an SVD; a finite matrix that is not a rotation (det <= 0) is an error.
+    """
+    from scipy.spatial.transform import Rotation
+
+    T, J = R.shape[:2]
+    check_finite(np.where(np.isnan(R), 0.0, R), "poses", source)  # inf is never missing data
+    out = np.full((T, J, 3), np.nan)
+    ok = ~np.isnan(R).any(axis=(1, 2, 3))
+    det = np.linalg.det(R[ok])
+    if (det <= 1e-6).any():
+        t, j = (int(i) for i in np.argwhere(det <= 1e-6)[0])
+        frame = int(np.flatnonzero(ok)[t])
+        raise InputError(
+            source,
+            "poses",
+            "rotation matrices (det +1)",
+            f"a matrix with det {det[t, j]:.3g} at frame {frame}, joint {j}",
+        )
+    out[ok] = Rotation.from_matrix(R[ok].reshape(-1, 3, 3)).as_rotvec().reshape(-1, J, 3)
+    return out

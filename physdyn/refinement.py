@@ -267,42 +267,38 @@ class RefinedMotion:
         Raises:
             InputError: For a missing file or a missing key.
         """
+        from physdyn.io import load_npz
+
         path = Path(path)
-        if not path.is_file():
-            raise InputError(str(path), "(file)", "an existing result .npz", "no such file")
-        with np.load(path, allow_pickle=False) as data:
-            keys = (
-                "q",
-                "v",
-                "poses",
-                "pelvis",
-                "joints",
-                "contact_forces",
-                "contact_labels",
-                "tau",
-                "status",
-                "solve_time",
-                "fps",
-                "config",
-                *BODY_KEYS,
-            )
-            for k in keys:
-                if k not in data.files:
-                    raise InputError(
-                        str(path),
-                        k,
-                        "a physdyn result file (physdyn refine --out)",
-                        f"keys {sorted(data.files)}",
-                    )
-            arrays = {k: data[k] for k in keys}
-            iters = (
-                data["iterations"]
-                if "iterations" in data.files
-                else np.zeros(len(arrays["q"]), int)
-            )
-            kkt = data["kkt_solves"] if "kkt_solves" in data.files else np.zeros_like(iters)
-            timings = json.loads(str(data["timings"])) if "timings" in data.files else {}
-            scene = Scene.from_arrays(data, str(path))
+        data = load_npz(path, "a physdyn result .npz (physdyn refine --out)")
+        keys = (
+            "q",
+            "v",
+            "poses",
+            "pelvis",
+            "joints",
+            "contact_forces",
+            "contact_labels",
+            "tau",
+            "status",
+            "solve_time",
+            "fps",
+            "config",
+            *BODY_KEYS,
+        )
+        for k in keys:
+            if k not in data:
+                raise InputError(
+                    str(path),
+                    k,
+                    "a physdyn result file (physdyn refine --out)",
+                    f"keys {sorted(data)}",
+                )
+        arrays = {k: data[k] for k in keys}
+        iters = data.get("iterations", np.zeros(len(arrays["q"]), int))
+        kkt = data.get("kkt_solves", np.zeros_like(iters))
+        timings = json.loads(str(data["timings"])) if "timings" in data else {}
+        scene = Scene.from_arrays(data, str(path))
         return cls(
             q=arrays["q"],
             v=arrays["v"],

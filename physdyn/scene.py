@@ -770,7 +770,8 @@ class Scene:
             return cls.stairs(**kw)
         if not Path(spec).is_file():
             words = ", ".join(("flat", "stairs", *others))
-            raise InputError(spec, "(file)", f"{words} or an existing mesh file", "no such file")
+            found = "a folder" if Path(spec).is_dir() else "no such file"
+            raise InputError(spec, "(file)", f"{words} or an existing mesh file", found)
         return cls.from_mesh(spec, up=up, scale=scale, **kw)
 
     @classmethod

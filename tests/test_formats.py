@@ -396,3 +396,193 @@ def test_writers_are_atomic(tmp_path):
         bvh.write_bvh(target, bad, order="QQQ")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["keep.bvh"]
+
+
+# ------------------------------------------------------------ bad input, one error
+@pytest.mark.parametrize(
+    ("text", "field", "expected", "found"),
+    [
+        ("", "(header)", "a header line with left_touch", "an empty file"),
+        ("left_touch,right_touch\n", "(rows)", "one label row per frame", "only the header"),
+        ("1,0\n0,1\n", "line 1 (header)", "a header line", "numbers '1,0' (no header line)"),
+        ("x,left_touch\n1,1\n", "line 1 (header)", "a header line", "no right_touch column"),
+        ("a,left_touch,right_touch\n0,1,1\n0,1\n", "line 3", "3 fields", "2 fields"),
+        ("a,left_touch,right_touch\n0,1,1\n0,1,1,1\n", "line 3", "3 fields", "4 fields"),
+        ("left_touch,right_touch\n\n1,0\n,1\n", "line 4: left_touch", "a number in [0, 1]", "''"),
+        ("left_touch,right_touch\n1,1.7\n", "line 2: right_touch", "a number in [0, 1]", "'1.7'"),
+        ("left_touch,right_touch\nnan,1\n", "line 2: left_touch", "a number in [0, 1]", "'nan'"),
+    ],
+)
+def test_labels_csv_errors_name_the_line(tmp_path, text, field, expected, found):
+    p = tmp_path / "lab.csv"
+    p.write_text(text)
+    with pytest.raises(InputError) as info:
+        csv.read_contact_labels(p)
+    e = info.value
+    assert (e.source, e.field) == (str(p), field)
+    assert expected in e.expected and found in e.found
+
+
+def test_labels_csv_skips_blank_lines_and_reads_crlf(tmp_path):
+    p = tmp_path / "lab.csv"
+    p.write_bytes(b"i,left_touch,right_touch\r\n0,1,0\r\n\r\n1,0,1\r\n")
+    np.testing.assert_array_equal(csv.read_contact_labels(p), [[1, 1, 0, 0], [0, 0, 1, 1]])
+
+
+def test_camera_files_are_checked_per_pose(tmp_path):
+    E = np.tile(np.eye(4), (3, 1, 1))
+    E[1, :3, :3] = 0.0  # singular: scipy would stop on "Non-positive determinant"
+    np.save(tmp_path / "e.npy", E)
+    with pytest.raises(InputError) as info:
+        trajectory.load_camera(tmp_path / "e.npy")
+    assert (info.value.source, info.value.field) == (str(tmp_path / "e.npy"), "extrinsics[1]")
+    assert "det 0" in info.value.found and "orthonormal" in info.value.expected
+    E[1, :3, :3] = np.diag([1.0, 1.0, -1.0])  # a reflection
+    with pytest.raises(InputError, match=r"extrinsics\[1\].*det -1"):
+        trajectory.load_camera(E)
+    E[1, :3, :3] = np.eye(3)
+    E[2, 0, 3] = np.nan
+    with pytest.raises(InputError, match=r"extrinsics\[2\]': expected finite values"):
+        trajectory.load_camera(E)
+    (tmp_path / "t.npy").write_text("not an array")
+    with pytest.raises(InputError, match="found a text file starting 'not an array'"):
+        trajectory.load_camera(tmp_path / "t.npy")
+    ok = "1 0 0 0 0 0 0 1\n"
+    for row, field, found in [
+        ("2 0 nan 0 0 0 0 1", "line 2", "'2 0 nan 0 0 0 0 1'"),
+        ("2 0 0 0 0 0 0 5", "line 2: qx qy qz qw", "norm 5"),
+        ("2 0 0 0 0 0 0 0", "line 2: qx qy qz qw", "norm 0"),
+    ]:
+        p = tmp_path / "cam.txt"
+        p.write_text(ok + row + "\n")
+        with pytest.raises(InputError) as info:
+            trajectory.load_camera(p)
+        assert (info.value.source, info.value.field, info.value.found) == (str(p), field, found)
+
+
+def test_scale_options_must_be_positive(tmp_path):
+    p = bvh.write_bvh(tmp_path / "m.bvh", _motion(T=3))
+    for bad in (0, -1, float("nan"), "cm"):
+        with pytest.raises(InputError) as info:
+            formats.read(p, scale=bad)
+        assert (info.value.source, info.value.field) == (str(p), "scale")
+        assert "positive" in info.value.expected
+    with pytest.raises(InputError, match="units_per_metre"):
+        bvh.write_bvh(tmp_path / "n.bvh", _motion(T=3), units_per_metre=0)
+    for bad in (0.0, -2.0, np.inf):
+        a = tmp_path / "a.pkl"
+        with open(a, "wb") as fh:
+            pickle.dump(
+                {
+                    "smpl_poses": np.zeros((3, 72)),
+                    "smpl_trans": np.zeros((3, 3)),
+                    "smpl_scaling": [bad],
+                },
+                fh,
+            )
+        with pytest.raises(InputError) as info:
+            formats.read(a)
+        assert (info.value.source, info.value.field) == (str(a), "smpl_scaling")
+
+
+def test_npz_detection_says_what_the_file_is(tmp_path):
+    p = _motion().save(tmp_path / "m.npz")
+    (tmp_path / "cut.npz").write_bytes(p.read_bytes()[:200])
+    with pytest.raises(InputError) as info:
+        formats.read(tmp_path / "cut.npz")
+    assert (info.value.expected, info.value.found) == (
+        "a .npz archive",
+        "a truncated or corrupt zip file",
+    )
+    (tmp_path / "t.npz").write_text("hello world\n")
+    with pytest.raises(InputError, match="unrecognised content: a text file starting 'hello"):
+        formats.read(tmp_path / "t.npz")
+
+
+# ----------------------------------------- NaN in a source frame: a missing frame
+def test_bvh_nan_frame_is_missing(tmp_path):
+    m = _motion(T=5)
+    lines = bvh.write_bvh(tmp_path / "m.bvh", m).read_text().splitlines()
+    row = next(i for i, s in enumerate(lines) if s.startswith("Frame Time:")) + 3  # frame 2
+    vals = lines[row].split()
+    lines[row] = " ".join([*vals[:4], "nan", *vals[5:]])
+    (tmp_path / "nan.bvh").write_text("\n".join(lines) + "\n")
+    with pytest.warns(UserWarning, match=r"NaN/inf in 1 of 5 MOTION frames \(first: frame 2\)"):
+        got = formats.read(tmp_path / "nan.bvh")
+    assert got.missing.tolist() == [False, False, True, False, False]
+    assert np.isnan(got.joints[2]).all()
+    keep = ~got.missing
+    assert _rot_err(got.poses[keep], m.poses[keep]).max() < 1e-6
+
+
+def test_cmu_bvh_nan_frame_is_missing(tmp_path):
+    text = need("motion/cmu_131_01_walk.bvh").read_text()
+    head, motion = text.split("MOTION")
+    rows = motion.strip().splitlines()
+    frames = rows[2:8]
+    frames[3] = " ".join(["nan", *frames[3].split()[1:]])
+    cut = "\n".join([head + "MOTION", "Frames: 6", rows[1], *frames]) + "\n"
+    (tmp_path / "cmu.bvh").write_text(cut)
+    with pytest.warns(UserWarning, match="read as missing frames"):
+        got = formats.read(tmp_path / "cmu.bvh")  # was LinAlgError: SVD did not converge
+    assert got.missing.tolist() == [False, False, False, True, False, False]
+    assert np.isfinite(got.poses[~got.missing]).all()
+
+
+def test_phalp_nan_record_is_missing(tmp_path):
+    import joblib
+
+    recs = _phalp_records()
+    list(recs.values())[2]["smpl"][0]["body_pose"][4] = np.nan
+    joblib.dump(recs, tmp_path / "nan.pkl")
+    with pytest.warns(UserWarning, match="img/000002.jpg"):
+        m = formats.read(tmp_path / "nan.pkl")  # was LinAlgError in Motion
+    assert m.missing.tolist() == [False, False, True, False, False, False]
+    assert m.confidence[2] == 0.0 and np.isnan(m.pelvis[2]).all()
+    # A gap next to the lost frame has nothing to blend from: missing too.
+    recs = _phalp_records(gap=3)
+    list(recs.values())[2]["camera"][0][:] = np.nan
+    joblib.dump(recs, tmp_path / "gap.pkl")
+    with pytest.warns(UserWarning, match="missing frames"):
+        m = phalp.read_phalp(tmp_path / "gap.pkl", gaps="interpolate")
+    assert m.missing.tolist() == [False, False, True, True, False, False]
+
+
+def test_movicam_nan_joints_are_missing(tmp_path):
+    m = _motion(T=6)
+    J = fk(m.poses, m.pelvis)
+    J[3, 7, 1] = np.nan
+    d = tmp_path / "seq"
+    d.mkdir()
+    np.save(d / "cam_ext.npy", np.tile(np.eye(4), (6, 1, 1)))
+    np.save(d / "3d_joints.npy", J)
+    with pytest.warns(UserWarning, match=r"3d_joints.npy: NaN/inf in 1 of 6 frames"):
+        got = formats.read(d)  # was LinAlgError: SVD did not converge
+    assert got.missing.tolist() == [False, False, False, True, False, False]
+    keep = ~got.missing
+    np.testing.assert_allclose(fk(got.poses, got.pelvis)[keep], J[keep], atol=1e-9)
+    (d / "3d_joints.npy").write_text("junk")
+    with pytest.raises(InputError, match=r"3d_joints.npy: field 'joints'.*a text file"):
+        formats.read(d)
+
+
+def test_load_npz_says_what_a_non_npz_file_is(tmp_path):
+    from physdyn.io import load_npz
+
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    with open(tmp_path / "p.pkl", "wb") as fh:
+        pickle.dump({"a": 1}, fh)
+    bvh.write_bvh(tmp_path / "m.bvh", _motion(T=2))
+    for name, found in [
+        ("a.npy", "a single .npy array"),
+        ("p.pkl", "a pickle"),
+        ("m.bvh", "a BVH motion capture file"),
+        ("none.npz", "no such file"),
+    ]:
+        with pytest.raises(InputError) as info:
+            load_npz(tmp_path / name, "a physdyn result .npz")
+        assert str(info.value) == (
+            f"{tmp_path / name}: field '(file)': expected a physdyn result .npz, found {found}"
+        )
+    np.savez(tmp_path / "ok.npz", q=np.ones(2))
+    assert load_npz(tmp_path / "ok.npz")["q"].tolist() == [1.0, 1.0]

@@ -365,3 +365,17 @@ def test_a_raised_foot_that_bears_no_weight_is_not_a_foothold():
     stairs = physdyn.formats.read(shared_file("estimator/phalp_stair_up.pkl"), focal=1500)
     climb, _ = level_on_fitted_floor(stairs)
     assert len(find_footholds(climb)) == len(find_footholds(climb, support=0.0)) == 10
+
+
+def test_fit_floor_fits_only_the_height_of_a_clip_too_short_for_a_tilt() -> None:
+    """Two frames of two feet, one 2 cm higher than the other: no floor tilts under them."""
+    from physdyn.frontend import fit_floor
+
+    feet = np.array([[[0.0, 0.00, 0.0], [0.0, 0.00, 0.2], [0.3, 0.02, 0.0], [0.3, 0.02, 0.2]]])
+    feet = np.repeat(feet, 2, axis=0)
+    up = np.array([0.0, 1.0, 0.0])
+    fit = fit_floor(feet, fps=30.0, up_hint=up)
+    np.testing.assert_array_equal(fit.normal, up)
+    assert fit.offset == pytest.approx(0.01)
+    long = np.repeat(feet[:1], 5, axis=0)  # 5 frames of the same stance: the tilt is fitted
+    assert fit_floor(long, fps=30.0, up_hint=up).normal[0] < -0.05

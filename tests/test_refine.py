@@ -1356,3 +1356,40 @@ def test_refine_takes_preset_and_scene_names_and_refuses_other_kinds() -> None:
         with pytest.raises(InputError) as err:
             physdyn.refine(progress=False, **kw)
         assert said in str(err.value), str(err.value)
+
+
+def test_cli_refine_reads_a_track_with_a_gap_when_told_how(tmp_path, capsys) -> None:
+    """A PHALP track missing from 5 records inside its span: the reader's default is an
+    error that names the fix; `--gaps interpolate` refines through it."""
+    import joblib
+    from conftest import shared_file
+
+    from physdyn.cli import main
+    from physdyn.formats.phalp import load_records
+
+    records = load_records(shared_file("estimator/phalp_walk.pkl"))
+    for _, rec in records[20:25]:
+        rec["tid"] = []  # nobody in these frames
+    gappy = tmp_path / "gappy.pkl"
+    joblib.dump(dict(records), gappy)
+    out = tmp_path / "r.npz"
+    base = ["refine", str(gappy), "--focal", "1500", "-o", str(out)]
+    assert main(base) == 2
+    err = capsys.readouterr().err
+    assert "missing in 5 frames" in err and "--gaps interpolate" in err, err
+    assert main([*base, "--gaps", "interpolate"]) == 0
+    assert RefinedMotion.load(out).n_frames == 67
+    assert main([*base, "--track", "7"]) == 2
+    assert "expected track 7, found tracks [1]" in capsys.readouterr().err
+
+
+def test_cli_warns_of_a_pelvis_faster_than_a_person(tmp_path, capsys) -> None:
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    m = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    for name, scale in (("metres", 1.0), ("millimetres", 1000.0)):
+        path = replace(m, pelvis=m.pelvis * scale).save(tmp_path / f"{name}.npz")
+        assert main(["refine", str(path), "-o", str(tmp_path / "r.npz")]) == 0
+        warned = "faster than a person (20 m/s): wrong units" in capsys.readouterr().err
+        assert warned == (scale > 1.0), name

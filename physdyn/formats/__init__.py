@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from physdyn.errors import InputError
+from physdyn.io import describe_file
 from physdyn.motion import Motion
 
 __all__ = ["FORMATS", "detect_format", "is_estimate", "read", "write"]
@@ -84,7 +85,11 @@ def detect_format(path: str | os.PathLike[str]) -> str:
 
     if is_deepmimic(head):
         return "deepmimic"
-    if zipfile.is_zipfile(path) and path.suffix != ".pkl":
+    zip_magic = head[:4] in (b"PK\x03\x04", b"PK\x05\x06")
+    if (zip_magic or zipfile.is_zipfile(path)) and path.suffix != ".pkl":
+        what = describe_file(path)
+        if what != "a zip archive":  # a cut-off download keeps the magic, not the directory
+            raise InputError(str(path), "(file)", "a .npz archive", what)
         try:
             with np.load(path, allow_pickle=False) as z:
                 keys = list(z.files)
@@ -113,7 +118,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     if path.suffix == ".bvh":
         return "bvh"
     raise InputError(
-        str(path), "(format)", f"one of {', '.join(FORMATS)}", f"unrecognised content {head[:16]!r}"
+        str(path),
+        "(format)",
+        f"one of {', '.join(FORMATS)}",
+        f"unrecognised content: {describe_file(path)}",
     )
 
 

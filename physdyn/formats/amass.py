@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from physdyn.errors import InputError, check_shape
+from physdyn.errors import InputError, check_positive, check_shape
 from physdyn.formats._smpl import rest_pelvis
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
@@ -151,6 +151,10 @@ def read_aistpp(path: str | os.PathLike[str], fps: float = 60.0) -> Motion:
     The translation is divided by ``smpl_scaling`` to get metres; the world is
     already y up (the floor sits near y = 0.71 m in AIST++'s frame, not at 0).
     AIST++ annotations are 60 fps.
+
+    Raises:
+        InputError: A truncated pickle, missing keys, wrong shapes, or a
+            ``smpl_scaling`` that is not one positive number.
     """
     path = Path(path)
     src = str(path)
@@ -171,7 +175,9 @@ def read_aistpp(path: str | os.PathLike[str], fps: float = 60.0) -> Motion:
     trans = np.asarray(data["smpl_trans"], dtype=np.float64)
     if trans.shape != (T, 3):
         raise InputError(src, "smpl_trans", f"({T}, 3) to match smpl_poses", f"{trans.shape}")
-    scale = float(np.asarray(data.get("smpl_scaling", 1.0)).ravel()[0])
+    scale = check_positive(
+        data.get("smpl_scaling", 1.0), "smpl_scaling", src, "a positive scale (units per metre)"
+    )
     return Motion(
         poses=poses.reshape(T, 24, 3), pelvis=trans / scale + rest_pelvis(), fps=fps, source=src
     )

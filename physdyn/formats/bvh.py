@@ -27,13 +27,14 @@ Units: ``scale`` metres per BVH unit; by default guessed from the leg length
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_positive
 from physdyn.formats._smpl import (
     JOINT_NAMES,
     JointMap,
@@ -246,10 +247,29 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
 
     Returns:
         Motion with ``poses``, ``pelvis``, ``joints`` (T, 24, 3) [m], ``fps = 1 / frame time``.
+        A MOTION frame with a NaN/inf value is a missing frame (all NaN; a warning
+        says how many).
+
+    Raises:
+        InputError: A malformed file, a non-positive ``scale``, no finite frame.
     """
-    b = parse_bvh(path)
     src = str(path)
-    s = _guess_scale(b) if scale is None else float(scale)
+    if scale is not None:
+        scale = check_positive(scale, "scale", src, "a positive scale [m per file unit]")
+    b = parse_bvh(path)
+    bad = ~np.isfinite(b.data).all(axis=1)
+    if bad.all():
+        raise InputError(src, "MOTION", "a frame of finite values", "NaN/inf in every frame")
+    if bad.any():
+        # A NaN channel is a dropout: the frame becomes a missing frame (NaN pose and
+        # pelvis) that refine interpolates, not NaN fed to the retargeting SVDs.
+        warnings.warn(
+            f"{src}: NaN/inf in {int(bad.sum())} of {len(bad)} MOTION frames (first: frame "
+            f"{int(np.flatnonzero(bad)[0])}); they are read as missing frames",
+            stacklevel=2,
+        )
+        b = replace(b, data=np.where(bad[:, None], 0.0, b.data))
+    s = _guess_scale(b) if scale is None else scale
     W, P = b.world()
     P = P * s
     idx = {n: k for k, n in enumerate(b.names)}
@@ -259,6 +279,7 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
         G = W[:, k]
         joints = P[:, k]
         poses = local_from_global(G)
+        poses[bad] = joints[bad] = np.nan
         return Motion(poses=poses, pelvis=joints[:, 0], fps=fps, joints=joints, source=src)
     missing = sorted({n for v in CMU_MAP.values() for n in v[:3]} - set(idx))
     if missing:
@@ -272,6 +293,7 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
     W0, P0 = b.world(np.zeros((1, b.data.shape[1])))
     local = {n: s * np.asarray(v) for n, v in CMU_LOCAL.items()}
     poses, joints = retarget(W, P, (W0[0], P0[0] * s), b.names, CMU_MAP, local)
+    poses[bad] = joints[bad] = np.nan
     return Motion(poses=poses, pelvis=joints[:, 0], fps=fps, joints=joints, source=src)
 
 
@@ -297,6 +319,7 @@ def write_bvh(
     """
     if order not in ("ZYX", "XYZ", "ZXY", "YXZ", "YZX", "XZY"):
         raise InputError("write_bvh", "order", "a permutation of XYZ", repr(order))
+    units_per_metre = check_positive(units_per_metre, "units_per_metre", "write_bvh")
     off = rest_offsets() if offsets is None else np.asarray(offsets, dtype=np.float64)
     off = off * units_per_metre
     rot_ch = " ".join(f"{a}rotation" for a in order)

@@ -62,33 +62,62 @@ def read_contact_labels(path: str | os.PathLike[str]) -> np.ndarray:
     """(T, 4) contact labels from a CSV.
 
     Accepts ``left_touch, right_touch`` columns (heel = toe = the foot's value)
-    or the four ``<point>_label`` columns :func:`write_contacts_csv` writes.
+    or the four ``<point>_label`` columns :func:`write_contacts_csv` writes. The
+    first non-blank line is the header; blank lines are skipped.
 
     Raises:
-        InputError: Missing file or columns, values outside [0, 1].
+        InputError: Missing file, no header or no label columns, no data rows, a
+            row with another number of fields than the header, or a value that
+            is not a number in [0, 1]; row errors name the line.
     """
     path = Path(path)
+    src = str(path)
     if not path.is_file():
-        raise InputError(str(path), "(file)", "an existing CSV", "no such file")
-    with open(path, newline="") as fh:
-        rows = list(_csv.DictReader(fh))
-    cols = list(rows[0].keys()) if rows else []
+        raise InputError(src, "(file)", "an existing CSV", "no such file")
     try:
-        if all(f"{p}_label" in cols for p in CONTACT_POINTS):
-            L = np.array([[float(r[f"{p}_label"]) for p in CONTACT_POINTS] for r in rows])
-        elif "left_touch" in cols and "right_touch" in cols:
-            lt = np.array([float(r["left_touch"]) for r in rows])
-            rt = np.array([float(r["right_touch"]) for r in rows])
-            L = np.stack([lt, lt, rt, rt], axis=1)
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            reader = _csv.reader(fh)
+            # line_num after a row = its (last) line in the file, for the messages.
+            rows = [(reader.line_num, r) for r in reader if any(c.strip() for c in r)]
+    except (UnicodeDecodeError, _csv.Error) as exc:
+        raise InputError(src, "(file)", "a text CSV file", f"unreadable text ({exc})") from exc
+    wanted = "a header line with left_touch and right_touch, or left_heel_label ... right_toe_label"
+    if not rows:
+        raise InputError(src, "(header)", wanted, "an empty file")
+    head_line, header = rows[0][0], [h.strip() for h in rows[0][1]]
+    if all(f"{p}_label" in header for p in CONTACT_POINTS):
+        names = [f"{p}_label" for p in CONTACT_POINTS]
+    elif "left_touch" in header and "right_touch" in header:
+        names = ["left_touch", "left_touch", "right_touch", "right_touch"]
+    else:
+        if all(_is_number(h) for h in header):
+            found = f"numbers {','.join(header[:4])!r} (no header line)"
         else:
+            missing = [c for c in ("left_touch", "right_touch") if c not in header]
+            found = f"no {' or '.join(missing)} column among {len(header)} columns {header[:3]}..."
+        raise InputError(src, f"line {head_line} (header)", wanted, found)
+    if len(rows) == 1:
+        raise InputError(
+            src, "(rows)", "one label row per frame after the header", "only the header"
+        )
+    cols = [header.index(n) for n in names]
+    L = np.empty((len(rows) - 1, 4))
+    for t, (line, row) in enumerate(rows[1:]):
+        if len(row) != len(header):
             raise InputError(
-                str(path),
-                "(columns)",
-                "left_touch and right_touch, or left_heel_label ... right_toe_label",
-                f"{cols[:6]}...",
+                src, f"line {line}", f"{len(header)} fields as in the header", f"{len(row)} fields"
             )
-    except ValueError as exc:
-        raise InputError(str(path), "labels", "numbers 0..1", str(exc)) from exc
-    if not np.all(np.isfinite(L)) or L.min() < 0 or L.max() > 1:
-        raise InputError(str(path), "labels", "values in [0, 1]", f"range [{L.min()}, {L.max()}]")
+        for k, (c, name) in enumerate(zip(cols, names, strict=True)):
+            v = float(row[c]) if _is_number(row[c]) else np.nan
+            if not 0.0 <= v <= 1.0:  # NaN fails too
+                raise InputError(src, f"line {line}: {name}", "a number in [0, 1]", repr(row[c]))
+            L[t, k] = v
     return L
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

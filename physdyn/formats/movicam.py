@@ -9,12 +9,14 @@ The motion comes from, in this order: a physdyn motion ``*.npz`` in the
 folder (kept as is), a PHALP / 4D-Humans ``*.pkl`` (lifted to the world with
 ``cam_ext``; the extrinsics' world is taken as y up, ``world="y_up"``), or the
 joints alone (poses from bone directions via
-:func:`physdyn.formats._smpl.rotations_from_positions`, twist = parent's).
+:func:`physdyn.formats._smpl.rotations_from_positions`, twist = parent's). A
+``3d_joints`` frame with NaN/inf is a missing frame (all NaN, with a warning).
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -24,6 +26,7 @@ import numpy as np
 from physdyn.errors import InputError
 from physdyn.formats._smpl import local_from_global, rotations_from_positions
 from physdyn.formats.trajectory import read_extrinsics
+from physdyn.io import describe_file
 from physdyn.motion import Motion
 
 __all__ = [
@@ -68,7 +71,7 @@ def read_movicam_sequence(
     N = len(E)
     labels = joints = None
     if (folder / "pred_con_gt.npy").is_file():
-        labels = np.asarray(np.load(folder / "pred_con_gt.npy"), dtype=np.float64)
+        labels = _load_npy(folder / "pred_con_gt.npy", "labels")
         if labels.shape != (N, 4):
             raise InputError(
                 str(folder / "pred_con_gt.npy"),
@@ -78,7 +81,7 @@ def read_movicam_sequence(
             )
         labels = np.clip(labels[:, list(label_order)], 0.0, 1.0)
     if (folder / "3d_joints.npy").is_file():
-        joints = np.asarray(np.load(folder / "3d_joints.npy"), dtype=np.float64)
+        joints = _load_npy(folder / "3d_joints.npy", "joints")
         if joints.ndim != 3 or joints.shape[0] != N or joints.shape[2] != 3 or joints.shape[1] < 24:
             raise InputError(
                 str(folder / "3d_joints.npy"),
@@ -86,8 +89,31 @@ def read_movicam_sequence(
                 f"({N}, 24, 3) (one frame per camera pose)",
                 f"{joints.shape}",
             )
-        joints = joints[:, :24]
+        joints = joints[:, :24].copy()
+        bad = ~np.isfinite(joints).all(axis=(1, 2))
+        if bad.any():
+            # A frame the estimator lost: all NaN, so it reads as one missing frame.
+            warnings.warn(
+                f"{folder / '3d_joints.npy'}: NaN/inf in {int(bad.sum())} of {N} frames "
+                f"(first: frame {int(np.flatnonzero(bad)[0])}); they are read as missing frames",
+                stacklevel=2,
+            )
+            joints[bad] = np.nan
     return MoviCamSequence(cam_ext=E, labels=labels, joints=joints)
+
+
+def _load_npy(path: Path, field: str) -> np.ndarray:
+    """A numeric ``.npy`` array as float64, or InputError saying what the file is."""
+    what = describe_file(path)
+    if what != "a single .npy array":
+        raise InputError(str(path), field, "a .npy array", what)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise InputError(str(path), field, "a readable numeric .npy array", str(exc)) from exc
+    if arr.dtype.kind not in "biuf":
+        raise InputError(str(path), field, "a numeric .npy array", f"{arr.dtype} values")
+    return arr.astype(np.float64)
 
 
 def motion_source(folder: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -124,9 +150,16 @@ def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: A
         options.setdefault("world", "y_up")
         m = read_phalp(path, camera=seq.cam_ext, fps=fps, **options)
     elif seq.joints is not None:
-        G = rotations_from_positions(seq.joints)
+        # Rotations of the frames with joints only: NaN would stop the Kabsch SVD.
+        ok = ~np.isnan(seq.joints).any(axis=(1, 2))
+        if not ok.any():
+            raise InputError(
+                str(folder / "3d_joints.npy"), "joints", "at least one finite frame", "none"
+            )
+        poses = np.full((len(ok), 24, 3), np.nan)
+        poses[ok] = local_from_global(rotations_from_positions(seq.joints[ok]))
         m = Motion(
-            poses=local_from_global(G),
+            poses=poses,
             pelvis=seq.joints[:, 0],
             fps=fps,
             joints=seq.joints,

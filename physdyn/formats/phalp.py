@@ -35,7 +35,9 @@ skipped (the track starts/ends there). A frame inside that range without the
 track is a gap: ``gaps="error"`` (default) raises, ``gaps="interpolate"`` fills
 it (positions linearly, rotations by normalised matrix blending) with
 confidence 0, ``gaps="skip"`` drops it (the time base is then uneven; a warning
-says so).
+says so). A record whose rotations or translation hold NaN/inf is a frame the
+estimator lost: it is read as a missing frame (NaN pose and pelvis, confidence 0,
+with a warning), as is a gap next to one (nothing to blend from).
 """
 
 from __future__ import annotations
@@ -234,7 +236,7 @@ def read_phalp_track(
             "smpl",
             f"track {track} in every frame of its span",
             f"missing in {len(missing)} frames, first {recs[missing[0]][0]!r}",
-            hint="pass gaps='interpolate' or gaps='skip'",
+            hint="pass gaps='interpolate' or gaps='skip'; physdyn refine --gaps interpolate",
         )
     E = load_camera(camera)
     if E is not None and len(E) != len(recs):
@@ -283,6 +285,17 @@ def read_phalp_track(
             size = tuple(int(v) for v in np.asarray(rec["size"][w]).ravel()[:2])
     if size is None:
         raise InputError(str(path), "size", "the video size [H, W] in some record", "missing")
+    # A record with NaN/inf rotations or translation is a frame the estimator lost:
+    # all NaN, so the motion has a missing frame there (not NaN fed to an SVD).
+    bad = np.zeros(n, dtype=bool)
+    bad[present] = ~(np.isfinite(Rg[present]).all(axis=(1, 2, 3)) & np.isfinite(tr[present]).all(1))
+    if bad.any():
+        warnings.warn(
+            f"{path}: NaN/inf in the smpl or camera of {int(bad.sum())} records (first "
+            f"{recs[int(np.flatnonzero(bad)[0])][0]!r}); they are read as missing frames",
+            stacklevel=2,
+        )
+        Rg[bad], tr[bad], kp[bad], conf[bad] = np.nan, np.nan, np.nan, 0.0
     f_s = stored_focal(size)
     if isinstance(focal, str):
         if focal not in ("phalp", "4dhumans"):
@@ -300,6 +313,10 @@ def read_phalp_track(
     for i in missing if gaps == "interpolate" else []:
         a = max(p for p in present if p < i)
         b = min(p for p in present if p > i)
+        if bad[a] or bad[b]:
+            bad[i] = True  # nothing to blend from: stays missing (NaN)
+            Rg[i], tr[i], kp[i] = np.nan, np.nan, np.nan
+            continue
         w = (i - a) / (b - a)
         Rg[i] = _blend(Rg[a], Rg[b], w)
         tr[i] = (1 - w) * tr[a] + w * tr[b]

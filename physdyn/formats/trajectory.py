@@ -16,9 +16,17 @@ from scipy.spatial.transform import Rotation
 
 from physdyn.errors import InputError
 from physdyn.frontend import invert_poses
-from physdyn.io import atomic_write_text
+from physdyn.io import atomic_write_text, describe_file
 
-__all__ = ["load_camera", "read_extrinsics", "read_tum", "write_tum"]
+__all__ = ["QUAT_TOL", "ROTATION_TOL", "load_camera", "read_extrinsics", "read_tum", "write_tum"]
+
+#: Largest |R^T R - I| entry accepted for an extrinsics rotation block (float32 and
+#: rounded files pass, a scaled or sheared matrix does not).
+ROTATION_TOL = 1e-3
+
+#: Largest deviation from 1 accepted for a TUM quaternion's norm (4-decimal files are
+#: off by ~1e-4; scipy normalises what passes).
+QUAT_TOL = 1e-2
 
 
 def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -28,13 +36,18 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
         ``(timestamps (N,) [s], cam_to_world (N, 4, 4) [m])``.
 
     Raises:
-        InputError: Missing file or a line that is not 8 numbers.
+        InputError: Missing or binary file, a line that is not 8 finite numbers
+            or whose quaternion is not unit (within :data:`QUAT_TOL`), naming the line.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(str(path), "(file)", "an existing TUM trajectory file", "no such file")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
+        raise InputError(str(path), "(file)", "a TUM text trajectory", describe_file(path)) from exc
     rows = []
-    for i, line in enumerate(path.read_text().splitlines(), 1):
+    for i, line in enumerate(text.splitlines(), 1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
@@ -43,19 +56,24 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
             vals = [float(p) for p in parts]
         except ValueError:
             vals = []
-        if len(vals) != 8:
+        if len(vals) != 8 or not np.all(np.isfinite(vals)):
             raise InputError(
-                str(path), f"line {i}", "8 numbers: timestamp tx ty tz qx qy qz qw", repr(s[:80])
+                str(path),
+                f"line {i}",
+                "8 finite numbers: timestamp tx ty tz qx qy qz qw",
+                repr(s[:80]),
+            )
+        norm = np.linalg.norm(vals[4:8])
+        if abs(norm - 1.0) > QUAT_TOL:  # TUM stores unit quaternions; far off is corruption
+            raise InputError(
+                str(path), f"line {i}: qx qy qz qw", "a unit quaternion", f"norm {norm:.4g}"
             )
         rows.append(vals)
     if not rows:
         raise InputError(str(path), "(poses)", "at least one pose line", "none")
     a = np.asarray(rows)
-    q = a[:, 4:8]
-    if np.any(np.linalg.norm(q, axis=1) < 1e-9):
-        raise InputError(str(path), "qx qy qz qw", "non-zero quaternions", "a zero quaternion")
     T = np.tile(np.eye(4), (len(a), 1, 1))
-    T[:, :3, :3] = Rotation.from_quat(q).as_matrix()  # scipy order is x, y, z, w like TUM
+    T[:, :3, :3] = Rotation.from_quat(a[:, 4:8]).as_matrix()  # scipy order x, y, z, w like TUM
     T[:, :3, 3] = a[:, 1:4]
     return a[:, 0], T
 
@@ -77,6 +95,9 @@ def read_extrinsics(path: str | os.PathLike[str]) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise InputError(str(path), "(file)", "an existing .npy extrinsics file", "no such file")
+    what = describe_file(path)
+    if what != "a single .npy array":
+        raise InputError(str(path), "(file)", "a .npy array of extrinsics (N, 4, 4)", what)
     try:
         E = np.load(path, allow_pickle=False)
     except Exception as exc:
@@ -85,13 +106,38 @@ def read_extrinsics(path: str | os.PathLike[str]) -> np.ndarray:
 
 
 def _as_extrinsics(E: np.ndarray, source: str) -> np.ndarray:
-    E = np.asarray(E, dtype=np.float64)
+    """Checked (N, 4, 4) world-to-camera transforms: finite, rotation blocks rotations.
+
+    Raises:
+        InputError: Naming the first bad pose: wrong shape, NaN/inf, or a 3x3
+            block that is not orthonormal with det +1 (within :data:`ROTATION_TOL`).
+    """
+    E = np.asarray(E)
+    if E.dtype.kind not in "iuf":
+        raise InputError(source, "extrinsics", "numeric transforms (N, 4, 4)", f"{E.dtype} values")
+    E = E.astype(np.float64)
     if E.ndim == 3 and E.shape[1:] == (3, 4):
         E = np.concatenate([E, np.tile([[[0.0, 0.0, 0.0, 1.0]]], (len(E), 1, 1))], axis=1)
     if E.ndim != 3 or E.shape[1:] != (4, 4):
         raise InputError(source, "extrinsics", "world-to-camera transforms (N, 4, 4)", f"{E.shape}")
-    if not np.all(np.isfinite(E)):
-        raise InputError(source, "extrinsics", "finite values", "NaN/inf")
+    bad = ~np.isfinite(E).all(axis=(1, 2))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            source, f"extrinsics[{i}]", "finite values", f"NaN/inf in {int(bad.sum())} poses"
+        )
+    R = E[:, :3, :3]
+    err = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(R)
+    bad = (err > ROTATION_TOL) | (det <= 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            source,
+            f"extrinsics[{i}]",
+            "a rotation block (orthonormal, det +1)",
+            f"det {det[i]:.3g}, max |R^T R - I| {err[i]:.3g} ({int(bad.sum())} such poses)",
+        )
     return E
 
 
