@@ -26,6 +26,21 @@ def _load_npz(path: str) -> dict:
     return load_npz(path, "a physdyn result or motion .npz")
 
 
+def _row_names(paths: Sequence[str]) -> list[str]:
+    """Each file's row name: its stem, or its path where stems repeat (then "#2", ...)."""
+    from collections import Counter
+    from pathlib import Path
+
+    stems = Counter(Path(p).stem for p in paths)
+    names = [Path(p).stem if stems[Path(p).stem] == 1 else str(p) for p in paths]
+    seen: Counter[str] = Counter()
+    out = []
+    for n in names:
+        seen[n] += 1
+        out.append(n if seen[n] == 1 else f"{n} #{seen[n]}")
+    return out
+
+
 # --------------------------------------------------------------------------- urdf
 def _add_urdf(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("urdf", help="write the humanoid as a standard URDF file")
@@ -126,7 +141,6 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
 def _run_eval(args: argparse.Namespace) -> int:
     import json
     import math
-    from pathlib import Path
 
     import numpy as np
 
@@ -221,16 +235,14 @@ def _run_eval(args: argparse.Namespace) -> int:
     physics: dict[str, dict[str, float]] = {}
     joints_of: dict[str, np.ndarray] = {}
     feet_of: dict[str, np.ndarray] = {}
-    for path, (joints, pfps, _, feet) in zip(args.pred, loaded, strict=True):
+    names = _row_names(args.pred)
+    for path, name, (joints, pfps, _, feet) in zip(args.pred, names, loaded, strict=True):
         if joints.shape[0] != T:
             raise InputError(
                 path, "joints", f"({T}, 24, 3) (as many frames as {args.gt})", f"{joints.shape}"
             )
         if pfps is not None and abs(pfps - fps) > 1e-6 * fps:
             raise InputError(path, "fps", f"{fps:g} (the frame rate of {args.gt})", f"{pfps:g}")
-        name = Path(path).stem
-        if name in rows:
-            name = str(path)
         # A physdyn result carries its body: score its own soles, not the joint
         # approximation (which puts them a few millimetres off).
         rows[name] = metrics.evaluate(
@@ -864,6 +876,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     runner = {name: run for _, name, run in _COMMANDS}[args.command]
+    import warnings
+
+    # A reader's warning is for the user, not a developer: one line, no source line.
+    developer_format = warnings.formatwarning
+    warnings.formatwarning = lambda message, *_, **__: f"warning: {message}\n"
     try:
         _check_outputs(args)
         return runner(args)
@@ -876,6 +893,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:  # a disk that fills up or goes away while writing
         print(f"physdyn {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        warnings.formatwarning = developer_format
 
 
 #: The options that name an output, and whether each is a file or a folder.

@@ -1393,3 +1393,23 @@ def test_cli_warns_of_a_pelvis_faster_than_a_person(tmp_path, capsys) -> None:
         assert main(["refine", str(path), "-o", str(tmp_path / "r.npz")]) == 0
         warned = "faster than a person (20 m/s): wrong units" in capsys.readouterr().err
         assert warned == (scale > 1.0), name
+
+
+def test_cli_eval_row_names_and_one_line_warnings(monkeypatch) -> None:
+    import warnings
+
+    import physdyn.cli as cli
+
+    names = cli._row_names(["a/r.npz", "b/r.npz", "x.npz", "x.npz", "y.npz"])
+    assert names == ["a/r.npz", "b/r.npz", "x.npz", "x.npz #2", "y"]
+    before, shown = warnings.formatwarning, []
+
+    def runner(args):
+        shown.append(warnings.formatwarning("a reader's note", UserWarning, "bvh.py", 12))
+        return 0
+
+    commands = [(a, n, runner if n == "urdf" else r) for a, n, r in cli._COMMANDS]
+    monkeypatch.setattr(cli, "_COMMANDS", commands)
+    assert cli.main(["urdf", "--out", "h.urdf"]) == 0
+    assert shown == ["warning: a reader's note\n"]  # no file, line or source
+    assert warnings.formatwarning is before
