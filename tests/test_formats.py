@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import pickle
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -175,6 +176,21 @@ def test_bvh_round_trip(tmp_path):
         np.testing.assert_allclose(back.pelvis, m.pelvis, atol=1e-6)
         np.testing.assert_allclose(back.joints, fk(m.poses, m.pelvis), atol=1e-6)
         assert back.fps == pytest.approx(m.fps, rel=1e-8)
+
+
+def test_bvh_keeps_the_skeleton_of_a_motion_with_joints(tmp_path):
+    """A refined result of a tall subject written and read back: its joints, not the
+    neutral SMPL's (202 mm apart on the CMU walker before the writer took them)."""
+    import physdyn
+    from physdyn import synthetic
+
+    body = physdyn.Humanoid.from_height(1.95, mass=90.0)
+    r = physdyn.refine(synthetic.walk(body, n_steps=2, fps=30.0), body=body, progress=False)
+    motion = r.to_motion()
+    back = formats.read(bvh.write_bvh(tmp_path / "tall.bvh", motion, units_per_metre=100.0))
+    np.testing.assert_allclose(back.joints, r.joints, atol=1e-6)
+    neutral = formats.read(bvh.write_bvh(tmp_path / "n.bvh", replace(motion, joints=None)))
+    assert np.abs(neutral.joints - r.joints).max() > 0.05
 
 
 def test_amass_round_trip_and_axes(tmp_path):

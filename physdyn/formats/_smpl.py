@@ -108,6 +108,24 @@ def fk(poses: np.ndarray, pelvis: np.ndarray, offsets: np.ndarray | None = None)
     return J
 
 
+def offsets_from_joints(poses: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """The rest offsets (24, 3) [m] under which :func:`fk` of ``poses`` gives ``joints``.
+
+    Per frame ``off_j = G_parent(j)^T (J_j - J_parent(j))``, then the median over the
+    frames without NaN: the skeleton a posed motion was made with (exact for one made
+    by :func:`fk`, the least-moved one for recorded joints). Row 0 is zero.
+    """
+    G = global_from_local(poses)
+    J = np.asarray(joints, dtype=np.float64)
+    ok = np.isfinite(J).all(axis=(1, 2)) & np.isfinite(G).all(axis=(1, 2, 3))
+    off = np.zeros((24, 3))
+    for j in range(1, 24):
+        p = PARENTS[j]
+        local = np.einsum("tba,tb->ta", G[ok, p], J[ok, j] - J[ok, p])
+        off[j] = np.median(local, axis=0)
+    return off
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.maximum(n, 1e-12)

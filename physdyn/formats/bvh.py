@@ -3,8 +3,9 @@
 Reading, two cases:
 
 * A BVH with the SMPL skeleton (all 24 SMPL joint names, as :func:`write_bvh`
-  writes): the local rotations are read directly, so a written file reads
-  back exactly.
+  writes): the local rotations are read directly, and the joints from the
+  file's offsets, so a written file reads back exactly (the writer takes the
+  skeleton from the motion's joints).
 * Any other skeleton (CMU 31 joints: Hips, LeftHip, LeftKnee ...): retargeted.
   First the BVH world joint rotations and positions are computed from the
   channels. Each SMPL joint is placed at a BVH joint (or between two, see
@@ -40,6 +41,7 @@ from physdyn.formats._smpl import (
     JointMap,
     children,
     local_from_global,
+    offsets_from_joints,
     rest_offsets,
     retarget,
 )
@@ -309,7 +311,9 @@ def write_bvh(
     Args:
         path: Output ``.bvh``.
         motion: The motion (poses, pelvis).
-        offsets: (24, 3) rest offsets [m] (default neutral SMPL; scale them for a subject).
+        offsets: (24, 3) rest offsets [m]; default the skeleton of ``motion.joints``
+            (:func:`~physdyn.formats._smpl.offsets_from_joints`: a refined result's
+            body, so the file reads back with its joints), else the neutral SMPL.
         units_per_metre: File units per metre (1 = metres, 100 = centimetres).
         order: Rotation channel order, ``"ZYX"`` or ``"XYZ"`` (intrinsic, as BVH reads them).
 
@@ -320,7 +324,12 @@ def write_bvh(
     if order not in ("ZYX", "XYZ", "ZXY", "YXZ", "YZX", "XZY"):
         raise InputError("write_bvh", "order", "a permutation of XYZ", repr(order))
     units_per_metre = check_positive(units_per_metre, "units_per_metre", "write_bvh")
-    off = rest_offsets() if offsets is None else np.asarray(offsets, dtype=np.float64)
+    if offsets is not None:
+        off = np.asarray(offsets, dtype=np.float64)
+    elif motion.joints is not None and not np.isnan(motion.joints).all():
+        off = offsets_from_joints(motion.poses, motion.joints)
+    else:
+        off = rest_offsets()
     off = off * units_per_metre
     rot_ch = " ".join(f"{a}rotation" for a in order)
     lines = ["HIERARCHY"]
