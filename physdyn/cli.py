@@ -571,6 +571,8 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["gaps"] = args.gaps
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
+    if motion.source and motion.source != args.input:
+        print(f"read: {motion.source}")  # which track and records of a PHALP file
     estimate = formats.is_estimate(args.input, fmt)
     zero_lag = args.smooth == "zero-lag"
     if args.smooth in ("on", "zero-lag") or (args.smooth == "auto" and estimate):
@@ -624,7 +626,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         from physdyn.refinement import checked_labels
 
         contacts = checked_labels(
-            _read_labels(args.contacts), motion.n_frames, args.contacts, of=args.input
+            _read_labels(args.contacts),
+            motion.n_frames,
+            args.contacts,
+            of=motion.source or args.input,
         )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)

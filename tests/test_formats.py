@@ -602,3 +602,18 @@ def test_load_npz_says_what_a_non_npz_file_is(tmp_path):
         )
     np.savez(tmp_path / "ok.npz", q=np.ones(2))
     assert load_npz(tmp_path / "ok.npz")["q"].tolist() == [1.0, 1.0]
+
+
+def test_phalp_source_says_which_track_and_records(tmp_path):
+    import joblib
+    from conftest import shared_file
+
+    records = phalp.load_records(shared_file("estimator/phalp_walk.pkl"))
+    whole = formats.read(shared_file("estimator/phalp_walk.pkl"), focal=1500)
+    assert whole.source == str(shared_file("estimator/phalp_walk.pkl"))
+    for _, rec in records[:3]:
+        rec["tid"] = []  # the person appears in record 3
+    late = tmp_path / "late.pkl"
+    joblib.dump(dict(records), late)
+    m = formats.read(late, focal=1500)
+    assert m.n_frames == 64 and m.source == f"{late} (track 1 of [1], records 3-66 of 67)"

@@ -339,7 +339,7 @@ def read_phalp_track(
         fps=fps,
         confidence=np.clip(conf, 0.0, 1.0),
         betas=np.mean(betas, axis=0) if betas else None,
-        source=str(path),
+        source=_span(path, track, idx, recs),
     )
     return PhalpTrack(
         motion=motion,
@@ -351,6 +351,18 @@ def read_phalp_track(
         track=int(track),
         filled=filled,
     )
+
+
+def _span(path: Path, track: int, idx: np.ndarray, recs: list[tuple[str, dict]]) -> str:
+    """The motion's source: the file, with its track and records where it is not all.
+
+    Labels and camera trajectories count the file's records, so a track that starts
+    late or shares the file says which records it holds.
+    """
+    people = sorted({t for _, r in recs for t in _tids(r)})
+    if people == [track] and len(idx) == len(recs):
+        return str(path)
+    return f"{path} (track {track} of {people}, records {idx[0]}-{idx[-1]} of {len(recs)})"
 
 
 def read_phalp(path: str | os.PathLike[str], **options: Any) -> Motion:
