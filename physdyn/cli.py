@@ -586,6 +586,7 @@ def _run_refine(args: argparse.Namespace) -> int:
             "(--smooth off)"
         )
     body = None
+    input_frame = None
     scene_spec = args.scene
     if scene_spec is None:
         scene_spec = "auto" if fmt == "phalp" and args.camera is None else "flat"
@@ -595,9 +596,10 @@ def _run_refine(args: argparse.Namespace) -> int:
                 "floor of its own; --scene flat keeps y = 0)"
             )
     if scene_spec == "auto":
-        from physdyn.frontend import auto_scene
+        from physdyn.frontend import auto_scene, levelling
 
         motion, scene, fit, holds = auto_scene(motion)
+        input_frame = np.linalg.inv(levelling(fit))
         print(
             f"floor fitted to the feet: normal {np.round(fit.normal, 3).tolist()}, "
             f"residual {fit.residual_rms * 1000:.1f} mm over {int(np.sum(fit.inliers))} points"
@@ -612,6 +614,8 @@ def _run_refine(args: argparse.Namespace) -> int:
         body = subject_body(motion, mass=args.mass, height=args.height)
         motion = ground_motion(motion, body)  # a vertical shift: the same body
         shift = float(np.nanmedian(motion.pelvis[:, 1] - before))
+        input_frame = np.eye(4)
+        input_frame[1, 3] = -shift
         print(f"floor: the motion moved by {shift:+.3f} m along y, its feet onto y = 0")
     else:
         scene = Scene.from_spec(scene_spec, up=args.up, scale=args.scale, others=("floor", "auto"))
@@ -646,6 +650,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         dump_failures=args.dump_failures,
     )
     elapsed = time.perf_counter() - t0
+    if input_frame is not None:  # what moved the file's motion into the scene's world
+        from dataclasses import replace
+
+        result = replace(result, input_frame=input_frame)
     out = result.save(args.out)
     codes, counts = np.unique(result.status, return_counts=True)
     print(

@@ -52,10 +52,12 @@ __all__ = [
     "invert_poses",
     "level_on_fitted_floor",
     "level_to_floor",
+    "levelling",
     "reject_outliers",
     "smooth_estimate",
     "smooth_motion",
     "torso_up",
+    "transform_motion",
     "world_rotation",
 ]
 
@@ -441,23 +443,41 @@ def _rot_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis / s * np.arctan2(s, c)).as_matrix()
 
 
-def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
-    """Rotate the world so the floor normal is +y and shift the floor to y = 0.
+def levelling(fit: FloorFit) -> np.ndarray:
+    """(4, 4) rigid transform from the motion's frame to the one levelled on ``fit``.
 
-    The rotation is the minimal one taking ``fit.normal`` to +y (the heading is
-    kept). Joint 0's orientation, the pelvis and ``joints`` are all transformed;
-    missing frames (NaN) stay missing.
+    ``p' = Q p - (0, offset, 0)``, ``Q`` the minimal rotation taking ``fit.normal``
+    to +y (the heading is kept): the floor becomes y = 0.
     """
-    Q = _rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
-    shift = np.array([0.0, fit.offset, 0.0])  # Q maps the plane to y = offset
+    T = np.eye(4)
+    T[:3, :3] = _rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
+    T[1, 3] = -fit.offset  # Q maps the plane to y = offset
+    return T
+
+
+def transform_motion(motion: Motion, transform: np.ndarray) -> Motion:
+    """The motion moved rigidly: ``p' = R p + t`` for ``transform = [[R, t], [0, 1]]``.
+
+    Joint 0's orientation, the pelvis and ``joints`` are transformed; missing frames
+    (NaN) stay missing.
+    """
+    T = np.asarray(transform, dtype=np.float64)
+    R, t = T[:3, :3], T[:3, 3]
     poses = motion.poses.copy()
     ok = np.isfinite(poses[:, 0]).all(axis=1)
     poses[ok, 0] = Rotation.from_matrix(
-        Q @ Rotation.from_rotvec(poses[ok, 0]).as_matrix()
+        R @ Rotation.from_rotvec(poses[ok, 0]).as_matrix()
     ).as_rotvec()
-    pelvis = motion.pelvis @ Q.T - shift
-    joints = None if motion.joints is None else motion.joints @ Q.T - shift
-    return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
+    joints = None if motion.joints is None else motion.joints @ R.T + t
+    return replace(motion, poses=poses, pelvis=motion.pelvis @ R.T + t, joints=joints)
+
+
+def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
+    """Rotate the world so the floor normal is +y and shift the floor to y = 0.
+
+    :func:`transform_motion` by :func:`levelling`; missing frames stay missing.
+    """
+    return transform_motion(motion, levelling(fit))
 
 
 def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[Motion, FloorFit]:
@@ -674,7 +694,8 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     :func:`foothold_scene`. When plants lie more than :data:`FOOTHOLD_RISE` below
     the fitted floor (a walk down stairs may fit its floor to a tread), the motion
     is raised so that the lowest plant is on the floor: every plant then stands on
-    the floor or on a box.
+    the floor or on a box, and the returned fit's offset is that of the floor under
+    the lowest plant, so that :func:`levelling` of it is the whole move.
 
     Returns:
         The levelled motion, the scene, the floor fit and the footholds.
@@ -685,9 +706,8 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     plants = find_footholds(fill_missing(levelled), rise=None)
     lowest = min((f.centre[1] for f in plants), default=0.0)
     if lowest < -FOOTHOLD_RISE:
-        up = np.array([0.0, -lowest, 0.0])
-        joints = None if levelled.joints is None else levelled.joints + up
-        levelled = replace(levelled, pelvis=levelled.pelvis + up, joints=joints)
+        fit = replace(fit, offset=fit.offset + lowest)
+        levelled = level_to_floor(motion, fit)
     holds = find_footholds(fill_missing(levelled))
     return levelled, foothold_scene(holds), fit, holds
 

@@ -26,7 +26,7 @@ import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -161,6 +161,13 @@ class RefinedMotion:
             ignores it: the world the motion is in. Saved with the result;
             ``physdyn view`` and ``physdyn eval`` use it when given no
             ``--scene``. None for a result file written before 2026-12-18.
+        input_frame: (4, 4) rigid transform ``[[R, t], [0, 1]]`` from this result's
+            world to the frame of the file it was refined from, ``p_in = R p + t``,
+            when ``physdyn refine`` moved the motion first (``--scene auto`` levels
+            it on its fitted floor, ``--scene floor`` shifts it); None: the same frame.
+            :meth:`to_motion` with ``frame="input"`` applies it (to overlay the
+            result on the video of a camera-frame track, or score it against ground
+            truth in the file's frame).
     """
 
     q: np.ndarray
@@ -180,6 +187,7 @@ class RefinedMotion:
     body: Humanoid
     timings: dict[str, float] = field(default_factory=dict)
     scene: Scene | None = None
+    input_frame: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -221,9 +229,17 @@ class RefinedMotion:
             clearance=scene.clearance(feet),
         )
 
-    def to_motion(self) -> Motion:
-        """The refined motion as a :class:`physdyn.Motion` (with labels and joints)."""
-        return Motion(
+    def to_motion(self, frame: Literal["result", "input"] = "result") -> Motion:
+        """The refined motion as a :class:`physdyn.Motion` (with labels and joints).
+
+        Args:
+            frame: ``"result"``: in the world it was refined in (the scene's);
+                ``"input"``: moved back by :attr:`input_frame` into the frame of the
+                file it came from (the same when :attr:`input_frame` is None).
+        """
+        if frame not in ("result", "input"):
+            raise InputError("to_motion", "frame", "'result' or 'input'", repr(frame))
+        motion = Motion(
             poses=self.poses,
             pelvis=self.pelvis,
             fps=self.fps,
@@ -231,6 +247,13 @@ class RefinedMotion:
             joints=self.joints,
             source="refined",
         )
+        if frame == "input" and self.input_frame is not None:
+            from physdyn.frontend import transform_motion
+
+            motion = replace(
+                transform_motion(motion, self.input_frame), source="refined, input frame"
+            )
+        return motion
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the result file of DESIGN.md §9 (``.npz``), atomically."""
@@ -258,6 +281,7 @@ class RefinedMotion:
             gender=np.asarray(self.body.gender),
             height=np.asarray(self.body.height),
             **({} if self.scene is None else self.scene.to_arrays()),
+            **({} if self.input_frame is None else {"input_frame": self.input_frame}),
         )
 
     @classmethod
@@ -317,7 +341,19 @@ class RefinedMotion:
             timings=timings,
             body=result_body(arrays),
             scene=scene,
+            input_frame=_input_frame(data.get("input_frame"), str(path)),
         )
+
+
+def _input_frame(value: np.ndarray | None, source: str) -> np.ndarray | None:
+    """A result file's ``input_frame``: None, or a (4, 4) rigid transform."""
+    if value is None:
+        return None
+    T = np.asarray(value, dtype=np.float64)
+    R = T[:3, :3] if T.shape == (4, 4) else None
+    if R is None or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or not np.isfinite(T).all():
+        raise InputError(source, "input_frame", "a (4, 4) rigid transform", f"shape {T.shape}")
+    return T
 
 
 def _fill_missing(

@@ -337,10 +337,16 @@ def test_a_walk_down_stairs_stands_on_its_lowest_plant():
     on_landing, fit = level_on_fitted_floor(down)
     assert fit.offset == pytest.approx(0.45, abs=0.01)  # the floor fitted to the landing
     assert min(f.centre[1] for f in find_footholds(on_landing, rise=None)) < -0.25
-    levelled, _, _, holds = auto_scene(down)
+    levelled, _, raised, holds = auto_scene(down)
     assert min(f.centre[1] for f in find_footholds(levelled, rise=None)) == pytest.approx(
         0, abs=0.01
     )
+    # The returned fit is the whole move, the raise included: undone, it gives the input.
+    back = fe.transform_motion(levelled, np.linalg.inv(fe.levelling(raised)))
+    np.testing.assert_allclose(back.pelvis, down.pelvis, atol=1e-9)
+    np.testing.assert_allclose(back.joints, down.joints, atol=1e-9)
+    assert _rot_err(back.poses[:, 0], down.poses[:, 0]) < 1e-9
+    assert raised.offset == pytest.approx(0.15, abs=0.01)  # the first tread's height
     np.testing.assert_allclose(
         sorted({round(f.centre[1], 2) for f in holds}), [0.15, 0.3], atol=0.01
     )
@@ -365,6 +371,11 @@ def test_a_raised_foot_that_bears_no_weight_is_not_a_foothold():
     stairs = physdyn.formats.read(shared_file("estimator/phalp_stair_up.pkl"), focal=1500)
     climb, _ = level_on_fitted_floor(stairs)
     assert len(find_footholds(climb)) == len(find_footholds(climb, support=0.0)) == 10
+
+
+def _rot_err(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest angle between two (T, 3) rotation-vector arrays [rad]."""
+    return float((Rotation.from_rotvec(a).inv() * Rotation.from_rotvec(b)).magnitude().max())
 
 
 def test_fit_floor_fits_only_the_height_of_a_clip_too_short_for_a_tilt() -> None:

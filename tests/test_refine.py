@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import corrupt
+from scipy.spatial.transform import Rotation
 
 import physdyn
 from physdyn.config import Config
@@ -288,6 +289,23 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
     ):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert r.kkt_solves.any()  # the hot start solved frames, and that is kept
+    assert back.input_frame is None
+    np.testing.assert_array_equal(back.to_motion("input").pelvis, back.pelvis)
+    turn = np.eye(4)
+    turn[:3, :3] = Rotation.from_rotvec([0.0, 0.0, 0.1]).as_matrix()
+    turn[:3, 3] = [0.0, 0.5, 0.0]
+    moved = RefinedMotion.load(replace(r, input_frame=turn).save(tmp_path / "moved.npz"))
+    np.testing.assert_array_equal(moved.input_frame, turn)
+    inp = moved.to_motion("input")
+    np.testing.assert_allclose(inp.joints, r.joints @ turn[:3, :3].T + turn[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(inp.pelvis, r.pelvis @ turn[:3, :3].T + turn[:3, 3], atol=1e-12)
+    with pytest.raises(InputError, match="'result' or 'input'"):
+        r.to_motion("camera")
+    skewed = dict(np.load(tmp_path / "moved.npz"))
+    skewed["input_frame"] = np.diag([2.0, 1.0, 1.0, 1.0])
+    np.savez(tmp_path / "skewed.npz", **skewed)
+    with pytest.raises(InputError, match=r"input_frame': expected a \(4, 4\) rigid transform"):
+        RefinedMotion.load(tmp_path / "skewed.npz")
     stages = ("reference", "dynamics", "assembly", "solve", "integration")
     assert tuple(r.timings) == stages and all(r.timings[k] > 0 for k in stages)
     assert back.timings == r.timings
@@ -877,7 +895,14 @@ def test_cli_refine_warns_when_the_feet_stand_above_the_floor(tmp_path, capsys) 
                 "--scene floor moves" in printed.err and "--scene auto fits a floor" in printed.err
             )
         assert ("floor: the motion moved by -0.69" in printed.out) == (scene == "floor")
-        shares[scene] = RefinedMotion.load(out).physics()["weight_share_mean"]
+        result = RefinedMotion.load(out)
+        shares[scene] = result.physics()["weight_share_mean"]
+        # What moved it is kept: back in the file's frame, the floor's shift is undone.
+        assert (result.input_frame is None) == (scene == "flat")
+        back = result.to_motion(frame="input")
+        if scene == "floor":
+            shift = np.broadcast_to([0.0, 0.69, 0.0], back.pelvis.shape)
+            np.testing.assert_allclose(back.pelvis - result.pelvis, shift, atol=0.01)
     assert shares["flat"] < 0.1 < 0.5 < shares["floor"] < shares["auto"]
 
 
