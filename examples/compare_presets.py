@@ -21,6 +21,8 @@ import argparse
 import sys
 import time
 
+import numpy as np
+
 import physdyn
 from physdyn import metrics, synthetic
 from physdyn.demo import demo_scene
@@ -43,14 +45,32 @@ def main() -> int:
     est = synthetic.corrupt(gt, seed=args.seed, body=body)
     print(f"scene: {scene.name}; {gt.n_frames} frames at {gt.fps:g} fps")
 
-    def score(joints):
-        return metrics.evaluate(joints, gt.joints, fps=gt.fps, scene=scene, contacts=gt.contacts)
+    def soles(motion_or_q):  # the body's own sole points, which the optimizer controls
+        q = (
+            motion_or_q
+            if isinstance(motion_or_q, np.ndarray)
+            else body.q_from_smpl(motion_or_q.poses, motion_or_q.pelvis)
+        )
+        return body.point_positions(q)[:, 24:]
 
-    rows = {"input": score(est.joints)}
+    gt_feet = soles(gt)
+
+    def score(joints, feet):
+        return metrics.evaluate(
+            joints,
+            gt.joints,
+            fps=gt.fps,
+            scene=scene,
+            contacts=gt.contacts,
+            pred_feet=feet,
+            gt_feet=gt_feet,
+        )
+
+    rows = {"input": score(est.joints, soles(est))}
     for name in PRESETS:
         t0 = time.perf_counter()
         r = physdyn.refine(est, body=body, scene=scene, config=physdyn.Config.preset(name))
-        rows[name] = score(r.joints)
+        rows[name] = score(r.joints, soles(r.q))
         print(
             f"{name}: {r.n_frames / (time.perf_counter() - t0):.0f} frames/s, "
             f"{int((r.status != 0).sum())} frames not solved normally"

@@ -6,11 +6,14 @@ treads); a seeded "monocular estimate" of it (``physdyn.synthetic.corrupt``:
 sunk ~3 cm, noisy, jittery, drifting) is refined with ``physdyn.refine`` on
 ``physdyn.Scene.stairs``, so the feet end up on the treads, not inside the
 steps. Prints the paper-style metrics table of the input and the result
-against the ground truth and saves the result.
+against the ground truth, on the body's own sole points, and saves the result.
+Penetration is DESIGN.md's vertical clearance ``y - h(x, z)``: a toe touching a
+riser's face, a millimetre or two inside it, counts as deep as the step is high
+(on the default walk 4 frames, 0.1-2.7 mm inside by the signed distance).
 
 Run::
 
-    python examples/refine_on_stairs.py [--steps 10] [--rise 0.15] [--out stairs.npz]
+    python examples/refine_on_stairs.py [--steps 10] [--rise 0.15] [--out refined_stairs.npz]
 
 (The real stair clip in ../shared/data, ``phalp_stair_up.pkl``, has no known
 stair geometry, so this example uses the synthetic walk, where it is exact.)
@@ -59,8 +62,26 @@ def main() -> int:
         f"refined: {int(np.sum(result.status == 0))}/{result.n_frames} frames solved; "
         f"wrote {result.save(args.out)}"
     )
+    # Scored on the body's own sole points, the ones the optimizer keeps out of the
+    # steps (the joints' approximation of the soles sits a few millimetres off them).
+    soles = {
+        name: body.point_positions(q)[:, 24:]
+        for name, q in (
+            ("gt", body.q_from_smpl(gt.poses, gt.pelvis)),
+            ("input", body.q_from_smpl(est.poses, est.pelvis)),
+            ("refined", result.q),
+        )
+    }
     rows = {
-        name: metrics.evaluate(j, gt.joints, fps=gt.fps, scene=scene, contacts=gt.contacts)
+        name: metrics.evaluate(
+            j,
+            gt.joints,
+            fps=gt.fps,
+            scene=scene,
+            contacts=gt.contacts,
+            pred_feet=soles[name],
+            gt_feet=soles["gt"],
+        )
         for name, j in (("input", est.joints), ("refined", result.joints))
     }
     print(metrics.format_table(rows))

@@ -82,6 +82,10 @@ _RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi 
 #: Depth below the height map's top [m] past which grounding asks the mesh how deep a
 #: foot point really is (:func:`ground_reference`).
 _DEEP_INSIDE = 0.03
+#: Solves of a frame after its first for the sides its answers step into
+#: (:meth:`_SceneQuery.sides_entered`): a re-solve that stops one toe at a side can
+#: send the other into a box (the zero-lag PHALP climb: 25 cm across, 107 mm in).
+_SIDE_ROUNDS = 3
 
 #: Rounds of tilt correction and contact estimation when the labels are estimated
 #: (``Config.tilt_correction``): the second round's labels see the corrected feet.
@@ -521,7 +525,7 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = scene.clearance(feet, beside_depth=beside_depth)  # (T, 4)
+    clearance = scene.clearance(feet, beside_depth=beside_depth, exact=False)  # (T, 4)
     deep = clearance < -_DEEP_INSIDE
     if deep.any() and not scene.is_flat:
         # A point deep below the top near a solid's side is that far inside, not
@@ -1282,17 +1286,23 @@ def _refine(
             sol = qp.solve(problem, G, s.h, s.M, Jc)
             c3 = time.perf_counter()
             stepped = _stepped(model, q, v, dt, sol)
-            if stepped is not None and look_ahead:
+            rows = surf
+            for _ in range(_SIDE_ROUNDS if look_ahead else 0):
+                if stepped is None:
+                    break
                 # Where the answer takes the foot points, to first order: a step into a
-                # solid's side makes that side the point's row, and the frame is solved again.
+                # solid's side makes that side the point's row, and the frame is solved
+                # again; the new answer, which can move another point, is checked too.
                 ends = s.positions[24:] + dt * (Jc @ stepped[1]).reshape(N_CONTACT, 3)
-                walls = query.sides_entered(s.positions[24:], ends, surf)
-                if walls is not None:
-                    again, G2 = qp.assemble(s, q, v, walkable(frame, walls), walls)
-                    sol2 = qp.solve(again, G2, s.h, s.M, Jc)
-                    stepped2 = _stepped(model, q, v, dt, sol2)
-                    if stepped2 is not None:
-                        problem, sol, stepped = again, sol2, stepped2
+                walls = query.sides_entered(s.positions[24:], ends, rows)
+                if walls is None:
+                    break
+                again, G2 = qp.assemble(s, q, v, walkable(frame, walls), walls)
+                sol2 = qp.solve(again, G2, s.h, s.M, Jc)
+                stepped2 = _stepped(model, q, v, dt, sol2)
+                if stepped2 is None:
+                    break
+                problem, sol, stepped, rows = again, sol2, stepped2, walls
             if stepped is not None and sol is not None:
                 q_new, v_new = stepped
                 forces[t], tau[t] = sol.forces, sol.tau

@@ -24,8 +24,11 @@ Height-map conventions (apply to every scene with a mesh):
   triangles onto the grid, which computes exactly that first hit for every
   node; ``method="ray"`` uses trimesh ray casting instead (fast only with
   embreex; pure numpy ray casting of 10^6 rays takes minutes).
-- Nodes where the ray hits nothing are filled with the lowest surface height
-  found anywhere in the grid (so a table on an implicit floor is not a hole).
+- Nodes where the ray hits nothing (a scene without a floor) are filled with the
+  height of the meshes' lowest vertex: the ground the scene stands on, so a table's
+  legs, a box's or a staircase's bottom stand on an implicit floor, not on a
+  plateau at their lowest top (the lowest hit, the rule until 2026-12-24, raised
+  the room around a lone table to the table's top).
 - Outside the grid a query is clamped to the nearest edge value and flagged.
 - Vertical faces (risers, box sides) make ``h`` discontinuous; bilinear
   interpolation spreads the jump over one cell (a few millimetres at 1024
@@ -57,6 +60,7 @@ __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_RESOLUTION",
     "SCENE_KEYS",
+    "STEEP_NORMAL",
     "UNDER_DEPTH",
     "WALKABLE_NORMAL",
     "Z_UP_TO_Y_UP",
@@ -71,6 +75,10 @@ DEFAULT_MARGIN = 0.5
 #: A point deeper than this below the height map's top, in a scene with overhangs, is
 #: checked against the mesh: under a table top it stands on what is below it [m].
 UNDER_DEPTH = 0.02
+#: Below this n_y a height-map cell holds a vertical face (cos 80 deg): there
+#: :meth:`Scene.clearance` reads the mesh's own top, not the blend of both sides.
+STEEP_NORMAL = float(np.cos(np.radians(80.0)))
+
 #: Least n_y of the surface a foot point can stand on, cos 45 deg: a surface steeper
 #: than this is a side.
 WALKABLE_NORMAL = float(np.cos(np.radians(45.0)))
@@ -79,7 +87,7 @@ WALKABLE_NORMAL = float(np.cos(np.radians(45.0)))
 BESIDE_DEPTH = 0.10
 #: Farthest that rule looks sideways for the way out [m].
 BESIDE_REACH = 0.30
-_HASH_VERSION = b"physdyn-heightmap-v1"
+_HASH_VERSION = b"physdyn-heightmap-v2"  # v2: no-hit nodes at the lowest vertex
 #: The keys of a scene in an ``.npz`` (:meth:`Scene.to_arrays`; result files carry them).
 SCENE_KEYS = ("scene", "scene_vertices", "scene_faces")
 
@@ -448,6 +456,45 @@ def _rasterize_top(
         np.maximum.at(out, (i * nz + j)[inside], y[inside])
         start = stop
     return out.reshape(nx, nz)
+
+
+def _top_at(
+    vertices: np.ndarray, faces: np.ndarray, x: np.ndarray, z: np.ndarray, chunk: int = 1 << 22
+) -> np.ndarray:
+    """Highest triangle point above each point (x, z) (N,) [m]; ``-inf`` where none is.
+
+    The first hit of a downward ray, as :func:`_rasterize_top` computes it on a grid,
+    at arbitrary points: the exact surface, where the bilinear height map blends the
+    two sides of a vertical face over one cell.
+    """
+    out = np.full(len(x), -np.inf)
+    tri = vertices[faces]  # (F, 3, 3)
+    ax, ay, az = tri[:, 0, 0], tri[:, 0, 1], tri[:, 0, 2]
+    bx, by, bz = tri[:, 1, 0], tri[:, 1, 1], tri[:, 1, 2]
+    cx, cy, cz = tri[:, 2, 0], tri[:, 2, 1], tri[:, 2, 2]
+    det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
+    keep = np.abs(det) > 1e-14  # a vertical triangle is never the first hit
+    if not keep.any() or len(x) == 0:
+        return out
+    ax, ay, az, bx, by, bz, cx, cy, cz, det = (
+        a[keep] for a in (ax, ay, az, bx, by, bz, cx, cy, cz, det)
+    )
+    lo_x, hi_x = np.minimum(np.minimum(ax, bx), cx), np.maximum(np.maximum(ax, bx), cx)
+    lo_z, hi_z = np.minimum(np.minimum(az, bz), cz), np.maximum(np.maximum(az, bz), cz)
+    a0, b0 = (bz - cz) / det, (cx - bx) / det
+    a1, b1 = (cz - az) / det, (ax - cx) / det
+    step = max(1, chunk // len(det))
+    for s in range(0, len(x), step):
+        px, pz = x[s : s + step, None], z[s : s + step, None]
+        pt, t = np.nonzero((px >= lo_x) & (px <= hi_x) & (pz >= lo_z) & (pz <= hi_z))
+        dx, dz = px[pt, 0] - cx[t], pz[pt, 0] - cz[t]
+        l0 = a0[t] * dx + b0[t] * dz
+        l1 = a1[t] * dx + b1[t] * dz
+        l2 = 1.0 - l0 - l1
+        inside = (l0 >= -1e-9) & (l1 >= -1e-9) & (l2 >= -1e-9)
+        y = l0 * ay[t] + l1 * by[t] + l2 * cy[t]
+        np.maximum.at(out, s + pt[inside], y[inside])
+    return out
 
 
 def _raycast_top(
@@ -1229,7 +1276,7 @@ class Scene:
     def _build_grid(
         self, bounds: tuple[float, float, float, float], res: tuple[int, int], method: str
     ) -> np.ndarray:
-        """(nx, nz) first-hit heights [m], no-hit nodes filled with the lowest hit."""
+        """(nx, nz) first-hit heights [m], no-hit nodes filled with the lowest vertex."""
         meshes = self.meshes
         grid = np.full(res, -np.inf)
         if meshes:
@@ -1254,8 +1301,7 @@ class Scene:
             np.maximum(grid, fl.height, out=grid)
         hit = np.isfinite(grid)
         if not hit.all():
-            fill = grid[hit].min() if hit.any() else min(s.mesh.bounds[0, 1] for s in meshes)
-            grid[~hit] = fill
+            grid[~hit] = min(s.mesh.bounds[0, 1] for s in meshes)
         return grid
 
     # ----------------------------------------------------------------- queries
@@ -1322,10 +1368,32 @@ class Scene:
     def _top_floor(self) -> float:
         return max(f.height for f in self.floors)
 
-    def clearance(self, points: Any, beside_depth: float | None = None) -> np.ndarray:
+    def exact_height(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """(N,) the scene's top at 1-D arrays x, z [m]: the first hit of a downward ray.
+
+        What the height map's nodes hold (:meth:`heightmap`: floors, mesh tops, the
+        lowest vertex where nothing is hit), computed at the points themselves;
+        between nodes it is the surface, not the bilinear blend. Cost grows with the
+        number of triangles: meant for the few points over a steep cell.
+        """
+        x, z = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
+        h = np.full(x.shape, -np.inf)
+        for m in self.meshes:
+            np.maximum(h, _top_at(m.mesh.vertices, m.mesh.faces, x, z), out=h)
+        for fl in self.floors:
+            np.maximum(h, fl.height, out=h)
+        if self.meshes:
+            h[~np.isfinite(h)] = min(m.mesh.bounds[0, 1] for m in self.meshes)
+        return h
+
+    def clearance(
+        self, points: Any, beside_depth: float | None = None, exact: bool = True
+    ) -> np.ndarray:
         """Clearance [m] of points (..., 3) above what is under them -> (...).
 
-        The vertical gap ``y - h(x, z)`` to the height map; in a scene with overhangs
+        The vertical gap ``y - h(x, z)`` to the scene's top, the height map's (over a
+        cell the map makes steeper than :data:`STEEP_NORMAL`, a vertical face's cell,
+        the mesh's own, :meth:`exact_height`); in a scene with overhangs
         (:attr:`has_overhangs`), for a point more than :data:`UNDER_DEPTH` below the
         top whose signed distance to the mesh is larger by 2 cm, that signed
         distance: a foot under a table stands on the floor, not 70 cm inside the
@@ -1340,11 +1408,23 @@ class Scene:
         estimate's foot 6 cm inside a stair's side and 19 cm below its top is a foot
         beside the stairs placed 6 cm off, not one 19 cm too low. None (the default,
         and what the metrics score): the gap below the top.
+
+        ``exact=False`` keeps the height map's blend over steep cells too: what
+        :func:`physdyn.refine`'s reference stage (contact labels, tilt, grounding)
+        was tuned on. With the exact top there, the zero-lag PHALP climb's labels
+        changed beside a riser and one 60 Hz step ended a toe 19 mm inside a box
+        (0.9 mm with the blend; benchmarks/accuracy.py, moved boxes).
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
         flat = c.reshape(-1)
         pf = p.reshape(-1, 3)
+        if exact and not self.is_flat:
+            # Over a vertical face the bilinear map blends its two sides over one cell
+            # (a toe 0.4 mm before a riser read 9 cm deep): there the mesh's own top.
+            steep = np.flatnonzero(self.normal(pf[:, 0], pf[:, 2])[:, 1] < STEEP_NORMAL)
+            if steep.size:
+                flat[steep] = pf[steep, 1] - self.exact_height(pf[steep, 0], pf[steep, 2])
         under, distance, _ = self.under_overhang(pf, flat)
         flat[under] = distance
         if beside_depth is not None and not self.is_flat:

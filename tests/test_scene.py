@@ -165,9 +165,15 @@ def test_box_on_floor_and_room_composition():
     # Under the table the height map sees the table top, the signed distance the floor.
     p = np.array([[1.5, 0.3, 0.0], [1.5, 0.8, 0.0], [0.2, 0.2, 0.15], [0.2, 0.5, 0.15]])
     np.testing.assert_allclose(room.signed_distance(p), [0.3, 0.05, -0.05, 0.25], atol=1e-9)
-    # A box alone (no floor): nodes without hit take the lowest surface height (its top).
+    # A box alone (no floor): nodes without hit take the lowest vertex (its bottom), the
+    # ground it stands on, not its top (which had raised the room around it).
     alone = Scene.box((0, 0, 0), (1, 0.5, 1), resolution=64)
-    assert np.all(alone.heightmap().grid == 0.5)
+    np.testing.assert_allclose(alone.height([0.5, 1.3, -0.3], [0.5, 0.5, 1.2]), [0.5, 0.0, 0.0])
+    np.testing.assert_allclose(alone.clearance(np.array([[1.3, 0.0, 0.5]])), [0.0])
+    legs = [Scene.box((x, 0, z), (x + 0.05, 0.72, z + 0.05)) for x in (1, 1.95) for z in (0, 0.95)]
+    top = Scene.box((1.0, 0.72, 0.0), (2.0, 0.75, 1.0))
+    table = Scene.compose(top, *legs, resolution=128)  # a table mesh with no floor
+    np.testing.assert_allclose(table.height([1.5, 0.8], [0.5, 0.5]), [0.75, 0.0])
 
 
 def test_overhangs_and_what_a_point_stands_on():
@@ -605,3 +611,25 @@ def test_the_way_out_of_a_turned_box_points_through_its_side() -> None:
     q = np.array([[1.0, 0.01, 1.0]])
     found, r, u, c = wide.way_out(q, wide.clearance(q), 0.01)
     assert not found[0] and r[0] == 0.0 and not u.any() and c[0] == pytest.approx(-0.99)
+
+
+def test_clearance_before_a_riser_is_the_surface_not_the_blend() -> None:
+    """The bilinear map spreads a riser over one cell: a toe 0.4 mm in front of it read
+    9.4 cm deep (and every metric counted it). Over such a cell the mesh's top decides."""
+    s = Scene.stairs(origin=(0.0, 0.0, 2.5))  # first riser at z = 2.5, 0.17 m high
+    z = np.array([2.4996, 2.5004, 2.6, 2.0])
+    x = np.zeros(4)
+    np.testing.assert_allclose(s.exact_height(x, z), [0.0, 0.17, 0.17, 0.0], atol=1e-12)
+    assert 0.0 < s.height(0.0, 2.4996) < 0.17  # the blend the map holds
+    p = np.c_[x, np.full(4, 0.028), z]
+    np.testing.assert_allclose(s.clearance(p), [0.028, 0.028 - 0.17, 0.028 - 0.17, 0.028])
+    np.testing.assert_allclose(s.signed_distance(p[:1]), [0.0004], atol=1e-9)
+    # Away from risers the map and the surface agree; a ramp is not a riser.
+    ramp = Scene.ramp()
+    q = np.array([[0.3, 0.5, 0.7]])
+    assert ramp.clearance(q)[0] == pytest.approx(0.5 - ramp.height(0.3, 0.7))
+    # No floor: what nothing covers is the ground the meshes stand on.
+    box = Scene.box((0, 0, 0), (1, 0.5, 1))
+    np.testing.assert_allclose(
+        box.exact_height(np.array([0.5, 3.0]), np.array([0.5, 0.5])), [0.5, 0.0]
+    )
