@@ -12,9 +12,13 @@ angle over time) and ``physdyn.viz.plot_comparison``'s PNGs to ``--out``.
 
 The estimate is the CMU 131_01 walk of ``../shared/data`` at 30 fps seen through
 ``physdyn.estimate.simulate`` (without that folder, ``physdyn.synthetic``'s walk
-corrupted by ``synthetic.corrupt``). One sequence can lose: on seed 0's first 8 s
-MPJPE rose from 99.4 to 103.9 mm, on seeds 1 and 2 it fell from 117.6 to 81.4 and
-from 91.0 to 76.5 (benchmarks/RESULTS.md pools 9 sequences).
+corrupted by ``synthetic.corrupt``). One sequence can lose: on the first 8 s,
+tilt_correction off -> on took MPJPE from 92.9 to 94.5 mm on seed 0, from 107.2
+to 75.3 on seed 1 (the default) and from 90.2 to 68.7 on seed 2; W-MPJPE rose on
+seeds 0 and 1 (147.9 -> 176.6, 211.8 -> 260.6) and fell on seed 2 (180.2 ->
+162.9): the 2-frame alignment of each window turns a small tilt left at the
+start into a rotation that grows with the distance walked
+(benchmarks/RESULTS.md pools 9 sequences).
 
 Run::
 

@@ -114,7 +114,8 @@ def main() -> int:
     )
     print(
         f"root residual force with foot forces: mean {r1.mean():.1f} N, max {r1.max():.1f} N "
-        f"(left over in frames with no foot on the ground)"
+        "(what the foot forces cannot supply: a frame with no foot down, or a single "
+        "contact point, whose force cannot also give the root's torque)"
     )
     share = forces[sl, :, 1].sum(axis=1) / weight
     print(

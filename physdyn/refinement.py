@@ -234,7 +234,7 @@ class RefinedMotion:
         )
 
     def to_motion(self, frame: Literal["result", "input"] = "result") -> Motion:
-        """The refined motion as a :class:`physdyn.Motion` (with labels and joints).
+        """The refined motion as a :class:`physdyn.Motion` (labels, joints, height, mass).
 
         Args:
             frame: ``"result"``: in the world it was refined in (the scene's);
@@ -249,6 +249,8 @@ class RefinedMotion:
             fps=self.fps,
             contacts=self.contact_labels,
             joints=self.joints,
+            height=self.body.height,
+            mass=self.body.mass,  # refined again, it is the same subject
             source="refined",
         )
         if frame == "input" and self.input_frame is not None:

@@ -290,6 +290,8 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert r.kkt_solves.any()  # the hot start solved frames, and that is kept
     assert back.input_frame is None
+    again = back.to_motion()  # the same subject when refined again
+    assert (again.mass, again.height) == (body.mass, pytest.approx(body.height))
     np.testing.assert_array_equal(back.to_motion("input").pelvis, back.pelvis)
     turn = np.eye(4)
     turn[:3, :3] = Rotation.from_rotvec([0.0, 0.0, 0.1]).as_matrix()
