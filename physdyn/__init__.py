@@ -20,6 +20,7 @@ _LAZY = {
     "Config": "physdyn.config",
     "refine": "physdyn.refinement",
     "RefinedMotion": "physdyn.refinement",
+    "RefineWarning": "physdyn.refinement",
     "Scene": "physdyn.scene",
     "formats": "physdyn.formats",
     "metrics": "physdyn.metrics",

@@ -551,13 +551,14 @@ def _read_labels(path: str) -> object:
 
 def _run_refine(args: argparse.Namespace) -> int:
     import time
+    import warnings
 
     import numpy as np
 
     from physdyn import formats
     from physdyn.config import Config
     from physdyn.qp import QPStatus
-    from physdyn.refinement import refine, subject_body
+    from physdyn.refinement import MAX_RESET_SHARE, RefineWarning, refine, subject_body
     from physdyn.scene import Scene
 
     options: dict[str, object] = {}
@@ -641,14 +642,16 @@ def _run_refine(args: argparse.Namespace) -> int:
     _warn_if_implausible(motion, args.input)
     _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
-    result = refine(
-        motion,
-        body=body,
-        scene=scene,
-        config=config,
-        contacts=contacts,
-        dump_failures=args.dump_failures,
-    )
+    with warnings.catch_warnings():  # said below, with the command's own fixes
+        warnings.simplefilter("ignore", RefineWarning)
+        result = refine(
+            motion,
+            body=body,
+            scene=scene,
+            config=config,
+            contacts=contacts,
+            dump_failures=args.dump_failures,
+        )
     elapsed = time.perf_counter() - t0
     if input_frame is not None:  # what moved the file's motion into the scene's world
         from dataclasses import replace
@@ -700,9 +703,6 @@ def _tilted(config: Any, tilt: str, from_file: bool, estimate: bool) -> Any:
 #: Below this mean share of the body weight on the feet, ``refine`` warns that the
 #: scene probably misses the support under them (the root residual carries the body).
 MIN_WEIGHT_SHARE = 0.5
-#: Above this share of frames reset to the reference (``QPStatus.RESET_DIVERGED``),
-#: ``refine`` warns that the result is mostly the reference.
-MAX_RESET_SHARE = 0.1
 
 
 #: Above this pelvis speed [m/s] (sprinters peak near 12), ``refine`` warns of wrong

@@ -24,6 +24,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -42,8 +43,10 @@ from physdyn.scene import WALKABLE_NORMAL, Scene
 
 __all__ = [
     "BODY_KEYS",
+    "MAX_RESET_SHARE",
     "REFERENCE_FILLED",
     "WALKABLE_NORMAL",
+    "RefineWarning",
     "RefinedMotion",
     "checked_labels",
     "reference_motion",
@@ -1049,6 +1052,15 @@ class _SceneQuery:
         return q
 
 
+#: Above this share of frames reset to the reference (``QPStatus.RESET_DIVERGED``),
+#: :func:`refine` warns (:class:`RefineWarning`) that the result is mostly the reference.
+MAX_RESET_SHARE = 0.1
+
+
+class RefineWarning(UserWarning):
+    """A result that is probably not what was wanted (most frames reset, ...)."""
+
+
 def refine(
     motion: Motion,
     body: Humanoid | None = None,
@@ -1098,8 +1110,21 @@ def refine(
         scene = Scene.from_spec(scene)
     k = substeps(motion.fps, cfg)
     if k > 1 and motion.n_frames > 1:
-        return _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
-    return _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
+        result = _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
+    else:
+        result = _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
+    reset = float(np.mean((result.status & 15) == QPStatus.RESET_DIVERGED))
+    if reset > MAX_RESET_SHARE:
+        warnings.warn(
+            RefineWarning(
+                f"{reset:.0%} of the frames of {motion.source or 'the motion'} diverged from "
+                "the reference and were reset to it: the result is mostly the reference. The "
+                f"scene ({result.scene.name if result.scene else 'flat'}) is probably not "
+                "where the motion is (frontend.auto_scene fits a floor to the feet)"
+            ),
+            stacklevel=2,
+        )
+    return result
 
 
 def substeps(fps: float, config: Config | None = None) -> int:

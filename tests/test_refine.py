@@ -1440,3 +1440,33 @@ def test_cli_eval_row_names_and_one_line_warnings(monkeypatch) -> None:
     assert cli.main(["urdf", "--out", "h.urdf"]) == 0
     assert shown == ["warning: a reader's note\n"]  # no file, line or source
     assert warnings.formatwarning is before
+
+
+def test_refine_warns_when_most_frames_are_reset(tmp_path, capsys) -> None:
+    """The API says it too (a RefineWarning), not only the command line, which says it
+    once, with its own fixes: a camera-frame track on the y = 0 floor is reset."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    track = physdyn.formats.read(pkl, focal=1500)
+    with pytest.warns(physdyn.RefineWarning, match=r"100% of the frames of .* were reset"):
+        physdyn.refine(track, progress=False)
+    assert (
+        main(
+            [
+                "refine",
+                str(pkl),
+                "--focal",
+                "1500",
+                "--scene",
+                "flat",
+                "-o",
+                str(tmp_path / "r.npz"),
+            ]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert err.count("diverged from the reference") == 1 and "--scene auto" in err
