@@ -1367,7 +1367,8 @@ def test_refine_takes_preset_and_scene_names_and_refuses_other_kinds() -> None:
     from physdyn import synthetic
 
     m = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
-    r = physdyn.refine(m, scene="stairs", config="paper", progress=False)
+    with pytest.warns(physdyn.RefineWarning):  # a flat walk on stairs it walks into
+        r = physdyn.refine(m, scene="stairs", config="paper", progress=False)
     assert r.config == Config.paper() and r.scene.name.startswith("stairs")
     cases = (
         ({"motion": "walk.npz"}, "field 'motion': expected a physdyn.Motion (physdyn.formats"),
