@@ -754,8 +754,8 @@ def build_viewer(
 
     vis.set_animation(anim, play=play, repetitions=1 if not play else 0)
     if isinstance(window, OfflineWindow):
-        legend.append((None, f"{T} frames at {fps:g} Hz (shown at {clip_fps:g} Hz); "
-                             "Animations panel: play / time"))  # fmt: skip
+        rates = f"{T} frames at {round(fps, 2):g} Hz (shown at {round(clip_fps, 2):g} Hz)"
+        legend.append((None, f"{rates}; Animations panel: play / time"))
         window.legend = _legend(legend)
         window.manifest = {
             "generator": "physdyn.viz",
