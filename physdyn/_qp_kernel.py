@@ -47,6 +47,7 @@ PAR = (
     "force_cap",
     "root_cap",
     "inf",
+    "depenetration",
 )
 
 
@@ -105,6 +106,7 @@ def _fill_rows(
     no_sliding, slide_gate, slide_eps, reach = par[14] > 0.5, par[15], par[16], par[17]
     non_penetration, gate_distance = par[18] > 0.5, par[19]
     force_cap, root_cap, inf = par[20], par[21], par[22]
+    depenetration = par[23]
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -220,7 +222,10 @@ def _fill_rows(
             C[2 * K + i, c] = dt * jn
             fn += jn * v[c]
         if non_penetration:
-            lo[2 * K + i] = -dist[i] / dt - fn
+            out = -dist[i] / dt
+            if i >= K:  # a joint is moved out at most depenetration fast
+                out = min(out, depenetration)
+            lo[2 * K + i] = out - fn
     f_row0 = 2 * K + 28
     cap_row0 = f_row0 + nf
     root_row0 = cap_row0 + K

@@ -303,6 +303,16 @@ class Config:
             few cm above the floor) freezes a foot in the air while the root is
             pulled along, and the root residual diverges (see benchmarks/RESULTS.md).
         non_penetration: Add the non-penetration rows (foot points and joints).
+        depenetration_speed: Fastest a joint found inside the scene is moved out
+            [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``
+            (physics engines' "maximum depenetration velocity"); None: all of it in
+            one step, as DESIGN.md words the row (and ``paper``). On the zero-lag
+            PHALP climb with its boxes moved, a foot joint 19 mm inside a box beside
+            a planted heel was asked out at 1.15 m/s in one 60 Hz step: the QP met it
+            with the root residual at its 2-body-weight cap, a 2,936 N heel push and
+            a toe thrown 25 cm, 107 mm into the next box. Foot points keep the whole
+            step: a landing toe found inside a top must be out at once (capped at
+            0.5 m/s too, toes stayed up to 35 mm inside boxes).
         use_scene: Use the scene; if False, a flat floor at the lowest reference
             foot height is used instead (the no-scene ablation).
         eps_abs: ProxSuite absolute accuracy, and the tolerance to which the
@@ -379,6 +389,7 @@ class Config:
     slide_anchors: bool = True
     slide_gate: float | None = 0.03
     non_penetration: bool = True
+    depenetration_speed: float | None = 0.5
     use_scene: bool = True
     eps_abs: float = 1e-5
     eps_primal_inf: float = 1e-8
@@ -458,6 +469,7 @@ class Config:
             root_lead="explicit",
             root_kp=None,
             gate_distance=None,
+            depenetration_speed=None,
             slide_gate=None,
             slide_anchors=False,
             max_force=None,

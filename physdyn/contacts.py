@@ -396,15 +396,13 @@ def estimate_contacts(
 
 
 def _clearance(scene: Any, points: np.ndarray, beside_depth: float | None) -> np.ndarray:
-    """``scene.clearance`` as the reference stage reads it (``exact=False``).
+    """``scene.clearance``, given ``beside_depth`` only when it is set.
 
-    A duck-typed scene (``physdyn.frontend._SpeedOnly``) takes the points alone.
+    A duck-typed scene (``physdyn.frontend._SpeedOnly``) need not take it.
     """
-    from physdyn.scene import Scene
-
-    if not isinstance(scene, Scene):
+    if beside_depth is None:
         return scene.clearance(points)
-    return scene.clearance(points, beside_depth=beside_depth, exact=False)
+    return scene.clearance(points, beside_depth=beside_depth)
 
 
 def _frames(seconds: float, fps: float) -> int:

@@ -367,7 +367,9 @@ class FrameQP:
             "force_cap": self._force_cap,
             "root_cap": self._root_cap,
             "inf": INF,
+            "depenetration": inf_or(c.depenetration_speed),
         }
+        self._depenetration = par["depenetration"]
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
         self._par = np.array([par[name] for name in _qp_kernel.PAR])
         self._lin_i64 = self.lin_joints.astype(np.int64)
@@ -647,7 +649,9 @@ class FrameQP:
         C[pen, :nv] = (dt * np.einsum("ki,kij->kj", nrm, J_pts))[self._order]
         if cfg.non_penetration:
             fn = np.einsum("ki,ki->k", surf.normal, free)
-            lo[pen] = -surf.distance / dt - fn
+            out = -surf.distance / dt
+            out[N_CONTACT:] = np.minimum(out[N_CONTACT:], self._depenetration)  # joints only
+            lo[pen] = out - fn
 
         # Pyramid coefficients f >= 0 for the points that may push.
         push = ref.contact.copy()

@@ -75,7 +75,7 @@ _LEVEL_NORMAL = 0.95
 #: the 30 fps frames) and its moved-box zero-lag draws' deepest toe from 75.6 to
 #: 26.1 mm (a toe pulled into a box after a steep cell held it; measured once; the
 #: benchmark scenes within 0.03 mm; 0.9 mm at every 60 Hz step since
-#: :meth:`_SceneQuery.sides_entered`).
+#: :meth:`_SceneQuery.sides_entered`, 1.8 mm since the labels read the exact top).
 _WALL_RANGE, _WALL_RISE = 0.10, 0.05
 #: A foot point that would move more than this in a step is looked ahead for
 #: (:meth:`_SceneQuery._wall_ahead`, :meth:`_SceneQuery._top_ahead`) [m].
@@ -530,7 +530,7 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = scene.clearance(feet, beside_depth=beside_depth, exact=False)  # (T, 4)
+    clearance = scene.clearance(feet, beside_depth=beside_depth)  # (T, 4)
     deep = clearance < -_DEEP_INSIDE
     if deep.any() and not scene.is_flat:
         # A point deep below the top near a solid's side is that far inside, not
@@ -972,14 +972,16 @@ class _SceneQuery:
         24.7 mm inside a box (the 30 fps output skips that step), and with the boxes
         moved by up to 1.5 cm 12.8 mm at the median of 10 draws. So after the solve,
         a foot point whose step ``p -> p'`` ends more than 1 mm under the height map
-        and enters a solid by a side (:meth:`_entry`: its point ``q``, normal
-        ``n_w``) takes that side as its row, ``n_w . (p - q)`` from ``p``, and the
-        frame is solved again: the wall stops the point at the side, where the
+        and enters a solid by a side or its top (:meth:`_entry`: its point ``q``,
+        normal ``n_w``) takes that face as its row, ``n_w . (p - q)`` from ``p``, and
+        the frame is solved again. A wall stops the point at the side, where the
         reference's lift (:mod:`physdyn.swing`) and :meth:`_top_ahead` take it over
-        the top in the steps after. Lifting it onto the top there instead (the
-        top's row) raised the feet's force peaks (a one-step lift). Now no sole
-        point ends a step of the climb more than 0.9 mm inside a box, its boxes
-        moved or not, causal or zero-lag (RESULTS.md), at 1.01-1.02x the time of the
+        the top in the steps after; lifting a point that entered by a side onto the
+        top instead raised the feet's force peaks (a one-step lift). A top stops a
+        point that crosses a box's top edge, which the row of the floor beside the
+        box had let 8.9 mm in. Now no sole point ends a step of the climb more than
+        1.8 mm inside a box, its boxes moved or not, causal or zero-lag (RESULTS.md),
+        at 1.01-1.03x the time of the
         demo's stair walk; the step is predicted to first order, ``p + dt J v'``.
 
         Args:
@@ -1009,8 +1011,8 @@ class _SceneQuery:
         Bisection on the signed distance (p outside, p + step inside) to 1/64 of the
         step; the nearest surface there is the face crossed. The nearest surface of
         p + step itself can be another face: 2 cm above the floor inside a box, the
-        box's bottom. None where the face crossed is not a side (a top or an
-        underside, ``|n_y| >= WALKABLE_NORMAL``).
+        box's bottom. None where the face crossed is an underside
+        (``n_y <= -WALKABLE_NORMAL``).
         """
         lo, hi = 0.0, 1.0
         if self.scene.signed_distance((p + step)[None])[0] >= 0.0:
@@ -1023,7 +1025,7 @@ class _SceneQuery:
                 lo = mid
         c = p + hi * step
         sd, nc = self.scene.nearest_surface(c[None])
-        if abs(nc[0, 1]) >= WALKABLE_NORMAL:
+        if nc[0, 1] <= -WALKABLE_NORMAL:  # an underside: the point is below a solid
             return None
         return c - sd[0] * nc[0], nc[0]
 

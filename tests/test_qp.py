@@ -208,3 +208,27 @@ def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tu
     P2, _ = off.assemble(s, q, v, replace(fr, anchor=anchor), surf)
     np.testing.assert_array_equal(P2.l, P0.l)
     assert not Config.paper().slide_anchors
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_joint_inside_is_moved_out_at_the_depenetration_speed(frames, backend) -> None:
+    """19 mm inside at 60 Hz: a foot point's row asks for all of it in the step
+    (1.14 m/s), a joint's for ``depenetration_speed`` (0.5 m/s), or all with None."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    from physdyn.qp import Surface
+
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    inside = Surface(np.full(28, -0.019), np.tile([0.0, 1.0, 0.0], (28, 1)))
+    pen = slice(8, 36)  # after the 8 no-sliding rows: 4 foot points, then 24 joints
+    for speed, joint in ((0.5, 0.5), (None, 0.019 * 60)):
+        cfg = replace(Config.default(), depenetration_speed=speed)
+        qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend=backend)
+        P, _ = qp.assemble(s, q, v, fr, inside)
+        # The row is C a >= l with C = dt n.J, l = out - n.J v: out = l + n.J v.
+        nJv = P.C[pen, : body.model.nv] @ v * 60
+        out = P.l[pen] + nJv
+        np.testing.assert_allclose(out[:4], 0.019 * 60, atol=1e-9)
+        np.testing.assert_allclose(out[4:], joint, atol=1e-9)

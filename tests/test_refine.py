@@ -551,8 +551,9 @@ def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -
 def test_a_step_the_answer_takes_into_a_side_makes_that_side_the_row() -> None:
     """``_SceneQuery.sides_entered``: a toe the answer moves 4 cm into a 40 cm box's
     side (20 cm below its top) gets the side as its row, 2 cm off; one that ends over
-    the floor, or comes down onto the top from above, keeps its row (None: no second
-    solve)."""
+    the floor keeps its row (None: no second solve); one the answer takes through the
+    top, from 2 cm above it, gets the top (a toe crossing a box's top edge had ended a
+    step 8.9 mm inside, the entry through a top being left to the old row)."""
     from physdyn.qp import Surface
     from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
@@ -572,7 +573,9 @@ def test_a_step_the_answer_takes_into_a_side_makes_that_side_the_row() -> None:
     assert query.sides_entered(feet, away, surf) is None
     above = np.array([[0.25, 0.42, 0.25], *far])
     down = above + [[0.0, -0.03, 0.0], [0, 0, 0], [0, 0, 0], [0, 0, 0]]
-    assert query.sides_entered(above, down, surf) is None
+    top = query.sides_entered(above, down, surf)
+    assert top is not None and top.distance[0] == pytest.approx(0.02, abs=1e-6)
+    np.testing.assert_allclose(top.normal[0], [0.0, 1.0, 0.0], atol=1e-9)
 
 
 def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
