@@ -305,14 +305,21 @@ class Config:
         non_penetration: Add the non-penetration rows (foot points and joints).
         depenetration_speed: Fastest a joint found inside the scene is moved out
             [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``
-            (physics engines' "maximum depenetration velocity"); None: all of it in
-            one step, as DESIGN.md words the row (and ``paper``). On the zero-lag
-            PHALP climb with its boxes moved, a foot joint 19 mm inside a box beside
-            a planted heel was asked out at 1.15 m/s in one 60 Hz step: the QP met it
-            with the root residual at its 2-body-weight cap, a 2,936 N heel push and
-            a toe thrown 25 cm, 107 mm into the next box. Foot points keep the whole
-            step: a landing toe found inside a top must be out at once (capped at
-            0.5 m/s too, toes stayed up to 35 mm inside boxes).
+            (physics engines' "maximum depenetration velocity"); None (the default):
+            all of it in one step, as DESIGN.md words the row. Foot points always
+            keep the whole step: a landing toe found inside a top must be out at
+            once (capped at 0.5 m/s too, toes stayed up to 35 mm inside boxes).
+            With the reference's labels, tilt and grounding read on the exact top
+            over a riser's cell (:meth:`physdyn.scene.Scene.clearance`), a foot joint
+            19 mm inside a box beside a planted heel of the zero-lag PHALP climb was
+            asked out at 1.15 m/s in one 60 Hz step: the QP met it with the root
+            residual at its 2-body-weight cap, a 2,936 N heel push and a toe thrown
+            25 cm, 107 mm into the next box. 0.5 m/s stops that (no step deeper than
+            1.8 mm over 20 draws of moved boxes; 1.0: 4.5 mm; 2.0: 19.4), but it
+            slows the joints' normal exits: on the zero-lag climb foot sliding on the
+            hand labels rose from 5.47 to 6.88 mm and the feet's share fell from
+            0.93 to 0.89. So the reference stage keeps the height map's blend, where
+            this does not arise, and the speed is unbounded.
         use_scene: Use the scene; if False, a flat floor at the lowest reference
             foot height is used instead (the no-scene ablation).
         eps_abs: ProxSuite absolute accuracy, and the tolerance to which the
@@ -389,7 +396,7 @@ class Config:
     slide_anchors: bool = True
     slide_gate: float | None = 0.03
     non_penetration: bool = True
-    depenetration_speed: float | None = 0.5
+    depenetration_speed: float | None = None
     use_scene: bool = True
     eps_abs: float = 1e-5
     eps_primal_inf: float = 1e-8
@@ -469,7 +476,6 @@ class Config:
             root_lead="explicit",
             root_kp=None,
             gate_distance=None,
-            depenetration_speed=None,
             slide_gate=None,
             slide_anchors=False,
             max_force=None,

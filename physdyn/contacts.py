@@ -396,13 +396,15 @@ def estimate_contacts(
 
 
 def _clearance(scene: Any, points: np.ndarray, beside_depth: float | None) -> np.ndarray:
-    """``scene.clearance``, given ``beside_depth`` only when it is set.
+    """``scene.clearance`` as the reference stage reads it (``exact=False``).
 
-    A duck-typed scene (``physdyn.frontend._SpeedOnly``) need not take it.
+    A duck-typed scene (``physdyn.frontend._SpeedOnly``) takes the points alone.
     """
-    if beside_depth is None:
+    from physdyn.scene import Scene
+
+    if not isinstance(scene, Scene):
         return scene.clearance(points)
-    return scene.clearance(points, beside_depth=beside_depth)
+    return scene.clearance(points, beside_depth=beside_depth, exact=False)
 
 
 def _frames(seconds: float, fps: float) -> int:

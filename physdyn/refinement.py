@@ -75,7 +75,7 @@ _LEVEL_NORMAL = 0.95
 #: the 30 fps frames) and its moved-box zero-lag draws' deepest toe from 75.6 to
 #: 26.1 mm (a toe pulled into a box after a steep cell held it; measured once; the
 #: benchmark scenes within 0.03 mm; 0.9 mm at every 60 Hz step since
-#: :meth:`_SceneQuery.sides_entered`, 1.8 mm since the labels read the exact top).
+#: :meth:`_SceneQuery.sides_entered`).
 _WALL_RANGE, _WALL_RISE = 0.10, 0.05
 #: A foot point that would move more than this in a step is looked ahead for
 #: (:meth:`_SceneQuery._wall_ahead`, :meth:`_SceneQuery._top_ahead`) [m].
@@ -530,7 +530,7 @@ def ground_reference(
     from scipy.ndimage import gaussian_filter1d
 
     feet = ref["points"][:, 24:]
-    clearance = scene.clearance(feet, beside_depth=beside_depth)  # (T, 4)
+    clearance = scene.clearance(feet, beside_depth=beside_depth, exact=False)  # (T, 4)
     deep = clearance < -_DEEP_INSIDE
     if deep.any() and not scene.is_flat:
         # A point deep below the top near a solid's side is that far inside, not
@@ -979,9 +979,9 @@ class _SceneQuery:
         the top in the steps after; lifting a point that entered by a side onto the
         top instead raised the feet's force peaks (a one-step lift). A top stops a
         point that crosses a box's top edge, which the row of the floor beside the
-        box had let 8.9 mm in. Now no sole point ends a step of the climb more than
-        1.8 mm inside a box, its boxes moved or not, causal or zero-lag (RESULTS.md),
-        at 1.01-1.03x the time of the
+        box had let 8.9 mm in (with ``Config.depenetration_speed`` 0.5 m/s). Now no
+        sole point ends a step of the climb more than 0.9 mm inside a box, its boxes
+        moved or not, causal or zero-lag (RESULTS.md), at 1.01-1.03x the time of the
         demo's stair walk; the step is predicted to first order, ``p + dt J v'``.
 
         Args:

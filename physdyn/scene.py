@@ -1386,7 +1386,9 @@ class Scene:
             h[~np.isfinite(h)] = min(m.mesh.bounds[0, 1] for m in self.meshes)
         return h
 
-    def clearance(self, points: Any, beside_depth: float | None = None) -> np.ndarray:
+    def clearance(
+        self, points: Any, beside_depth: float | None = None, exact: bool = True
+    ) -> np.ndarray:
         """Clearance [m] of points (..., 3) above what is under them -> (...).
 
         The vertical gap ``y - h(x, z)`` to the scene's top, the height map's (over a
@@ -1406,12 +1408,18 @@ class Scene:
         estimate's foot 6 cm inside a stair's side and 19 cm below its top is a foot
         beside the stairs placed 6 cm off, not one 19 cm too low. None (the default,
         and what the metrics score): the gap below the top.
+
+        ``exact=False`` keeps the height map's blend over steep cells too: what
+        :func:`physdyn.refine`'s reference stage (contact labels, tilt, grounding)
+        was tuned on. With the exact top there, the zero-lag PHALP climb's labels
+        changed beside a riser and one 60 Hz step ended a toe 19 mm inside a box
+        (0.9 mm with the blend; benchmarks/accuracy.py, moved boxes).
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
         flat = c.reshape(-1)
         pf = p.reshape(-1, 3)
-        if not self.is_flat:
+        if exact and not self.is_flat:
             # Over a vertical face the bilinear map blends its two sides over one cell
             # (a toe 0.4 mm before a riser read 9 cm deep): there the mesh's own top.
             steep = np.flatnonzero(self.normal(pf[:, 0], pf[:, 2])[:, 1] < STEEP_NORMAL)

@@ -142,7 +142,7 @@ def correct_tilt(
     sigma = smoothing * float(fps)
     for _ in range(int(iterations)):
         feet = body.foot_positions(qs)
-        clearance = scene.clearance(feet, beside_depth=beside_depth)
+        clearance = scene.clearance(feet, beside_depth=beside_depth, exact=False)
         tilt = tilt_angles(feet, qs[:, :3], on, clearance, damping)
         if sigma > 0 and T > 1:
             weight = gaussian_filter1d(labelled, sigma, mode="nearest")
