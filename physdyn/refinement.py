@@ -96,6 +96,20 @@ TILT_ROUNDS = 2
 
 #: Keys of a result file that describe the body it was refined on.
 BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
+#: The per-frame arrays every result file holds (``iterations`` and ``kkt_solves``,
+#: added later, are optional on reading).
+FRAME_ARRAYS = (
+    "q",
+    "v",
+    "poses",
+    "pelvis",
+    "joints",
+    "contact_forces",
+    "contact_labels",
+    "tau",
+    "status",
+    "solve_time",
+)
 
 
 def result_body(data: Any, mass: float | None = None) -> Humanoid | None:
@@ -304,21 +318,7 @@ class RefinedMotion:
 
         path = Path(path)
         data = load_npz(path, "a physdyn result .npz (physdyn refine --out)")
-        keys = (
-            "q",
-            "v",
-            "poses",
-            "pelvis",
-            "joints",
-            "contact_forces",
-            "contact_labels",
-            "tau",
-            "status",
-            "solve_time",
-            "fps",
-            "config",
-            *BODY_KEYS,
-        )
+        keys = (*FRAME_ARRAYS, "fps", "config", *BODY_KEYS)
         for k in keys:
             if k not in data:
                 raise InputError(

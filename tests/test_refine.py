@@ -14,7 +14,7 @@ import physdyn
 from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.qp import QPStatus
-from physdyn.refinement import REFERENCE_FILLED, RefinedMotion, carried_anchors
+from physdyn.refinement import FRAME_ARRAYS, REFERENCE_FILLED, RefinedMotion, carried_anchors
 from physdyn.scene import Scene
 
 G = 9.81
@@ -273,20 +273,7 @@ def test_result_round_trip(cmu_walk, tmp_path) -> None:
     r = physdyn.refine(clean.slice(0, 60), body=body, progress=False)
     path = r.save(tmp_path / "out.npz")
     back = RefinedMotion.load(path)
-    for key in (
-        "q",
-        "v",
-        "poses",
-        "pelvis",
-        "joints",
-        "contact_forces",
-        "contact_labels",
-        "tau",
-        "status",
-        "iterations",
-        "solve_time",
-        "kkt_solves",
-    ):
+    for key in (*FRAME_ARRAYS, "iterations", "kkt_solves"):
         np.testing.assert_array_equal(getattr(back, key), getattr(r, key))
     assert r.kkt_solves.any()  # the hot start solved frames, and that is kept
     assert back.input_frame is None
