@@ -1411,9 +1411,10 @@ class Scene:
 
         ``exact=False`` keeps the height map's blend over steep cells too: what
         :func:`physdyn.refine`'s reference stage (contact labels, tilt, grounding)
-        was tuned on. With the exact top there, the zero-lag PHALP climb's labels
-        changed beside a riser and one 60 Hz step ended a toe 19 mm inside a box
-        (0.9 mm with the blend; benchmarks/accuracy.py, moved boxes).
+        reads. With the exact top there, the zero-lag PHALP climb's labels changed
+        beside a riser, and a foot joint then found 19 mm inside a box made the QP
+        throw a toe 107 mm into the next one (``Config.depenetration_speed`` says
+        what cures that and what it costs; 0.9 mm at worst with the blend).
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])
