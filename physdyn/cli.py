@@ -229,6 +229,15 @@ def _run_eval(args: argparse.Namespace) -> int:
         contacts = checked_labels(contacts, T, src, of=f"the ground truth {args.gt}")
 
     loaded = [load(path) for path in args.pred]
+    if args.scene == "auto":
+        raise InputError(
+            "--scene",
+            "scene",
+            "flat, stairs or a mesh file",
+            "auto",
+            hint="without --scene, a physdyn result is scored on the scene it was refined on, "
+            "--scene auto's footholds included",
+        )
     scene = Scene.from_spec(args.scene) if args.scene is not None else _common_scene(stored_scenes)
 
     rows: dict[str, dict[str, float]] = {}
@@ -574,6 +583,8 @@ def _run_refine(args: argparse.Namespace) -> int:
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:
         print(f"read: {motion.source}")  # which track and records of a PHALP file
+    if args.fps is None and _rate_unknown(args.input, fmt):
+        print(f"frame rate: {motion.fps:g} fps, the default: the input does not store it (--fps)")
     estimate = formats.is_estimate(args.input, fmt)
     zero_lag = args.smooth == "zero-lag"
     if args.smooth in ("on", "zero-lag") or (args.smooth == "auto" and estimate):
@@ -638,9 +649,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
-    fixes = _scene_fixes(scene_spec, fmt == "phalp" and args.focal is None)
+    fixes = _scene_fixes(scene_spec, estimate and args.focal is None)
     _warn_if_implausible(motion, args.input)
-    _warn_if_floating(motion, body, scene, config, args.input, fixes)
+    if scene_spec != "floor":  # there the motion was just put on the floor
+        _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
     with warnings.catch_warnings():  # said below, with the command's own fixes
         warnings.simplefilter("ignore", RefineWarning)
@@ -711,9 +723,21 @@ MAX_PELVIS_SPEED = 20.0
 
 
 def _warn_if_implausible(motion: Any, source: str) -> None:
-    """A warning when the pelvis moves faster than a person can."""
+    """A warning when the body stands upside down, or moves faster than a person can."""
     import numpy as np
 
+    from physdyn.formats._smpl import fk
+
+    ok = ~motion.missing
+    joints = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
+    up = joints[ok, 15, 1] - joints[ok, 0, 1]  # head above the pelvis [m]
+    if up.size and float(np.median(up)) < 0.0:
+        print(
+            f"warning: the body of {source} stands upside down (the head {-np.median(up):.2f} m "
+            "below the pelvis at the median): the world is not y up; a camera trajectory "
+            "in the OpenCV frame (y down) needs its world turned",
+            file=sys.stderr,
+        )
     if motion.n_frames < 2:
         return
     speed = np.linalg.norm(np.diff(motion.pelvis, axis=0), axis=1) * motion.fps
@@ -726,6 +750,20 @@ def _warn_if_implausible(motion: Any, source: str) -> None:
         "or a broken frame or camera pose there",
         file=sys.stderr,
     )
+
+
+def _rate_unknown(path: str, fmt: str) -> bool:
+    """Whether the reader's default frame rate was used (the input stores none).
+
+    A PHALP pickle, or a MoviCam folder without a physdyn motion file.
+    """
+    if fmt == "phalp":
+        return True
+    if fmt == "movicam":
+        from physdyn.formats.movicam import motion_source
+
+        return motion_source(path)[0] != "npz"
+    return False
 
 
 def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:

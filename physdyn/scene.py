@@ -59,6 +59,7 @@ __all__ = [
     "BESIDE_REACH",
     "DEFAULT_MARGIN",
     "DEFAULT_RESOLUTION",
+    "MAX_RESOLUTION",
     "SCENE_KEYS",
     "STEEP_NORMAL",
     "UNDER_DEPTH",
@@ -71,6 +72,8 @@ __all__ = [
 ]
 
 DEFAULT_RESOLUTION = 1024
+#: Most height-map nodes per axis: 8192^2 float64 heights take 0.5 GB.
+MAX_RESOLUTION = 8192
 DEFAULT_MARGIN = 0.5
 #: A point deeper than this below the height map's top, in a scene with overhangs, is
 #: checked against the mesh: under a table top it stands on what is below it [m].
@@ -1235,6 +1238,14 @@ class Scene:
         if len(res) != 2 or any(isinstance(r, bool) or int(r) != r or int(r) < 2 for r in res):
             raise InputError(
                 self.name, "resolution", "an integer >= 2 (nodes per axis)", f"{res_in!r}"
+            )
+        if max(int(r) for r in res) > MAX_RESOLUTION:  # 8192^2 float64 nodes: 0.5 GB
+            raise InputError(
+                self.name,
+                "resolution",
+                f"at most {MAX_RESOLUTION} nodes per axis (a {MAX_RESOLUTION}^2 map takes "
+                "0.5 GB; the default 1024 gives cells of a few mm over a room)",
+                f"{res_in!r}",
             )
         res = (int(res[0]), int(res[1]))
         mg = self.margin if margin is None else _positive(margin, "margin", self.name, True)

@@ -617,3 +617,10 @@ def test_phalp_source_says_which_track_and_records(tmp_path):
     joblib.dump(dict(records), late)
     m = formats.read(late, focal=1500)
     assert m.n_frames == 64 and m.source == f"{late} (track 1 of [1], records 3-66 of 67)"
+
+
+def test_a_pickle_of_a_few_bytes_is_a_corrupt_file(tmp_path):
+    bad = tmp_path / "x.pkl"
+    bad.write_bytes(b"junk")
+    with pytest.raises(InputError, match="a truncated or corrupt file"):
+        phalp.read_phalp(bad)

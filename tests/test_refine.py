@@ -1461,3 +1461,28 @@ def test_refine_warns_when_most_frames_are_reset(tmp_path, capsys) -> None:
     )
     err = capsys.readouterr().err
     assert err.count("diverged from the reference") == 1 and "--scene auto" in err
+
+
+def test_cli_says_what_an_input_does_not_store_and_a_body_upside_down(tmp_path, capsys) -> None:
+    """A PHALP track has no frame rate: the default is said. A y-down world (an OpenCV
+    frame read as y up) stands the body on its head: said before refining."""
+    from conftest import shared_file
+
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    assert main(["refine", str(pkl), "--focal", "1500", "-o", str(tmp_path / "r.npz")]) == 0
+    assert "frame rate: 30 fps, the default: the input does not store it" in capsys.readouterr().out
+    m = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    flip = np.diag([1.0, -1.0, -1.0, 1.0])  # turned by 180 deg about x
+    from physdyn.frontend import transform_motion
+
+    down = transform_motion(m, flip).save(tmp_path / "down.npz")
+    assert main(["refine", str(down), "-o", str(tmp_path / "d.npz")]) == 0
+    err = capsys.readouterr().err
+    assert "stands upside down (the head" in err, err
+    assert main(["refine", str(m.save(tmp_path / "up.npz")), "-o", str(tmp_path / "u.npz")]) == 0
+    assert "upside down" not in capsys.readouterr().err
+    assert main(["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--scene", "auto"]) == 2
+    assert "scored on the scene it was refined on" in capsys.readouterr().err

@@ -633,3 +633,10 @@ def test_clearance_before_a_riser_is_the_surface_not_the_blend() -> None:
     np.testing.assert_allclose(
         box.exact_height(np.array([0.5, 3.0]), np.array([0.5, 0.5])), [0.5, 0.0]
     )
+
+
+def test_a_height_map_too_fine_to_hold_is_refused() -> None:
+    from physdyn.scene import MAX_RESOLUTION
+
+    with pytest.raises(InputError, match=f"at most {MAX_RESOLUTION} nodes per axis"):
+        Scene.stairs().heightmap(resolution=100_000)

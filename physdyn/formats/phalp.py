@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import struct
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,7 +127,16 @@ def _load(path: Path) -> Any:
         import joblib
 
         return joblib.load(path)
-    except (EOFError, pickle.UnpicklingError, ValueError, KeyError, IndexError) as exc:
+    except (
+        EOFError,
+        pickle.UnpicklingError,
+        ValueError,
+        KeyError,
+        IndexError,
+        struct.error,  # a file of a few bytes: joblib reads its header
+        AttributeError,
+        ImportError,
+    ) as exc:
         raise InputError(
             str(path),
             "(file)",
