@@ -121,8 +121,9 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
         "'contacts' (default: GT's 'contacts' if present, else GT toe displacement < 1 cm/frame)",
     )
     p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
-    p.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
-    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    output = p.add_mutually_exclusive_group()
+    output.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
+    output.add_argument("--markdown", action="store_true", help="print a Markdown table")
     p.add_argument(
         "--physics",
         action="store_true",

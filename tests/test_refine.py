@@ -1486,3 +1486,6 @@ def test_cli_says_what_an_input_does_not_store_and_a_body_upside_down(tmp_path, 
     assert "upside down" not in capsys.readouterr().err
     assert main(["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--scene", "auto"]) == 2
     assert "scored on the scene it was refined on" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # argparse: one output format
+        main(["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--json", "--markdown"])
+    assert exit_.value.code == 2 and "not allowed with argument --json" in capsys.readouterr().err
