@@ -46,7 +46,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -384,6 +384,52 @@ def _normal_from_gradient(hx: np.ndarray, hz: np.ndarray) -> np.ndarray:
     return n
 
 
+class _Facets(NamedTuple):
+    """A mesh's triangles a downward ray can hit, set up for point tests in x-z.
+
+    The vertical ones are left out: parallel to the rays, never the first hit.
+    """
+
+    lo: np.ndarray  # (F, 2) x, z of the bounding box's low corner [m]
+    hi: np.ndarray  # (F, 2) its high corner [m]
+    c: np.ndarray  # (F, 3) the third vertex, origin of the barycentric coordinates [m]
+    bary: np.ndarray  # (F, 4) l0 = bary0 dx + bary1 dz, l1 = bary2 dx + bary3 dz
+    y: np.ndarray  # (F, 3) the vertices' heights [m]
+
+
+def _facets(vertices: np.ndarray, faces: np.ndarray) -> _Facets:
+    tri = vertices[faces]  # (F, 3, 3)
+    ax, az = tri[:, 0, 0], tri[:, 0, 2]
+    bx, bz = tri[:, 1, 0], tri[:, 1, 2]
+    cx, cz = tri[:, 2, 0], tri[:, 2, 2]
+    det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
+    keep = np.abs(det) > 1e-14
+    tri, det = tri[keep], det[keep]
+    ax, az, bx, bz, cx, cz = (a[keep] for a in (ax, az, bx, bz, cx, cz))
+    bary = np.stack([(bz - cz) / det, (cx - bx) / det, (cz - az) / det, (ax - cx) / det], 1)
+    xz = tri[:, :, [0, 2]]
+    return _Facets(xz.min(axis=1), xz.max(axis=1), tri[:, 2], bary, tri[:, :, 1])
+
+
+def _heights_on(
+    f: _Facets, t: np.ndarray, px: np.ndarray, pz: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Whether points (px, pz) lie in facets ``t``, and the facets' heights there [m].
+
+    Edges are included, so that neighbouring triangles leave no crack.
+    """
+    dx = px - f.c[t, 0]
+    dz = pz - f.c[t, 2]
+    b = f.bary[t]
+    l0 = b[:, 0] * dx + b[:, 1] * dz
+    l1 = b[:, 2] * dx + b[:, 3] * dz
+    l2 = 1.0 - l0 - l1
+    tol = -1e-9
+    inside = (l0 >= tol) & (l1 >= tol) & (l2 >= tol)
+    y = l0 * f.y[t, 0] + l1 * f.y[t, 1] + l2 * f.y[t, 2]
+    return inside, y
+
+
 def _rasterize_top(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -409,30 +455,19 @@ def _rasterize_top(
     out = np.full(nx * nz, -np.inf)
     if len(faces) == 0:
         return out.reshape(nx, nz)
-    tri = vertices[faces]  # (F, 3, 3)
-    ax, ay, az = tri[:, 0, 0], tri[:, 0, 1], tri[:, 0, 2]
-    bx, by, bz = tri[:, 1, 0], tri[:, 1, 1], tri[:, 1, 2]
-    cx, cy, cz = tri[:, 2, 0], tri[:, 2, 1], tri[:, 2, 2]
-    det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
-    # Vertical triangles are parallel to the rays: a downward ray never hits them first.
-    ok = np.abs(det) > 1e-14
+    f = _facets(vertices, faces)
     eps = 1e-9
-    imin = np.ceil((np.minimum(np.minimum(ax, bx), cx) - x0) / dx - eps).astype(np.int64)
-    imax = np.floor((np.maximum(np.maximum(ax, bx), cx) - x0) / dx + eps).astype(np.int64)
-    jmin = np.ceil((np.minimum(np.minimum(az, bz), cz) - z0) / dz - eps).astype(np.int64)
-    jmax = np.floor((np.maximum(np.maximum(az, bz), cz) - z0) / dz + eps).astype(np.int64)
+    imin = np.ceil((f.lo[:, 0] - x0) / dx - eps).astype(np.int64)
+    imax = np.floor((f.hi[:, 0] - x0) / dx + eps).astype(np.int64)
+    jmin = np.ceil((f.lo[:, 1] - z0) / dz - eps).astype(np.int64)
+    jmax = np.floor((f.hi[:, 1] - z0) / dz + eps).astype(np.int64)
     imin, imax = np.maximum(imin, 0), np.minimum(imax, nx - 1)
     jmin, jmax = np.maximum(jmin, 0), np.minimum(jmax, nz - 1)
     ni = imax - imin + 1
     nj = jmax - jmin + 1
-    ok &= (ni > 0) & (nj > 0)
-    idx = np.flatnonzero(ok)
+    idx = np.flatnonzero((ni > 0) & (nj > 0))
     if len(idx) == 0:
         return out.reshape(nx, nz)
-    safe = np.where(ok, det, 1.0)
-    # Barycentric coordinates as affine functions of (px, pz), per triangle.
-    a0, b0 = (bz - cz) / safe, (cx - bx) / safe
-    a1, b1 = (cz - az) / safe, (ax - cx) / safe
     count = (ni * nj)[idx]
     ends = np.cumsum(count)
     start = 0
@@ -448,14 +483,7 @@ def _rasterize_top(
         njt = nj[t]
         i = imin[t] + offs // njt
         j = jmin[t] + offs % njt
-        px = x0 + i * dx - cx[t]
-        pz = z0 + j * dz - cz[t]
-        l0 = a0[t] * px + b0[t] * pz
-        l1 = a1[t] * px + b1[t] * pz
-        l2 = 1.0 - l0 - l1
-        tol = -1e-9  # inclusive edges: no cracks between neighbouring triangles
-        inside = (l0 >= tol) & (l1 >= tol) & (l2 >= tol)
-        y = l0 * ay[t] + l1 * by[t] + l2 * cy[t]
+        inside, y = _heights_on(f, t, x0 + i * dx, z0 + j * dz)
         np.maximum.at(out, (i * nz + j)[inside], y[inside])
         start = stop
     return out.reshape(nx, nz)
@@ -471,31 +499,16 @@ def _top_at(
     two sides of a vertical face over one cell.
     """
     out = np.full(len(x), -np.inf)
-    tri = vertices[faces]  # (F, 3, 3)
-    ax, ay, az = tri[:, 0, 0], tri[:, 0, 1], tri[:, 0, 2]
-    bx, by, bz = tri[:, 1, 0], tri[:, 1, 1], tri[:, 1, 2]
-    cx, cy, cz = tri[:, 2, 0], tri[:, 2, 1], tri[:, 2, 2]
-    det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
-    keep = np.abs(det) > 1e-14  # a vertical triangle is never the first hit
-    if not keep.any() or len(x) == 0:
+    f = _facets(vertices, faces)
+    if len(f.c) == 0 or len(x) == 0:
         return out
-    ax, ay, az, bx, by, bz, cx, cy, cz, det = (
-        a[keep] for a in (ax, ay, az, bx, by, bz, cx, cy, cz, det)
-    )
-    lo_x, hi_x = np.minimum(np.minimum(ax, bx), cx), np.maximum(np.maximum(ax, bx), cx)
-    lo_z, hi_z = np.minimum(np.minimum(az, bz), cz), np.maximum(np.maximum(az, bz), cz)
-    a0, b0 = (bz - cz) / det, (cx - bx) / det
-    a1, b1 = (cz - az) / det, (ax - cx) / det
-    step = max(1, chunk // len(det))
+    step = max(1, chunk // len(f.c))
     for s in range(0, len(x), step):
         px, pz = x[s : s + step, None], z[s : s + step, None]
-        pt, t = np.nonzero((px >= lo_x) & (px <= hi_x) & (pz >= lo_z) & (pz <= hi_z))
-        dx, dz = px[pt, 0] - cx[t], pz[pt, 0] - cz[t]
-        l0 = a0[t] * dx + b0[t] * dz
-        l1 = a1[t] * dx + b1[t] * dz
-        l2 = 1.0 - l0 - l1
-        inside = (l0 >= -1e-9) & (l1 >= -1e-9) & (l2 >= -1e-9)
-        y = l0 * ay[t] + l1 * by[t] + l2 * cy[t]
+        pt, t = np.nonzero(
+            (px >= f.lo[:, 0]) & (px <= f.hi[:, 0]) & (pz >= f.lo[:, 1]) & (pz <= f.hi[:, 1])
+        )
+        inside, y = _heights_on(f, t, px[pt, 0], pz[pt, 0])
         np.maximum.at(out, s + pt[inside], y[inside])
     return out
 
@@ -1312,7 +1325,7 @@ class Scene:
             np.maximum(grid, fl.height, out=grid)
         hit = np.isfinite(grid)
         if not hit.all():
-            grid[~hit] = min(s.mesh.bounds[0, 1] for s in meshes)
+            grid[~hit] = self._lowest_vertex
         return grid
 
     # ----------------------------------------------------------------- queries
@@ -1376,6 +1389,11 @@ class Scene:
         return self.heightmap()
 
     @cached_property
+    def _lowest_vertex(self) -> float:
+        """The meshes' lowest point [m]: the ground of a scene without a floor."""
+        return min(float(m.mesh.bounds[0, 1]) for m in self.meshes)
+
+    @cached_property
     def _top_floor(self) -> float:
         return max(f.height for f in self.floors)
 
@@ -1394,7 +1412,7 @@ class Scene:
         for fl in self.floors:
             np.maximum(h, fl.height, out=h)
         if self.meshes:
-            h[~np.isfinite(h)] = min(m.mesh.bounds[0, 1] for m in self.meshes)
+            h[~np.isfinite(h)] = self._lowest_vertex
         return h
 
     def clearance(
@@ -1532,8 +1550,7 @@ class Scene:
         """
         if self.is_flat:
             return False
-        lowest = min(float(np.min(m.mesh.vertices[:, 1])) for m in self.meshes)
-        ground = self._top_floor if self.floors else lowest
+        ground = self._top_floor if self.floors else self._lowest_vertex
         for m in self.meshes:
             down = np.asarray(m.mesh.face_normals)[:, 1] < -0.5
             if down.any():
