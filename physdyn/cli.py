@@ -209,19 +209,14 @@ def _run_eval(args: argparse.Namespace) -> int:
         if not src.endswith(".npz"):
             contacts = _read_labels(src)
         else:
-            try:
-                archive = np.load(src, allow_pickle=False)
-            except Exception as exc:
-                raise InputError(src, "(file)", "a readable .npz file", repr(exc)) from exc
-            with archive:
-                if "contacts" not in archive.files:
-                    raise InputError(
-                        src,
-                        "contacts",
-                        "an array (T, 4)",
-                        f"no such key (keys {sorted(archive.files)})",
-                    )
-                contacts = archive["contacts"]
+            from physdyn.io import load_npz
+
+            archive = load_npz(src, "a .npz with 'contacts' (T, 4)")
+            if "contacts" not in archive:
+                raise InputError(
+                    src, "contacts", "an array (T, 4)", f"no such key (keys {sorted(archive)})"
+                )
+            contacts = archive["contacts"]
     else:
         src = args.gt
     if contacts is not None:
@@ -681,11 +676,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         flag = " (reference interpolated)" if int(code) & 16 else ""
         print(f"  status {int(code)}: {count} frames, {name}{flag}")
     _print_support(result, scene, fixes)
-    reset = float(np.mean((result.status & 15) == QPStatus.RESET_DIVERGED))
-    if reset > MAX_RESET_SHARE:
+    if result.reset_share > MAX_RESET_SHARE:
         print(
-            f"warning: {reset:.0%} of the frames diverged from the reference and were reset "
-            "to it: the result is mostly the reference, not a refinement. The scene is "
+            f"warning: {result.reset_share:.0%} of the frames diverged from the reference and "
+            "were reset to it: the result is mostly the reference, not a refinement. The scene is "
             f"probably not where the motion is ({scene.name}): {fixes}",
             file=sys.stderr,
         )

@@ -703,12 +703,14 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     from physdyn.refinement import fill_missing
 
     levelled, fit = level_on_fitted_floor(motion)
-    plants = find_footholds(fill_missing(levelled), rise=None)
+    whole = fill_missing(levelled)
+    plants = find_footholds(whole, rise=None)
     lowest = min((f.centre[1] for f in plants), default=0.0)
     if lowest < -FOOTHOLD_RISE:
         fit = replace(fit, offset=fit.offset + lowest)
         levelled = level_to_floor(motion, fit)
-    holds = find_footholds(fill_missing(levelled))
+        whole = fill_missing(levelled)
+    holds = find_footholds(whole)
     return levelled, foothold_scene(holds), fit, holds
 
 

@@ -215,6 +215,11 @@ class RefinedMotion:
         """Number of frames T."""
         return int(self.q.shape[0])
 
+    @property
+    def reset_share(self) -> float:
+        """Share of the frames whose state diverged and was reset to the reference."""
+        return float(np.mean((self.status & 15) == QPStatus.RESET_DIVERGED))
+
     def physics(self, scene: Scene | None = None) -> dict[str, float]:
         """:func:`physdyn.metrics.physics_diagnostics` of this motion on ``scene``.
 
@@ -359,9 +364,12 @@ def _input_frame(value: np.ndarray | None, source: str) -> np.ndarray | None:
     if value is None:
         return None
     T = np.asarray(value, dtype=np.float64)
-    R = T[:3, :3] if T.shape == (4, 4) else None
-    if R is None or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or not np.isfinite(T).all():
-        raise InputError(source, "input_frame", "a (4, 4) rigid transform", f"shape {T.shape}")
+    expected = "a (4, 4) rigid transform"
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        raise InputError(source, "input_frame", expected, f"shape {T.shape}, or NaN/inf")
+    err = float(np.abs(T[:3, :3].T @ T[:3, :3] - np.eye(3)).max())
+    if err > 1e-6:
+        raise InputError(source, "input_frame", expected, f"a rotation block off by {err:.3g}")
     return T
 
 
@@ -1115,12 +1123,12 @@ def refine(
         result = _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
     else:
         result = _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
-    reset = float(np.mean((result.status & 15) == QPStatus.RESET_DIVERGED))
-    if reset > MAX_RESET_SHARE:
+    if result.reset_share > MAX_RESET_SHARE:
         warnings.warn(
             RefineWarning(
-                f"{reset:.0%} of the frames of {motion.source or 'the motion'} diverged from "
-                "the reference and were reset to it: the result is mostly the reference. The "
+                f"{result.reset_share:.0%} of the frames of {motion.source or 'the motion'} "
+                "diverged from the reference and were reset to it: the result is mostly the "
+                "reference. The "
                 f"scene ({result.scene.name if result.scene else 'flat'}) is probably not "
                 "where the motion is (frontend.auto_scene fits a floor to the feet)"
             ),
