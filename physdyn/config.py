@@ -314,8 +314,9 @@ class Config:
             19 mm inside a box beside a planted heel of the zero-lag PHALP climb was
             asked out at 1.15 m/s in one 60 Hz step: the QP met it with the root
             residual at its 2-body-weight cap, a 2,936 N heel push and a toe thrown
-            25 cm, 107 mm into the next box. 0.5 m/s stops that (no step deeper than
-            1.8 mm over 20 draws of moved boxes; 1.0: 4.5 mm; 2.0: 19.4), but it
+            25 cm, 107 mm into the next box. 0.5 m/s stops that (one-off runs on the
+            benchmark's 20 moved-box draws: no step deeper than 1.8 mm; 1.0: 4.5 mm;
+            2.0: 19.4), but it
             slows the joints' normal exits: on the zero-lag climb foot sliding on the
             hand labels rose from 5.47 to 6.88 mm and the feet's share fell from
             0.93 to 0.89. So the reference stage keeps the height map's blend, where

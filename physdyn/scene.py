@@ -387,28 +387,36 @@ def _normal_from_gradient(hx: np.ndarray, hz: np.ndarray) -> np.ndarray:
 class _Facets(NamedTuple):
     """A mesh's triangles a downward ray can hit, set up for point tests in x-z.
 
-    The vertical ones are left out: parallel to the rays, never the first hit.
+    The vertical ones are left out: parallel to the rays, never the first hit. Each
+    field is a stack of contiguous (F,) rows, so that gathering by triangle stays as
+    fast as from separate arrays.
     """
 
-    lo: np.ndarray  # (F, 2) x, z of the bounding box's low corner [m]
-    hi: np.ndarray  # (F, 2) its high corner [m]
-    c: np.ndarray  # (F, 3) the third vertex, origin of the barycentric coordinates [m]
-    bary: np.ndarray  # (F, 4) l0 = bary0 dx + bary1 dz, l1 = bary2 dx + bary3 dz
-    y: np.ndarray  # (F, 3) the vertices' heights [m]
+    lo: np.ndarray  # (2, F) x, z of the bounding box's low corner [m]
+    hi: np.ndarray  # (2, F) its high corner [m]
+    c: np.ndarray  # (2, F) x, z of the third vertex, the barycentric origin [m]
+    bary: np.ndarray  # (4, F): l0 = bary0 dx + bary1 dz, l1 = bary2 dx + bary3 dz
+    y: np.ndarray  # (3, F) the vertices' heights [m]
 
 
 def _facets(vertices: np.ndarray, faces: np.ndarray) -> _Facets:
     tri = vertices[faces]  # (F, 3, 3)
-    ax, az = tri[:, 0, 0], tri[:, 0, 2]
-    bx, bz = tri[:, 1, 0], tri[:, 1, 2]
-    cx, cz = tri[:, 2, 0], tri[:, 2, 2]
+    ax, ay, az = tri[:, 0, 0], tri[:, 0, 1], tri[:, 0, 2]
+    bx, by, bz = tri[:, 1, 0], tri[:, 1, 1], tri[:, 1, 2]
+    cx, cy, cz = tri[:, 2, 0], tri[:, 2, 1], tri[:, 2, 2]
     det = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz)
     keep = np.abs(det) > 1e-14
-    tri, det = tri[keep], det[keep]
-    ax, az, bx, bz, cx, cz = (a[keep] for a in (ax, az, bx, bz, cx, cz))
-    bary = np.stack([(bz - cz) / det, (cx - bx) / det, (cz - az) / det, (ax - cx) / det], 1)
-    xz = tri[:, :, [0, 2]]
-    return _Facets(xz.min(axis=1), xz.max(axis=1), tri[:, 2], bary, tri[:, :, 1])
+    if not keep.all():
+        ax, ay, az, bx, by, bz, cx, cy, cz, det = (
+            a[keep] for a in (ax, ay, az, bx, by, bz, cx, cy, cz, det)
+        )
+    return _Facets(
+        np.stack([np.minimum(np.minimum(ax, bx), cx), np.minimum(np.minimum(az, bz), cz)]),
+        np.stack([np.maximum(np.maximum(ax, bx), cx), np.maximum(np.maximum(az, bz), cz)]),
+        np.stack([cx, cz]),
+        np.stack([(bz - cz) / det, (cx - bx) / det, (cz - az) / det, (ax - cx) / det]),
+        np.stack([ay, by, cy]),
+    )
 
 
 def _heights_on(
@@ -418,15 +426,16 @@ def _heights_on(
 
     Edges are included, so that neighbouring triangles leave no crack.
     """
-    dx = px - f.c[t, 0]
-    dz = pz - f.c[t, 2]
-    b = f.bary[t]
-    l0 = b[:, 0] * dx + b[:, 1] * dz
-    l1 = b[:, 2] * dx + b[:, 3] * dz
+    dx = px - f.c[0][t]
+    dz = pz - f.c[1][t]
+    b0, b1, b2, b3 = f.bary
+    l0 = b0[t] * dx + b1[t] * dz
+    l1 = b2[t] * dx + b3[t] * dz
     l2 = 1.0 - l0 - l1
     tol = -1e-9
     inside = (l0 >= tol) & (l1 >= tol) & (l2 >= tol)
-    y = l0 * f.y[t, 0] + l1 * f.y[t, 1] + l2 * f.y[t, 2]
+    ya, yb, yc = f.y
+    y = l0 * ya[t] + l1 * yb[t] + l2 * yc[t]
     return inside, y
 
 
@@ -457,10 +466,10 @@ def _rasterize_top(
         return out.reshape(nx, nz)
     f = _facets(vertices, faces)
     eps = 1e-9
-    imin = np.ceil((f.lo[:, 0] - x0) / dx - eps).astype(np.int64)
-    imax = np.floor((f.hi[:, 0] - x0) / dx + eps).astype(np.int64)
-    jmin = np.ceil((f.lo[:, 1] - z0) / dz - eps).astype(np.int64)
-    jmax = np.floor((f.hi[:, 1] - z0) / dz + eps).astype(np.int64)
+    imin = np.ceil((f.lo[0] - x0) / dx - eps).astype(np.int64)
+    imax = np.floor((f.hi[0] - x0) / dx + eps).astype(np.int64)
+    jmin = np.ceil((f.lo[1] - z0) / dz - eps).astype(np.int64)
+    jmax = np.floor((f.hi[1] - z0) / dz + eps).astype(np.int64)
     imin, imax = np.maximum(imin, 0), np.minimum(imax, nx - 1)
     jmin, jmax = np.maximum(jmin, 0), np.minimum(jmax, nz - 1)
     ni = imax - imin + 1
@@ -500,14 +509,13 @@ def _top_at(
     """
     out = np.full(len(x), -np.inf)
     f = _facets(vertices, faces)
-    if len(f.c) == 0 or len(x) == 0:
+    n = f.c.shape[1]
+    if n == 0 or len(x) == 0:
         return out
-    step = max(1, chunk // len(f.c))
+    step = max(1, chunk // n)
     for s in range(0, len(x), step):
         px, pz = x[s : s + step, None], z[s : s + step, None]
-        pt, t = np.nonzero(
-            (px >= f.lo[:, 0]) & (px <= f.hi[:, 0]) & (pz >= f.lo[:, 1]) & (pz <= f.hi[:, 1])
-        )
+        pt, t = np.nonzero((px >= f.lo[0]) & (px <= f.hi[0]) & (pz >= f.lo[1]) & (pz <= f.hi[1]))
         inside, y = _heights_on(f, t, px[pt, 0], pz[pt, 0])
         np.maximum.at(out, s + pt[inside], y[inside])
     return out
