@@ -41,16 +41,44 @@ def _row_names(paths: Sequence[str]) -> list[str]:
     return out
 
 
+#: A person's stature [m] and mass [kg] that the options accept: outside them the
+#: number is almost surely in other units (170 for cm, 1700 for mm, 154 for lb).
+STATURE_RANGE, MASS_RANGE = (0.5, 2.5), (5.0, 400.0)
+
+
+def _in_range(text: str, bounds: tuple[float, float], unit: str, what: str, example: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number [{unit}], found {text!r}") from None
+    lo, hi = bounds
+    if not lo <= value <= hi:  # also refuses nan
+        raise argparse.ArgumentTypeError(
+            f"expected a person's {what} in [{lo:g}, {hi:g}] {unit}, found {text} ({example})"
+        )
+    return value
+
+
+def _stature(text: str) -> float:
+    """The ``--height`` option's type: metres, within :data:`STATURE_RANGE`."""
+    return _in_range(text, STATURE_RANGE, "m", "height", "in metres: 1.75, not 175")
+
+
+def _body_mass(text: str) -> float:
+    """The ``--mass`` option's type: kilograms, within :data:`MASS_RANGE`."""
+    return _in_range(text, MASS_RANGE, "kg", "mass", "in kilograms, not pounds")
+
+
 # --------------------------------------------------------------------------- urdf
 def _add_urdf(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("urdf", help="write the humanoid as a standard URDF file")
     p.add_argument(
         "--height",
-        type=float,
+        type=_stature,
         default=None,
         help="subject height [m] (default: SMPL neutral, 1.70)",
     )
-    p.add_argument("--mass", type=float, default=70.0, help="subject mass [kg] (default 70)")
+    p.add_argument("--mass", type=_body_mass, default=70.0, help="subject mass [kg] (default 70)")
     p.add_argument("--gender", choices=["neutral", "male", "female"], default="neutral")
     p.add_argument("-o", "--out", required=True, help="output .urdf path")
 
@@ -341,8 +369,9 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
         "ground truth, in one HTML file that opens in any browser offline.",
     )
     p.add_argument("result", metavar="RESULT", help="result or motion .npz (DESIGN.md §9)")
-    p.add_argument("--reference", default=None, metavar="IN.npz", help="reference motion (blue)")
-    p.add_argument("--gt", default=None, metavar="GT.npz", help="ground-truth motion (green)")
+    motion = "motion: a physdyn .npz, or any file `refine` reads (BVH, AMASS, ...), as it stores it"
+    p.add_argument("--reference", default=None, metavar="IN", help=f"reference {motion} (blue)")
+    p.add_argument("--gt", default=None, metavar="GT", help=f"ground-truth {motion} (green)")
     p.add_argument(
         "--scene",
         default=None,
@@ -352,13 +381,13 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--height",
-        type=float,
+        type=_stature,
         default=None,
         help="subject height [m] (default: the file's 'height', else measured from its "
         "'joints', else SMPL neutral 1.70)",
     )
     p.add_argument(
-        "--mass", type=float, default=None, help="subject mass [kg] (default: file's, else 70)"
+        "--mass", type=_body_mass, default=None, help="subject mass [kg] (default: file's, else 70)"
     )
     p.add_argument("--force-scale", type=float, default=0.001, help="arrow length [m/N]")
     p.add_argument("--max-fps", type=float, default=30.0, help="highest displayed frame rate")
@@ -370,6 +399,7 @@ def _run_view(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from physdyn import formats
     from physdyn.body import Humanoid
     from physdyn.refinement import result_body
 
@@ -387,14 +417,15 @@ def _run_view(args: argparse.Namespace) -> int:
     else:
         body = Humanoid.default(mass=mass)
 
-    from physdyn.viz import plot_all, result_arrays, view_result
+    from physdyn.viz import display_frames, plot_all, result_arrays, view_result
 
     result = result_arrays(raw, body, source=args.result)
     extra = {}
     length = result["q"].shape[0] / result["fps"]
     for key, path in (("reference", args.reference), ("gt", args.gt)):
         if path is not None:
-            extra[key] = arrays = result_arrays(_load_npz(path), body, source=path)
+            data = _load_npz(path) if path.lower().endswith(".npz") else formats.read(path)
+            extra[key] = arrays = result_arrays(data, body, source=path)
             other = arrays["q"].shape[0] / arrays["fps"]
             if abs(other - length) > 0.05 * length:  # the viewer plays all on one clock
                 print(
@@ -435,7 +466,9 @@ def _run_view(args: argparse.Namespace) -> int:
         max_fps=args.max_fps,
     )
     T, fps = result["q"].shape[0], result["fps"]
-    print(f"wrote {out} ({T} frames at {fps:g} Hz, {out.stat().st_size / 1e6:.1f} MB)")
+    shown, clip_fps = display_frames(T, fps, args.max_fps)
+    played = "" if len(shown) == T else f", shown as {len(shown)} at {clip_fps:g} Hz"
+    print(f"wrote {out} ({T} frames at {fps:g} Hz{played}, {out.stat().st_size / 1e6:.1f} MB)")
     if args.plots:
         for name, path in plot_all(result, body, scene, args.plots).items():
             print(f"wrote {path} ({name})")
@@ -523,8 +556,8 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="a .json or .toml Config (overrides --preset)",
     )
-    p.add_argument("--height", type=float, default=None, help="subject height [m]")
-    p.add_argument("--mass", type=float, default=None, help="subject mass [kg] (default 70)")
+    p.add_argument("--height", type=_stature, default=None, help="subject height [m]")
+    p.add_argument("--mass", type=_body_mass, default=None, help="subject mass [kg] (default 70)")
     p.add_argument(
         "--dump-failures",
         default=None,
@@ -917,7 +950,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error argparse printed (2)
+        return int(exc.code or 0)
     if args.command is None:
         parser.print_help()
         return 0
@@ -951,6 +987,14 @@ _OUTPUTS = {
     "plots": "dir",
     "dump_failures": "dir",
 }
+#: The suffix each output file must have, by command (None: any command), and what it holds.
+_SUFFIXES = {
+    ("refine", "out"): (".npz", "a physdyn result"),
+    ("scene", "heightmap"): (".npz", "a height map"),
+    ("view", "out"): (".html", "the viewer page"),
+    ("urdf", "out"): (".urdf", "the humanoid's URDF"),
+    (None, "png"): (".png", "the PNG image"),
+}
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
@@ -958,7 +1002,9 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
     A refinement that runs for minutes and then meets a read-only folder, or a
     folder where a file should go, has wasted them; the folders an output needs are
-    created when it is written.
+    created when it is written. A file must carry the suffix of what it holds
+    (:data:`_SUFFIXES`): ``-o result.txt`` would hold an ``.npz`` that no reader
+    takes for one.
 
     Raises:
         InputError: Naming the option, the path and why it cannot be written.
@@ -975,6 +1021,12 @@ def _check_outputs(args: argparse.Namespace) -> None:
         p = Path(path)
         if kind == "file" and p.is_dir():
             raise InputError(path, flag, "a file to write", "a folder")
+        suffix = _SUFFIXES.get((args.command, name)) or _SUFFIXES.get((None, name))
+        if suffix is not None and p.suffix.lower() != suffix[0]:
+            found = f"'{p.suffix}'" if p.suffix else "no suffix"
+            raise InputError(
+                path, flag, f"a name ending in {suffix[0]} for {suffix[1]}", f"{found}"
+            )
         if kind == "dir" and p.exists() and not p.is_dir():
             raise InputError(path, flag, "a folder to write into", "a file")
         base = p if kind == "dir" else p.parent

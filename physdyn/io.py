@@ -80,12 +80,18 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) ->
     return path
 
 
+#: Which command reads the pickles users meet here.
+_PICKLE_READER = "? `physdyn refine` reads those"
+#: A zlib stream's first two bytes (deflate, 32 KiB window) at its four levels.
+_ZLIB_HEADERS = (b"\x78\x01", b"\x78\x5e", b"\x78\x9c", b"\x78\xda")
+
+
 def describe_file(path: str | os.PathLike[str]) -> str:
     """What a file holds, judged from its first bytes, for the "found ..." of an error.
 
     Returns:
         E.g. "an empty file", "a truncated or corrupt zip file", "a zip archive",
-        "a single .npy array", "a pickle", "a BVH motion capture file",
+        "a single .npy array", "a pickle (...)", "a BVH motion capture file",
         "a text file starting 'hello'".
     """
     path = Path(path)
@@ -103,7 +109,12 @@ def describe_file(path: str | os.PathLike[str]) -> str:
     if head.startswith(b"\x93NUMPY"):
         return "a single .npy array"
     if head[:1] == b"\x80":
-        return "a pickle"
+        return f"a pickle (an AIST++ motion or a 4D-Humans/PHALP track{_PICKLE_READER})"
+    if head[:2] in _ZLIB_HEADERS:
+        track = "a 4D-Humans/PHALP track, as joblib writes them"
+        return f"a zlib-compressed file ({track}{_PICKLE_READER})"
+    if head[:2] == b"\x1f\x8b":
+        return "a gzip file"
     if head.lstrip().upper().startswith(b"HIERARCHY"):
         return "a BVH motion capture file"
     text = head.decode("utf-8", errors="ignore").strip()

@@ -588,11 +588,21 @@ def test_load_npz_says_what_a_non_npz_file_is(tmp_path):
     np.save(tmp_path / "a.npy", np.zeros(3))
     with open(tmp_path / "p.pkl", "wb") as fh:
         pickle.dump({"a": 1}, fh)
+    import joblib
+
+    joblib.dump({"a": 1}, tmp_path / "z.pkl", compress=3)  # as PHALP writes its tracks
     bvh.write_bvh(tmp_path / "m.bvh", _motion(T=2))
+    (tmp_path / "x.txt").write_text("x marks the spot")  # 'x' starts a zlib header too
+    refine = "? `physdyn refine` reads those)"
     for name, found in [
         ("a.npy", "a single .npy array"),
-        ("p.pkl", "a pickle"),
+        ("p.pkl", f"a pickle (an AIST++ motion or a 4D-Humans/PHALP track{refine}"),
+        (
+            "z.pkl",
+            f"a zlib-compressed file (a 4D-Humans/PHALP track, as joblib writes them{refine}",
+        ),
         ("m.bvh", "a BVH motion capture file"),
+        ("x.txt", "a text file starting 'x marks the spot'"),
         ("none.npz", "no such file"),
     ]:
         with pytest.raises(InputError) as info:

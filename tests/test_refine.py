@@ -1272,12 +1272,27 @@ def test_cli_checks_its_outputs_before_any_work(tmp_path, capsys, monkeypatch) -
             str(a_file),
         ): "field '--out': expected a folder to write into, found a file",
         ("urdf", "--out", str(tmp_path)): "expected a file to write, found a folder",
+        # a result under another suffix would be an .npz no reader takes for one
+        ("refine", not_read, "-o", str(tmp_path / "r.txt")): "a name ending in .npz",
+        ("view", not_read, "-o", str(tmp_path / "v")): "ending in .html for the viewer page, "
+        "found no suffix",
+        (
+            "scene",
+            "stairs",
+            "--heightmap",
+            str(tmp_path / "h.npz"),
+            "--png",
+            str(tmp_path / "h.jpg"),
+        ): "found '.jpg'",
+        ("urdf", "--height", "175", "--out", str(tmp_path / "h.urdf")): "in metres: 1.75, not 175",
+        ("urdf", "--mass", "nan", "--out", str(tmp_path / "h.urdf")): "mass in [5, 400] kg",
     }
     for argv, said in cases.items():
         assert cli.main(list(argv)) == 2, argv
         err = capsys.readouterr().err
         assert said in err and "Traceback" not in err, err
     assert a_file.read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]  # nothing written
 
     def interrupted(args):
         raise KeyboardInterrupt
@@ -1486,6 +1501,6 @@ def test_cli_says_what_an_input_does_not_store_and_a_body_upside_down(tmp_path, 
     assert "upside down" not in capsys.readouterr().err
     assert main(["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--scene", "auto"]) == 2
     assert "scored on the scene it was refined on" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as exit_:  # argparse: one output format
-        main(["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--json", "--markdown"])
-    assert exit_.value.code == 2 and "not allowed with argument --json" in capsys.readouterr().err
+    both = ["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--json", "--markdown"]
+    assert main(both) == 2  # argparse: one output format
+    assert "not allowed with argument --json" in capsys.readouterr().err

@@ -288,6 +288,17 @@ def test_cli_view(tmp_path: Path, body: Humanoid, capsys: pytest.CaptureFixture[
 
     # a motion file (poses, pelvis, fps) alone is viewable
     assert main(["view", str(tmp_path / "in.npz"), "--out", str(tmp_path / "m.html")]) == 0
+    assert "(12 frames at 30 Hz, " in capsys.readouterr().out  # all of them shown
+
+    # --max-fps subsamples, and the line says what is shown; a BVH is a ground truth
+    from physdyn.formats import bvh
+    from physdyn.motion import Motion
+
+    bvh.write_bvh(tmp_path / "gt.bvh", Motion(poses=poses, pelvis=pelvis, fps=FPS))
+    argv = ["view", str(tmp_path / "r.npz"), "--gt", str(tmp_path / "gt.bvh"), "--max-fps", "10"]
+    assert main([*argv, "--out", str(html)]) == 0
+    assert "(12 frames at 30 Hz, shown as 5 at 10 Hz, " in capsys.readouterr().out
+    assert "gt" in manifest(html.read_text())["overlays"]
 
     assert main(["view", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "x.html")]) == 2
     assert "no such file" in capsys.readouterr().err
