@@ -496,6 +496,13 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy",
     )
     p.add_argument(
+        "--world",
+        choices=["opencv", "y_up"],
+        default=None,
+        help="the world of a camera trajectory: opencv (y down, as monocular SLAM gives it; "
+        "the default with --camera) or y_up (the default in a MoviCam folder)",
+    )
+    p.add_argument(
         "--focal",
         default=None,
         help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels",
@@ -608,6 +615,8 @@ def _run_refine(args: argparse.Namespace) -> int:
         options["track"] = args.track
     if args.gaps is not None:
         options["gaps"] = args.gaps
+    if args.world is not None:
+        options["world"] = args.world
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:
@@ -679,7 +688,7 @@ def _run_refine(args: argparse.Namespace) -> int:
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
     fixes = _scene_fixes(scene_spec, estimate and args.focal is None)
-    _warn_if_implausible(motion, args.input)
+    _warn_if_implausible(motion, args.input, _world_fix(fmt, args.world, args.camera))
     if scene_spec != "floor":  # there the motion was just put on the floor
         _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
@@ -750,8 +759,19 @@ MIN_WEIGHT_SHARE = 0.5
 MAX_PELVIS_SPEED = 20.0
 
 
-def _warn_if_implausible(motion: Any, source: str) -> None:
-    """A warning when the body stands upside down, or moves faster than a person can."""
+def _world_fix(fmt: str, world: str | None, camera: str | None) -> str:
+    """The other ``--world`` of a camera-frame input, for an upside-down body's warning."""
+    if fmt == "movicam" or (fmt == "phalp" and camera is not None):
+        used = world or ("y_up" if fmt == "movicam" else "opencv")
+        return f"; try --world {'opencv' if used == 'y_up' else 'y_up'}"
+    return ""
+
+
+def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
+    """A warning when the body stands upside down, or moves faster than a person can.
+
+    ``fix``: what to try for an upside-down body, appended to its warning.
+    """
     import numpy as np
 
     from physdyn.formats._smpl import fk
@@ -763,7 +783,7 @@ def _warn_if_implausible(motion: Any, source: str) -> None:
         print(
             f"warning: the body of {source} stands upside down (the head {-np.median(up):.2f} m "
             "below the pelvis at the median): the world is not y up; a camera trajectory "
-            "in the OpenCV frame (y down) needs its world turned",
+            f"in the OpenCV frame (y down) needs its world turned{fix}",
             file=sys.stderr,
         )
     if motion.n_frames < 2:
@@ -810,14 +830,22 @@ def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
     return "; ".join(fixes)
 
 
+#: Depth [m] of the input's feet below the scene (median of the lowest sole point) beyond
+#: which the scene is taken for another floor: the benchmark's estimates sink 39-43 mm per
+#: frame on average (benchmarks/RESULTS.md, the input rows' "Penetration mm").
+SUNK_DEPTH = 0.15
+
+
 def _warn_if_floating(
     motion: Any, body: Any, scene: Any, config: Any, source: str, fixes: str
 ) -> None:
-    """A warning when the input's feet stand above the scene, out of reach of their forces.
+    """A warning when the input's feet stand above the scene, or deep inside it.
 
     The median over frames of the lowest sole point's clearance: above
     ``config.gate_distance`` a foot may not push, and the root residual carries the
-    body (AIST++'s dance in ``../shared/data`` stands 0.71 m above y = 0).
+    body (AIST++'s dance in ``../shared/data`` stands 0.71 m above y = 0); below
+    -:data:`SUNK_DEPTH` every frame is pushed out of the surface and reset (a track
+    lifted by a camera at the floor's height).
     """
     import numpy as np
 
@@ -830,12 +858,20 @@ def _warn_if_floating(
     if not np.isfinite(lowest).any():
         return
     height = float(np.nanmedian(lowest))
+    where = f"({scene.name}; median over frames of the lowest sole point)"
     if height > gate:
         print(
             f"warning: the feet of {source} stand {1000 * height:.0f} mm above the scene "
-            f"({scene.name}; median over frames of the lowest sole point), beyond the "
-            f"{1000 * gate:.0f} mm within which they may push: its floor is not the scene's. "
-            f"{fixes[0].upper()}{fixes[1:]}",
+            f"{where}, beyond the {1000 * gate:.0f} mm within which they may push: its floor "
+            f"is not the scene's. {fixes[0].upper()}{fixes[1:]}",
+            file=sys.stderr,
+        )
+    elif height < -SUNK_DEPTH:
+        print(
+            f"warning: the feet of {source} stand {-1000 * height:.0f} mm below the scene's "
+            f"surface {where}: the refinement will lift them out of it frame by frame "
+            f"(an estimate's feet sink by centimetres, not this): its floor is not the "
+            f"scene's. {fixes[0].upper()}{fixes[1:]}",
             file=sys.stderr,
         )
 

@@ -1504,3 +1504,42 @@ def test_cli_says_what_an_input_does_not_store_and_a_body_upside_down(tmp_path, 
     both = ["eval", str(tmp_path / "u.npz"), str(tmp_path / "up.npz"), "--json", "--markdown"]
     assert main(both) == 2  # argparse: one output format
     assert "not allowed with argument --json" in capsys.readouterr().err
+
+
+def test_cli_movicam_extrinsics_in_the_other_world(tmp_path, capsys) -> None:
+    """A MoviCam folder's extrinsics read in the wrong world: identity extrinsics on a
+    y-down track stand the body on its head (the warning names ``--world opencv``, which
+    stands it up); extrinsics that do turn it up but keep the camera at the floor sink the
+    feet a metre under y = 0, said before all frames are reset."""
+    import shutil
+
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    n = physdyn.formats.read(pkl, focal=1500).n_frames
+    for name, extrinsic in (("eye", np.eye(4)), ("turned", np.diag([1.0, -1.0, -1.0, 1.0]))):
+        (tmp_path / name).mkdir()
+        np.save(tmp_path / name / "cam_ext.npy", np.tile(extrinsic, (n, 1, 1)))
+        shutil.copy(pkl, tmp_path / name / "track.pkl")
+
+    def refine(*argv: str) -> str:
+        out = str(tmp_path / "r.npz")
+        assert main(["refine", *argv, "--focal", "1500", "--scene", "flat", "-o", out]) == 0
+        return capsys.readouterr().err
+
+    err = refine(str(tmp_path / "eye"))
+    assert "stands upside down" in err and "try --world opencv" in err, err
+    err = refine(str(tmp_path / "eye"), "--world", "opencv")
+    assert "upside down" not in err
+    assert "below the scene's surface" in err  # upright now, and a camera at y = 0
+    err = refine(str(tmp_path / "turned"))
+    assert "upside down" not in err
+    depth = int(err.split("stand ")[1].split(" mm below the scene's surface")[0])
+    assert 900 < depth < 1300, err  # the camera's height above the walker's feet
+    assert "--scene floor" in err
+    # --world is for camera-frame input only
+    bvh = shared_file("motion/cmu_131_01_walk.bvh")
+    assert main(["refine", str(bvh), "--world", "y_up", "-o", str(tmp_path / "b.npz")]) == 2
+    assert "expected an option of the bvh reader" in capsys.readouterr().err
