@@ -940,8 +940,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
         "statuses and the machine. The study against the published QP formulation is "
         "benchmarks/optimizer.py in the source tree.",
     )
-    p.add_argument("--frames", type=int, default=3000, help="frames per run (3000)")
-    p.add_argument("--repeat", type=int, default=3, help="runs; the fastest counts (3)")
+    p.add_argument("--frames", type=int, default=3000, help="frames per run")
+    p.add_argument("--repeat", type=int, default=3, help="runs; the fastest counts")
     p.add_argument("--preset", default="default", choices=sorted(PRESETS), help="preset")
     p.add_argument("--json", action="store_true", help="print the measurements as JSON")
 
@@ -968,8 +968,21 @@ _COMMANDS: list[tuple[Callable[[argparse._SubParsersAction], None], str, Runner]
 ]
 
 
+class _HelpWithDefaults(argparse.HelpFormatter):
+    """``--help`` that states each option's default where its own text does not."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        silent = action.default in (None, False, argparse.SUPPRESS) or not action.option_strings
+        if silent or "default" in text:
+            return action.help
+        return f"{text} (default: %(default)s)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``physdyn`` command."""
+    from functools import partial
+
     from physdyn import __version__
 
     parser = argparse.ArgumentParser(
@@ -977,7 +990,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Physically plausible, scene-aware human motion from monocular estimates.",
     )
     parser.add_argument("--version", action="version", version=f"physdyn {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    command = partial(argparse.ArgumentParser, formatter_class=_HelpWithDefaults)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=command)
     for add, _, _ in _COMMANDS:
         add(sub)
     return parser

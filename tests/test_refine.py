@@ -1543,3 +1543,18 @@ def test_cli_movicam_extrinsics_in_the_other_world(tmp_path, capsys) -> None:
     bvh = shared_file("motion/cmu_131_01_walk.bvh")
     assert main(["refine", str(bvh), "--world", "y_up", "-o", str(tmp_path / "b.npz")]) == 2
     assert "expected an option of the bvh reader" in capsys.readouterr().err
+
+
+def test_cli_help_states_every_default(capsys) -> None:
+    """Each option with a default says it in --help, once."""
+    from physdyn.cli import main
+
+    def help_of(command: str) -> str:
+        assert main([command, "--help"]) == 0
+        return " ".join(capsys.readouterr().out.split())
+
+    for command in ("refine", "eval", "view", "scene", "bench", "demo", "urdf"):
+        text = help_of(command)
+        assert "default" in text and "(3000) (default" not in text, text
+    assert "--frames FRAMES frames per run (default: 3000)" in help_of("bench")
+    assert "--max-fps MAX_FPS highest displayed frame rate (default: 30.0)" in help_of("view")
