@@ -86,8 +86,20 @@ def _time_axis(
     ax.grid(alpha=0.3)
 
 
-def _shade(ax: Axes, t: np.ndarray, on: np.ndarray, color: str, label: str | None) -> None:
-    """Shade the time spans where ``on`` (T,) bool is true."""
+def _shade(
+    ax: Axes,
+    t: np.ndarray,
+    on: np.ndarray,
+    color: str,
+    label: str | None,
+    band: tuple[float, float] = (0.0, 1.0),
+    alpha: float = 0.15,
+) -> None:
+    """Shade the time spans where ``on`` (T,) bool is true.
+
+    ``band``: the shade's vertical extent as fractions of the axes' height; two
+    series in separate bands never overlap into a colour the legend lacks.
+    """
     if not on.any():
         return
     dt = t[1] - t[0] if len(t) > 1 else 1.0
@@ -97,8 +109,10 @@ def _shade(ax: Axes, t: np.ndarray, on: np.ndarray, color: str, label: str | Non
         ax.axvspan(
             t[a] - dt / 2,
             t[b - 1] + dt / 2,
+            ymin=band[0],
+            ymax=band[1],
             color=color,
-            alpha=0.15,
+            alpha=alpha,
             lw=0,
             label=label if k == 0 else None,
         )
@@ -132,15 +146,28 @@ def plot_contact_forces(
     fy = forces[:, :, 1]
     left, right = fy[:, 0] + fy[:, 1], fy[:, 2] + fy[:, 3]
     fig, ax = _figure()
-    if labels is not None:
-        labels = check_shape(labels, (T, 4), "contact_labels", "plot_contact_forces")
-        _shade(ax, t, (labels[:, :2] >= 0.5).any(axis=1), "tab:red", "left foot in contact")
-        _shade(ax, t, (labels[:, 2:] >= 0.5).any(axis=1), "tab:purple", "right foot in contact")
-    ax.plot(t, left, color="tab:red", lw=1.3, label="left foot (heel + toe)")
-    ax.plot(t, right, color="tab:purple", lw=1.3, label="right foot (heel + toe)")
-    ax.plot(t, left + right, color="k", lw=1.6, label="total")
+    # The total under the feet: in single support a foot's line covers it, not the reverse.
+    ax.plot(t, left + right, color="k", lw=2.2, label="total", zorder=2)
+    ax.plot(t, left, color="tab:red", lw=1.3, label="left foot (heel + toe)", zorder=3)
+    ax.plot(t, right, color="tab:purple", lw=1.3, label="right foot (heel + toe)", zorder=3)
     ax.axhline(mass * G, color="0.4", ls="--", lw=1.0, label=f"body weight m g = {mass * G:.0f} N")
     ax.axhline(0.0, color="0.7", lw=0.8)
+    if labels is not None:
+        labels = check_shape(labels, (T, 4), "contact_labels", "plot_contact_forces")
+        # A gait diagram under the zero line, one strip per foot: double support shows
+        # as both strips, not as a blend of their colours that the legend lacks.
+        lo, hi = ax.get_ylim()
+        lo = min(lo, -0.12 * hi)
+        ax.set_ylim(lo, hi)
+        zero = -lo / (hi - lo)  # the zero line's height as a fraction of the axes
+        strips = (
+            (0, "tab:red", (0.5 * zero, 0.9 * zero)),
+            (1, "tab:purple", (0.05 * zero, 0.45 * zero)),
+        )
+        for side, color, band in strips:
+            on = (labels[:, 2 * side : 2 * side + 2] >= 0.5).any(axis=1)
+            name = "left" if side == 0 else "right"
+            _shade(ax, t, on, color, f"{name} foot in contact", band=band, alpha=0.5)
     _time_axis(
         ax, t, fps, "vertical force [N]", "Vertical ground reaction force", "upper right", ncol=2
     )
