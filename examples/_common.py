@@ -62,7 +62,9 @@ def error_model_walk(
 
 def walk_arguments(doc: str, out: str, seed: int = 0) -> argparse.Namespace:
     """``--seed``, ``--seconds`` and ``--out`` of a walk example."""
-    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=doc.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--seed", type=int, default=seed, help="seed of the estimate's error")
     ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
     ap.add_argument("--out", default=out, help="folder of the plots")

@@ -31,7 +31,9 @@ PRESETS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root"
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--steps", type=int, default=13, help="heel strikes of the walk")
     ap.add_argument("--seed", type=int, default=0, help="seed of the estimate's error")
     ap.add_argument("--flat", action="store_true", help="flat floor instead of the stairs")

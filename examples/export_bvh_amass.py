@@ -36,7 +36,9 @@ def angle_error_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("result", nargs="?", help="a physdyn result .npz (physdyn refine --out)")
     ap.add_argument("--out-dir", default="exported", help="output folder")
     ap.add_argument("--steps", type=int, default=4, help="walk length without a result file")

@@ -42,7 +42,9 @@ from _common import shared_data
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("motion", nargs="?", help="BVH / AMASS / physdyn motion file")
     ap.add_argument("--frames", type=int, default=0, help="use only the first N frames (0: all)")
     ap.add_argument("--mass", type=float, default=70.0, help="subject mass [kg]")

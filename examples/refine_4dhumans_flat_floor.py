@@ -62,7 +62,9 @@ def synthetic_tilted(body: physdyn.Humanoid) -> physdyn.Motion:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("track", nargs="?", help="PHALP / 4D-Humans .pkl")
     ap.add_argument("labels", nargs="?", help="contact labels CSV (left_touch, right_touch)")
     ap.add_argument("--focal", type=float, default=1500.0, help="real focal length [px]")

@@ -31,7 +31,9 @@ from physdyn import metrics, synthetic
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--steps", type=int, default=10, help="heel strikes of the walk")
     ap.add_argument("--rise", type=float, default=0.15, help="riser height [m]")
     ap.add_argument("--tread", type=float, default=0.35, help="tread depth [m]")

@@ -38,7 +38,9 @@ from physdyn.refinement import subject_body
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--out", default="footholds", help="folder of the plot and the viewer")
     ap.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
     args = ap.parse_args()

@@ -505,7 +505,8 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--focal",
         default=None,
-        help="PHALP/4D-Humans focal length convention: phalp, 4dhumans or pixels",
+        help="PHALP/4D-Humans focal length: the convention phalp or 4dhumans, or the "
+        "camera's focal length in pixels (1500 for the tracks in ../shared/data)",
     )
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
     p.add_argument(
@@ -608,7 +609,10 @@ def _run_refine(args: argparse.Namespace) -> int:
 
     options: dict[str, object] = {}
     if args.focal is not None:
-        options["focal"] = float(args.focal) if args.focal[0].isdigit() else args.focal
+        try:  # a focal length in pixels, else a convention's name
+            options["focal"] = float(args.focal)
+        except ValueError:
+            options["focal"] = args.focal
     if args.fps is not None:
         options["fps"] = args.fps
     if args.track is not None:
@@ -623,6 +627,16 @@ def _run_refine(args: argparse.Namespace) -> int:
         print(f"read: {motion.source}")  # which track and records of a PHALP file
     if args.fps is None and _rate_unknown(args.input, fmt):
         print(f"frame rate: {motion.fps:g} fps, the default: the input does not store it (--fps)")
+    contacts = None  # checked before any work: one row per frame of the input
+    if args.contacts is not None:
+        from physdyn.refinement import checked_labels
+
+        contacts = checked_labels(
+            _read_labels(args.contacts),
+            motion.n_frames,
+            args.contacts,
+            of=motion.source or args.input,
+        )
     estimate = formats.is_estimate(args.input, fmt)
     zero_lag = args.smooth == "zero-lag"
     if args.smooth in ("on", "zero-lag") or (args.smooth == "auto" and estimate):
@@ -675,16 +689,6 @@ def _run_refine(args: argparse.Namespace) -> int:
         from_file=args.config is not None,
         estimate=estimate,
     )
-    contacts = None
-    if args.contacts is not None:
-        from physdyn.refinement import checked_labels
-
-        contacts = checked_labels(
-            _read_labels(args.contacts),
-            motion.n_frames,
-            args.contacts,
-            of=motion.source or args.input,
-        )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
     fixes = _scene_fixes(scene_spec, estimate and args.focal is None)
@@ -902,6 +906,8 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
 
 # --------------------------------------------------------------------------- demo
 def _add_demo(sub: argparse._SubParsersAction) -> None:
+    from physdyn.demo import DEMO_N_STEPS
+
     p = sub.add_parser(
         "demo",
         help="run the embedded example end to end (walk up stairs; viewer, plots, report)",
@@ -913,14 +919,14 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--preset", default="default", help="preset compared with 'paper' (default: default)"
     )
-    p.add_argument("--steps", type=int, default=None, help="heel strikes of the walk (13)")
+    p.add_argument("--steps", type=int, default=DEMO_N_STEPS, help="heel strikes of the walk")
     p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
 
 
 def _run_demo(args: argparse.Namespace) -> int:
-    from physdyn.demo import DEMO_N_STEPS, run_demo
+    from physdyn.demo import run_demo
 
-    steps = DEMO_N_STEPS if args.steps is None else args.steps
+    steps = args.steps
     if steps < 1:
         raise InputError("--steps", "steps", "an integer >= 1", f"{steps}")
     run_demo(args.out, n_steps=steps, preset=args.preset, viewer=not args.no_viewer)

@@ -121,7 +121,7 @@ def run_demo(
     body = Humanoid.default()
     scene = demo_scene()
 
-    _say(f"physdyn demo: {scene.name}; subject {body.height:.2f} m, {body.mass:g} kg", quiet)
+    _say(f"{scene.name}; subject {body.height:.2f} m, {body.mass:g} kg", quiet)
     gt = synthetic.walk(body, n_steps=n_steps, scene=scene)
     est = synthetic.corrupt(gt, seed=seed, body=body)
     T, fps = gt.n_frames, gt.fps

@@ -23,8 +23,8 @@ def test_readme_real_track_snippet_runs(tmp_path, monkeypatch) -> None:
 
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
     assert len(blocks) > 1 and "phalp_walk.pkl" in blocks[1]
-    (tmp_path / "phalp_walk.pkl").symlink_to(shared_file("estimator/phalp_walk.pkl"))
-    monkeypatch.chdir(tmp_path)
+    shared_file("estimator/phalp_walk.pkl")  # skips without ../shared/data
+    monkeypatch.chdir(README.parent)  # the snippet's path is the repository root's
     space: dict = {"__name__": "__readme__"}
     exec(compile(blocks[1], str(README), "exec"), space)
     result = space["result"]

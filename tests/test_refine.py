@@ -1558,3 +1558,23 @@ def test_cli_help_states_every_default(capsys) -> None:
         assert "default" in text and "(3000) (default" not in text, text
     assert "--frames FRAMES frames per run (default: 3000)" in help_of("bench")
     assert "--max-fps MAX_FPS highest displayed frame rate (default: 30.0)" in help_of("view")
+
+
+def test_cli_focal_by_name_and_labels_checked_before_work(tmp_path, capsys) -> None:
+    """``--focal 4dhumans`` is a convention, not a number that fails to parse; a label file
+    of another length is refused before anything is done with the track."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    out = str(tmp_path / "r.npz")
+    assert main(["refine", str(pkl), "--focal", "4dhumans", "--scene", "floor", "-o", out]) == 0
+    capsys.readouterr()
+    assert main(["refine", str(pkl), "--focal", "pixels", "-o", out]) == 2
+    assert "expected 'phalp', '4dhumans' or a focal length [px]" in capsys.readouterr().err
+    labels = shared_file("estimator/phalp_stair_up_labels.csv")
+    assert main(["refine", str(pkl), "--focal", "1500", "--contacts", str(labels), "-o", out]) == 2
+    said = capsys.readouterr()
+    assert "expected an array of shape (67, 4)" in said.err and "found (116, 4)" in said.err
+    assert "smoothed" not in said.out and "floor fitted" not in said.out
