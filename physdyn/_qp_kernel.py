@@ -48,6 +48,7 @@ PAR = (
     "root_cap",
     "inf",
     "depenetration",
+    "gate_ramp",
 )
 
 
@@ -106,7 +107,7 @@ def _fill_rows(
     no_sliding, slide_gate, slide_eps, reach = par[14] > 0.5, par[15], par[16], par[17]
     non_penetration, gate_distance = par[18] > 0.5, par[19]
     force_cap, root_cap, inf = par[20], par[21], par[22]
-    depenetration = par[23]
+    depenetration, gate_ramp = par[23], par[24]
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -238,6 +239,8 @@ def _fill_rows(
                 C[cap_row0 + k, nv + 4 * k + e] = 1.0  # n . lambda_k = sum of its coefficients
                 lo[row] = 0.0
         hi[cap_row0 + k] = force_cap
+        if gate_ramp > 0.0 and gate_distance < inf and dist[k] > gate_distance - gate_ramp:
+            hi[cap_row0 + k] = force_cap * max(0.0, (gate_distance - dist[k]) / gate_ramp)
     for i in range(3):
         for c in range(nv):
             C[root_row0 + i, c] = M[i, c]

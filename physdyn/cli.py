@@ -887,13 +887,14 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
     air = ""
     if d["airborne_share"] > 0:  # a body in flight has only the residual to hold it up
         air = (
-            f"; in the {d['airborne_share']:.0%} of frames where no foot pushes, "
+            f"; in the {d['airborne_share']:.0%} of frames where no foot pushes, the force "
             f"{d['root_force_airborne']:.0f} N ({d['root_force_airborne'] / weight:.2f})"
         )
     print(
         f"physics: the feet carry {d['weight_share_mean']:.0%} of the body weight on average, "
         f"the root residual force averages {d['root_force_mean']:.0f} N "
-        f"({d['root_force_mean'] / weight:.2f} body weights){air}"
+        f"({d['root_force_mean'] / weight:.2f} body weights) and its moment "
+        f"{d['root_torque_mean']:.0f} N m{air}"
     )
     if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
         print(

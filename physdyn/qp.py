@@ -263,6 +263,17 @@ def tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 ANCHOR_REACH = 0.01
 
 
+def gate_share(d: np.ndarray, gate: float | None, ramp: float | None) -> np.ndarray:
+    """Share of the normal force cap a point may push with at distance ``d`` [m].
+
+    1 up to ``gate - ramp``, falling linearly to 0 at ``gate`` (``Config.gate_ramp``);
+    all ones without a gate or a ramp (beyond the gate a point may not push at all).
+    """
+    if gate is None or not ramp:
+        return np.ones_like(d)
+    return np.clip((gate - d) / ramp, 0.0, 1.0)
+
+
 class FrameQP:
     """Assembles and solves the QP of DESIGN.md §5 frame after frame.
 
@@ -368,6 +379,7 @@ class FrameQP:
             "root_cap": self._root_cap,
             "inf": INF,
             "depenetration": inf_or(c.depenetration_speed),
+            "gate_ramp": 0.0 if c.gate_ramp is None else c.gate_ramp,
         }
         self._depenetration = par["depenetration"]
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
@@ -658,7 +670,9 @@ class FrameQP:
         if cfg.gate_distance is not None:
             push &= d <= cfg.gate_distance
         lo[self._f_row0 : self._cap_row0] = 0.0
-        hi[self._cap_row0 : self._root_row0] = self._force_cap
+        hi[self._cap_row0 : self._root_row0] = self._force_cap * gate_share(
+            d, cfg.gate_distance, cfg.gate_ramp
+        )
         # Root residual force (base frame), tau_root,lin = T[:3] x + h[:3], within +-cap.
         C[self._root_row0 :, :nv] = s.M[:3]
         C[self._root_row0 :, nv:] = T_f[:3]

@@ -232,3 +232,32 @@ def test_a_joint_inside_is_moved_out_at_the_depenetration_speed(frames, backend)
         out = P.l[pen] + nJv
         np.testing.assert_allclose(out[:4], 0.019 * 60, atol=1e-9)
         np.testing.assert_allclose(out[4:], joint, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_the_force_cap_falls_to_zero_over_the_gate_ramp(frames, backend) -> None:
+    """A labelled point at the surface may push the whole cap; in the ramp's band under
+    the gate a share falling linearly to 0 at the gate; beyond it, nothing."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    from physdyn.qp import Surface, gate_share
+
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    fr = replace(fr, contact=np.ones(4, dtype=bool))
+    d = np.concatenate([[0.0, 0.015, 0.025, 0.035], np.full(24, 0.5)])
+    surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
+    caps = slice(36 + 16, 36 + 16 + 4)  # after the 8 + 28 rows and the 16 f >= 0 rows
+    weight = body.total_mass * 9.81
+    for ramp, share in ((0.02, [1.0, 0.75, 0.25, 0.0]), (None, [1.0, 1.0, 1.0, 1.0])):
+        cfg = replace(Config.default(), gate_ramp=ramp)
+        qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend=backend)
+        P, _ = qp.assemble(s, q, v, fr, surf)
+        assert P.push.tolist() == [True, True, True, False]
+        cap = cfg.max_force * weight
+        np.testing.assert_allclose(P.u[caps][:3], cap * np.array(share[:3]), rtol=1e-12)
+        np.testing.assert_allclose(gate_share(d[:4], 0.03, ramp), share if ramp else 1.0)
+    with pytest.raises(InputError, match="gate_ramp"):
+        replace(Config.default(), gate_ramp=0.05)  # wider than the 3 cm gate
+    assert replace(Config.default(), gate_distance=None).gate_ramp == 0.02  # ignored
