@@ -12,9 +12,7 @@ Presets:
   kd 60 without velocity feed-forward, contact gated by the label only.
 * :meth:`Config.default` — physdyn's settings (soft root supervision consistent
   with the semi-implicit integrator, pelvis-relative linear PD on all joints with
-  kp 900 / kd 60, velocity feed-forward, proximity gating (the force cap ramped to
-  zero over the 2 cm under the gate, ``gate_ramp``), joints found inside the scene
-  moved out at most 0.5 m/s (``depenetration_speed``), a vertical root-force
+  kp 900 / kd 60, velocity feed-forward, proximity gating, a vertical root-force
   penalty against floating, a touchdown term for labelled feet).
 
   The weights w_ang = 12, w_drift = 200 (on a PD root target, ``root_kp`` 400 /
@@ -285,19 +283,22 @@ class Config:
             spiked to 21 kN for one frame to buy the same launch.
         gate_ramp: Width of the band under ``gate_distance`` in which a point's
             normal force cap (``max_force``) falls linearly to zero at the gate [m]:
-            a contact that stiffens as it closes rather than a switch. None: the whole
-            cap up to the gate and none beyond it (without a gate, no ramp). With the
-            switch, a stance heel hovering at the gate's height pushed 0.6-0.9 body
-            weights in one frame and nothing in the next (the CMU walk at 120 fps,
-            ``refine --scene floor --tilt off``). 0.02 (the default) took the frames
-            whose total vertical force jumps by more than half a body weight there
-            from 77 to 39 of 994 (the largest force 6.12 -> 5.33 body weights) and on
-            the AIST++ dance from 58 to 39 of 720, for the feet's share of the body
-            weight 0.940 -> 0.915 and 0.763 -> 0.726 and the mean root residual
-            128 -> 144 N and 206 -> 231 N (one-off runs). The accuracy benchmark's pose
-            and scene tables were unchanged to the digits RESULTS.md prints; of the
-            real PHALP tracks only the zero-lag climb moved (foot sliding on the hand
-            labels 5.4 -> 5.5 mm, the feet's share 0.93 -> 0.92).
+            a contact that stiffens as it closes rather than a switch. None (the
+            default): the whole cap up to the gate and none beyond it (without a
+            gate, no ramp). With the switch, a stance heel hovering at the gate's
+            height pushes 0.6-0.9 body weights in one frame and nothing in the next
+            (the CMU walk at 120 fps, ``refine --scene floor --tilt off``). 0.02 took
+            the frames whose total vertical force jumps by more than half a body
+            weight there from 77 to 39 of 994 (the largest force 6.12 -> 5.33 body
+            weights) and on the AIST++ dance from 58 to 39 of 720, for the feet's
+            share of the body weight 0.940 -> 0.915 and 0.763 -> 0.726 (one-off runs),
+            with the accuracy benchmark's tables within 0.1 mm. It is not the default
+            because it contradicts the no-sliding rows, which hold a labelled point up
+            to ``slide_gate`` (the gate's 3 cm) with friction its ramped cap can no
+            longer supply: on the optimizer benchmark's dance the hot start solved
+            92.9 % of the frames instead of 99.8 %, and 4 of 1000 frames were solved
+            only without the no-sliding rows; on a moved-box draw of the zero-lag
+            PHALP climb a foot joint then met a box edge (``depenetration_speed``).
         gate_distance: A point farther than this from the surface may not push [m];
             ``None`` gates by the label only.
         contact_threshold: A label >= this is "in contact".
@@ -322,25 +323,26 @@ class Config:
         non_penetration: Add the non-penetration rows (foot points and joints).
         depenetration_speed: Fastest a joint found inside the scene is moved out
             [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``
-            (physics engines' "maximum depenetration velocity"); None: all of it in
-            one step, as DESIGN.md words the row (``paper``). Foot points always keep
-            the whole step: a landing toe found inside a top must be out at once
-            (capped at 0.5 m/s too, toes stayed up to 35 mm inside boxes). A joint
-            does get inside: the rows of the joints beside a riser are the height
-            map's, which sees the floor in front of it. On the zero-lag PHALP climb
-            with its boxes moved (the accuracy benchmark's draws, with ``gate_ramp``)
-            a foot joint 19.6 mm into a box's edge was asked out at 1.2 m/s in one
-            60 Hz step: the QP met it with the root residual at its cap, a 2.9 kN heel
-            push and a toe thrown 17 cm, 19.2 mm into the next box. 0.5 m/s (the
-            default) stops that: the deepest step of the 20 draws 0.9 mm (1.0 m/s:
-            10.3; none: 19.2). It slows the joints' normal exits: on the zero-lag climb
-            on its own boxes, foot sliding on the hand labels 5.5 -> 6.7 mm, the feet's
-            share 0.92 -> 0.90, the root residual 198 -> 208 N; the causal climb and the
-            benchmark's pose and scene tables were unchanged. Giving the joints near a
-            solid the mesh's nearest surface as their row instead (so that they never
-            enter) also left no step inside a box, but cost more: 8.0 mm, 0.86, 243 N on
-            the zero-lag climb, and a leg stopped by a post the reference walks through
-            diverged and was reset.
+            (physics engines' "maximum depenetration velocity"); None (the default):
+            all of it in one step, as DESIGN.md words the row. Foot points always
+            keep the whole step: a landing toe found inside a top must be out at
+            once (capped at 0.5 m/s too, toes stayed up to 35 mm inside boxes). A
+            joint can get inside: the rows of the joints beside a riser are the
+            height map's, which sees the floor in front of it. With ``gate_ramp``
+            0.02, on one of the accuracy benchmark's moved-box draws of the zero-lag
+            PHALP climb, a foot joint 19.6 mm into a box's edge was asked out at
+            1.2 m/s in one 60 Hz step: the QP met it with the root residual at its
+            cap, a 2.9 kN heel push and a toe thrown 17 cm, 19.2 mm into the next box
+            (with the reference read on the exact top over a riser's cell, 107 mm).
+            0.5 m/s stops that (the deepest step of the 20 draws 0.9 mm; 1.0 m/s:
+            10.3) but slows the joints' normal exits: the zero-lag climb on its own
+            boxes slid 6.7 mm on the hand labels instead of 5.5, the feet's share
+            0.90 instead of 0.92 (one-off runs of the benchmark). The default code
+            does not meet the case (0.9 mm at worst, RESULTS.md), so the cap stays
+            off. Giving the joints near a solid the mesh's nearest surface as their
+            row instead (so that they never enter) also left no step inside a box but
+            cost more: 8.0 mm and 0.86 on that climb, and a leg stopped by a post the
+            reference walks through diverged and was reset.
         use_scene: Use the scene; if False, a flat floor at the lowest reference
             foot height is used instead (the no-scene ablation).
         eps_abs: ProxSuite absolute accuracy, and the tolerance to which the
@@ -411,14 +413,14 @@ class Config:
     max_force: float | None = 5.0
     max_root_force: float | None = 2.0
     gate_distance: float | None = 0.03
-    gate_ramp: float | None = 0.02
+    gate_ramp: float | None = None
     contact_threshold: float = 0.5
     no_sliding: bool = True
     slide_eps: float = 1e-3
     slide_anchors: bool = True
     slide_gate: float | None = 0.03
     non_penetration: bool = True
-    depenetration_speed: float | None = 0.5
+    depenetration_speed: float | None = None
     use_scene: bool = True
     eps_abs: float = 1e-5
     eps_primal_inf: float = 1e-8

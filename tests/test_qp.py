@@ -58,13 +58,15 @@ def frames() -> list[tuple]:
 
 
 @needs_numba
-@pytest.mark.parametrize("preset", PRESETS + ["hard_root", "absolute_lin"])
+@pytest.mark.parametrize("preset", PRESETS + ["hard_root", "absolute_lin", "gate_ramp"])
 def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> None:
     body = physdyn.Humanoid.default()
     if preset == "hard_root":
         cfg = replace(Config.default(), root="hard")
     elif preset == "absolute_lin":
         cfg = replace(Config.default(), lin_mode="velocity", lin_extremities=False)
+    elif preset == "gate_ramp":
+        cfg = replace(Config.default(), gate_ramp=0.03)  # every hovering point in the band
     else:
         cfg = getattr(Config, preset)()
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
@@ -260,4 +262,6 @@ def test_the_force_cap_falls_to_zero_over_the_gate_ramp(frames, backend) -> None
         np.testing.assert_allclose(gate_share(d[:4], 0.03, ramp), share if ramp else 1.0)
     with pytest.raises(InputError, match="gate_ramp"):
         replace(Config.default(), gate_ramp=0.05)  # wider than the 3 cm gate
-    assert replace(Config.default(), gate_distance=None).gate_ramp == 0.02  # ignored
+    assert (
+        replace(Config.default(), gate_distance=None, gate_ramp=0.02).gate_ramp == 0.02
+    )  # no gate: ignored
