@@ -59,6 +59,20 @@ def _in_range(text: str, bounds: tuple[float, float], unit: str, what: str, exam
     return value
 
 
+def _focal(text: str) -> float | str:
+    """The ``--focal`` option's value: a focal length in pixels, else a convention's name."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+FOCAL_HELP = (
+    "PHALP/4D-Humans focal length: the convention phalp or 4dhumans, or the camera's focal "
+    "length in pixels (1500 for the tracks in ../shared/data)"
+)
+
+
 def _stature(text: str) -> float:
     """The ``--height`` option's type: metres, within :data:`STATURE_RANGE`."""
     return _in_range(text, STATURE_RANGE, "m", "height", "in metres: 1.75, not 175")
@@ -389,6 +403,9 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--mass", type=_body_mass, default=None, help="subject mass [kg] (default: file's, else 70)"
     )
+    p.add_argument(
+        "--focal", type=_focal, default=None, help=f"{FOCAL_HELP}, for --reference and --gt"
+    )
     p.add_argument("--force-scale", type=float, default=0.001, help="arrow length [m/N]")
     p.add_argument("--max-fps", type=float, default=30.0, help="highest displayed frame rate")
     p.add_argument("-o", "--out", required=True, metavar="viewer.html", help="output HTML file")
@@ -399,7 +416,6 @@ def _run_view(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from physdyn import formats
     from physdyn.body import Humanoid
     from physdyn.refinement import result_body
 
@@ -424,7 +440,10 @@ def _run_view(args: argparse.Namespace) -> int:
     length = result["q"].shape[0] / result["fps"]
     for key, path in (("reference", args.reference), ("gt", args.gt)):
         if path is not None:
-            data = _load_npz(path) if path.lower().endswith(".npz") else formats.read(path)
+            data = _load_npz(path) if path.lower().endswith(".npz") else None
+            if data is None or "q" not in data:  # a motion, not a result: read as refine does
+                input_frame = raw.get("input_frame") if key == "reference" else None
+                data = _overlay_motion(path, args.focal, input_frame, key)
             extra[key] = arrays = result_arrays(data, body, source=path)
             other = arrays["q"].shape[0] / arrays["fps"]
             if abs(other - length) > 0.05 * length:  # the viewer plays all on one clock
@@ -475,6 +494,38 @@ def _run_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overlay_motion(
+    path: str, focal: float | str | None, input_frame: Any = None, role: str = "reference"
+) -> Any:
+    """A motion file for ``view``'s overlays, read as ``refine`` reads it.
+
+    Args:
+        path: Any motion file or folder ``physdyn.formats.read`` takes.
+        focal: ``--focal``, passed to a PHALP track or a MoviCam folder.
+        input_frame: A result's ``input_frame`` when ``path`` is the input it was
+            refined from: the motion is moved by its inverse into the result's world
+            (``--scene floor``'s shift, ``--scene auto``'s levelling), where it would
+            otherwise stand apart (the real PHALP walk: 1.10 m, against 0.08 m).
+        role: What the motion is, for the lines printed ("reference", "gt").
+    """
+    import numpy as np
+
+    from physdyn import formats
+
+    fmt = formats.detect_format(path)
+    camera_frame = fmt in ("phalp", "movicam")
+    options = {"focal": focal} if camera_frame and focal is not None else {}
+    motion = formats.read(path, format=fmt, **options)
+    if input_frame is not None:
+        from physdyn.frontend import transform_motion
+
+        motion = transform_motion(motion, np.linalg.inv(np.asarray(input_frame)))
+        print(f"{role}: {path} moved into the result's world (its input_frame)")
+    if camera_frame and focal is None:
+        print(f"{role}: {path} read at PHALP's own focal length: give --focal as to refine")
+    return motion
+
+
 # ------------------------------------------------------------------------- refine
 def _add_refine(sub: argparse._SubParsersAction) -> None:
     from physdyn.config import PRESETS
@@ -502,12 +553,7 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         help="the world of a camera trajectory: opencv (y down, as monocular SLAM gives it; "
         "the default with --camera) or y_up (the default in a MoviCam folder)",
     )
-    p.add_argument(
-        "--focal",
-        default=None,
-        help="PHALP/4D-Humans focal length: the convention phalp or 4dhumans, or the "
-        "camera's focal length in pixels (1500 for the tracks in ../shared/data)",
-    )
+    p.add_argument("--focal", type=_focal, default=None, help=FOCAL_HELP)
     p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
     p.add_argument(
         "--track",
@@ -609,10 +655,7 @@ def _run_refine(args: argparse.Namespace) -> int:
 
     options: dict[str, object] = {}
     if args.focal is not None:
-        try:  # a focal length in pixels, else a convention's name
-            options["focal"] = float(args.focal)
-        except ValueError:
-            options["focal"] = args.focal
+        options["focal"] = args.focal
     if args.fps is not None:
         options["fps"] = args.fps
     if args.track is not None:

@@ -322,3 +322,33 @@ def test_serve_live_server_shuts_down(body: Humanoid) -> None:
     finally:
         live.close()
     assert proc.poll() is not None
+
+
+def test_cli_view_puts_the_input_where_refine_put_it(tmp_path: Path, capsys) -> None:
+    """A result refined on ``--scene auto`` is levelled onto its floor; the input track
+    given as ``--reference`` (with the same ``--focal``) is moved there too, by the
+    result's ``input_frame``, instead of standing a metre away in its camera frame."""
+    from conftest import shared_file
+
+    import physdyn
+    from physdyn.cli import _overlay_motion
+
+    pkl = str(shared_file("estimator/phalp_walk.pkl"))
+    out = tmp_path / "w.npz"
+    assert main(["refine", pkl, "--focal", "1500", "-o", str(out)]) == 0
+    result = physdyn.RefinedMotion.load(out)
+    assert result.input_frame is not None
+    capsys.readouterr()
+    moved = _overlay_motion(pkl, 1500.0, result.input_frame)
+    raw = _overlay_motion(pkl, 1500.0)
+    gap = {
+        name: float(np.nanmedian(np.linalg.norm(m.pelvis - result.pelvis, axis=1)))
+        for name, m in (("moved", moved), ("raw", raw))
+    }
+    assert gap["moved"] < 0.15 and gap["raw"] > 0.8, gap  # measured 0.08 and 1.10 m
+    said = capsys.readouterr().out
+    assert "moved into the result's world" in said and "--focal" not in said
+    html = tmp_path / "v.html"
+    assert main(["view", str(out), "--reference", pkl, "-o", str(html)]) == 0
+    assert "read at PHALP's own focal length: give --focal" in capsys.readouterr().out
+    assert "reference" in manifest(html.read_text())["overlays"]
