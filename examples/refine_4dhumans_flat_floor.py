@@ -18,6 +18,9 @@ What it shows: the monocular pipeline end to end on real estimator output:
    contact labels when present;
 5. save the result and print physics metrics (no ground truth exists for a
    web video): foot sliding, penetration, floating, jitter, root residual.
+   They are per frame of the 60 fps result: foot sliding per frame is about half
+   the figure at the video's 30 fps that README.md and benchmarks/RESULTS.md quote
+   (16.6 -> 6.2 mm here against 31.9 -> 13.1 mm there, on the same hand labels).
 
 Run::
 
