@@ -255,6 +255,8 @@ def read_phalp_track(
             "extrinsics",
             f"{len(recs)} camera poses (one per record of {path.name})",
             f"{len(E)}",
+            hint="a trajectory is read pose by pose, not by its timestamps: give one pose "
+            "per video frame of the track (DROID-SLAM's full trajectory, not its keyframes)",
         )
     use = present if gaps == "skip" else span
     if missing and gaps == "skip":
