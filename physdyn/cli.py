@@ -163,6 +163,9 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
         "'contacts' (default: GT's 'contacts' if present, else GT toe displacement < 1 cm/frame)",
     )
     p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
+    p.add_argument(
+        "--focal", type=_focal, default=None, help=f"{FOCAL_HELP}, for PHALP files among them"
+    )
     output = p.add_mutually_exclusive_group()
     output.add_argument("--json", action="store_true", help="print {name: metrics} as JSON")
     output.add_argument("--markdown", action="store_true", help="print a Markdown table")
@@ -227,7 +230,9 @@ def _run_eval(args: argparse.Namespace) -> int:
             if body is not None and {"tau", "contact_forces", "config"} <= set(data):
                 results.add(path)
         else:
-            motion = formats.read(path)
+            fmt = formats.detect_format(path)
+            phalp = fmt in ("phalp", "movicam") and args.focal is not None
+            motion = formats.read(path, format=fmt, **({"focal": args.focal} if phalp else {}))
             body = subject_body(motion)
             points = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))
             own = motion.joints is not None and bool(np.isfinite(motion.joints).all())

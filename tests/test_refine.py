@@ -1578,3 +1578,23 @@ def test_cli_focal_by_name_and_labels_checked_before_work(tmp_path, capsys) -> N
     said = capsys.readouterr()
     assert "expected an array of shape (67, 4)" in said.err and "found (116, 4)" in said.err
     assert "smoothed" not in said.out and "floor fitted" not in said.out
+
+
+def test_cli_eval_reads_a_phalp_track_at_the_focal_length_given(tmp_path, capsys) -> None:
+    """A PHALP track as ``eval``'s ground truth is read with ``--focal``, as refine read
+    it: scored against its own refinement, its world error is then the refinement's."""
+    import json
+
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = str(shared_file("estimator/phalp_walk.pkl"))
+    out = str(tmp_path / "w.npz")
+    assert main(["refine", pkl, "--focal", "1500", "--scene", "flat", "-o", out]) == 0
+    capsys.readouterr()
+    scores = {}
+    for focal in ([], ["--focal", "1500"]):
+        assert main(["eval", out, pkl, "--json", *focal]) == 0
+        scores[bool(focal)] = json.loads(capsys.readouterr().out)["w"]["W-MPJPE"]
+    assert scores[True] < 0.5 * scores[False], scores  # measured 160 against 589 mm
