@@ -49,6 +49,7 @@ PAR = (
     "inf",
     "depenetration",
     "gate_ramp",
+    "touch_speed",
 )
 
 
@@ -107,7 +108,7 @@ def _fill_rows(
     no_sliding, slide_gate, slide_eps, reach = par[14] > 0.5, par[15], par[16], par[17]
     non_penetration, gate_distance = par[18] > 0.5, par[19]
     force_cap, root_cap, inf = par[20], par[21], par[22]
-    depenetration, gate_ramp = par[23], par[24]
+    depenetration, gate_ramp, touch_speed = par[23], par[24], par[25]
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -180,7 +181,7 @@ def _fill_rows(
                     nvel += jn * v[c]
                 for c in range(nv, n):
                     X[r, c] = 0.0
-                y[r] = w_touch * (-d / touch_time - nvel) / dt
+                y[r] = w_touch * (-min(d / touch_time, touch_speed) - nvel) / dt
                 r += 1
 
     # Inequalities. Row blocks: slide (8), penetration (28), f >= 0 (16), caps (4), root (3).

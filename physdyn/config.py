@@ -162,6 +162,21 @@ class Config:
             labelled foot that the scene misses (a tread the scene does not have)
             from being pulled metres down.
         touch_time: Time to close the gap [s].
+        touch_speed: Fastest the touchdown term draws a point down [m/s]: the
+            asked speed is ``min(d / touch_time, touch_speed)``; None (the default):
+            no limit. The uncapped term asks a foot still 8 cm up (the CMU walk's
+            median in the lead frames) to land in 50 ms, and the QP meets that with
+            the swing hip: its torque's 99th percentile in swing was 393 N m there,
+            against 95-160 N m in the reference's own inverse dynamics (a helper's
+            diagnosis). 0.5 m/s (one-off runs, ``refine``'s pipeline on the real
+            recordings; hip swing 99th percentile / largest vertical force / feet's
+            share): CMU walk 393 -> 287 N m / 6.12 -> 3.21 body weights / 0.940 ->
+            0.923; PHALP walk 403 -> 319 / 2.36 -> 1.61 / 0.933 -> 0.895; AIST++ dance
+            262 -> 164 / 2.00 -> 1.91 / 0.763 -> 0.719. It is the physically gentler
+            choice, and not the default because the benchmark's estimates, whose feet
+            hover, need the fast landing: on the accuracy benchmark (flat, 3 seeds)
+            foot sliding 5.41 -> 7.3 mm and PA-MPJPE 52.6 -> 53.9, past the +5 % its
+            target allows (1.0 m/s: 6.45 mm and 53.1).
         touch_lead: The touchdown term also draws down a point whose label
             turns on within this time [s] (the labels of the whole sequence are
             known), so it lands before it must push; 0 = from the label on (the
@@ -397,6 +412,7 @@ class Config:
     w_touch: float = 15.0
     touch_range: float = 0.3
     touch_time: float = 0.05
+    touch_speed: float | None = None
     touch_lead: float = 0.2
     foot_lock: float = 0.75
     tilt_correction: bool = True

@@ -380,6 +380,7 @@ class FrameQP:
             "inf": INF,
             "depenetration": inf_or(c.depenetration_speed),
             "gate_ramp": 0.0 if c.gate_ramp is None else c.gate_ramp,
+            "touch_speed": inf_or(c.touch_speed),
         }
         self._depenetration = par["depenetration"]
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
@@ -605,7 +606,10 @@ class FrameQP:
             if hover.any():
                 k = np.flatnonzero(hover)
                 Jn = np.einsum("ki,kij->kj", n_foot[k], J_pts[24 + k])
-                target = (-d[k] / cfg.touch_time - Jn @ v) / dt
+                speed = d[k] / cfg.touch_time
+                if cfg.touch_speed is not None:
+                    speed = np.minimum(speed, cfg.touch_speed)
+                target = (-speed - Jn @ v) / dt
                 X[r : r + k.size, :nv] = cfg.w_touch * Jn
                 X[r : r + k.size, nv:] = 0.0
                 y[r : r + k.size] = cfg.w_touch * target

@@ -58,7 +58,9 @@ def frames() -> list[tuple]:
 
 
 @needs_numba
-@pytest.mark.parametrize("preset", PRESETS + ["hard_root", "absolute_lin", "gate_ramp"])
+@pytest.mark.parametrize(
+    "preset", PRESETS + ["hard_root", "absolute_lin", "gate_ramp", "touch_speed"]
+)
 def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> None:
     body = physdyn.Humanoid.default()
     if preset == "hard_root":
@@ -67,6 +69,8 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
         cfg = replace(Config.default(), lin_mode="velocity", lin_extremities=False)
     elif preset == "gate_ramp":
         cfg = replace(Config.default(), gate_ramp=0.03)  # every hovering point in the band
+    elif preset == "touch_speed":
+        cfg = replace(Config.default(), touch_speed=0.3)  # the frames hover up to 8 cm
     else:
         cfg = getattr(Config, preset)()
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
@@ -265,3 +269,32 @@ def test_the_force_cap_falls_to_zero_over_the_gate_ramp(frames, backend) -> None
     assert (
         replace(Config.default(), gate_distance=None, gate_ramp=0.02).gate_ramp == 0.02
     )  # no gate: ignored
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_touch_speed_caps_the_speed_the_touchdown_term_asks(frames, backend) -> None:
+    """The touchdown row asks n . v_next = -min(d / touch_time, touch_speed): capped, the
+    gradient moves by w_touch^2 (d / touch_time - touch_speed) / dt along the point's
+    normal Jacobian; below the cap nothing changes."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    from physdyn.qp import Surface
+
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    nv, dt = body.model.nv, 1 / 60
+    for d0, cap in ((0.08, 0.5), (0.01, 0.5)):  # asks 1.6 m/s (capped), 0.2 m/s (not)
+        d = np.concatenate([[d0, 0.5, 0.5, 0.5], np.full(24, 0.5)])
+        surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
+        approach = np.array([True, False, False, False])
+        frame = replace(fr, contact=np.zeros(4, dtype=bool), approach=approach)
+        g = {}
+        for speed in (None, cap):
+            cfg = replace(Config.default(), touch_speed=speed)
+            qp = FrameQP(body.model, cfg, dt, body.joint_radius, rot, backend=backend)
+            g[speed] = qp.assemble(s, q, v, frame, surf)[0].g
+        jn = np.array([0.0, 1.0, 0.0]) @ s.jacobians[24]  # left heel, along the normal
+        excess = max(d0 / cfg.touch_time - cap, 0.0)
+        expected = -(cfg.w_touch**2) * excess / dt * jn
+        np.testing.assert_allclose(g[cap][:nv] - g[None][:nv], expected, atol=1e-6)
