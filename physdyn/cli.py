@@ -629,8 +629,6 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
 def _read_labels(path: str) -> object:
     from pathlib import Path
 
-    import numpy as np
-
     if not Path(path).is_file():
         raise InputError(path, "(file)", "an existing .npy or .csv label file", "no such file")
     if path.endswith(".csv"):
@@ -640,10 +638,9 @@ def _read_labels(path: str) -> object:
     if not path.endswith(".npy"):
         found = f"a '{Path(path).suffix}' file" if Path(path).suffix else "a file without suffix"
         raise InputError(path, "(file)", "a .npy (T, 4) array or a .csv label file", found)
-    try:
-        return np.load(path, allow_pickle=False)
-    except Exception as exc:
-        raise InputError(path, "(file)", "a (T, 4) .npy array", f"unreadable ({exc})") from exc
+    from physdyn.io import load_npy
+
+    return load_npy(path, "a (T, 4) .npy array")
 
 
 def _run_refine(args: argparse.Namespace) -> int:

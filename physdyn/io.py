@@ -1,7 +1,7 @@
-"""File helpers: atomic output and a checked ``.npz`` loader.
+"""File helpers: atomic output and checked ``.npz`` / ``.npy`` loaders.
 
-Atomic output: a crash or a bad frame never leaves a half-written file. The loader's
-errors say what a file really is when it is not the ``.npz`` expected.
+Atomic output: a crash or a bad frame never leaves a half-written file. The loaders'
+errors say what a file really is when it is not the ``.npz`` or ``.npy`` expected.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ __all__ = [
     "atomic_write",
     "atomic_write_text",
     "describe_file",
+    "load_npy",
     "load_npz",
 ]
 
@@ -121,6 +122,33 @@ def describe_file(path: str | os.PathLike[str]) -> str:
     if text and all(c.isprintable() or c.isspace() for c in text):
         return f"a text file starting {text[:30]!r}"
     return f"binary data starting {head[:8]!r}"
+
+
+def load_npy(
+    path: str | os.PathLike[str], expected: str = "a numeric .npy array", field: str = "(file)"
+) -> np.ndarray:
+    """A numeric ``.npy`` array, loaded without pickle (its dtype kept).
+
+    Args:
+        path: The file.
+        expected: What the caller wants, for the error ("a .npy (T, 4) array").
+        field: The field the error names.
+
+    Raises:
+        InputError: A missing file, a file that is not a ``.npy`` (naming what it
+            is), an unreadable one, or an array that is not numeric.
+    """
+    src = str(path)
+    what = describe_file(path)
+    if what != "a single .npy array":
+        raise InputError(src, field, expected, what)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise InputError(src, field, expected, f"unreadable ({exc})") from exc
+    if arr.dtype.kind not in "biuf":
+        raise InputError(src, field, expected, f"{arr.dtype} values")
+    return arr
 
 
 def load_npz(path: str | os.PathLike[str], expected: str = "a .npz archive") -> dict[str, Any]:

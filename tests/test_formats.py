@@ -614,6 +614,25 @@ def test_load_npz_says_what_a_non_npz_file_is(tmp_path):
     assert load_npz(tmp_path / "ok.npz")["q"].tolist() == [1.0, 1.0]
 
 
+def test_load_npy_says_what_a_file_is_and_refuses_text_arrays(tmp_path):
+    from physdyn.io import load_npy
+
+    np.save(tmp_path / "ok.npy", np.arange(3))
+    assert load_npy(tmp_path / "ok.npy").tolist() == [0, 1, 2]
+    np.save(tmp_path / "words.npy", np.array(["a", "b"]))
+    (tmp_path / "text.npy").write_text("1,2,3")
+    for name, found in [
+        ("words.npy", "<U1 values"),
+        ("text.npy", "a text file starting '1,2,3'"),
+        ("none.npy", "no such file"),
+    ]:
+        with pytest.raises(InputError) as info:
+            load_npy(tmp_path / name, "a (T, 4) .npy array", "labels")
+        assert str(info.value) == (
+            f"{tmp_path / name}: field 'labels': expected a (T, 4) .npy array, found {found}"
+        )
+
+
 def test_phalp_source_says_which_track_and_records(tmp_path):
     import joblib
     from conftest import shared_file

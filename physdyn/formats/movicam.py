@@ -26,7 +26,7 @@ import numpy as np
 from physdyn.errors import InputError
 from physdyn.formats._smpl import local_from_global, rotations_from_positions
 from physdyn.formats.trajectory import read_extrinsics
-from physdyn.io import describe_file
+from physdyn.io import load_npy
 from physdyn.motion import Motion
 
 __all__ = [
@@ -104,16 +104,7 @@ def read_movicam_sequence(
 
 def _load_npy(path: Path, field: str) -> np.ndarray:
     """A numeric ``.npy`` array as float64, or InputError saying what the file is."""
-    what = describe_file(path)
-    if what != "a single .npy array":
-        raise InputError(str(path), field, "a .npy array", what)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise InputError(str(path), field, "a readable numeric .npy array", str(exc)) from exc
-    if arr.dtype.kind not in "biuf":
-        raise InputError(str(path), field, "a numeric .npy array", f"{arr.dtype} values")
-    return arr.astype(np.float64)
+    return load_npy(path, "a numeric .npy array", field).astype(np.float64)
 
 
 def motion_source(folder: str | os.PathLike[str]) -> tuple[str, Path | None]:

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from physdyn.errors import InputError
 from physdyn.frontend import invert_poses
-from physdyn.io import atomic_write_text, describe_file
+from physdyn.io import atomic_write_text, describe_file, load_npy
 
 __all__ = ["QUAT_TOL", "ROTATION_TOL", "load_camera", "read_extrinsics", "read_tum", "write_tum"]
 
@@ -92,16 +92,7 @@ def write_tum(
 
 def read_extrinsics(path: str | os.PathLike[str]) -> np.ndarray:
     """Read world-to-camera extrinsics (N, 4, 4) from a ``.npy`` file (3x4 rows accepted)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(str(path), "(file)", "an existing .npy extrinsics file", "no such file")
-    what = describe_file(path)
-    if what != "a single .npy array":
-        raise InputError(str(path), "(file)", "a .npy array of extrinsics (N, 4, 4)", what)
-    try:
-        E = np.load(path, allow_pickle=False)
-    except Exception as exc:
-        raise InputError(str(path), "(file)", "a readable .npy array", repr(exc)) from exc
+    E = load_npy(path, "a .npy array of extrinsics (N, 4, 4)")
     return _as_extrinsics(E, str(path))
 
 
