@@ -337,28 +337,25 @@ class HeightMap:
         Raises:
             InputError: Missing file, unreadable file or missing/invalid keys.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(str(path), "file", "an existing .npz height map", "no such file")
+        from physdyn.io import load_npz
+
+        data = load_npz(path, "a .npz height map")
+        missing = [k for k in ("bounds", "resolution", "grid") if k not in data]
+        if missing:
+            raise InputError(
+                str(path), missing[0], "keys bounds, resolution, grid", f"{list(data)}"
+            )
         try:
-            with np.load(path, allow_pickle=False) as data:
-                missing = [k for k in ("bounds", "resolution", "grid") if k not in data.files]
-                if missing:
-                    raise InputError(
-                        str(path), missing[0], "keys bounds, resolution, grid", f"{data.files}"
-                    )
-                bounds = tuple(float(v) for v in data["bounds"])
-                res = tuple(int(v) for v in data["resolution"])
-                grid = np.array(data["grid"], dtype=np.float64)
-                key = str(data["key"]) if "key" in data.files else ""
-        except InputError:
-            raise
-        except Exception as exc:
-            raise InputError(str(path), "file", "a readable .npz height map", repr(exc)) from exc
-        try:
+            bounds = tuple(float(v) for v in data["bounds"])
+            res = tuple(int(v) for v in data["resolution"])
+            grid = np.array(data["grid"], dtype=np.float64)
+            key = str(data["key"]) if "key" in data else ""
             return cls(bounds, res, grid, key)  # type: ignore[arg-type]
         except InputError as exc:
             raise InputError(str(path), exc.field, exc.expected, exc.found) from exc
+        except (TypeError, ValueError) as exc:  # bounds or resolution not numbers
+            expected = "a .npz height map (numeric bounds and resolution)"
+            raise InputError(str(path), "(file)", expected, repr(exc)) from exc
 
 
 def _xz(x: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -917,11 +917,9 @@ def result_scene(result: Any, source: str = "result") -> Any:
     from physdyn.scene import Scene
 
     if isinstance(result, (str, os.PathLike)):
-        src = str(result)
-        if not Path(src).is_file():
-            raise InputError(src, "(file)", "an existing .npz file", "no such file")
-        with np.load(src, allow_pickle=False) as data:
-            return Scene.from_arrays(data, src) if hasattr(data, "files") else None
+        from physdyn.io import load_npz
+
+        return Scene.from_arrays(load_npz(result, "a physdyn result .npz"), str(result))
     if hasattr(result, "files") or isinstance(result, Mapping):
         return Scene.from_arrays(result, source)
     return getattr(result, "scene", None)
@@ -950,18 +948,10 @@ def result_arrays(
         InputError: A missing ``fps``/``q`` (and no poses + pelvis) or a wrong shape.
     """
     if isinstance(result, (str, os.PathLike)):
-        src = str(result)
-        if not Path(src).is_file():
-            raise InputError(src, "(file)", "an existing .npz file", "no such file")
-        try:
-            with np.load(src, allow_pickle=False) as data:
-                if not hasattr(data, "files"):
-                    raise InputError(src, "(file)", "an .npz archive", "a single array")
-                return result_arrays({k: data[k] for k in data.files}, body, src)
-        except InputError:
-            raise
-        except Exception as exc:
-            raise InputError(src, "(file)", "a readable .npz file", repr(exc)) from exc
+        from physdyn.io import load_npz
+
+        data = load_npz(result, "a physdyn result or motion .npz")
+        return result_arrays(data, body, str(result))
 
     if hasattr(result, "files") and hasattr(result, "__getitem__"):  # NpzFile
         get = {k: result[k] for k in result.files}.get
