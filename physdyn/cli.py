@@ -207,7 +207,6 @@ def _run_eval(args: argparse.Namespace) -> int:
         (BVH, AMASS, AIST++, a physdyn motion without joints) is read by
         physdyn.formats.read and scored on its subject's body (subject_body).
         """
-        from physdyn import formats
         from physdyn.refinement import subject_body
 
         data = _load_npz(path) if path.endswith(".npz") else {}
@@ -230,9 +229,7 @@ def _run_eval(args: argparse.Namespace) -> int:
             if body is not None and {"tau", "contact_forces", "config"} <= set(data):
                 results.add(path)
         else:
-            fmt = formats.detect_format(path)
-            phalp = fmt in ("phalp", "movicam") and args.focal is not None
-            motion = formats.read(path, format=fmt, **({"focal": args.focal} if phalp else {}))
+            motion, _ = _read_motion(path, args.focal)
             body = subject_body(motion)
             points = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))
             own = motion.joints is not None and bool(np.isfinite(motion.joints).all())
@@ -499,6 +496,20 @@ def _run_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_motion(path: str, focal: float | str | None) -> tuple[Any, bool]:
+    """A motion file read as ``refine`` reads it, ``focal`` passed to a camera-frame track.
+
+    Returns:
+        (the Motion, whether it is a camera-frame track: a PHALP pickle or MoviCam folder).
+    """
+    from physdyn import formats
+
+    fmt = formats.detect_format(path)
+    camera_frame = fmt in ("phalp", "movicam")
+    options = {"focal": focal} if camera_frame and focal is not None else {}
+    return formats.read(path, format=fmt, **options), camera_frame
+
+
 def _overlay_motion(
     path: str, focal: float | str | None, input_frame: Any = None, role: str = "reference"
 ) -> Any:
@@ -515,12 +526,7 @@ def _overlay_motion(
     """
     import numpy as np
 
-    from physdyn import formats
-
-    fmt = formats.detect_format(path)
-    camera_frame = fmt in ("phalp", "movicam")
-    options = {"focal": focal} if camera_frame and focal is not None else {}
-    motion = formats.read(path, format=fmt, **options)
+    motion, camera_frame = _read_motion(path, focal)
     if input_frame is not None:
         from physdyn.frontend import transform_motion
 
@@ -655,17 +661,8 @@ def _run_refine(args: argparse.Namespace) -> int:
     from physdyn.refinement import MAX_RESET_SHARE, RefineWarning, refine, subject_body
     from physdyn.scene import Scene
 
-    options: dict[str, object] = {}
-    if args.focal is not None:
-        options["focal"] = args.focal
-    if args.fps is not None:
-        options["fps"] = args.fps
-    if args.track is not None:
-        options["track"] = args.track
-    if args.gaps is not None:
-        options["gaps"] = args.gaps
-    if args.world is not None:
-        options["world"] = args.world
+    reader_options = ("focal", "fps", "track", "gaps", "world")
+    options = {k: getattr(args, k) for k in reader_options if getattr(args, k) is not None}
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:
@@ -908,11 +905,12 @@ def _warn_if_floating(
         return
     height = float(np.nanmedian(lowest))
     where = f"({scene.name}; median over frames of the lowest sole point)"
+    fixes = fixes[0].upper() + fixes[1:]  # a sentence of its own here
     if height > gate:
         print(
             f"warning: the feet of {source} stand {1000 * height:.0f} mm above the scene "
             f"{where}, beyond the {1000 * gate:.0f} mm within which they may push: its floor "
-            f"is not the scene's. {fixes[0].upper()}{fixes[1:]}",
+            f"is not the scene's. {fixes}",
             file=sys.stderr,
         )
     elif height < -SUNK_DEPTH:
@@ -920,7 +918,7 @@ def _warn_if_floating(
             f"warning: the feet of {source} stand {-1000 * height:.0f} mm below the scene's "
             f"surface {where}: the refinement will lift them out of it frame by frame "
             f"(an estimate's feet sink by centimetres, not this): its floor is not the "
-            f"scene's. {fixes[0].upper()}{fixes[1:]}",
+            f"scene's. {fixes}",
             file=sys.stderr,
         )
 
@@ -972,10 +970,9 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
 def _run_demo(args: argparse.Namespace) -> int:
     from physdyn.demo import run_demo
 
-    steps = args.steps
-    if steps < 1:
-        raise InputError("--steps", "steps", "an integer >= 1", f"{steps}")
-    run_demo(args.out, n_steps=steps, preset=args.preset, viewer=not args.no_viewer)
+    if args.steps < 1:
+        raise InputError("--steps", "steps", "an integer >= 1", f"{args.steps}")
+    run_demo(args.out, n_steps=args.steps, preset=args.preset, viewer=not args.no_viewer)
     return 0
 
 
