@@ -21,8 +21,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
-
 import physdyn
 from physdyn import metrics, synthetic
 from physdyn.demo import demo_scene
@@ -47,15 +45,10 @@ def main() -> int:
     est = synthetic.corrupt(gt, seed=args.seed, body=body)
     print(f"scene: {scene.name}; {gt.n_frames} frames at {gt.fps:g} fps")
 
-    def soles(motion_or_q):  # the body's own sole points, which the optimizer controls
-        q = (
-            motion_or_q
-            if isinstance(motion_or_q, np.ndarray)
-            else body.q_from_smpl(motion_or_q.poses, motion_or_q.pelvis)
-        )
+    def soles(q):  # the body's own sole points, which the optimizer controls
         return body.point_positions(q)[:, 24:]
 
-    gt_feet = soles(gt)
+    gt_feet = soles(body.q_from_smpl(gt.poses, gt.pelvis))
 
     def score(joints, feet):
         return metrics.evaluate(
@@ -68,7 +61,7 @@ def main() -> int:
             gt_feet=gt_feet,
         )
 
-    rows = {"input": score(est.joints, soles(est))}
+    rows = {"input": score(est.joints, soles(body.q_from_smpl(est.poses, est.pelvis)))}
     for name in PRESETS:
         t0 = time.perf_counter()
         r = physdyn.refine(est, body=body, scene=scene, config=physdyn.Config.preset(name))

@@ -161,12 +161,11 @@ def plot_contact_forces(
         ax.set_ylim(lo, hi)
         zero = -lo / (hi - lo)  # the zero line's height as a fraction of the axes
         strips = (
-            (0, "tab:red", (0.5 * zero, 0.9 * zero)),
-            (1, "tab:purple", (0.05 * zero, 0.45 * zero)),
+            ("left", slice(0, 2), "tab:red", (0.5 * zero, 0.9 * zero)),
+            ("right", slice(2, 4), "tab:purple", (0.05 * zero, 0.45 * zero)),
         )
-        for side, color, band in strips:
-            on = (labels[:, 2 * side : 2 * side + 2] >= 0.5).any(axis=1)
-            name = "left" if side == 0 else "right"
+        for name, points, color, band in strips:
+            on = (labels[:, points] >= 0.5).any(axis=1)
             _shade(ax, t, on, color, f"{name} foot in contact", band=band, alpha=0.5)
     _time_axis(
         ax, t, fps, "vertical force [N]", "Vertical ground reaction force", "upper right", ncol=2
