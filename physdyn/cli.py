@@ -558,6 +558,15 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy",
     )
     p.add_argument(
+        "--camera-start",
+        type=float,
+        default=None,
+        metavar="S",
+        help="timestamp [s] of the video's first frame in a --camera TUM file whose poses "
+        "are not one per frame (key frames; default: its timestamps count from the video's "
+        "start, or are frame indices when all are whole numbers)",
+    )
+    p.add_argument(
         "--world",
         choices=["opencv", "y_up"],
         default=None,
@@ -661,7 +670,11 @@ def _run_refine(args: argparse.Namespace) -> int:
     from physdyn.refinement import MAX_RESET_SHARE, RefineWarning, refine, subject_body
     from physdyn.scene import Scene
 
-    reader_options = ("focal", "fps", "track", "gaps", "world")
+    if args.camera_start is not None and args.camera is None:
+        raise InputError(
+            "--camera-start", "camera_start", "a --camera TUM trajectory to time", "no --camera"
+        )
+    reader_options = ("focal", "fps", "track", "gaps", "world", "camera_start")
     options = {k: getattr(args, k) for k in reader_options if getattr(args, k) is not None}
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)

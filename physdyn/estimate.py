@@ -75,10 +75,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from physdyn.errors import InputError
-from physdyn.frontend import align_trajectory, camera_to_world_pose, invert_poses
+from physdyn.frontend import (
+    align_trajectory,
+    camera_to_world_pose,
+    interpolate_poses,
+    invert_poses,
+)
 from physdyn.motion import Motion
 
 if TYPE_CHECKING:
@@ -281,16 +286,6 @@ def _smooth_rotations(R: np.ndarray, sigma: float) -> np.ndarray:
     return (U * D[..., None, :]) @ Vt
 
 
-def _interpolate_poses(times: np.ndarray, poses: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Camera-to-world poses (N, 4, 4) at times ``times`` resampled at ``at`` (linear + slerp)."""
-    at = np.clip(at, times[0], times[-1])
-    out = np.tile(np.eye(4), (len(at), 1, 1))
-    for k in range(3):
-        out[:, k, 3] = np.interp(at, times, poses[:, k, 3])
-    out[:, :3, :3] = Slerp(times, Rotation.from_matrix(poses[:, :3, :3]))(at).as_matrix()
-    return out
-
-
 def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(4, 4) camera-to-world pose of an OpenCV camera at ``eye`` looking at ``target`` (y up)."""
     z = target - eye
@@ -390,8 +385,8 @@ def place_camera(
             "after camera_start)",
             f"{T / motion.fps:.2f} s",
         )
-    gt = _interpolate_poses(t_gt, P_gt, times)
-    sl = _interpolate_poses(t_sl, P_sl, times)
+    gt = interpolate_poses(t_gt, P_gt, times)
+    sl = interpolate_poses(t_sl, P_sl, times)
     if p.slam_tracking:
         # Between key frames a per-frame tracker follows the camera: add back the
         # true motion that interpolating the sparse key frames misses, i.e. the
@@ -399,9 +394,9 @@ def place_camera(
         # (translations converted to ORB units by the key frames' Umeyama scale).
         from physdyn.transforms import umeyama
 
-        gt_kf = _interpolate_poses(t_gt, P_gt, t_sl)
+        gt_kf = interpolate_poses(t_gt, P_gt, t_sl)
         s_orb = umeyama(P_sl[:, :3, 3], gt_kf[:, :3, 3], with_scale=True).s
-        resid = invert_poses(_interpolate_poses(t_sl, gt_kf, times)) @ gt
+        resid = invert_poses(interpolate_poses(t_sl, gt_kf, times)) @ gt
         resid[:, :3, 3] /= s_orb
         sl = sl @ resid
     rel_gt = invert_poses(gt[0]) @ gt

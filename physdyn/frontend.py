@@ -49,6 +49,7 @@ __all__ = [
     "foot_points",
     "foothold_scene",
     "handeye",
+    "interpolate_poses",
     "invert_poses",
     "level_on_fitted_floor",
     "level_to_floor",
@@ -102,6 +103,37 @@ def invert_poses(poses: np.ndarray) -> np.ndarray:
     out[..., :3, :3] = Rt
     out[..., :3, 3] = -np.einsum("...ab,...b->...a", Rt, t)
     out[..., 3, 3] = 1.0
+    return out
+
+
+def interpolate_poses(times: np.ndarray, poses: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Rigid poses resampled in time: translation linear, rotation by slerp.
+
+    Each output pose is the interpolation between the two samples around its time:
+    ``t(s) = (1 - w) t_k + w t_k+1`` and ``R(s) = R_k exp(w log(R_k^T R_k+1))``
+    with ``w = (s - s_k) / (s_k+1 - s_k)``; times outside ``[times[0], times[-1]]``
+    take the nearest end pose.
+
+    Args:
+        times: (N,) strictly increasing sample times (any unit).
+        poses: (N, 4, 4) rigid transforms at ``times``.
+        at: (M,) times to resample at (the same unit).
+
+    Returns:
+        (M, 4, 4) poses.
+    """
+    from scipy.spatial.transform import Slerp
+
+    times = np.asarray(times, dtype=np.float64)
+    poses = np.asarray(poses, dtype=np.float64)
+    at = np.clip(np.asarray(at, dtype=np.float64), times[0], times[-1])
+    out = np.tile(np.eye(4), (len(at), 1, 1))
+    for k in range(3):
+        out[:, k, 3] = np.interp(at, times, poses[:, k, 3])
+    if len(times) == 1:  # Slerp needs two key rotations
+        out[:, :3, :3] = poses[0, :3, :3]
+    else:
+        out[:, :3, :3] = Slerp(times, Rotation.from_matrix(poses[:, :3, :3]))(at).as_matrix()
     return out
 
 

@@ -263,6 +263,75 @@ def test_tum_write_read_and_camera(tmp_path):
     np.testing.assert_allclose(trajectory.load_camera(tmp_path / "e.npy"), w2c)
 
 
+def _smooth_c2w(T, fps):
+    """A camera-to-world trajectory, smooth in time: (T, 4, 4)."""
+    t = np.arange(T) / fps
+    P = np.tile(np.eye(4), (T, 1, 1))
+    P[:, :3, :3] = Rotation.from_rotvec(np.stack([0.2 * t, 0.3 * np.sin(t), 0 * t], 1)).as_matrix()
+    P[:, :3, 3] = np.stack([np.cos(t), 0.1 * t, np.sin(0.5 * t)], 1)
+    return P
+
+
+def test_key_frame_trajectory_resampled_by_timestamps(tmp_path):
+    T, fps, every = 61, 30.0, 6
+    c2w = _smooth_c2w(T, fps)
+    keys = np.arange(0, T, every)
+    # Seconds from the video's start: exact at the key frames, close between them.
+    p = trajectory.write_tum(tmp_path / "kf.txt", keys / fps, c2w[keys])
+    with pytest.warns(UserWarning, match="11 poses for 61 frames"):
+        w2c = trajectory.load_camera(p, frames=T, fps=fps)
+    got = frontend.invert_poses(w2c)
+    np.testing.assert_allclose(got[keys], c2w[keys], atol=1e-8)
+    assert np.abs(got[:, :3, 3] - c2w[:, :3, 3]).max() < 5e-3  # 0.2 s chords of a smooth path
+    # Frame indices (whole numbers), and absolute timestamps with the video's start.
+    q = trajectory.write_tum(tmp_path / "idx.txt", keys.astype(float), c2w[keys])
+    with pytest.warns(UserWarning, match="up to 6 frames apart"):
+        np.testing.assert_allclose(trajectory.load_camera(q, frames=T, fps=fps), w2c, atol=1e-3)
+    t0 = 1305031102.175304
+    r = trajectory.write_tum(tmp_path / "abs.txt", t0 + keys / fps, c2w[keys])
+    with pytest.raises(InputError, match=r"counted from its first frame.*camera-start"):
+        trajectory.load_camera(r, frames=T, fps=fps)
+    with pytest.warns(UserWarning, match="poses for 61 frames"):
+        np.testing.assert_allclose(
+            trajectory.load_camera(r, frames=T, fps=fps, start=t0), w2c, atol=1e-3
+        )
+    # Frames the key frames do not cover hold the end poses, with a warning.
+    late = trajectory.write_tum(tmp_path / "late.txt", keys[2:] / fps, c2w[keys[2:]])
+    with pytest.warns(UserWarning, match="12 of 61 frames lie outside"), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*9 poses for")
+        held = frontend.invert_poses(trajectory.load_camera(late, frames=T, fps=fps))
+    np.testing.assert_allclose(held[:12], np.broadcast_to(c2w[12], (12, 4, 4)), atol=1e-6)
+    # Timestamps that go back are refused, naming the pose.
+    bad = trajectory.write_tum(tmp_path / "bad.txt", np.array([0.0, 0.1, 0.05]), c2w[:3])
+    with pytest.raises(InputError, match="timestamp of pose 2"):
+        trajectory.load_camera(bad, frames=T, fps=fps)
+    # One pose per frame is still read pose by pose, whatever its timestamps.
+    same = trajectory.write_tum(tmp_path / "all.txt", t0 + np.arange(T) * 7.0, c2w)
+    np.testing.assert_allclose(
+        trajectory.load_camera(same, frames=T, fps=fps), frontend.invert_poses(c2w), atol=1e-8
+    )
+
+
+def test_orb_key_frames_resampled_against_ground_truth():
+    """The real ORB-SLAM key frames (0.6 s apart) at 30 fps, against the camera's motion capture."""
+    ts_gt, gt = trajectory.read_tum(need("camera/tum_fr1_xyz_groundtruth.txt"))
+    ts_orb, orb = trajectory.read_tum(need("camera/tum_fr1_xyz_orb_mono.txt"))
+    start, fps = float(ts_orb[0]), 30.0
+    T = int((ts_orb[-1] - start) * fps) + 1
+    with pytest.warns(UserWarning, match=f"{len(ts_orb)} poses for {T} frames"):
+        est = trajectory.resample_trajectory(ts_orb, orb, T, fps, start)
+    ref = trajectory.resample_trajectory(ts_gt, gt, T, fps, start)  # 100 Hz: denser than 30 fps
+    ate = frontend.ate_rmse(frontend.align_trajectory(est, ref, n_frames=None)[1], ref)
+    ia, ib = frontend.associate(ts_orb, ts_gt, max_dt=0.02)
+    ate_keys = frontend.ate_rmse(
+        frontend.align_trajectory(orb[ia], gt[ib], n_frames=None)[1], gt[ib]
+    )
+    print(f"\nORB key frames at {fps:g} fps: ATE {ate * 100:.1f} cm, {ate_keys * 100:.1f} at them")
+    # Between key frames the hand-held camera's shake is lost: the error grows
+    # from about 1 cm at the key frames to several cm, but stays a trajectory.
+    assert ate_keys < 0.02 and ate_keys < ate < 0.15
+
+
 # --------------------------------------------------------------- PHALP synthetic
 def _phalp_records(T=6, gap=None):
     recs = {}
@@ -312,6 +381,15 @@ def test_phalp_synthetic_camera_and_focal(tmp_path):
     np.testing.assert_allclose(m2.pelvis[:, 2], 101.0 + amass.rest_pelvis()[2])
     with pytest.raises(InputError, match="extrinsics"):
         formats.read(p, camera=E[:4])
+    # A TUM key-frame trajectory (frames 0, 2, 5 of 6 at 25 fps) is resampled at the
+    # records: a camera moving at constant speed is recovered exactly.
+    E[:, 2, 3] = -1.0 - 0.1 * np.arange(6)
+    m2 = formats.read(p, camera=E, world="y_up")
+    keys = np.array([0, 2, 5])
+    kf = trajectory.write_tum(tmp_path / "kf.txt", keys / 25.0, frontend.invert_poses(E[keys]))
+    with pytest.warns(UserWarning, match="3 poses for 6 frames"):
+        m3 = formats.read(p, camera=kf, world="y_up", fps=25.0)
+    np.testing.assert_allclose(m3.pelvis, m2.pelvis, atol=1e-9)
 
 
 def test_phalp_gaps_and_errors(tmp_path):

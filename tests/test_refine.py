@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -1598,3 +1599,37 @@ def test_cli_eval_reads_a_phalp_track_at_the_focal_length_given(tmp_path, capsys
         assert main(["eval", out, pkl, "--json", *focal]) == 0
         scores[bool(focal)] = json.loads(capsys.readouterr().out)["w"]["W-MPJPE"]
     assert scores[True] < 0.5 * scores[False], scores  # measured 160 against 589 mm
+
+
+def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> None:
+    """A TUM trajectory with fewer poses than the track's frames (key frames, absolute
+    timestamps) is resampled at the frames given ``--camera-start``: the refinement equals
+    the one on the same camera given pose by pose (it moves at constant speed)."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+    from physdyn.formats.trajectory import write_tum
+
+    pkl = shared_file("estimator/phalp_walk.pkl")
+    n, fps, t0 = 67, 30.0, 1305031102.175304
+    c2w = np.tile(np.eye(4), (n, 1, 1))
+    c2w[:, 0, 3] = 0.5 * np.arange(n) / fps  # a camera panning sideways at 0.5 m/s
+    every = write_tum(tmp_path / "all.txt", t0 + np.arange(n) / fps, c2w)
+    keys = np.arange(0, n, 6)  # 0 ... 66: the last frame is a key frame
+    kf = write_tum(tmp_path / "kf.txt", t0 + keys / fps, c2w[keys])
+
+    def refine(camera: Path, *argv: str) -> int:
+        base = ["refine", str(pkl), "--focal", "1500", "--scene", "auto", "--camera", str(camera)]
+        return main([*base, *argv, "-o", str(tmp_path / f"{Path(camera).stem}.npz")])
+
+    assert refine(every) == 0
+    assert refine(kf) == 2
+    err = capsys.readouterr().err
+    assert "kf.txt: field 'timestamps'" in err and "--camera-start" in err, err
+    with pytest.warns(UserWarning, match="12 poses for 67 frames"):
+        assert refine(kf, "--camera-start", str(t0)) == 0
+    a, b = (RefinedMotion.load(tmp_path / f"{s}.npz") for s in ("all", "kf"))
+    np.testing.assert_allclose(b.q, a.q, atol=1e-6)
+    # --camera-start times a --camera only
+    assert main(["refine", str(pkl), "--camera-start", "0", "-o", str(tmp_path / "x.npz")]) == 2
+    assert "no --camera" in capsys.readouterr().err

@@ -197,6 +197,7 @@ def read_phalp_track(
     fps: float = 30.0,
     gaps: Literal["error", "interpolate", "skip"] = "error",
     world: WorldFrame | np.ndarray = "opencv",
+    camera_start: float | None = None,
 ) -> PhalpTrack:
     """Read one person's track from a PHALP / 4D-Humans pickle.
 
@@ -206,13 +207,17 @@ def read_phalp_track(
             that has one.
         camera: None (static camera = world), world-to-camera extrinsics
             (N, 4, 4) array or ``.npy``, or a TUM/DROID camera-to-world text
-            file; N must equal the number of records in the file.
+            file. Extrinsics need one pose per record of the file; a TUM file
+            with another number of poses (key frames) is resampled at the
+            records by its timestamps, see :mod:`physdyn.formats.trajectory`.
         focal: ``"phalp"`` / ``"4dhumans"`` (keep the stored depths) or the real
             focal length [px] (rescale depth, see the module docstring).
         fps: Frame rate of the video [1/s] (not stored in the file).
         gaps: Policy for frames inside the track where the person is missing.
         world: Frame of the camera trajectory's world, see
             :func:`physdyn.frontend.world_rotation`.
+        camera_start: Timestamp [s] of the video's first frame in a TUM
+            ``camera`` file (default: its timestamps count from the video's start).
 
     Returns:
         The :class:`PhalpTrack`.
@@ -248,15 +253,15 @@ def read_phalp_track(
             f"missing in {len(missing)} frames, first {recs[missing[0]][0]!r}",
             hint="pass gaps='interpolate' or gaps='skip'; physdyn refine --gaps interpolate",
         )
-    E = load_camera(camera)
+    E = load_camera(camera, frames=len(recs), fps=fps, start=camera_start)
     if E is not None and len(E) != len(recs):
         raise InputError(
             str(camera) if not isinstance(camera, np.ndarray) else "camera",
             "extrinsics",
             f"{len(recs)} camera poses (one per record of {path.name})",
             f"{len(E)}",
-            hint="a trajectory is read pose by pose, not by its timestamps: give one pose "
-            "per video frame of the track (DROID-SLAM's full trajectory, not its keyframes)",
+            hint="extrinsics are read pose by pose: give one per video frame, or a TUM "
+            "text trajectory, which is resampled at the frames by its timestamps",
         )
     use = present if gaps == "skip" else span
     if missing and gaps == "skip":

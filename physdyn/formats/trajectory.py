@@ -4,21 +4,43 @@
   **camera-to-world** pose of an OpenCV camera (x right, y down, z forward);
   lines starting with ``#`` are comments.
 * Extrinsics ``.npy`` (MoviCam ``cam_ext.npy``): (N, 4, 4) **world-to-camera**.
+
+A trajectory with one pose per video frame is read pose by pose (its timestamps
+are not used). A TUM file with another number of poses (a key-frame trajectory:
+ORB-SLAM's ``KeyFrameTrajectory.txt``, DROID-SLAM's key frames, a strided run) is
+resampled at the video's frames by its timestamps (:func:`resample_trajectory`):
+
+* all timestamps whole numbers: they are frame indices (DROID-SLAM's ``tstamps``);
+* otherwise seconds: frame i is at ``start + i / fps``, with ``start`` the
+  timestamp of the video's first frame, by default 0 (timestamps counted from
+  the video's start); a trajectory with absolute timestamps (TUM's datasets:
+  Unix time) needs ``start`` (``physdyn refine --camera-start``).
+
+Frames before the first or after the last pose hold that pose, with a warning.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from physdyn.errors import InputError
-from physdyn.frontend import invert_poses
+from physdyn.frontend import interpolate_poses, invert_poses
 from physdyn.io import atomic_write_text, describe_file, load_npy
 
-__all__ = ["QUAT_TOL", "ROTATION_TOL", "load_camera", "read_extrinsics", "read_tum", "write_tum"]
+__all__ = [
+    "QUAT_TOL",
+    "ROTATION_TOL",
+    "load_camera",
+    "read_extrinsics",
+    "read_tum",
+    "resample_trajectory",
+    "write_tum",
+]
 
 #: Largest |R^T R - I| entry accepted for an extrinsics rotation block (float32 and
 #: rounded files pass, a scaled or sheared matrix does not).
@@ -132,13 +154,100 @@ def _as_extrinsics(E: np.ndarray, source: str) -> np.ndarray:
     return E
 
 
-def load_camera(camera: str | os.PathLike[str] | np.ndarray | None) -> np.ndarray | None:
+def resample_trajectory(
+    timestamps: np.ndarray,
+    cam_to_world: np.ndarray,
+    frames: int,
+    fps: float,
+    start: float | None = None,
+    source: str = "camera",
+) -> np.ndarray:
+    """Camera poses at a video's frames from a trajectory's timestamped poses.
+
+    See the module docstring for how the timestamps are read. Between two poses
+    the camera is interpolated (:func:`physdyn.frontend.interpolate_poses`);
+    frames outside the trajectory's span hold its end pose, with a warning.
+
+    Args:
+        timestamps: (N,) strictly increasing [s], or frame indices (all whole numbers).
+        cam_to_world: (N, 4, 4) camera-to-world poses [m].
+        frames: Number of video frames T.
+        fps: Video frame rate [1/s].
+        start: Timestamp of the video's first frame [s]; default 0, or frame
+            indices when every timestamp is a whole number. Given, the
+            timestamps are seconds.
+        source: Name of the trajectory for messages.
+
+    Returns:
+        (T, 4, 4) camera-to-world poses, one per frame.
+
+    Raises:
+        InputError: Timestamps that do not increase, or a span that misses every
+            frame (absolute timestamps without ``start``).
+    """
+    ts = np.asarray(timestamps, dtype=np.float64)
+    steps = np.diff(ts)
+    if (steps <= 0).any():
+        k = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise InputError(
+            source,
+            f"timestamp of pose {k}",
+            f"timestamps that increase (pose {k - 1} is at {ts[k - 1]:.6f})",
+            f"{ts[k]:.6f}",
+        )
+    if start is None and np.all(ts == np.round(ts)):
+        at, unit, digits = np.arange(frames, dtype=np.float64), "frames", 0
+    else:
+        first = 0.0 if start is None else float(start)
+        at, unit, digits = first + np.arange(frames) / fps, "s", 3
+    span = f"{ts[0]:.{digits}f}-{ts[-1]:.{digits}f} {unit}"
+    outside = (at < ts[0] - 1e-6) | (at > ts[-1] + 1e-6)
+    if outside.all():
+        counted = "" if start is not None or unit == "frames" else " (counted from its first frame)"
+        raise InputError(
+            source,
+            "timestamps",
+            f"poses within the video's {at[0]:.{digits}f}-{at[-1]:.{digits}f} {unit}{counted}",
+            f"timestamps {span}",
+            hint="give the timestamp of the video's first frame: camera_start= "
+            "(physdyn refine --camera-start S)",
+        )
+    if outside.any():
+        warnings.warn(
+            f"{source}: {int(outside.sum())} of {frames} frames lie outside the trajectory's "
+            f"timestamps ({span}) and hold its first or last pose",
+            stacklevel=3,
+        )
+    if len(ts) < frames:
+        gap = float(steps.max()) if len(steps) else 0.0
+        warnings.warn(
+            f"{source}: {len(ts)} poses for {frames} frames: the camera is interpolated between "
+            f"poses up to {gap:.{digits}f} {unit} apart, and its motion between them is lost; a "
+            "per-frame trajectory (DROID-SLAM's full one, not its key frames) keeps it",
+            stacklevel=3,
+        )
+    return interpolate_poses(ts, cam_to_world, at)
+
+
+def load_camera(
+    camera: str | os.PathLike[str] | np.ndarray | None,
+    frames: int | None = None,
+    fps: float | None = None,
+    start: float | None = None,
+) -> np.ndarray | None:
     """World-to-camera extrinsics (N, 4, 4) from any camera argument.
 
     Args:
         camera: None (static camera = world), an (N, 4, 4) world-to-camera
             array, a ``.npy`` extrinsics file (world-to-camera), or a TUM/DROID
             text file (camera-to-world, inverted here).
+        frames: The video's number of frames T; with ``fps``, a TUM file of
+            another length is resampled at the frames (:func:`resample_trajectory`).
+        fps: The video's frame rate [1/s].
+        start: Timestamp of the video's first frame [s], see :func:`resample_trajectory`.
+
+    Returns:
+        None for None, else (N, 4, 4) world-to-camera (N = T when resampled).
     """
     if camera is None:
         return None
@@ -147,5 +256,7 @@ def load_camera(camera: str | os.PathLike[str] | np.ndarray | None) -> np.ndarra
     path = Path(camera)
     if path.suffix == ".npy":
         return read_extrinsics(path)
-    _, c2w = read_tum(path)
+    ts, c2w = read_tum(path)
+    if frames is not None and fps is not None and (len(c2w) != frames or start is not None):
+        c2w = resample_trajectory(ts, c2w, frames, fps, start, str(path))
     return invert_poses(c2w)
