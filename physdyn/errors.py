@@ -9,7 +9,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["InputError", "check_finite", "check_positive", "check_shape"]
+__all__ = [
+    "InputError",
+    "check_finite",
+    "check_positive",
+    "check_shape",
+    "check_unit_range",
+    "describe_value",
+]
 
 
 class InputError(ValueError):
@@ -85,6 +92,33 @@ def check_finite(arr: Any, field: str, source: str = "argument") -> None:
         )
 
 
+def check_unit_range(
+    arr: Any, field: str, source: str = "argument", expected: str = "values in [0, 1]"
+) -> None:
+    """Raise :class:`InputError` naming the first entry of ``arr`` outside [0, 1] (NaN too).
+
+    ``arr`` is (T,) or (T, K), indexed by frame (and column) in the message.
+    """
+    import numpy as np
+
+    bad = ~((arr >= 0.0) & (arr <= 1.0))
+    if bad.any():
+        idx = [int(i) for i in np.argwhere(bad)[0]]
+        where = f"frame {idx[0]}" + "".join(f", column {i}" for i in idx[1:])
+        found = f"{arr[tuple(idx)]:g} at {where} ({int(bad.sum())} such entries)"
+        raise InputError(source, field, expected, found)
+
+
+def describe_value(value: Any) -> str:
+    """A short "found ..." for a value that is not a number or numeric array."""
+    import numpy as np
+
+    arr = np.asarray(value)
+    if arr.dtype.kind in "US":
+        return f"text {str(arr.ravel()[0])!r}" if arr.size else "empty text"
+    return repr(arr.item()) if arr.ndim == 0 else f"{arr.dtype} values"
+
+
 def check_positive(
     value: Any, field: str, source: str = "argument", expected: str = "a positive number"
 ) -> float:
@@ -100,8 +134,7 @@ def check_positive(
 
     arr = np.asarray(value)
     if arr.dtype.kind not in "iuf":
-        found = f"text {str(arr.ravel()[0])!r}" if arr.dtype.kind in "US" and arr.size else None
-        raise InputError(source, field, expected, found or repr(value))
+        raise InputError(source, field, expected, describe_value(arr))
     if arr.size != 1:
         raise InputError(source, field, f"{expected} (one number)", f"shape {arr.shape}")
     val = float(arr.reshape(()))

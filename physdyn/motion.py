@@ -8,7 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from physdyn.errors import InputError, check_finite, check_positive, check_shape
+from physdyn.errors import (
+    InputError,
+    check_finite,
+    check_positive,
+    check_shape,
+    check_unit_range,
+    describe_value,
+)
 from physdyn.io import atomic_savez, load_npz
 
 __all__ = ["Motion"]
@@ -79,7 +86,7 @@ class Motion:
                     "left_toe, right_heel, right_toe)",
                     f"{c.shape}",
                 )
-            _check_unit_range(c, "contacts", src)
+            check_unit_range(c, "contacts", src)
             object.__setattr__(self, "contacts", c)
         if self.joints is not None:
             joints = check_shape(
@@ -89,7 +96,7 @@ class Motion:
         if self.confidence is not None:
             conf = _numeric(self.confidence, "confidence", src)
             conf = check_shape(conf, (T,), "confidence", src)
-            _check_unit_range(conf, "confidence", src)
+            check_unit_range(conf, "confidence", src)
             object.__setattr__(self, "confidence", conf)
         if self.betas is not None:
             betas = _numeric(self.betas, "betas", src).ravel()
@@ -234,13 +241,6 @@ class Motion:
         )
 
 
-def _describe(value: np.ndarray) -> str:
-    """A short "found ..." for a value that is not a number or numeric array."""
-    if value.dtype.kind in "US":
-        return f"text {str(value.ravel()[0])!r}" if value.size else "empty text"
-    return f"{value.dtype} values"
-
-
 def _numeric(value: object, field: str, source: str) -> np.ndarray:
     """``value`` as a float64 array, or InputError for ragged or non-numeric input."""
     try:
@@ -250,22 +250,8 @@ def _numeric(value: object, field: str, source: str) -> np.ndarray:
             source, field, "a numeric array", "ragged nested sequences (rows of different lengths)"
         ) from exc
     if arr.dtype.kind not in "biuf":
-        raise InputError(source, field, "a numeric array", _describe(arr))
+        raise InputError(source, field, "a numeric array", describe_value(arr))
     return arr.astype(np.float64)
-
-
-def _check_unit_range(a: np.ndarray, field: str, source: str) -> None:
-    """Probabilities: finite and in [0, 1]; the error names the first bad frame."""
-    check_finite(a, field, source)
-    bad = (a < 0) | (a > 1)
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InputError(
-            source,
-            field,
-            "values in [0, 1]",
-            f"{int(bad.sum())} outside, first {a[idx]:g} at {idx}",
-        )
 
 
 def _rotvec_from_matrices(R: np.ndarray, source: str) -> np.ndarray:

@@ -35,7 +35,7 @@ from threadpoolctl import threadpool_limits
 
 from physdyn.body import Humanoid
 from physdyn.config import Config
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_unit_range
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameProblem, FrameQP, FrameReference, QPStatus, Surface
@@ -1168,15 +1168,9 @@ def checked_labels(
             f"an array of shape ({T}, 4), one row per frame of {of}",
             f"{labels.shape}",
         )
-    bad = ~((labels >= 0.0) & (labels <= 1.0))  # NaN too
-    if bad.any():
-        t, k = np.argwhere(bad)[0]
-        raise InputError(
-            source,
-            "contacts",
-            "values in [0, 1] (left_heel, left_toe, right_heel, right_toe)",
-            f"{float(labels[t, k])} at frame {t}, column {k} ({int(bad.sum())} such entries)",
-        )
+    check_unit_range(
+        labels, "contacts", source, "values in [0, 1] (left_heel, left_toe, right_heel, right_toe)"
+    )
     return labels
 
 
