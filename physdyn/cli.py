@@ -8,8 +8,9 @@ arguments and ``_run_NAME(args) -> int`` does the work. Bad input raises
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from physdyn.errors import InputError
@@ -17,6 +18,17 @@ from physdyn.errors import InputError
 __all__ = ["main"]
 
 Runner = Callable[[argparse.Namespace], int]
+
+
+@contextlib.contextmanager
+def _about(path: str) -> Iterator[None]:
+    """Errors raised while reading ``path`` name it, not a function's argument."""
+    try:
+        yield
+    except InputError as exc:
+        if exc.source == path:
+            raise
+        raise exc.about(path) from exc
 
 
 def _load_npz(path: str) -> dict:
@@ -39,11 +51,6 @@ def _row_names(paths: Sequence[str]) -> list[str]:
         seen[n] += 1
         out.append(n if seen[n] == 1 else f"{n} #{seen[n]}")
     return out
-
-
-#: A person's stature [m] and mass [kg] that the options accept: outside them the
-#: number is almost surely in other units (170 for cm, 1700 for mm, 154 for lb).
-STATURE_RANGE, MASS_RANGE = (0.5, 2.5), (5.0, 400.0)
 
 
 def _in_range(text: str, bounds: tuple[float, float], unit: str, what: str, example: str) -> float:
@@ -74,12 +81,16 @@ FOCAL_HELP = (
 
 
 def _stature(text: str) -> float:
-    """The ``--height`` option's type: metres, within :data:`STATURE_RANGE`."""
+    """The ``--height`` option's type: metres, within :data:`physdyn.motion.STATURE_RANGE`."""
+    from physdyn.motion import STATURE_RANGE
+
     return _in_range(text, STATURE_RANGE, "m", "height", "in metres: 1.75, not 175")
 
 
 def _body_mass(text: str) -> float:
-    """The ``--mass`` option's type: kilograms, within :data:`MASS_RANGE`."""
+    """The ``--mass`` option's type: kilograms, within :data:`physdyn.motion.MASS_RANGE`."""
+    from physdyn.motion import MASS_RANGE
+
     return _in_range(text, MASS_RANGE, "kg", "mass", "in kilograms, not pounds")
 
 
@@ -198,6 +209,10 @@ def _run_eval(args: argparse.Namespace) -> int:
     results: set[str] = set()  # the files that are physdyn results (forces, torques)
 
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
+        with _about(path):
+            return read(path)
+
+    def read(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
         """Joints (T, 24, 3), fps, contact labels and exact sole points (T, 4, 3) of a file.
 
         A physdyn result's scene goes into ``stored_scenes``.
@@ -308,7 +323,8 @@ def _run_eval(args: argparse.Namespace) -> int:
         if feet is not None:
             feet_of[name] = feet
         if args.physics and path in results:
-            physics[name] = RefinedMotion.load(path).physics(scene)
+            with _about(path):
+                physics[name] = RefinedMotion.load(path).physics(scene)
 
     if args.json:
         clean = {
@@ -342,8 +358,10 @@ def _add_scene(sub: argparse._SubParsersAction) -> None:
     p.add_argument("mesh", metavar="MESH", help="mesh file (obj, ply, stl, glb), flat or stairs")
     p.add_argument("--heightmap", required=True, metavar="OUT.npz", help="output height map")
     p.add_argument("--resolution", type=int, default=1024, help="nodes per axis (default 1024)")
-    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the file (default y)")
-    p.add_argument("--scale", type=float, default=1.0, help="factor to metres (0.001 for mm)")
+    p.add_argument("--up", choices=["y", "z"], default=None, help="up axis of the file (default y)")
+    p.add_argument(
+        "--scale", type=float, default=None, help="factor to metres (0.001 for mm; default 1)"
+    )
     p.add_argument("--margin", type=float, default=0.5, help="margin around the mesh [m]")
     p.add_argument("--png", default=None, metavar="FILE", help="also draw the height map to a PNG")
 
@@ -423,7 +441,8 @@ def _run_view(args: argparse.Namespace) -> int:
 
     raw = _load_npz(args.result)
     mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
-    stored = result_body(raw, mass=mass)  # a physdyn result: the very body it was refined on
+    with _about(args.result):
+        stored = result_body(raw, mass=mass)  # a physdyn result: the very body it was refined on
     if args.height is not None:
         body = Humanoid.from_height(args.height, mass=mass)
     elif stored is not None:
@@ -437,7 +456,8 @@ def _run_view(args: argparse.Namespace) -> int:
 
     from physdyn.viz import display_frames, plot_all, result_arrays, view_result
 
-    result = result_arrays(raw, body, source=args.result)
+    with _about(args.result):
+        result = result_arrays(raw, body, source=args.result)
     extra = {}
     length = result["q"].shape[0] / result["fps"]
     for key, path in (("reference", args.reference), ("gt", args.gt)):
@@ -615,8 +635,12 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "default: auto for a 4D-Humans/PHALP pickle given without --camera (a camera-frame "
         "track: nothing else says where the floor is), else flat",
     )
-    p.add_argument("--up", choices=["y", "z"], default="y", help="up axis of the mesh file")
-    p.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
+    p.add_argument(
+        "--up", choices=["y", "z"], default=None, help="up axis of a mesh --scene (default y)"
+    )
+    p.add_argument(
+        "--scale", type=float, default=None, help="a mesh --scene's units to metres (default 1)"
+    )
     p.add_argument(
         "--contacts",
         default=None,
@@ -670,9 +694,16 @@ def _run_refine(args: argparse.Namespace) -> int:
     from physdyn.refinement import MAX_RESET_SHARE, RefineWarning, refine, subject_body
     from physdyn.scene import Scene
 
-    if args.camera_start is not None and args.camera is None:
+    if args.camera_start is not None and (args.camera is None or args.camera.endswith(".npy")):
+        found = "no --camera" if args.camera is None else f"--camera {args.camera} (extrinsics)"
         raise InputError(
-            "--camera-start", "camera_start", "a --camera TUM trajectory to time", "no --camera"
+            "--camera-start", "camera_start", "a --camera TUM trajectory to time", found
+        )
+    words = (None, "flat", "stairs", "floor", "auto")
+    if (args.up, args.scale) != (None, None) and args.scene in words:
+        found = args.scene or "no --scene (the default floor)"
+        raise InputError(
+            "--up/--scale", "scene", "a mesh --scene file (its up axis and units)", found
         )
     reader_options = ("focal", "fps", "track", "gaps", "world", "camera_start")
     options = {k: getattr(args, k) for k in reader_options if getattr(args, k) is not None}
@@ -766,7 +797,6 @@ def _run_refine(args: argparse.Namespace) -> int:
         from dataclasses import replace
 
         result = replace(result, input_frame=input_frame)
-    out = result.save(args.out)
     codes, counts = np.unique(result.status, return_counts=True)
     print(
         f"refined {result.n_frames} frames at {result.fps:g} fps on {scene.name} with preset "
@@ -784,7 +814,7 @@ def _run_refine(args: argparse.Namespace) -> int:
             f"probably not where the motion is ({scene.name}): {fixes}",
             file=sys.stderr,
         )
-    print(f"wrote {out}")
+    print(f"wrote {result.save(args.out)}")  # last: a run that fails on the way writes nothing
     return 0
 
 
@@ -826,8 +856,12 @@ def _world_fix(fmt: str, world: str | None, camera: str | None) -> str:
     return ""
 
 
+#: Share of missing frames beyond which ``refine`` warns that the input is mostly gaps.
+MAX_MISSING_SHARE = 0.25
+
+
 def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
-    """A warning when the body stands upside down, or moves faster than a person can.
+    """A warning when most frames are missing, the body is upside down, or moves too fast.
 
     ``fix``: what to try for an upside-down body, appended to its warning.
     """
@@ -836,6 +870,13 @@ def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
     from physdyn.formats._smpl import fk
 
     ok = ~motion.missing
+    if ok.mean() < 1.0 - MAX_MISSING_SHARE:
+        print(
+            f"warning: {int((~ok).sum())} of {motion.n_frames} frames of {source} are missing "
+            "(NaN pose or pelvis): they are refined through a reference interpolated "
+            f"between the {int(ok.sum())} that are not",
+            file=sys.stderr,
+        )
     joints = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
     up = joints[ok, 15, 1] - joints[ok, 0, 1]  # head above the pelvis [m]
     if up.size and float(np.median(up)) < 0.0:
@@ -1131,6 +1172,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         kind = "dir" if args.command == "demo" and name == "out" else kind
         flag = "--" + name.replace("_", "-")
         p = Path(path)
+        if not path.strip():
+            raise InputError(flag, flag, f"a {'folder' if kind == 'dir' else 'file'} path", "''")
         if kind == "file" and p.is_dir():
             raise InputError(path, flag, "a file to write", "a folder")
         suffix = _SUFFIXES.get((args.command, name)) or _SUFFIXES.get((None, name))

@@ -460,11 +460,11 @@ class Config:
                     continue
                 whole = kind == "int"
                 number = isinstance(val, int | float | np.integer | np.floating)
+                if number and not isinstance(val, bool) and (not np.isfinite(val) or val < 0):
+                    raise InputError("Config", f.name, "a finite, non-negative number", repr(val))
                 if not number or isinstance(val, bool) or (whole and val != int(val)):
                     what = {"int": "an integer", "float": "a number"}.get(kind, "a number or none")
                     raise InputError("Config", f.name, what, repr(val))
-                if not np.isfinite(val) or val < 0:
-                    raise InputError("Config", f.name, "a finite, non-negative number", repr(val))
                 object.__setattr__(self, f.name, int(val) if whole else float(val))
         choices = {
             "lin_mode": ("relative", "velocity"),

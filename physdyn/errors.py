@@ -43,9 +43,18 @@ class InputError(ValueError):
             msg += f" ({hint})"
         super().__init__(msg)
 
+    def about(self, source: str) -> InputError:
+        """The same error said of ``source``.
+
+        For a file whose content a function checked under a generic name ("argument").
+        """
+        return InputError(source, self.field, self.expected, self.found, self.hint)
+
 
 def _shape_str(shape: tuple[int | None, ...]) -> str:
-    return "(" + ", ".join("T" if s is None else str(s) for s in shape) + ")"
+    """``(None, 24, 3)`` -> ``"(T, 24, 3)"``; later free sizes are N, M."""
+    free = iter(("T", "N", "M", "K"))
+    return "(" + ", ".join(next(free) if s is None else str(s) for s in shape) + ")"
 
 
 def check_shape(

@@ -28,12 +28,13 @@ mismatched lengths) raises :class:`physdyn.errors.InputError`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_finite, check_shape
+from physdyn.errors import InputError, check_finite, check_shape, check_unit_range
 from physdyn.transforms import apply_similarity, umeyama
 
 __all__ = [
@@ -452,9 +453,9 @@ def _toes(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
 
 
 def _contacts(value: Any, n_frames: int) -> np.ndarray:
-    c = check_shape(
-        value, (n_frames, 4), "contacts", "contacts"
-    )  # order left_heel, left_toe, right_heel, right_toe
+    """(T, 4) labels in [0, 1], order left_heel, left_toe, right_heel, right_toe."""
+    c = check_shape(value, (n_frames, 4), "contacts", "contacts")
+    check_unit_range(c, "contacts", "contacts")
     return c
 
 
@@ -650,6 +651,10 @@ def _samples(
         "smoothness": _smooth_frames(p, g, fps),
         "foot_sliding": _sliding_samples(_toes(pf, "pred"), c, _toes(gf, "gt")),
     }
+    if isinstance(scene, str | os.PathLike):  # "flat", "stairs" or a mesh file, as refine takes
+        from physdyn.scene import Scene
+
+        scene = Scene.from_spec(str(scene))
     out.update(_scene_frames(pf, scene))
     return out
 
@@ -670,7 +675,8 @@ def evaluate(
         pred_joints: (T, 24, 3) predicted joints in world [m].
         gt_joints: (T, 24, 3) ground-truth joints in world [m].
         fps: Frame rate [1/s] of both.
-        scene: Object with ``height(x, z)`` (:class:`physdyn.scene.Scene`);
+        scene: Object with ``height(x, z)`` (:class:`physdyn.scene.Scene`), or a
+            :meth:`~physdyn.scene.Scene.from_spec` word or mesh path (``"flat"``);
             ``None`` = flat floor at y = 0.
         contacts: Optional (T, 4) ground-truth contact labels (left_heel,
             left_toe, right_heel, right_toe) for foot sliding; without them,

@@ -18,7 +18,18 @@ from physdyn.errors import (
 )
 from physdyn.io import atomic_savez, load_npz
 
-__all__ = ["Motion"]
+__all__ = ["FPS_RANGE", "MASS_RANGE", "MAX_DISTANCE", "MAX_ROTATION", "STATURE_RANGE", "Motion"]
+
+#: A person's stature [m] and mass [kg]: outside them the number is almost surely in
+#: other units (170 for cm, 1700 for mm, 154 for lb).
+STATURE_RANGE, MASS_RANGE = (0.5, 2.5), (5.0, 400.0)
+#: Frame rates [1/s] a human motion is sampled at (a slower one is a unit error, and
+#: refining it at ``Config.min_fps`` would make millions of frames).
+FPS_RANGE = (1.0, 10000.0)
+#: Largest pelvis or joint coordinate accepted [m]; beyond it a value is corrupt.
+MAX_DISTANCE = 1e4
+#: Largest axis-angle component accepted [rad] (unwrapped angles of a few turns pass).
+MAX_ROTATION = 1e3
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,8 +82,12 @@ class Motion:
             _numeric(self.pelvis, "pelvis", src), (T, 3), "pelvis", src, allow_nan=True
         )
         if (np.isnan(poses).any(axis=(1, 2)) | np.isnan(pelvis).any(axis=1)).all():
-            raise InputError(src, "poses", "at least one frame without NaN", "every frame NaN")
+            name = "pelvis" if np.isnan(pelvis).any(axis=1).all() else "poses"
+            raise InputError(src, name, "at least one frame without NaN", "every frame NaN")
+        _check_magnitude(poses, MAX_ROTATION, "poses", src, "rad (axis-angle)")
+        _check_magnitude(pelvis, MAX_DISTANCE, "pelvis", src, "m")
         fps = check_positive(self.fps, "fps", src, "a positive frame rate")
+        _check_range(fps, FPS_RANGE, "fps", src, "fps")
         object.__setattr__(self, "poses", poses)
         object.__setattr__(self, "pelvis", pelvis)
         object.__setattr__(self, "fps", fps)
@@ -92,6 +107,7 @@ class Motion:
             joints = check_shape(
                 _numeric(self.joints, "joints", src), (T, 24, 3), "joints", src, allow_nan=True
             )
+            _check_magnitude(joints, MAX_DISTANCE, "joints", src, "m")
             object.__setattr__(self, "joints", joints)
         if self.confidence is not None:
             conf = _numeric(self.confidence, "confidence", src)
@@ -99,13 +115,18 @@ class Motion:
             check_unit_range(conf, "confidence", src)
             object.__setattr__(self, "confidence", conf)
         if self.betas is not None:
-            betas = _numeric(self.betas, "betas", src).ravel()
+            betas = _numeric(self.betas, "betas", src)
+            if betas.ndim > 1 and max(betas.shape[:-1]) > 1:
+                raise InputError(src, "betas", "one shape vector (B,)", f"shape {betas.shape}")
+            betas = betas.ravel()
             check_finite(betas, "betas", src)
             object.__setattr__(self, "betas", betas)
-        for name in ("height", "mass"):
+        for name, bounds, unit in (("height", STATURE_RANGE, "m"), ("mass", MASS_RANGE, "kg")):
             val = getattr(self, name)
             if val is not None:
-                object.__setattr__(self, name, check_positive(val, name, src))
+                val = check_positive(val, name, src)
+                _check_range(val, bounds, name, src, unit)
+                object.__setattr__(self, name, val)
 
     @property
     def n_frames(self) -> int:
@@ -239,6 +260,29 @@ class Motion:
         return cls(
             poses=data["poses"], pelvis=data["pelvis"], fps=data["fps"], source=str(path), **opt
         )
+
+
+def _check_magnitude(a: np.ndarray, limit: float, field: str, source: str, unit: str) -> None:
+    """Every entry of ``a`` within +-``limit`` (NaN passes: a missing frame)."""
+    size = np.abs(np.nan_to_num(a, nan=0.0))
+    bad = size > limit
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = f"frame {idx[0]}" + (f", joint {idx[1]}" if len(idx) > 2 else "")
+        raise InputError(
+            source,
+            field,
+            f"values within +-{limit:g} {unit}",
+            f"{a[idx]:.3g} at {where} ({int(bad.any(axis=-1).sum())} such)",
+        )
+
+
+def _check_range(
+    value: float, bounds: tuple[float, float], field: str, source: str, unit: str
+) -> None:
+    lo, hi = bounds
+    if not lo <= value <= hi:
+        raise InputError(source, field, f"a value in [{lo:g}, {hi:g}] {unit}", f"{value:g}")
 
 
 def _numeric(value: object, field: str, source: str) -> np.ndarray:

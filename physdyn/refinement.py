@@ -96,20 +96,22 @@ TILT_ROUNDS = 2
 
 #: Keys of a result file that describe the body it was refined on.
 BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
+#: The trailing shape of each per-frame array of a result file (None: any one axis).
+_FRAME_SHAPES: dict[str, tuple[int, ...] | None] = {
+    "q": None,
+    "v": None,
+    "poses": (24, 3),
+    "pelvis": (3,),
+    "joints": (24, 3),
+    "contact_forces": (4, 3),
+    "contact_labels": (4,),
+    "tau": None,
+    "status": (),
+    "solve_time": (),
+}
 #: The per-frame arrays every result file holds (``iterations`` and ``kkt_solves``,
 #: added later, are optional on reading).
-FRAME_ARRAYS = (
-    "q",
-    "v",
-    "poses",
-    "pelvis",
-    "joints",
-    "contact_forces",
-    "contact_labels",
-    "tau",
-    "status",
-    "solve_time",
-)
+FRAME_ARRAYS = tuple(_FRAME_SHAPES)
 
 
 def result_body(data: Any, mass: float | None = None) -> Humanoid | None:
@@ -333,6 +335,14 @@ class RefinedMotion:
                     f"keys {sorted(data)}",
                 )
         arrays = {k: data[k] for k in keys}
+        T = len(np.atleast_1d(arrays["q"]))
+        for k, tail in _FRAME_SHAPES.items():
+            shape = np.shape(arrays[k])
+            if shape[:1] != (T,) or (shape[1:] != tail if tail is not None else len(shape) != 2):
+                want = f"({T}, {', '.join(map(str, tail))})" if tail else f"({T}, N)"
+                raise InputError(
+                    str(path), k, f"an array of shape {want} (one row per frame of q)", f"{shape}"
+                )
         iters = data.get("iterations", np.zeros(len(arrays["q"]), int))
         kkt = data.get("kkt_solves", np.zeros_like(iters))
         timings = json.loads(str(data["timings"])) if "timings" in data else {}

@@ -814,8 +814,8 @@ class Scene:
     def from_spec(
         cls,
         spec: str,
-        up: str = "y",
-        scale: float = 1.0,
+        up: str | None = None,
+        scale: float | None = None,
         others: Sequence[str] = (),
         **kw: Any,
     ) -> Scene:
@@ -823,8 +823,8 @@ class Scene:
 
         Args:
             spec: The word or path.
-            up: Up axis of a mesh file (``y`` or ``z``).
-            scale: Mesh units to metres.
+            up: Up axis of a mesh file (``y`` or ``z``; default ``y``); a mesh file's only.
+            scale: Mesh units to metres (default 1); a mesh file's only.
             others: Words the caller handles itself (``refine``'s ``auto`` and
                 ``floor``), named in the error as accepted.
             **kw: ``resolution``, ``margin``, ``name``.
@@ -832,6 +832,13 @@ class Scene:
         Raises:
             InputError: If ``spec`` is none of these (naming the missing file).
         """
+        if spec in ("flat", "stairs", *others) and (up, scale) != (None, None):
+            given = " and ".join(
+                f"{k} {v}" for k, v in (("up", up), ("scale", scale)) if v is not None
+            )
+            raise InputError(
+                "scene", "up, scale", "a mesh file's up axis and units only", f"{given} for {spec}"
+            )
         if spec == "flat":
             return cls.flat(**kw)
         if spec == "stairs":
@@ -840,7 +847,7 @@ class Scene:
             words = ", ".join(("flat", "stairs", *others))
             found = "a folder" if Path(spec).is_dir() else "no such file"
             raise InputError(spec, "(file)", f"{words} or an existing mesh file", found)
-        return cls.from_mesh(spec, up=up, scale=scale, **kw)
+        return cls.from_mesh(spec, up=up or "y", scale=1.0 if scale is None else scale, **kw)
 
     @classmethod
     def box(cls, lo: Sequence[float], hi: Sequence[float], yaw: float = 0.0, **kw: Any) -> Scene:

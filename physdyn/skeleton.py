@@ -91,6 +91,14 @@ class Skeleton:
 
     def __post_init__(self) -> None:
         rest = check_shape(self.rest_joints, (N_JOINTS, 3), "rest_joints", "Skeleton")
+        bones = np.linalg.norm(_offsets(rest)[1:], axis=1)
+        if bones.min() <= 1e-3:  # a degenerate segment has no inertia to build a body from
+            bad = JOINT_NAMES[int(np.argmin(bones)) + 1]
+            raise InputError(
+                "Skeleton", "rest_joints", "bones longer than 1 mm", f"{bones.min():.2g} m to {bad}"
+            )
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise InputError("Skeleton", "scale", "a positive size factor", f"{self.scale}")
         rest.setflags(write=False)
         object.__setattr__(self, "rest_joints", rest)
 

@@ -57,6 +57,7 @@ def test_config_rejects_wrong_types_and_values(tmp_path) -> None:
         ({"w_root": float("nan")}, "expected a finite, non-negative number, found nan"),
         ({"gate_distance": "x"}, "gate_distance': expected a number or none"),
         ({"max_iter": 2.5}, "max_iter': expected an integer, found 2.5"),
+        ({"active_set_trials": float("inf")}, "expected a finite, non-negative number, found inf"),
         ({"tilt_correction": 1}, "tilt_correction': expected true or false, found 1"),
     )
     for kw, said in cases:

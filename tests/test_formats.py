@@ -207,7 +207,7 @@ def test_amass_round_trip_and_axes(tmp_path):
     # z up in the file: the file's z is physdyn's y.
     np.testing.assert_allclose(z["trans"][:, 2] + amass.rest_pelvis()[2], m.pelvis[:, 1])
     assert formats.detect_format(p) == "amass"
-    with pytest.warns(UserWarning, match="left_index1"):
+    with pytest.warns(UserWarning, match="the 30 finger joints"):
         back = formats.read(p)
     assert _rot_err(back.poses, m.poses).max() < 1e-9
     np.testing.assert_allclose(back.pelvis, m.pelvis, atol=1e-12)
@@ -728,6 +728,93 @@ def test_phalp_source_says_which_track_and_records(tmp_path):
 
 def test_a_pickle_of_a_few_bytes_is_a_corrupt_file(tmp_path):
     bad = tmp_path / "x.pkl"
-    bad.write_bytes(b"junk")
+    bad.write_bytes(b"\x80\x04junk")  # a pickle's header, then nothing it can read
     with pytest.raises(InputError, match="a truncated or corrupt file"):
         phalp.read_phalp(bad)
+    bad.write_bytes(b"junk")  # not a pickle at all: the error says what it is
+    with pytest.raises(InputError, match="found a text file starting 'junk'"):
+        phalp.read_phalp(bad)
+
+
+def _edit_record(recs: dict, k: int, **fields) -> dict:
+    key = list(recs)[k]
+    return {**recs, key: {**recs[key], **fields}}
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "found"),
+    [
+        ({"smpl": [None]}, "smpl", "None"),
+        ({"smpl": [{"global_orient": np.eye(3)[None]}]}, "smpl", "keys ['global_orient']"),
+        (
+            {"smpl": [{"global_orient": np.zeros((1, 3)), "body_pose": np.zeros((23, 3, 3))}]},
+            "smpl.global_orient",
+            "shape (1, 3)",
+        ),
+        ({"3d_joints": [np.zeros((44, 3))]}, "3d_joints", "shape (44, 3)"),
+        ({"conf": []}, "conf", "missing"),
+        ({"size": [["a", "b"]]}, "size", "text 'a'"),
+        ({"size": [[0, 0]]}, "size", "[0. 0.]"),
+        ({"tid": 1}, "tid", "1"),
+        ({"time": "x"}, "time", "text 'x'"),
+        ({"camera": [np.array([0.1, 0.2, -3.0])]}, "camera", "-3"),
+    ],
+)
+def test_a_malformed_phalp_record_is_named(tmp_path, edit, field, found):
+    """One bad record of a PHALP pickle: one error naming the record and its field, not
+    the traceback of the conversion that meets it."""
+    import joblib
+
+    recs = _edit_record(_phalp_records(), 0 if field in ("size", "tid") else 2, **edit)
+    joblib.dump(recs, tmp_path / "bad.pkl")
+    with pytest.raises(InputError) as err:
+        phalp.read_phalp(tmp_path / "bad.pkl")
+    key = list(recs)[0 if field in ("size", "tid") else 2]
+    assert err.value.field == f"{key}: {field}" and found in err.value.found, str(err.value)
+    # Betas of another length than the track's first record's.
+    smpl = dict(_phalp_records()[key]["smpl"][0], betas=np.zeros(3))
+    joblib.dump(_edit_record(_phalp_records(), 2, smpl=[smpl]), tmp_path / "b.pkl")
+    with pytest.raises(InputError, match="10 shape numbers, as in the track's first record"):
+        phalp.read_phalp(tmp_path / "b.pkl")
+
+
+def test_malformed_bvh_and_amass_files_are_named(tmp_path):
+    text = bvh.write_bvh(tmp_path / "m.bvh", _motion(T=5)).read_text()
+    head, motion = text.split("MOTION")
+    cases = {
+        "channel": (text.replace("Zrotation", "Wrotation", 1), "(hierarchy)", "'Wrotation'"),
+        "offset": (
+            head.replace("OFFSET", "OFFSET nan nan nan #", 1) + "MOTION" + motion,
+            "(hierarchy)",
+            "OFFSET nan",
+        ),
+        "cut": (head, "(hierarchy)", "no MOTION section"),
+        "text": (text.rstrip() + " abc\n", "MOTION", "'abc' in frame 5"),
+    }
+    for name, (content, field, found) in cases.items():
+        (tmp_path / f"{name}.bvh").write_text(content)
+        with pytest.raises(InputError) as err:
+            formats.read(tmp_path / f"{name}.bvh")
+        assert err.value.field == field and found in err.value.found, (name, str(err.value))
+    m = _motion()
+    poses = np.concatenate([m.poses, np.zeros((len(m.poses), 28, 3))], 1)  # (T, 52, 3): SMPL-H
+    base = {"poses": poses, "trans": m.pelvis, "mocap_framerate": 30.0}
+    np.savez(tmp_path / "ok.npz", **base)
+    with pytest.warns(UserWarning, match="SMPL-H"):
+        assert formats.read(tmp_path / "ok.npz").n_frames == len(m.poses)
+    for name, extra, field in (
+        ("fps", {"mocap_framerate": "x"}, "fps"),
+        ("betas", {"betas": ["a"]}, "betas"),
+    ):
+        np.savez(tmp_path / f"{name}.npz", **{**base, **extra})
+        with pytest.raises(InputError) as err, warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            formats.read(tmp_path / f"{name}.npz")
+        assert err.value.field == field and "text" in err.value.found, str(err.value)
+
+
+def test_extrinsics_must_be_rigid_transforms():
+    E = np.tile(np.eye(4), (6, 1, 1))
+    E[5, 3] = [1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(InputError, match=r"extrinsics\[5\]': expected a last row \[0, 0, 0, 1\]"):
+        trajectory.load_camera(E)

@@ -37,6 +37,21 @@ def _err(**kw) -> InputError:
         ({"contacts": np.full((T, 4), -1.0)}, "contacts", "-1 at frame 0, column 0"),
         ({"betas": ["a"]}, "betas", "text 'a'"),
         ({"betas": [np.inf]}, "betas", "NaN/inf"),
+        ({"betas": np.zeros((T, 10))}, "betas", "shape (4, 10)"),
+        # Finite but absurd: a corrupt value, or other units.
+        (
+            {"pelvis": PELVIS + [[0, 0, 0], [0, 1e300, 0], [0, 0, 0], [0, 0, 0]]},
+            "pelvis",
+            "1e+300 at frame 1",
+        ),
+        (
+            {"poses": np.where(np.arange(T)[:, None, None] == 2, 1e9, POSES)},
+            "poses",
+            "1e+09 at frame 2, joint 0",
+        ),
+        ({"fps": 1e-3}, "fps", "0.001"),
+        ({"height": 175.0}, "height", "175"),
+        ({"mass": 1500.0}, "mass", "1500"),
     ],
 )
 def test_bad_fields_name_the_field(kw, field, found):

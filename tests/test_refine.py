@@ -1633,3 +1633,58 @@ def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> Non
     # --camera-start times a --camera only
     assert main(["refine", str(pkl), "--camera-start", "0", "-o", str(tmp_path / "x.npz")]) == 2
     assert "no --camera" in capsys.readouterr().err
+
+
+def test_cli_refuses_corrupt_values_and_stray_options_before_any_output(tmp_path, capsys):
+    """Exit 2 with one line naming the file and field, and no output file, for: a pelvis
+    or a joint angle of 1e300 in one frame, a scene option without a mesh scene, an empty
+    output path; a motion that is mostly gaps is refined with a warning."""
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    short_walk = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    out = tmp_path / "r.npz"
+    cases = []
+    data = dict(np.load(short_walk.save(tmp_path / "walk.npz")))
+    for field in ("pelvis", "poses"):
+        arr = data[field].copy()
+        arr[5].flat[0] = 1e300  # a corrupt value the Motion constructor would refuse
+        np.savez(tmp_path / f"{field}.npz", **{**data, field: arr})
+        cases.append((tmp_path / f"{field}.npz", field))
+    for path, field in cases:
+        assert main(["refine", str(path), "-o", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"{path}: field '{field}'" in err and "1e+300 at frame 5" in err, err
+        assert len(err.strip().splitlines()) == 1 and not out.exists()
+    walk = short_walk.save(tmp_path / "walk.npz")
+    assert main(["refine", str(walk), "--up", "z", "-o", str(out)]) == 2
+    assert "expected a mesh --scene file" in capsys.readouterr().err and not out.exists()
+    assert main(["refine", str(walk), "-o", ""]) == 2
+    assert "expected a file path, found ''" in capsys.readouterr().err
+    pelvis = short_walk.pelvis.copy()
+    pelvis[1:-1] = np.nan  # every frame but the first and last lost
+    gappy = replace(short_walk, pelvis=pelvis).save(tmp_path / "gappy.npz")
+    assert main(["refine", str(gappy), "-o", str(out)]) == 0
+    assert f"frames of {gappy} are missing" in capsys.readouterr().err and out.exists()
+
+
+def test_cli_eval_names_the_result_file_whose_arrays_are_broken(tmp_path, capsys):
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    short_walk = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    r = physdyn.refine(short_walk, progress=False)
+    gt = short_walk.save(tmp_path / "gt.npz")
+    good = r.save(tmp_path / "r.npz")
+    data = dict(np.load(good))
+    T = r.n_frames
+    for name, edit, said in (
+        ("q", {"q": np.full_like(data["q"], np.nan)}, "field 'q': expected finite values"),
+        ("forces", {"contact_forces": data["contact_forces"][:5]}, f"shape ({T}, 4, 3)"),
+        ("rest", {"body_rest_joints": np.zeros((24, 3))}, "bones longer than 1 mm"),
+    ):
+        bad = tmp_path / f"{name}.npz"
+        np.savez(bad, **{**data, **edit})
+        assert main(["eval", str(bad), str(gt), "--physics"]) == 2
+        err = capsys.readouterr().err
+        assert f"error: {bad}: " in err and said in err, err

@@ -66,8 +66,8 @@ def _smpl24(poses: np.ndarray, source: str) -> np.ndarray:
     if n == 72:
         return poses.reshape(T, 24, 3)
     if n in (156, 165) or (n % 3 == 0 and n > 72):
-        dropped = ("jaw, left_eye, right_eye, " if n == 165 else "") + ", ".join(
-            f"{side}_{h}" for side in ("left", "right") for h in _HAND_NAMES
+        dropped = ("the jaw, the eyes and " if n == 165 else "") + (
+            f"the {2 * len(_HAND_NAMES)} finger joints"
         )
         warnings.warn(
             f"{source}: SMPL-H/X poses ({n} values) cut to the 22 SMPL body joints; "
@@ -101,22 +101,24 @@ def read_amass(path: str | os.PathLike[str], fps: float | None = None) -> Motion
     for k in ("poses", "trans"):
         if k not in data:
             raise InputError(src, k, "an AMASS npz with poses and trans", f"keys {sorted(data)}")
-    poses = check_shape(data["poses"], (None, None), "poses", src)
+    poses = np.asarray(data["poses"])
+    if poses.ndim == 3 and poses.shape[2] == 3:  # (T, J, 3): per-joint rows
+        poses = poses.reshape(len(poses), -1)
+    poses = check_shape(poses, (None, None), "poses", src, allow_nan=True)
     T = poses.shape[0]
-    trans = np.asarray(data["trans"], dtype=np.float64)
-    if trans.shape != (T, 3):
+    trans = check_shape(data["trans"], (None, 3), "trans", src, allow_nan=True)
+    if len(trans) != T:
         raise InputError(src, "trans", f"({T}, 3) to match poses ({T} frames)", f"{trans.shape}")
     if fps is None:
         key = next((k for k in ("mocap_framerate", "mocap_frame_rate") if k in data), None)
         if key is None:
             raise InputError(src, "mocap_framerate", "a frame rate (or pass fps=)", "missing")
-        fps = float(data[key])
+        fps = data[key]  # checked by Motion, naming the file
     p = _smpl24(poses, src).copy()
     R0 = Rotation.from_rotvec(p[:, 0]).as_matrix()
     p[:, 0] = Rotation.from_matrix(R_UP @ R0).as_rotvec()
     pelvis = (trans + rest_pelvis()) @ R_UP.T
-    betas = np.asarray(data["betas"], dtype=np.float64).ravel() if "betas" in data else None
-    return Motion(poses=p, pelvis=pelvis, fps=fps, betas=betas, source=src)
+    return Motion(poses=p, pelvis=pelvis, fps=fps, betas=data.get("betas"), source=src)
 
 
 def write_amass(path: str | os.PathLike[str], motion: Motion, gender: str = "neutral") -> Path:

@@ -145,6 +145,18 @@ class Bvh:
         return W, P
 
 
+#: The channel names a BVH file may use (any case).
+_CHANNELS = {f"{a}{kind}" for a in "XYZ" for kind in ("POSITION", "ROTATION")}
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
     """Parse a BVH file.
 
@@ -166,6 +178,7 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
     stack: list[int] = []
     i = 1
     last: int | None = None
+    part = "(hierarchy)"
     try:
         while tok[i].upper() != "MOTION":
             t = tok[i].upper()
@@ -186,16 +199,24 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
                 stack.pop()
                 i += 1
             elif t == "OFFSET":
+                offset = [float(v) for v in tok[i + 1 : i + 4]]
+                if not np.isfinite(offset).all():
+                    raise ValueError(f"OFFSET {' '.join(tok[i + 1 : i + 4])}")
                 if stack and stack[-1] >= 0:
-                    offsets[stack[-1]] = [float(v) for v in tok[i + 1 : i + 4]]
+                    offsets[stack[-1]] = offset
                 i += 4
             elif t == "CHANNELS":
                 n = int(tok[i + 1])
-                channels[stack[-1]] = tuple(tok[i + 2 : i + 2 + n])
+                chans = tuple(tok[i + 2 : i + 2 + n])
+                odd = [c for c in chans if c.upper() not in _CHANNELS]
+                if odd:
+                    raise ValueError(f"channel {odd[0]!r} of {names[stack[-1]]}")
+                channels[stack[-1]] = chans
                 i += 2 + n
             else:
                 raise ValueError(f"unexpected token {tok[i]!r}")
         i += 1
+        part = "MOTION"
         if tok[i].rstrip(":").upper() != "FRAMES":
             raise ValueError("no 'Frames:' line")
         T = int(tok[i + 1])
@@ -204,10 +225,22 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
             raise ValueError("no 'Frame Time:' line")
         ft = float(tok[i + 2])
         i += 3
-        C = sum(len(c) for c in channels)
+    except IndexError as exc:
+        where = "its hierarchy: no MOTION section" if part == "(hierarchy)" else "its MOTION header"
+        raise InputError(src, part, "a complete BVH file", f"the file ends in {where}") from exc
+    except ValueError as exc:
+        raise InputError(src, part, "a well-formed BVH file", str(exc)) from exc
+    C = sum(len(c) for c in channels)
+    try:
         vals = np.asarray(tok[i:], dtype=np.float64)
-    except (IndexError, ValueError) as exc:
-        raise InputError(src, "(hierarchy)", "a well-formed BVH file", str(exc)) from exc
+    except ValueError:
+        k = next(j for j, v in enumerate(tok[i:]) if not _is_number(v))
+        raise InputError(
+            src,
+            "MOTION",
+            "numbers",
+            f"{tok[i + k]!r} in frame {k // max(C, 1)}, channel {k % max(C, 1)}",
+        ) from None
     if vals.size != T * C:
         raise InputError(
             src, "MOTION", f"{T} frames x {C} channels = {T * C} values", f"{vals.size} values"

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_unit_range
 from physdyn.formats._smpl import local_from_global, rotations_from_positions
 from physdyn.formats.trajectory import read_extrinsics
 from physdyn.io import load_npy
@@ -79,7 +79,14 @@ def read_movicam_sequence(
                 f"({N}, 4) (one row per camera pose in cam_ext.npy)",
                 f"{labels.shape}",
             )
-        labels = np.clip(labels[:, list(label_order)], 0.0, 1.0)
+        labels = labels[:, list(label_order)]
+        off = (labels < -1e-6) | (labels > 1.0 + 1e-6) | np.isnan(labels)
+        check_unit_range(
+            np.where(off, labels, np.clip(labels, 0.0, 1.0)),
+            "labels",
+            str(folder / "pred_con_gt.npy"),
+        )
+        labels = np.clip(labels, 0.0, 1.0)  # float noise at the ends
     if (folder / "3d_joints.npy").is_file():
         joints = _load_npy(folder / "3d_joints.npy", "joints")
         if joints.ndim != 3 or joints.shape[0] != N or joints.shape[2] != 3 or joints.shape[1] < 24:
@@ -139,7 +146,7 @@ def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: A
         from physdyn.formats.phalp import read_phalp
 
         options.setdefault("world", "y_up")
-        m = read_phalp(path, camera=seq.cam_ext, fps=fps, **options)
+        m = read_phalp(path, camera=folder / "cam_ext.npy", fps=fps, **options)
     elif seq.joints is not None:
         # Rotations of the frames with joints only: NaN would stop the Kabsch SVD.
         ok = ~np.isnan(seq.joints).any(axis=(1, 2))

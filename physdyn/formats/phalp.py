@@ -52,10 +52,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_positive, describe_value
 from physdyn.formats._smpl import rest_pelvis
 from physdyn.formats.trajectory import load_camera
 from physdyn.frontend import WorldFrame, camera_to_world_points, camera_to_world_pose
+from physdyn.io import describe_file
 from physdyn.motion import Motion
 
 __all__ = [
@@ -137,12 +138,10 @@ def _load(path: Path) -> Any:
         AttributeError,
         ImportError,
     ) as exc:
-        raise InputError(
-            str(path),
-            "(file)",
-            "a complete joblib/pickle file",
-            f"a truncated or corrupt file ({type(exc).__name__}: {exc})",
-        ) from exc
+        what = describe_file(path)
+        if what.startswith(("a pickle", "a zlib")):  # the right kind of file, cut or damaged
+            what = f"a truncated or corrupt file ({type(exc).__name__}: {exc})"
+        raise InputError(str(path), "(file)", "a complete joblib/pickle file", what) from exc
 
 
 def is_phalp(obj: Any) -> bool:
@@ -163,13 +162,65 @@ def load_records(path: str | os.PathLike[str]) -> list[tuple[str, dict]]:
             f"{type(obj).__name__}",
         )
     items = list(obj.items()) if isinstance(obj, dict) else [(str(i), r) for i, r in enumerate(obj)]
-    order = sorted(range(len(items)), key=lambda i: (items[i][1].get("time", i), i))
+    times = [_checked_record(path, str(key), rec, i) for i, (key, rec) in enumerate(items)]
+    order = sorted(range(len(items)), key=lambda i: (times[i], i))
     return [items[i] for i in order]
+
+
+def _checked_record(path: Path, key: str, rec: Any, i: int) -> float:
+    """A record's ``time`` (default its index), after checking its ``tid`` list.
+
+    Raises:
+        InputError: A record that is not a dict, a ``time`` that is not a number or
+            a ``tid`` that is not a list of track ids, naming the record.
+    """
+    if not isinstance(rec, dict):
+        raise InputError(str(path), key, "a record dict with 'smpl', 'camera'", describe_value(rec))
+    try:
+        time = float(np.asarray(rec.get("time", i), dtype=np.float64).reshape(()))
+    except (TypeError, ValueError):
+        raise InputError(
+            str(path), f"{key}: time", "a frame counter (a number)", describe_value(rec["time"])
+        ) from None
+    tid = rec.get("tid", [])
+    try:
+        ok = all(float(np.asarray(t).ravel()[0]).is_integer() for t in tid)
+    except (TypeError, ValueError, IndexError):
+        ok = False
+    if not ok or isinstance(tid, (str, bytes)):
+        raise InputError(
+            str(path), f"{key}: tid", "a list of track ids (integers), one per person", repr(tid)
+        )
+    return time
 
 
 def _tids(rec: dict) -> list[int]:
     tid = rec.get("tid", [])
     return [int(np.asarray(t).ravel()[0]) for t in tid] if len(tid) else []
+
+
+def _numbers(path: Path, key: str, value: Any, name: str, n: int | None, what: str) -> np.ndarray:
+    """``value`` as n (None: >= 1) float64 numbers in any shape, or InputError naming the field."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(str(path), f"{key}: {name}", what, describe_value(value)) from None
+    if a.size != n if n is not None else a.size < 1:
+        raise InputError(str(path), f"{key}: {name}", what, f"shape {a.shape}")
+    return a.reshape(-1)
+
+
+def _smpl(path: Path, key: str, smpl: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A record's SMPL entry: global_orient (3, 3), body_pose (23, 3, 3), betas (B,)."""
+    if not isinstance(smpl, dict) or not {"global_orient", "body_pose"} <= set(smpl):
+        found = f"keys {sorted(smpl)}" if isinstance(smpl, dict) else describe_value(smpl)
+        raise InputError(
+            str(path), f"{key}: smpl", "a dict with global_orient, body_pose (and betas)", found
+        )
+    go = _numbers(path, key, smpl["global_orient"], "smpl.global_orient", 9, "a (3, 3) rotation")
+    bp = _numbers(path, key, smpl["body_pose"], "smpl.body_pose", 207, "(23, 3, 3) rotations")
+    betas = _numbers(path, key, smpl.get("betas", np.zeros(10)), "smpl.betas", None, "numbers")
+    return go.reshape(3, 3), bp.reshape(23, 3, 3), betas
 
 
 def _field(path: Path, key: str, rec: dict, name: str, i: int) -> Any:
@@ -227,6 +278,11 @@ def read_phalp_track(
             gap with ``gaps="error"``, camera length mismatch.
     """
     path = Path(path)
+    fps = check_positive(fps, "fps", str(path), "the video's frame rate (a positive number)")
+    if gaps not in ("error", "interpolate", "skip"):
+        raise InputError("gaps", "gaps", "'error', 'interpolate' or 'skip'", repr(gaps))
+    if track is not None and (isinstance(track, bool) or not isinstance(track, int | np.integer)):
+        raise InputError("track", "track", "a track id (an integer)", repr(track))
     recs = load_records(path)
     if track is None:
         first = next((t for _, r in recs for t in _tids(r)[:1]), None)
@@ -282,24 +338,49 @@ def read_phalp_track(
     for i in present:
         key, rec = recs[i]
         w = where[i]
-        smpl = _field(path, key, rec, "smpl", w)
-        go = np.asarray(smpl["global_orient"], dtype=np.float64).reshape(3, 3)
-        bp = np.asarray(smpl["body_pose"], dtype=np.float64)
-        if bp.shape != (23, 3, 3):
-            raise InputError(
-                str(path), f"{key}: smpl.body_pose", "(23, 3, 3) rotation matrices", f"{bp.shape}"
-            )
+        go, bp, b = _smpl(path, key, _field(path, key, rec, "smpl", w))
         Rg[i, 0], Rg[i, 1:] = go, bp
-        betas.append(np.asarray(smpl.get("betas", np.zeros(10)), dtype=np.float64).ravel())
-        cam = np.asarray(_field(path, key, rec, "camera", w), dtype=np.float64).ravel()
-        if cam.shape != (3,):
-            raise InputError(str(path), f"{key}: camera", "a (3,) translation", f"{cam.shape}")
+        betas.append(b)
+        cam = _numbers(
+            path, key, _field(path, key, rec, "camera", w), "camera", 3, "a (3,) translation"
+        )
+        if cam[2] <= 0:  # NaN passes: a lost frame
+            raise InputError(
+                str(path),
+                f"{key}: camera",
+                "a depth z > 0 (the person in front of the camera)",
+                f"{cam}",
+            )
         tr[i] = cam
         if "3d_joints" in rec:
-            kp[i] = np.asarray(rec["3d_joints"][w], dtype=np.float64).reshape(45, 3)
-        conf[i] = float(np.asarray(rec["conf"][w]).ravel()[0]) if "conf" in rec else 1.0
+            kp[i] = _numbers(
+                path,
+                key,
+                _field(path, key, rec, "3d_joints", w),
+                "3d_joints",
+                135,
+                "(45, 3) joints",
+            ).reshape(45, 3)
+        if "conf" in rec:
+            conf[i] = _numbers(
+                path, key, _field(path, key, rec, "conf", w), "conf", 1, "one score"
+            )[0]
+        else:
+            conf[i] = 1.0
         if size is None and "size" in rec:
-            size = tuple(int(v) for v in np.asarray(rec["size"][w]).ravel()[:2])
+            hw = _numbers(path, key, _field(path, key, rec, "size", w), "size", 2, "[H, W] [px]")
+            if not (np.isfinite(hw).all() and (hw >= 1).all()):
+                raise InputError(str(path), f"{key}: size", "[H, W] of the video, >= 1 px", f"{hw}")
+            size = (int(hw[0]), int(hw[1]))
+    if len({b.size for b in betas}) > 1:
+        sizes = [b.size for b in betas]
+        k = present[sizes.index(next(x for x in sizes if x != sizes[0]))]
+        raise InputError(
+            str(path),
+            f"{recs[k][0]}: smpl.betas",
+            f"{sizes[0]} shape numbers, as in the track's first record",
+            f"{betas[present.index(k)].size}",
+        )
     if size is None:
         raise InputError(str(path), "size", "the video size [H, W] in some record", "missing")
     # A record with NaN/inf rotations or translation is a frame the estimator lost:

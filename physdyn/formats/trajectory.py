@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_positive
 from physdyn.frontend import interpolate_poses, invert_poses
 from physdyn.io import atomic_write_text, describe_file, load_npy
 
@@ -139,6 +139,12 @@ def _as_extrinsics(E: np.ndarray, source: str) -> np.ndarray:
         raise InputError(
             source, f"extrinsics[{i}]", "finite values", f"NaN/inf in {int(bad.sum())} poses"
         )
+    bottom = np.abs(E[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > ROTATION_TOL
+    if bottom.any():
+        i = int(np.flatnonzero(bottom)[0])
+        raise InputError(
+            source, f"extrinsics[{i}]", "a last row [0, 0, 0, 1] (a rigid transform)", f"{E[i, 3]}"
+        )
     R = E[:, :3, :3]
     err = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
     det = np.linalg.det(R)
@@ -185,6 +191,9 @@ def resample_trajectory(
         InputError: Timestamps that do not increase, or a span that misses every
             frame (absolute timestamps without ``start``).
     """
+    fps = check_positive(fps, "fps", source, "the video's frame rate (a positive number)")
+    if start is not None and not np.isfinite(start):
+        raise InputError(source, "camera_start", "a finite timestamp [s]", f"{start}")
     ts = np.asarray(timestamps, dtype=np.float64)
     steps = np.diff(ts)
     if (steps <= 0).any():
