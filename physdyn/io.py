@@ -25,6 +25,7 @@ __all__ = [
     "atomic_write",
     "atomic_write_text",
     "describe_file",
+    "is_number",
     "load_npy",
     "load_npz",
 ]
@@ -85,6 +86,15 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) ->
 _PICKLE_READER = "? `physdyn refine` reads those"
 #: A zlib stream's first two bytes (deflate, 32 KiB window) at its four levels.
 _ZLIB_HEADERS = (b"\x78\x01", b"\x78\x5e", b"\x78\x9c", b"\x78\xda")
+
+
+def is_number(text: str) -> bool:
+    """True when ``float(text)`` reads ``text`` (a text file's cell or token)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def describe_file(path: str | os.PathLike[str]) -> str:

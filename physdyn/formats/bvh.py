@@ -45,7 +45,7 @@ from physdyn.formats._smpl import (
     rest_offsets,
     retarget,
 )
-from physdyn.io import atomic_write_text
+from physdyn.io import atomic_write_text, is_number
 from physdyn.motion import Motion
 
 __all__ = ["CMU_MAP", "CMU_SCALE", "Bvh", "parse_bvh", "read_bvh", "write_bvh"]
@@ -149,14 +149,6 @@ class Bvh:
 _CHANNELS = {f"{a}{kind}" for a in "XYZ" for kind in ("POSITION", "ROTATION")}
 
 
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
     """Parse a BVH file.
 
@@ -234,7 +226,7 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
     try:
         vals = np.asarray(tok[i:], dtype=np.float64)
     except ValueError:
-        k = next(j for j, v in enumerate(tok[i:]) if not _is_number(v))
+        k = next(j for j, v in enumerate(tok[i:]) if not is_number(v))
         raise InputError(
             src,
             "MOTION",

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from physdyn.errors import InputError
-from physdyn.io import atomic_write_text
+from physdyn.io import atomic_write_text, is_number
 
 __all__ = ["CONTACT_POINTS", "read_contact_labels", "write_contacts_csv"]
 
@@ -90,7 +90,7 @@ def read_contact_labels(path: str | os.PathLike[str]) -> np.ndarray:
     elif "left_touch" in header and "right_touch" in header:
         names = ["left_touch", "left_touch", "right_touch", "right_touch"]
     else:
-        if all(_is_number(h) for h in header):
+        if all(is_number(h) for h in header):
             found = f"numbers {','.join(header[:4])!r} (no header line)"
         else:
             missing = [c for c in ("left_touch", "right_touch") if c not in header]
@@ -108,16 +108,8 @@ def read_contact_labels(path: str | os.PathLike[str]) -> np.ndarray:
                 src, f"line {line}", f"{len(header)} fields as in the header", f"{len(row)} fields"
             )
         for k, (c, name) in enumerate(zip(cols, names, strict=True)):
-            v = float(row[c]) if _is_number(row[c]) else np.nan
+            v = float(row[c]) if is_number(row[c]) else np.nan
             if not 0.0 <= v <= 1.0:  # NaN fails too
                 raise InputError(src, f"line {line}: {name}", "a number in [0, 1]", repr(row[c]))
             L[t, k] = v
     return L
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
