@@ -210,6 +210,11 @@ def _numbers(path: Path, key: str, value: Any, name: str, n: int | None, what: s
     return a.reshape(-1)
 
 
+def _entry(path: Path, key: str, rec: dict, name: str, i: int, n: int, what: str) -> np.ndarray:
+    """Person i's ``name`` in a record as n float64 numbers (:func:`_numbers`)."""
+    return _numbers(path, key, _field(path, key, rec, name, i), name, n, what)
+
+
 def _smpl(path: Path, key: str, smpl: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A record's SMPL entry: global_orient (3, 3), body_pose (23, 3, 3), betas (B,)."""
     if not isinstance(smpl, dict) or not {"global_orient", "body_pose"} <= set(smpl):
@@ -341,9 +346,7 @@ def read_phalp_track(
         go, bp, b = _smpl(path, key, _field(path, key, rec, "smpl", w))
         Rg[i, 0], Rg[i, 1:] = go, bp
         betas.append(b)
-        cam = _numbers(
-            path, key, _field(path, key, rec, "camera", w), "camera", 3, "a (3,) translation"
-        )
+        cam = _entry(path, key, rec, "camera", w, 3, "a (3,) translation")
         if cam[2] <= 0:  # NaN passes: a lost frame
             raise InputError(
                 str(path),
@@ -353,33 +356,21 @@ def read_phalp_track(
             )
         tr[i] = cam
         if "3d_joints" in rec:
-            kp[i] = _numbers(
-                path,
-                key,
-                _field(path, key, rec, "3d_joints", w),
-                "3d_joints",
-                135,
-                "(45, 3) joints",
-            ).reshape(45, 3)
-        if "conf" in rec:
-            conf[i] = _numbers(
-                path, key, _field(path, key, rec, "conf", w), "conf", 1, "one score"
-            )[0]
-        else:
-            conf[i] = 1.0
+            kp[i] = _entry(path, key, rec, "3d_joints", w, 135, "(45, 3) joints").reshape(45, 3)
+        conf[i] = _entry(path, key, rec, "conf", w, 1, "one score")[0] if "conf" in rec else 1.0
         if size is None and "size" in rec:
-            hw = _numbers(path, key, _field(path, key, rec, "size", w), "size", 2, "[H, W] [px]")
+            hw = _entry(path, key, rec, "size", w, 2, "[H, W] [px]")
             if not (np.isfinite(hw).all() and (hw >= 1).all()):
                 raise InputError(str(path), f"{key}: size", "[H, W] of the video, >= 1 px", f"{hw}")
             size = (int(hw[0]), int(hw[1]))
-    if len({b.size for b in betas}) > 1:
-        sizes = [b.size for b in betas]
-        k = present[sizes.index(next(x for x in sizes if x != sizes[0]))]
+    sizes = [b.size for b in betas]
+    if len(set(sizes)) > 1:
+        j = next(j for j, n in enumerate(sizes) if n != sizes[0])
         raise InputError(
             str(path),
-            f"{recs[k][0]}: smpl.betas",
+            f"{recs[present[j]][0]}: smpl.betas",
             f"{sizes[0]} shape numbers, as in the track's first record",
-            f"{betas[present.index(k)].size}",
+            f"{sizes[j]}",
         )
     if size is None:
         raise InputError(str(path), "size", "the video size [H, W] in some record", "missing")
