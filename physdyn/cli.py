@@ -856,12 +856,12 @@ def _world_fix(fmt: str, world: str | None, camera: str | None) -> str:
     return ""
 
 
-#: Share of missing frames beyond which ``refine`` warns that the input is mostly gaps.
+#: Share of missing frames beyond which ``refine`` warns that much of the input is gaps.
 MAX_MISSING_SHARE = 0.25
 
 
 def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
-    """A warning when most frames are missing, the body is upside down, or moves too fast.
+    """A warning when many frames are missing, the body is upside down, or moves too fast.
 
     ``fix``: what to try for an upside-down body, appended to its warning.
     """
