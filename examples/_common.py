@@ -4,13 +4,18 @@
 beside the repository (or under ``$PHYSDYN_DATA``); examples fall back to
 :mod:`physdyn.synthetic` when it is absent and say so. ``error_model_walk``
 is the estimate the walk examples refine (``walk_arguments`` their command
-line), ``compare`` their report against the ground truth.
+line), ``compare`` their report against the ground truth. ``run(main)`` turns
+bad input into one line and exit code 2, as ``physdyn`` does; ``positive``,
+``finite`` and ``suffixed`` are the argument types that refuse it first.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +23,56 @@ import numpy as np
 import physdyn
 from physdyn import metrics, synthetic, viz
 from physdyn.contacts import labels_from_ground_truth
+from physdyn.errors import InputError
+
+
+def run(main: Callable[[], int | None]) -> int:
+    """An example's exit code: bad input is one line on stderr and 2, not a traceback."""
+    try:
+        return main() or 0
+    except InputError as exc:
+        print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _number(kind: type, text: str) -> float:
+    try:
+        value = kind(text)
+    except ValueError:
+        what = "an integer" if kind is int else "a number"
+        raise argparse.ArgumentTypeError(f"expected {what}, found {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, found {text}")
+    return value
+
+
+def positive(kind: type = float) -> Callable[[str], float]:
+    """Argument type: a finite number > 0 of ``kind`` (float or int)."""
+
+    def parse(text: str) -> float:
+        value = _number(kind, text)
+        if value <= 0:
+            what = "integer" if kind is int else "number"
+            raise argparse.ArgumentTypeError(f"expected a positive {what}, found {text}")
+        return value
+
+    return parse
+
+
+def finite(text: str) -> float:
+    """Argument type: any finite float."""
+    return _number(float, text)
+
+
+def suffixed(suffix: str) -> Callable[[str], str]:
+    """Argument type: a file name ending in ``suffix`` (what the file holds)."""
+
+    def parse(text: str) -> str:
+        if Path(text).suffix.lower() != suffix:
+            raise argparse.ArgumentTypeError(f"expected a name ending in {suffix}, found {text!r}")
+        return text
+
+    return parse
 
 
 def shared_data(rel: str) -> Path | None:
@@ -32,6 +87,10 @@ def shared_data(rel: str) -> Path | None:
     return None
 
 
+#: Shortest walk the walk examples refine and score (W-MPJPE aligns on 2 frames).
+MIN_WALK_FRAMES = 10
+
+
 def error_model_walk(
     seed: int, seconds: float
 ) -> tuple[physdyn.Motion, physdyn.Motion, physdyn.Humanoid, str]:
@@ -42,6 +101,13 @@ def error_model_walk(
     hand-held camera trajectory); without that folder, ``physdyn.synthetic``'s
     walk corrupted by ``synthetic.corrupt`` (its errors are smaller).
     """
+    if round(seconds * 30.0) < MIN_WALK_FRAMES:
+        raise InputError(
+            "--seconds",
+            "seconds",
+            f"a walk of at least {MIN_WALK_FRAMES} frames at 30 fps",
+            f"{seconds:g} s",
+        )
     bvh = shared_data("motion/cmu_131_01_walk.bvh")
     camera = shared_data("camera/tum_fr1_xyz_orb_mono.txt")
     if bvh is not None and camera is not None:
@@ -66,7 +132,7 @@ def walk_arguments(doc: str, out: str, seed: int = 0) -> argparse.Namespace:
         description=doc.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     ap.add_argument("--seed", type=int, default=seed, help="seed of the estimate's error")
-    ap.add_argument("--seconds", type=float, default=8.0, help="length of the walk [s]")
+    ap.add_argument("--seconds", type=positive(), default=8.0, help="length of the walk [s]")
     ap.add_argument("--out", default=out, help="folder of the plots")
     return ap.parse_args()
 

@@ -21,6 +21,8 @@ import argparse
 import sys
 import time
 
+from _common import positive, run
+
 import physdyn
 from physdyn import metrics, synthetic
 from physdyn.demo import demo_scene
@@ -32,7 +34,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    ap.add_argument("--steps", type=int, default=13, help="heel strikes of the walk")
+    ap.add_argument("--steps", type=positive(int), default=13, help="heel strikes of the walk")
     ap.add_argument("--seed", type=int, default=0, help="seed of the estimate's error")
     ap.add_argument("--flat", action="store_true", help="flat floor instead of the stairs")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
@@ -76,4 +78,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

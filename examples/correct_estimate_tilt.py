@@ -32,7 +32,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from _common import compare, error_model_walk, walk_arguments
+from _common import compare, error_model_walk, run, walk_arguments
 from scipy.spatial.transform import Rotation
 
 import physdyn
@@ -81,4 +81,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

@@ -22,6 +22,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from _common import positive, run
 from scipy.spatial.transform import Rotation
 
 import physdyn
@@ -41,7 +42,9 @@ def main() -> int:
     )
     ap.add_argument("result", nargs="?", help="a physdyn result .npz (physdyn refine --out)")
     ap.add_argument("--out-dir", default="exported", help="output folder")
-    ap.add_argument("--steps", type=int, default=4, help="walk length without a result file")
+    ap.add_argument(
+        "--steps", type=positive(int), default=4, help="walk length without a result file"
+    )
     args = ap.parse_args()
     out = Path(args.out_dir)
 
@@ -88,4 +91,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

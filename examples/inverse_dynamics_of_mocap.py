@@ -36,9 +36,10 @@ from scipy.ndimage import gaussian_filter1d
 
 import physdyn
 from physdyn.contacts import estimate_contacts
+from physdyn.errors import InputError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import shared_data
+from _common import finite, positive, run, shared_data
 
 
 def main() -> int:
@@ -47,14 +48,16 @@ def main() -> int:
     )
     ap.add_argument("motion", nargs="?", help="BVH / AMASS / physdyn motion file")
     ap.add_argument("--frames", type=int, default=0, help="use only the first N frames (0: all)")
-    ap.add_argument("--mass", type=float, default=70.0, help="subject mass [kg]")
+    ap.add_argument("--mass", type=positive(), default=70.0, help="subject mass [kg]")
     ap.add_argument(
         "--cutoff",
-        type=float,
+        type=finite,
         default=6.0,
         help="low-pass cutoff of velocities and accelerations [Hz] (0: none)",
     )
     args = ap.parse_args()
+    if args.frames < 0 or 0 < args.frames < 3:  # accelerations need 3 frames
+        raise InputError("--frames", "frames", "0 (all) or at least 3", str(args.frames))
 
     path = Path(args.motion) if args.motion else shared_data("motion/cmu_131_01_walk.bvh")
     if path is not None:
@@ -128,4 +131,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

@@ -26,7 +26,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-from _common import compare, error_model_walk, walk_arguments
+from _common import compare, error_model_walk, run, walk_arguments
 
 import physdyn
 
@@ -55,4 +55,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

@@ -45,7 +45,7 @@ from physdyn import frontend, metrics, synthetic
 from physdyn.formats.csv import read_contact_labels
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import shared_data
+from _common import positive, run, shared_data, suffixed
 
 
 def synthetic_tilted(body: physdyn.Humanoid) -> physdyn.Motion:
@@ -70,10 +70,12 @@ def main() -> int:
     )
     ap.add_argument("track", nargs="?", help="PHALP / 4D-Humans .pkl")
     ap.add_argument("labels", nargs="?", help="contact labels CSV (left_touch, right_touch)")
-    ap.add_argument("--focal", type=float, default=1500.0, help="real focal length [px]")
-    ap.add_argument("--fps", type=float, default=30.0, help="video frame rate")
-    ap.add_argument("--rate", type=float, default=60.0, help="optimizer frame rate")
-    ap.add_argument("--out", default="refined_4dhumans.npz", help="result file")
+    ap.add_argument("--focal", type=positive(), default=1500.0, help="real focal length [px]")
+    ap.add_argument("--fps", type=positive(), default=30.0, help="video frame rate")
+    ap.add_argument("--rate", type=positive(), default=60.0, help="optimizer frame rate")
+    ap.add_argument(
+        "--out", type=suffixed(".npz"), default="refined_4dhumans.npz", help="result file"
+    )
     args = ap.parse_args()
 
     body = physdyn.Humanoid.default()
@@ -151,4 +153,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

@@ -25,6 +25,7 @@ import argparse
 import sys
 
 import numpy as np
+from _common import finite, positive, run, suffixed
 
 import physdyn
 from physdyn import metrics, synthetic
@@ -34,12 +35,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__.split("\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    ap.add_argument("--steps", type=int, default=10, help="heel strikes of the walk")
-    ap.add_argument("--rise", type=float, default=0.15, help="riser height [m]")
-    ap.add_argument("--tread", type=float, default=0.35, help="tread depth [m]")
-    ap.add_argument("--stairs", type=int, default=3, help="number of steps")
-    ap.add_argument("--start", type=float, default=1.0, help="first riser distance along z [m]")
-    ap.add_argument("--out", default="refined_stairs.npz", help="result file")
+    ap.add_argument("--steps", type=positive(int), default=10, help="heel strikes of the walk")
+    ap.add_argument("--rise", type=positive(), default=0.15, help="riser height [m]")
+    ap.add_argument("--tread", type=positive(), default=0.35, help="tread depth [m]")
+    ap.add_argument("--stairs", type=positive(int), default=3, help="number of steps")
+    ap.add_argument("--start", type=finite, default=1.0, help="first riser distance along z [m]")
+    ap.add_argument(
+        "--out", type=suffixed(".npz"), default="refined_stairs.npz", help="result file"
+    )
     args = ap.parse_args()
 
     scene = physdyn.Scene.stairs(
@@ -91,4 +94,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

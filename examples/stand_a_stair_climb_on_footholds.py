@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import shared_data
+from _common import run, shared_data
 
 import physdyn
 from physdyn import synthetic
@@ -120,4 +120,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main))

@@ -56,3 +56,27 @@ def test_example_runs(name, tmp_path):
         assert line in proc.stdout, (line, proc.stdout)
     doc = (EXAMPLES / name).read_text().split('"""')[1]
     assert "Run::" in doc and "shows" in doc
+
+
+@pytest.mark.parametrize(
+    ("name", "args", "said"),
+    [
+        ("refine_on_stairs.py", ["--rise", "-0.1"], "argument --rise: expected a positive number"),
+        ("refine_on_stairs.py", ["--out", "a.txt"], "expected a name ending in .npz"),
+        ("compare_presets.py", ["--steps", "0"], "expected a positive integer, found 0"),
+        ("lock_sliding_feet.py", ["--seconds", "nan"], "expected a finite number, found nan"),
+        ("correct_estimate_tilt.py", ["--seconds", "0.02"], "a walk of at least 10 frames"),
+        ("inverse_dynamics_of_mocap.py", ["--frames", "1"], "0 (all) or at least 3"),
+    ],
+)
+def test_example_refuses_bad_arguments_in_one_line(name, args, said, tmp_path):
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    assert said in proc.stderr and f"{name}: error: " in proc.stderr, proc.stderr
+    assert not list(tmp_path.iterdir())  # nothing written
