@@ -42,6 +42,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -556,6 +557,49 @@ class _Floor:
         up = np.zeros((len(points), 3))
         up[:, 1] = 1.0
         return points[:, 1] - self.height, up
+
+
+def _outward(mesh: Any, source: str) -> Any:
+    """The mesh with each closed part's faces turned outward (a warning says how many).
+
+    The signed distance takes its sign from the faces' winding: a closed part wound
+    inside out (a negative volume) would put everything outside it "inside" and
+    push the body out of thin air. A part is closed when each of its edges bounds
+    two of its faces; it counts as a solid when its volume is not negligible
+    (|V| > 1e-4 A^1.5, A its area: a double-sided sheet has V ~ 0). Open parts have
+    no inside to check and are kept as they are.
+    """
+    import trimesh
+
+    parts = trimesh.graph.connected_components(
+        mesh.face_adjacency, nodes=np.arange(len(mesh.faces)), min_len=1
+    )
+    label = np.empty(len(mesh.faces), dtype=np.int64)
+    for k, idx in enumerate(parts):
+        label[idx] = k
+    tri = mesh.triangles
+    volume = np.bincount(
+        label, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0, len(parts)
+    )
+    area = np.bincount(label, mesh.area_faces, len(parts))
+    _, inverse, count = np.unique(
+        mesh.edges_sorted, axis=0, return_inverse=True, return_counts=True
+    )
+    open_part = np.zeros(len(parts), dtype=bool)
+    open_part[label[mesh.edges_face[count[inverse.ravel()] != 2]]] = True
+    inside_out = ~open_part & (volume < -1e-4 * area**1.5)
+    if not inside_out.any():
+        return mesh
+    faces = np.asarray(mesh.faces).copy()
+    flip = inside_out[label]
+    faces[flip] = faces[flip][:, ::-1]
+    n = int(inside_out.sum())
+    warnings.warn(
+        f"{source}: {n} closed part{'s' * (n > 1)} of the mesh (of {len(parts)}) wound inside "
+        "out (negative volume): its faces are turned outward",
+        stacklevel=3,
+    )
+    return trimesh.Trimesh(mesh.vertices, faces, process=False)
 
 
 class _MeshSolid:
@@ -1074,10 +1118,11 @@ class Scene:
         # Rebuilt from vertices and faces only: merged by position, no UV seams,
         # so edges are shared and the edge pseudo-normals are right.
         mesh = trimesh.Trimesh(verts, f.astype(np.int64), process=True)
-        if len(mesh.faces) == 0:
+        if len(mesh.faces) == 0 or not (mesh.area_faces > 1e-12).any():  # 1 um^2
             raise InputError(
                 source, "faces", "non-degenerate triangle faces", "only degenerate faces"
             )
+        mesh = _outward(mesh, source)
         name = kw.pop("name", "mesh")
         return cls((_MeshSolid(mesh, "mesh", source),), name=name, **kw)
 

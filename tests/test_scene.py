@@ -640,3 +640,23 @@ def test_a_height_map_too_fine_to_hold_is_refused() -> None:
 
     with pytest.raises(InputError, match=f"at most {MAX_RESOLUTION} nodes per axis"):
         Scene.stairs().heightmap(resolution=100_000)
+
+
+def test_a_solid_wound_inside_out_is_turned_outward() -> None:
+    """The signed distance takes its sign from the winding: an inverted box would put the
+    air around it inside; it is turned outward with a warning, and answers as the box
+    does. A sheet of degenerate (zero-area) triangles is refused."""
+    import trimesh
+
+    box = trimesh.creation.box(bounds=[[-1.0, 0.0, -1.0], [1.0, 0.4, 1.0]])
+    right = Scene.from_triangles(box.vertices, box.faces)
+    inverted = box.copy()
+    inverted.invert()
+    with pytest.warns(UserWarning, match="1 closed part of the mesh .* wound inside out"):
+        fixed = Scene.from_triangles(inverted.vertices, inverted.faces)
+    pts = np.array([[0.0, 0.5, 0.0], [1.5, 0.1, 0.0], [0.0, 0.3, 0.0]])  # above, beside, inside
+    np.testing.assert_allclose(fixed.signed_distance(pts), right.signed_distance(pts), atol=1e-9)
+    assert right.signed_distance(pts)[1] > 0.4  # beside the box: outside by its distance
+    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    with pytest.raises(InputError, match="only degenerate faces"):
+        Scene.from_triangles(line, np.array([[0, 1, 2]]))
