@@ -807,6 +807,7 @@ def _run_refine(args: argparse.Namespace) -> int:
         flag = " (reference interpolated)" if int(code) & 16 else ""
         print(f"  status {int(code)}: {count} frames, {name}{flag}")
     _print_support(result, scene, fixes)
+    _warn_if_inside(result, scene, fixes)
     if result.reset_share > MAX_RESET_SHARE:
         print(
             f"warning: {result.reset_share:.0%} of the frames diverged from the reference and "
@@ -1000,6 +1001,39 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
             f"under the feet (a floor at another height, stairs, furniture, a slope): {fixes}",
             file=sys.stderr,
         )
+
+
+#: How far a sole point [m] and a joint's sphere [m] may end inside the scene before
+#: ``refine`` warns. The QP's rows hold the soles to within a millimetre; the joints'
+#: spheres are rough, and the rows of a joint beside a riser are the height map's: a
+#: foot joint's 2 cm sphere clips a riser's edge by up to 3 cm (the demo stairs).
+INSIDE_SOLE, INSIDE_JOINT = 0.01, 0.05
+
+
+def _warn_if_inside(result: Any, scene: Any, fixes: str) -> None:
+    """A warning when the result's body ends inside the scene (a wall walked through)."""
+    import numpy as np
+
+    body = result.body
+    points = body.point_positions(result.q)  # (T, 28, 3): the joints, then the soles
+    radius = np.concatenate([body.joint_radius, np.zeros(4)])
+    limit = np.where(np.arange(28) < 24, INSIDE_JOINT, INSIDE_SOLE)
+    near = scene.clearance(points) - radius < -limit  # the height map: cheap, and a superset
+    if not near.any():
+        return
+    t, k = np.nonzero(near)
+    depth = radius[k] - scene.signed_distance(points[t, k])
+    deep = depth > limit[k]
+    if not deep.any():
+        return
+    worst = int(np.argmax(np.where(deep, depth, -np.inf)))
+    print(
+        f"warning: in {len(np.unique(t[deep]))} frames the body ends inside the scene, deepest "
+        f"{depth[worst] * 1000:.0f} mm ({body.point_names[k[worst]]}, frame {t[worst]}): the "
+        "motion passes through an object of the scene, or the scene is not where the motion "
+        f"is: {fixes}",
+        file=sys.stderr,
+    )
 
 
 # --------------------------------------------------------------------------- demo

@@ -1688,3 +1688,25 @@ def test_cli_eval_names_the_result_file_whose_arrays_are_broken(tmp_path, capsys
         assert main(["eval", str(bad), str(gt), "--physics"]) == 2
         err = capsys.readouterr().err
         assert f"error: {bad}: " in err and said in err, err
+
+
+def test_cli_warns_when_the_body_ends_inside_the_scene(tmp_path, capsys) -> None:
+    """A walk straight through a wall: the QP cannot stop a reference that walks on, and
+    the command says so (before, every frame was 'solved' without a word)."""
+    import trimesh
+
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    walk = synthetic.walk(physdyn.Humanoid.default(), n_steps=4, fps=30.0)
+    x, _, z = walk.pelvis[len(walk.pelvis) // 2]
+    floor = trimesh.creation.box(bounds=[[-3.0, -0.1, -3.0], [3.0, 0.0, 6.0]])
+    wall = trimesh.creation.box(bounds=[[x - 2, 0.0, z - 0.1], [x + 2, 2.5, z + 0.1]])
+    mesh = tmp_path / "wall.obj"
+    trimesh.util.concatenate([floor, wall]).export(mesh)
+    path = walk.save(tmp_path / "walk.npz")
+    assert main(["refine", str(path), "--scene", str(mesh), "-o", str(tmp_path / "r.npz")]) == 0
+    err = capsys.readouterr().err
+    assert "the body ends inside the scene, deepest" in err, err
+    assert main(["refine", str(path), "-o", str(tmp_path / "flat.npz")]) == 0
+    assert "ends inside" not in capsys.readouterr().err  # the same walk on the floor alone
