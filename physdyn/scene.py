@@ -52,7 +52,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from physdyn import _surface_kernel
-from physdyn.errors import InputError, check_finite, check_shape
+from physdyn.errors import InputError, check_finite, check_shape, describe_value
 from physdyn.io import atomic_savez
 
 __all__ = [
@@ -791,8 +791,17 @@ def _clean_profile(profile: list[tuple[float, float]]) -> np.ndarray:
     return p
 
 
+def _number(value: Any, name: str, source: str, what: str) -> float:
+    """``float(value)``, or InputError naming the argument for text, None, an array."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(source, name, what, describe_value(value)) from None
+
+
 def _positive(value: float, name: str, source: str, allow_zero: bool = False) -> float:
-    v = float(value)
+    what = "a non-negative number" if allow_zero else "a positive number"
+    v = _number(value, name, source, what)
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         what = "a non-negative number" if allow_zero else "a positive number"
         raise InputError(source, name, what, f"{value!r}")
@@ -800,7 +809,11 @@ def _positive(value: float, name: str, source: str, allow_zero: bool = False) ->
 
 
 def _vec3(value: Sequence[float], name: str, source: str) -> np.ndarray:
-    v = np.asarray(value, dtype=np.float64).reshape(-1)
+    try:
+        v = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        found = describe_value(value)
+        raise InputError(source, name, "a finite (x, y, z) triple [m]", found) from None
     if v.shape != (3,) or not np.all(np.isfinite(v)):
         raise InputError(source, name, "a finite (x, y, z) triple [m]", f"{value!r}")
     return v
@@ -848,7 +861,7 @@ class Scene:
                 height map of a floor-only scene); queries are analytic everywhere.
             **kw: ``resolution``, ``margin``, ``name``.
         """
-        h = float(height)
+        h = _number(height, "height", "Scene.flat", "a finite height [m]")
         if not np.isfinite(h):
             raise InputError("Scene.flat", "height", "a finite height [m]", f"{height!r}")
         size = _positive(size, "size", "Scene.flat")
@@ -876,6 +889,9 @@ class Scene:
         Raises:
             InputError: If ``spec`` is none of these (naming the missing file).
         """
+        if not isinstance(spec, str | os.PathLike):
+            raise InputError("scene", "spec", "flat, stairs or a mesh file path", repr(spec))
+        spec = str(spec)
         if spec in ("flat", "stairs", *others) and (up, scale) != (None, None):
             given = " and ".join(
                 f"{k} {v}" for k, v in (("up", up), ("scale", scale)) if v is not None
@@ -960,7 +976,8 @@ class Scene:
         d = _positive(step_depth, "step_depth", src)
         w = _positive(width, "width", src)
         land = _positive(landing, "landing", src, allow_zero=True)
-        if isinstance(n_steps, bool) or int(n_steps) != n_steps or int(n_steps) < 1:
+        steps = _number(n_steps, "n_steps", src, "an integer >= 1")
+        if isinstance(n_steps, bool) or not np.isfinite(steps) or int(steps) != steps or steps < 1:
             raise InputError(src, "n_steps", "an integer >= 1", f"{n_steps!r}")
         n = int(n_steps)
         o = _vec3(origin, "origin", src)
@@ -1062,11 +1079,13 @@ class Scene:
         """
         import trimesh
 
+        if not isinstance(path, str | os.PathLike):
+            raise InputError("Scene.from_mesh", "path", "a mesh file path", repr(path))
         p = Path(path)
         src = str(p)
         if up not in ("y", "z"):
             raise InputError(src, "up", "'y' or 'z'", f"{up!r}")
-        s = float(scale)
+        s = _number(scale, "scale", src, "a positive factor to metres")
         if not np.isfinite(s) or s <= 0:
             raise InputError(src, "scale", "a positive factor to metres", f"{scale!r}")
         if not p.is_file():
@@ -1111,7 +1130,9 @@ class Scene:
         f = np.asarray(faces)
         if f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
             raise InputError(source, "faces", "an (F, 3) array of triangles", f"shape {f.shape}")
-        if not np.issubdtype(f.dtype, np.integer) or f.min() < 0 or f.max() >= len(verts):
+        if not np.issubdtype(f.dtype, np.integer):
+            raise InputError(source, "faces", "integer vertex indices", f"{f.dtype} values")
+        if f.min() < 0 or f.max() >= len(verts):
             raise InputError(
                 source, "faces", f"vertex indices in 0..{len(verts) - 1}", "out-of-range indices"
             )

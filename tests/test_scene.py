@@ -660,3 +660,23 @@ def test_a_solid_wound_inside_out_is_turned_outward() -> None:
     line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
     with pytest.raises(InputError, match="only degenerate faces"):
         Scene.from_triangles(line, np.array([[0, 1, 2]]))
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: Scene.stairs(n_steps=float("nan")), "n_steps"),
+        (lambda: Scene.stairs(n_steps=None), "n_steps"),
+        (lambda: Scene.stairs(step_height="a"), "step_height"),
+        (lambda: Scene.stairs(origin="abc"), "origin"),
+        (lambda: Scene.flat("a"), "height"),
+        (lambda: Scene.from_spec(None), "spec"),
+        (lambda: Scene.from_mesh(None), "path"),
+        (lambda: Scene.from_spec("flat", up="z"), "up, scale"),
+        (lambda: Scene.from_triangles(np.eye(3), np.array([[0.0, 1, 2]])), "faces"),
+    ],
+)
+def test_scene_builders_refuse_wrong_types_with_one_error(build, field) -> None:
+    with pytest.raises(InputError) as err:
+        build()
+    assert err.value.field == field, str(err.value)
