@@ -66,6 +66,17 @@ def _in_range(text: str, bounds: tuple[float, float], unit: str, what: str, exam
     return value
 
 
+def _positive(text: str) -> float:
+    """Argument type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if not (value > 0 and value < float("inf")):  # also refuses nan
+        raise argparse.ArgumentTypeError(f"expected a positive number, found {text}")
+    return value
+
+
 def _focal(text: str) -> float | str:
     """The ``--focal`` option's value: a focal length in pixels, else a convention's name."""
     try:
@@ -360,9 +371,9 @@ def _add_scene(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resolution", type=int, default=1024, help="nodes per axis (default 1024)")
     p.add_argument("--up", choices=["y", "z"], default=None, help="up axis of the file (default y)")
     p.add_argument(
-        "--scale", type=float, default=None, help="factor to metres (0.001 for mm; default 1)"
+        "--scale", type=_positive, default=None, help="factor to metres (0.001 for mm; default 1)"
     )
-    p.add_argument("--margin", type=float, default=0.5, help="margin around the mesh [m]")
+    p.add_argument("--margin", type=_positive, default=0.5, help="margin around the mesh [m]")
     p.add_argument("--png", default=None, metavar="FILE", help="also draw the height map to a PNG")
 
 
@@ -426,8 +437,8 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--focal", type=_focal, default=None, help=f"{FOCAL_HELP}, for --reference and --gt"
     )
-    p.add_argument("--force-scale", type=float, default=0.001, help="arrow length [m/N]")
-    p.add_argument("--max-fps", type=float, default=30.0, help="highest displayed frame rate")
+    p.add_argument("--force-scale", type=_positive, default=0.001, help="arrow length [m/N]")
+    p.add_argument("--max-fps", type=_positive, default=30.0, help="highest displayed frame rate")
     p.add_argument("-o", "--out", required=True, metavar="viewer.html", help="output HTML file")
     p.add_argument("--plots", default=None, metavar="DIR", help="also write diagnostic PNGs here")
 
@@ -594,7 +605,7 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "the default with --camera) or y_up (the default in a MoviCam folder)",
     )
     p.add_argument("--focal", type=_focal, default=None, help=FOCAL_HELP)
-    p.add_argument("--fps", type=float, default=None, help="frame rate of inputs that lack one")
+    p.add_argument("--fps", type=_positive, default=None, help="frame rate of inputs that lack one")
     p.add_argument(
         "--track",
         type=int,
@@ -639,7 +650,7 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "--up", choices=["y", "z"], default=None, help="up axis of a mesh --scene (default y)"
     )
     p.add_argument(
-        "--scale", type=float, default=None, help="a mesh --scene's units to metres (default 1)"
+        "--scale", type=_positive, default=None, help="a mesh --scene's units to metres (default 1)"
     )
     p.add_argument(
         "--contacts",
@@ -937,6 +948,38 @@ def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
 SUNK_DEPTH = 0.15
 
 
+def _mesh_hint(scene: Any, feet: Any) -> str:
+    """What a mesh scene's size or place suggests when the feet are not on it, or "".
+
+    A millimetre file spans hundreds of metres, a z-up one stands taller than it is
+    wide, and a mesh placed elsewhere lies beside the motion's path.
+    """
+    import numpy as np
+
+    if not scene.meshes:
+        return ""
+    v = np.concatenate([np.asarray(m.mesh.vertices) for m in scene.meshes])
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    size = hi - lo
+    if size.max() > 500.0:
+        return (
+            f"The mesh spans {size.max():.0f} m: in millimetres or centimetres? "
+            "(--scale 0.001 or 0.01). "
+        )
+    if size[1] > 2.0 and size[1] > 2.0 * min(size[0], size[2]):
+        return (
+            f"The mesh is {size[1]:.1f} m tall and {min(size[0], size[2]):.1f} m across: "
+            "a z-up file? (--up z). "
+        )
+    x, z = np.nanmedian(feet[..., 0]), np.nanmedian(feet[..., 2])
+    if not (lo[0] <= x <= hi[0] and lo[2] <= z <= hi[2]):
+        return (
+            f"The motion's feet (x {x:.1f}, z {z:.1f} m at the median) are outside the mesh "
+            f"(x {lo[0]:.1f} to {hi[0]:.1f}, z {lo[2]:.1f} to {hi[2]:.1f} m). "
+        )
+    return ""
+
+
 def _warn_if_floating(
     motion: Any, body: Any, scene: Any, config: Any, source: str, fixes: str
 ) -> None:
@@ -960,7 +1003,7 @@ def _warn_if_floating(
         return
     height = float(np.nanmedian(lowest))
     where = f"({scene.name}; median over frames of the lowest sole point)"
-    fixes = fixes[0].upper() + fixes[1:]  # a sentence of its own here
+    fixes = _mesh_hint(scene, feet) + fixes[0].upper() + fixes[1:]  # a sentence of its own
     if height > gate:
         print(
             f"warning: the feet of {source} stand {1000 * height:.0f} mm above the scene "
@@ -995,10 +1038,12 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
         f"{d['root_torque_mean']:.0f} N m{air}"
     )
     if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
+        hint = _mesh_hint(scene, result.body.point_positions(result.q)[:, 24:])
         print(
             f"warning: the root residual, not the feet, carries most of the body weight "
             f"(feet {d['weight_share_mean']:.0%}): the scene probably misses the support "
-            f"under the feet (a floor at another height, stairs, furniture, a slope): {fixes}",
+            f"under the feet (a floor at another height, stairs, furniture, a slope). "
+            f"{hint}{fixes[0].upper() + fixes[1:]}",
             file=sys.stderr,
         )
 

@@ -1710,3 +1710,26 @@ def test_cli_warns_when_the_body_ends_inside_the_scene(tmp_path, capsys) -> None
     assert "the body ends inside the scene, deepest" in err, err
     assert main(["refine", str(path), "-o", str(tmp_path / "flat.npz")]) == 0
     assert "ends inside" not in capsys.readouterr().err  # the same walk on the floor alone
+
+
+def test_cli_says_what_a_mesh_scene_s_size_and_place_suggest(tmp_path, capsys) -> None:
+    """The feet stand off a mesh scene: a z-up file given as y up stands taller than
+    it is wide; a mesh placed elsewhere lies beside the path."""
+    import trimesh
+
+    from physdyn import synthetic
+    from physdyn.cli import main
+
+    walk = synthetic.walk(physdyn.Humanoid.default(), n_steps=2, fps=30.0)
+    path = walk.save(tmp_path / "walk.npz")
+    floor = trimesh.creation.box(bounds=[[-3.0, -3.0, -0.1], [3.0, 6.0, 0.0]])  # z up
+    far = trimesh.creation.box(bounds=[[100.0, -0.1, 100.0], [106.0, 0.0, 109.0]])
+    for name, mesh, said in (
+        ("zup", floor, "a z-up file? (--up z)"),
+        ("far", far, "are outside the mesh (x 100.0 to 106.0, z 100.0 to 109.0 m)"),
+    ):
+        mesh.export(tmp_path / f"{name}.obj")
+        out = str(tmp_path / f"{name}.npz")
+        assert main(["refine", str(path), "--scene", str(tmp_path / f"{name}.obj"), "-o", out]) == 0
+        err = capsys.readouterr().err
+        assert said in err, err
