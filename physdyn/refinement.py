@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -38,6 +37,7 @@ from physdyn.config import Config
 from physdyn.errors import InputError, check_unit_range
 from physdyn.io import atomic_savez
 from physdyn.motion import Motion
+from physdyn.progress import progress_bar
 from physdyn.qp import N_CONTACT, FrameProblem, FrameQP, FrameReference, QPStatus, Surface
 from physdyn.scene import WALKABLE_NORMAL, Scene
 
@@ -694,16 +694,6 @@ def carried_anchors(problem: FrameProblem, status: int) -> np.ndarray | None:
     return problem.anchors if status & 15 == QPStatus.SOLVED else None
 
 
-def _progress(total: int, enabled: bool | None) -> Any:
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="refine", unit="frame", file=sys.stderr)
-
-
 class _SceneQuery:
     """Distances and normals of the 28 QP points (foot points first) to the scene."""
 
@@ -1300,7 +1290,7 @@ def _refine(
     q = query.place(body, ref["q"][0], cfg.lift_margin)
     v = ref["v"][0].copy()
     anchor: np.ndarray | None = None  # where the planted foot points were planted
-    bar = _progress(T, progress)
+    bar = progress_bar(T, "refine", "frame", progress)
     # The per-frame matrices are tiny: a threaded BLAS only waits for the other
     # core (20x slower on a loaded 2-core machine), so run the loop on one thread.
     with threadpool_limits(1, user_api="blas"):

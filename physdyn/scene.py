@@ -54,6 +54,7 @@ import numpy as np
 from physdyn import _surface_kernel
 from physdyn.errors import InputError, check_finite, check_shape, describe_value
 from physdyn.io import atomic_savez
+from physdyn.progress import progress_bar
 
 __all__ = [
     "BESIDE_DEPTH",
@@ -437,6 +438,11 @@ def _heights_on(
     return inside, y
 
 
+#: (triangle, node) candidates beyond which a height-map build shows a progress bar:
+#: two seconds of work here (~3e7 a second).
+PROGRESS_CANDIDATES = 5e7
+
+
 def _rasterize_top(
     vertices: np.ndarray,
     faces: np.ndarray,
@@ -477,6 +483,8 @@ def _rasterize_top(
         return out.reshape(nx, nz)
     count = (ni * nj)[idx]
     ends = np.cumsum(count)
+    big = ends[-1] > PROGRESS_CANDIDATES
+    bar = progress_bar(int(ends[-1]), "height map", "node") if big else None
     start = 0
     while start < len(idx):
         # Take triangles until the chunk is full (at least one, however big).
@@ -492,7 +500,11 @@ def _rasterize_top(
         j = jmin[t] + offs % njt
         inside, y = _heights_on(f, t, x0 + i * dx, z0 + j * dz)
         np.maximum.at(out, (i * nz + j)[inside], y[inside])
+        if bar is not None:
+            bar.update(int(cnt.sum()))
         start = stop
+    if bar is not None:
+        bar.close()
     return out.reshape(nx, nz)
 
 

@@ -680,3 +680,28 @@ def test_scene_builders_refuse_wrong_types_with_one_error(build, field) -> None:
     with pytest.raises(InputError) as err:
         build()
     assert err.value.field == field, str(err.value)
+
+
+def test_a_large_height_map_build_shows_its_progress(monkeypatch, capsys) -> None:
+    """Over PROGRESS_CANDIDATES (triangle, node) candidates a bar counts them on stderr
+    (shown on a terminal; forced here), and the heights are the sphere's."""
+    import trimesh
+
+    from physdyn import progress, scene
+
+    shown = []
+
+    def forced(total: int, desc: str, unit: str = "it", enabled: bool | None = None):
+        shown.append(desc)
+        return progress.progress_bar(total, desc, unit, True)
+
+    monkeypatch.setattr(scene, "progress_bar", forced)
+    monkeypatch.setattr(scene, "PROGRESS_CANDIDATES", 2e6)
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=2.0)
+    small = Scene.from_triangles(ball.vertices, ball.faces, resolution=256)
+    small.height(np.zeros(1), np.zeros(1))
+    assert not shown  # a small build: no bar
+    big = Scene.from_triangles(ball.vertices, ball.faces, resolution=1024)
+    h = big.height(np.array([0.0, 0.5]), np.array([0.0, 0.0]))
+    assert shown == ["height map"] and "height map: 100%" in capsys.readouterr().err
+    np.testing.assert_allclose(h, [2.0, np.sqrt(4.0 - 0.25)], atol=0.01)
