@@ -108,6 +108,11 @@ def cache_dir() -> Path:
 
 
 # ------------------------------------------------------------------- height map
+#: Largest coordinate [m] of a height map's bounds (a city block is 1e3; beyond 1e6 the
+#: cell size loses the precision of a float).
+MAX_EXTENT = 1e6
+
+
 @dataclass(frozen=True, eq=False)
 class HeightMap:
     """A regular grid of surface heights h(x, z) with bilinear queries.
@@ -126,13 +131,26 @@ class HeightMap:
 
     def __post_init__(self) -> None:
         b = tuple(float(v) for v in self.bounds)
-        if len(b) != 4 or not all(np.isfinite(b)) or not (b[2] > b[0] and b[3] > b[1]):
+        if (
+            len(b) != 4
+            or not all(np.isfinite(b))
+            or not (b[2] > b[0] and b[3] > b[1])
+            or max(map(abs, b)) > MAX_EXTENT
+        ):
             raise InputError(
-                "HeightMap", "bounds", "finite (x0, z0, x1, z1) with x1 > x0, z1 > z0", f"{b}"
+                "HeightMap",
+                "bounds",
+                f"(x0, z0, x1, z1) with x1 > x0, z1 > z0, within +-{MAX_EXTENT:g} m",
+                f"{b}",
             )
-        res = tuple(int(v) for v in self.resolution)
-        if len(res) != 2 or min(res) < 2:
+        raw = np.asarray(self.resolution)
+        if raw.shape != (2,) or raw.dtype.kind not in "iuf" or (raw != np.round(raw)).any():
+            raise InputError("HeightMap", "resolution", "two whole numbers (nx, nz)", f"{raw}")
+        res = tuple(int(v) for v in raw)
+        if min(res) < 2:
             raise InputError("HeightMap", "resolution", "(nx, nz) with nx, nz >= 2", f"{res}")
+        if np.iscomplexobj(self.grid):
+            raise InputError("HeightMap", "grid", "real heights [m]", "complex values")
         grid = np.ascontiguousarray(self.grid, dtype=np.float64)
         if grid.shape != res:
             raise InputError("HeightMap", "grid", f"an array of shape {res}", f"{grid.shape}")
@@ -349,8 +367,8 @@ class HeightMap:
             )
         try:
             bounds = tuple(float(v) for v in data["bounds"])
-            res = tuple(int(v) for v in data["resolution"])
-            grid = np.array(data["grid"], dtype=np.float64)
+            res = data["resolution"]  # checked whole by the constructor, not truncated
+            grid = data["grid"]
             key = str(data["key"]) if "key" in data else ""
             return cls(bounds, res, grid, key)  # type: ignore[arg-type]
         except InputError as exc:

@@ -705,3 +705,19 @@ def test_a_large_height_map_build_shows_its_progress(monkeypatch, capsys) -> Non
     h = big.height(np.array([0.0, 0.5]), np.array([0.0, 0.0]))
     assert shown == ["height map"] and "height map: 100%" in capsys.readouterr().err
     np.testing.assert_allclose(h, [2.0, np.sqrt(4.0 - 0.25)], atol=0.01)
+
+
+def test_a_height_map_file_with_odd_arrays_is_refused(tmp_path) -> None:
+    good = Scene.flat().heightmap(resolution=8)
+    path = good.save(tmp_path / "hm.npz")
+    data = dict(np.load(path))
+    for edit, field in (
+        ({"resolution": np.array([8.5, 8.0])}, "resolution"),
+        ({"grid": data["grid"].astype(complex)}, "grid"),
+        ({"bounds": np.array([-1e308, -1.0, 1e308, 1.0])}, "bounds"),
+    ):
+        np.savez(tmp_path / "bad.npz", **{**data, **edit})
+        with pytest.raises(InputError) as err:
+            HeightMap.load(tmp_path / "bad.npz")
+        assert err.value.field == field and str(tmp_path / "bad.npz") in str(err.value)
+    assert HeightMap.load(path).resolution == good.resolution
