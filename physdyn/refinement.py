@@ -484,8 +484,25 @@ def _reference_of(
             v = gaussian_filter1d(v, smoothing, axis=0, mode="nearest")
             pv = gaussian_filter1d(pv, smoothing, axis=0, mode="nearest")
         if root_sigma > 0:
-            root = gaussian_filter1d(root, root_sigma, axis=0, mode="nearest")
+            root = _smooth_path(root, root_sigma)
     return {"q": q, "v": v, "points": points, "point_vel": pv, "root": root, "missing": missing}
+
+
+def _smooth_path(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian-smoothed positions (T, 3) that keep their velocity at the two ends.
+
+    Padding by point reflection about the end (``2 x_0 - x_k``) extends a straight path
+    straight; repeating the end value (``mode="nearest"``) would slow the smoothed path
+    to a stop over the last few frames, which the root supervision then buys with a
+    root residual spike (661 N three frames from the end of a walk, against 75 N).
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    n = min(len(x) - 1, int(4.0 * sigma + 0.5))
+    head, tail = 2.0 * x[0] - x[n:0:-1], 2.0 * x[-1] - x[-2 : -n - 2 : -1]
+    return gaussian_filter1d(np.concatenate([head, x, tail]), sigma, axis=0, mode="nearest")[
+        n : n + len(x)
+    ]
 
 
 def root_lookahead(root: np.ndarray) -> np.ndarray:

@@ -1130,6 +1130,23 @@ def test_root_lookahead_keeps_the_last_velocity() -> None:
     np.testing.assert_allclose(root_lookahead(line[:1]), np.repeat(line[:1], 3, axis=0))
 
 
+def test_the_smoothed_root_path_keeps_its_speed_at_the_ends() -> None:
+    """Smoothing padded by the end value slowed the root target to a stop over the last
+    frames: the walk below paid 322 N of root residual on its second-to-last frame
+    (against 61 N at the median), and 98 N on its first."""
+    from physdyn import synthetic
+    from physdyn.refinement import _smooth_path
+
+    t = np.arange(12.0)[:, None]
+    line = np.hstack([0.02 * t, np.full_like(t, 0.9), -0.01 * t])
+    np.testing.assert_allclose(_smooth_path(line, 1.5), line, atol=1e-12)
+    body = physdyn.Humanoid.default()
+    r = physdyn.refine(synthetic.walk(body, n_steps=4, fps=30.0), body=body, progress=False)
+    root = np.linalg.norm(r.tau[:, :3], axis=1)
+    ends = np.r_[root[:3], root[-4:]]
+    assert ends.max() < 2.0 * np.median(root), (ends.round(), np.median(root))
+
+
 def _shelf_walk(scene_under):
     """A corrupted walk on ``scene_under`` and the same scene with a shelf at 1.9 m over
     the path (above the head: nothing reaches it), for the overhang tests."""
