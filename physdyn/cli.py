@@ -850,11 +850,6 @@ def _tilted(config: Any, tilt: str, from_file: bool, estimate: bool) -> Any:
     return replace(config, tilt_correction=want)
 
 
-#: Below this mean share of the body weight on the feet, ``refine`` warns that the
-#: scene probably misses the support under them (the root residual carries the body).
-MIN_WEIGHT_SHARE = 0.5
-
-
 #: Above this pelvis speed [m/s] (sprinters peak near 12), ``refine`` warns of wrong
 #: units or a broken frame: the forces that follow would be meaningless.
 MAX_PELVIS_SPEED = 20.0
@@ -1037,6 +1032,8 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
         f"({d['root_force_mean'] / weight:.2f} body weights) and its moment "
         f"{d['root_torque_mean']:.0f} N m{air}"
     )
+    from physdyn.refinement import MIN_WEIGHT_SHARE
+
     if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
         hint = _mesh_hint(scene, result.body.point_positions(result.q)[:, 24:])
         print(

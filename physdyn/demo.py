@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -112,7 +113,7 @@ def run_demo(
     from physdyn.body import Humanoid
     from physdyn.config import Config
     from physdyn.io import atomic_write_text
-    from physdyn.refinement import refine
+    from physdyn.refinement import RefineWarning, refine
 
     t_start = time.perf_counter()
     cfg = Config.preset(preset)  # fail early on a bad name
@@ -134,7 +135,10 @@ def run_demo(
     for name in names:
         c = cfg if name == preset else Config.preset(name)
         t0 = time.perf_counter()
-        results[name] = refine(est, body=body, scene=scene, config=c, progress=progress)
+        with warnings.catch_warnings():
+            if name != preset:  # the published method's weak support is its row's finding
+                warnings.simplefilter("ignore", RefineWarning)
+            results[name] = refine(est, body=body, scene=scene, config=c, progress=progress)
         dt = time.perf_counter() - t0
         rate[name] = T / dt if dt > 0 else float("inf")
         _say(f"refined with preset '{name}' in {dt:.2f} s ({rate[name]:.0f} frames/s)", quiet)
@@ -208,7 +212,8 @@ def run_demo(
         lines.append(
             f"- `{name}`: {r.n_frames} frames, {rate[name]:.0f} frames/s achieved "
             f"(QP {1000 * float(np.mean(r.solve_time)):.2f} ms/frame); "
-            f"status: {_status_summary(r.status)}"
+            f"status: {_status_summary(r.status)}; the feet carry "
+            f"{r.physics(scene)['weight_share_mean']:.0%} of the body weight on average"
         )
     lines += [
         f"- `{preset}` physics: root residual force mean {phys['root_force_mean']:.1f} N "

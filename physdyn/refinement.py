@@ -1084,8 +1084,13 @@ class _SceneQuery:
 MAX_RESET_SHARE = 0.1
 
 
+#: Below this mean share of the body weight carried by the feet, :func:`refine` warns
+#: that the root residual holds the body up (the scene misses the support under it).
+MIN_WEIGHT_SHARE = 0.5
+
+
 class RefineWarning(UserWarning):
-    """A result that is probably not what was wanted (most frames reset, ...)."""
+    """A result that is probably not what was wanted (most frames reset, an unsupported body)."""
 
 
 def refine(
@@ -1148,6 +1153,18 @@ def refine(
                 "reference. The "
                 f"scene ({result.scene.name if result.scene else 'flat'}) is probably not "
                 "where the motion is (frontend.auto_scene fits a floor to the feet)"
+            ),
+            stacklevel=2,
+        )
+    weight = result.body.total_mass * 9.81  # the feet's share, as physics() reports it
+    share = float(np.mean(result.contact_forces[..., 1].sum(axis=-1))) / weight
+    if share < MIN_WEIGHT_SHARE:
+        warnings.warn(
+            RefineWarning(
+                f"the feet of {motion.source or 'the motion'} carry {share:.0%} of the body "
+                "weight on average, the root residual the rest: the scene probably misses "
+                f"the support under the feet ({result.scene.name if result.scene else 'flat'}; "
+                "frontend.auto_scene fits a floor to the feet)"
             ),
             stacklevel=2,
         )

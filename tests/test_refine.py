@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -906,8 +907,9 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
     floor, 0.96 on the smoothed track's footholds)."""
     from conftest import shared_file
 
-    from physdyn.cli import MIN_WEIGHT_SHARE, main
+    from physdyn.cli import main
     from physdyn.frontend import level_on_fitted_floor
+    from physdyn.refinement import MIN_WEIGHT_SHARE
 
     pkl = shared_file("estimator/phalp_stair_up.pkl")
     levelled, _ = level_on_fitted_floor(physdyn.formats.read(pkl, focal=1500))
@@ -1750,3 +1752,18 @@ def test_cli_says_what_a_mesh_scene_s_size_and_place_suggest(tmp_path, capsys) -
         assert main(["refine", str(path), "--scene", str(tmp_path / f"{name}.obj"), "-o", out]) == 0
         err = capsys.readouterr().err
         assert said in err, err
+
+
+def test_refine_warns_when_the_feet_do_not_carry_the_body() -> None:
+    """A walk 1 m above the floor: the root residual holds it up, and refine says so (as
+    the command line does), naming the motion."""
+    from physdyn import synthetic
+
+    body = physdyn.Humanoid.default()
+    walk = synthetic.walk(body, n_steps=2, fps=30.0)
+    lifted = replace(walk, pelvis=walk.pelvis + [0.0, 1.0, 0.0], source="lifted walk")
+    with pytest.warns(physdyn.refinement.RefineWarning, match=r"lifted walk carry \d+%"):
+        physdyn.refine(lifted, body=body, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", physdyn.refinement.RefineWarning)
+        physdyn.refine(walk, body=body, progress=False)  # on the floor: no warning
