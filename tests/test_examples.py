@@ -41,16 +41,20 @@ def test_every_example_is_tested():
     assert {p.name for p in EXAMPLES.glob("*.py") if not p.name.startswith("_")} == set(CASES)
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_example_runs(name, tmp_path):
-    args, expected = CASES[name]
-    proc = subprocess.run(
+def _run(name: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
         [sys.executable, str(EXAMPLES / name), *args],
-        cwd=tmp_path,
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=60,
     )
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_example_runs(name, tmp_path):
+    args, expected = CASES[name]
+    proc = _run(name, args, tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     for line in expected:
         assert line in proc.stdout, (line, proc.stdout)
@@ -70,13 +74,7 @@ def test_example_runs(name, tmp_path):
     ],
 )
 def test_example_refuses_bad_arguments_in_one_line(name, args, said, tmp_path):
-    proc = subprocess.run(
-        [sys.executable, str(EXAMPLES / name), *args],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = _run(name, args, tmp_path)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
     assert said in proc.stderr and f"{name}: error: " in proc.stderr, proc.stderr
     assert not list(tmp_path.iterdir())  # nothing written
