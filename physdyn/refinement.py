@@ -1156,8 +1156,12 @@ def refine(
             ),
             stacklevel=2,
         )
-    weight = result.body.total_mass * 9.81  # the feet's share, as physics() reports it
-    share = float(np.mean(result.contact_forces[..., 1].sum(axis=-1))) / weight
+    # The feet's share, as physics() reports it, over the frames the QP solved (a frame
+    # that fell back to the reference has no forces: its status says why).
+    solved = (result.status & 15) < QPStatus.FALLBACK_REFERENCE
+    weight = result.body.total_mass * 9.81
+    up = result.contact_forces[solved, :, 1].sum(axis=-1)
+    share = float(np.mean(up)) / weight if solved.any() else 1.0
     if share < MIN_WEIGHT_SHARE:
         warnings.warn(
             RefineWarning(
