@@ -247,7 +247,9 @@ class RefinedMotion:
         if not scene.is_flat:
             query = _SceneQuery(scene, np.zeros(len(self.body.point_names)))
             for t in np.flatnonzero(np.any(self.contact_forces != 0.0, axis=(1, 2))):
-                normals[t] = query._measure(points[t], feet_only=True)[2][:N_CONTACT]
+                measured = query._measure(points[t], feet_only=True)[2][:N_CONTACT]
+                known = np.linalg.norm(measured, axis=1) > 0.5  # none deep inside a solid
+                normals[t, known] = measured[known]
         return physics_diagnostics(
             self.contact_forces,
             self.tau,

@@ -1505,6 +1505,30 @@ class Scene:
     def _top_floor(self) -> float:
         return max(f.height for f in self.floors)
 
+    @cached_property
+    def ground_height(self) -> float:
+        """Height of the ground [m], what stands on it is above it.
+
+        The highest floor; in a scene of meshes only, the height shared by the largest
+        area of upward faces (n_y > 0.99, within 1 cm): the slab under a staircase,
+        the floor of a scanned room. Without upward faces, the lowest vertex. (The
+        lowest vertex of a slab is its underside: objects standing on the slab would
+        read as overhangs, and its whole top as a step to clear.)
+        """
+        if self.floors:
+            return self._top_floor
+        heights, areas = [], []
+        for m in self.meshes:
+            up = np.asarray(m.mesh.face_normals)[:, 1] > 0.99
+            heights.append(np.asarray(m.mesh.triangles_center)[up, 1])
+            areas.append(np.asarray(m.mesh.area_faces)[up])
+        h, a = np.concatenate(heights), np.concatenate(areas)
+        if not len(h):
+            return self._lowest_vertex
+        _, level = np.unique(np.round(h / 0.01), return_inverse=True)
+        top = level == int(np.argmax(np.bincount(level, a)))
+        return float(np.average(h[top], weights=a[top]))
+
     def exact_height(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """(N,) the scene's top at 1-D arrays x, z [m]: the first hit of a downward ray.
 
@@ -1651,14 +1675,14 @@ class Scene:
         """True when part of the scene is above free space (a table top, a shelf, a roof).
 
         Found from the meshes' undersides: a face looking down (n_y < -0.5) more than
-        1 cm above the ground (the highest floor; without one, the lowest vertex).
+        1 cm above the ground (:attr:`ground_height`).
         Stairs, ramps and boxes standing on a floor have none, so their height map is
         the whole surface. An open mesh without undersides (a scanned table top alone)
         is taken as solid down to the ground, as its height map sees it.
         """
         if self.is_flat:
             return False
-        ground = self._top_floor if self.floors else self._lowest_vertex
+        ground = self.ground_height
         for m in self.meshes:
             down = np.asarray(m.mesh.face_normals)[:, 1] < -0.5
             if down.any():

@@ -73,7 +73,8 @@ def top_lifts(
     """How far to raise each foot so its unlabelled points clear the tops they cut.
 
     A point cuts a top at frame t when it is not in contact, the height map under
-    it is an object's top (more than 1 cm above the scene's lowest floor) and its
+    it is an object's top (more than 1 cm above the scene's lowest floor, or its
+    :attr:`~physdyn.scene.Scene.ground_height` without a floor) and its
     clearance ``c = y - h(x, z)`` is in ``(-max_depth, margin)``. Its foot needs
     ``margin - c`` there (the larger of its two points); the lift of frame t is
     the largest need of the frames s around it times ``w(|t - s|)``, ``w(d) = (1 +
@@ -101,7 +102,8 @@ def top_lifts(
     out = np.zeros((T, 2))
     if scene.is_flat or T == 0:
         return out
-    floor = min((f.height for f in scene.floors), default=-np.inf)
+    # the lowest floor; a scene of meshes only has its ground (a slab's top, not -inf)
+    floor = min(f.height for f in scene.floors) if scene.floors else scene.ground_height
     h = scene.height(p[..., 0], p[..., 2])
     c = p[..., 1] - h
     cut = ~on & (h > floor + 0.01) & (c > -max_depth) & (c < margin)

@@ -1767,3 +1767,31 @@ def test_refine_warns_when_the_feet_do_not_carry_the_body() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", physdyn.refinement.RefineWarning)
         physdyn.refine(walk, body=body, progress=False)  # on the floor: no warning
+
+
+def test_a_staircase_on_a_slab_refines_as_the_same_stairs_on_a_floor() -> None:
+    """A mesh-only scene (stairs standing on a slab, no analytic floor) is refined as the
+    same geometry with a floor: its ground is the slab's top, not the slab's underside
+    10 cm lower (which had made the stairs' bottoms read as overhangs and the whole slab
+    as a top for the swing feet to clear: root residual 424 N, feet 0.80 of the body
+    weight, against 260 N and 1.01)."""
+    import trimesh
+
+    from physdyn import synthetic
+    from physdyn.scene import Scene
+
+    body = physdyn.Humanoid.from_height(1.75, mass=72.0)
+    stairs = Scene.stairs(origin=(0.0, 0.0, 1.0))
+    est = synthetic.corrupt(synthetic.walk(body, n_steps=6, scene=stairs), seed=0, body=body)
+    est = est.slice(0, 150)
+    slab = trimesh.creation.box(bounds=[[-3.0, -0.1, -3.0], [3.0, 0.0, 8.0]])
+    mesh = trimesh.util.concatenate([slab, stairs.meshes[0].mesh])
+    on_slab = Scene.from_triangles(mesh.vertices, mesh.faces)
+    assert on_slab.ground_height == pytest.approx(0.0, abs=1e-9) and not on_slab.has_overhangs
+    rows = {}
+    for name, scene in (("floor", stairs), ("slab", on_slab)):
+        phys = physdyn.refine(est, body=body, scene=scene, progress=False).physics(scene)
+        rows[name] = (phys["root_force_mean"], phys["weight_share_mean"])
+    (root_floor, share_floor), (root_slab, share_slab) = rows["floor"], rows["slab"]
+    assert share_slab > 0.9 and abs(share_slab - share_floor) < 0.05, rows
+    assert root_slab < 1.2 * root_floor, rows
