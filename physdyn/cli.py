@@ -975,6 +975,11 @@ def _mesh_hint(scene: Any, feet: Any) -> str:
     return ""
 
 
+def _fix_sentences(scene: Any, feet: Any, fixes: str) -> str:
+    """The scene warnings' closing sentences: what the mesh suggests, then the fixes."""
+    return _mesh_hint(scene, feet) + fixes[0].upper() + fixes[1:]
+
+
 def _warn_if_floating(
     motion: Any, body: Any, scene: Any, config: Any, source: str, fixes: str
 ) -> None:
@@ -998,7 +1003,7 @@ def _warn_if_floating(
         return
     height = float(np.nanmedian(lowest))
     where = f"({scene.name}; median over frames of the lowest sole point)"
-    fixes = _mesh_hint(scene, feet) + fixes[0].upper() + fixes[1:]  # a sentence of its own
+    fixes = _fix_sentences(scene, feet, fixes)
     if height > gate:
         print(
             f"warning: the feet of {source} stand {1000 * height:.0f} mm above the scene "
@@ -1035,12 +1040,12 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
     from physdyn.refinement import MIN_WEIGHT_SHARE
 
     if d["weight_share_mean"] < MIN_WEIGHT_SHARE:
-        hint = _mesh_hint(scene, result.body.point_positions(result.q)[:, 24:])
+        feet = result.body.point_positions(result.q)[:, 24:]
         print(
             f"warning: the root residual, not the feet, carries most of the body weight "
             f"(feet {d['weight_share_mean']:.0%}): the scene probably misses the support "
             f"under the feet (a floor at another height, stairs, furniture, a slope). "
-            f"{hint}{fixes[0].upper() + fixes[1:]}",
+            f"{_fix_sentences(scene, feet, fixes)}",
             file=sys.stderr,
         )
 

@@ -185,7 +185,7 @@ def run_demo(
         for name, path in plot_all(main, body, scene, out / "plots").items():
             files[f"plot:{name}"] = path
 
-    phys = main.physics(scene)
+    phys = {name: results[name].physics(scene) for name in names}
     lines = [
         "# physdyn demo",
         "",
@@ -213,13 +213,13 @@ def run_demo(
             f"- `{name}`: {r.n_frames} frames, {rate[name]:.0f} frames/s achieved "
             f"(QP {1000 * float(np.mean(r.solve_time)):.2f} ms/frame); "
             f"status: {_status_summary(r.status)}; the feet carry "
-            f"{r.physics(scene)['weight_share_mean']:.0%} of the body weight on average"
+            f"{phys[name]['weight_share_mean']:.0%} of the body weight on average"
         )
     lines += [
-        f"- `{preset}` physics: root residual force mean {phys['root_force_mean']:.1f} N "
-        f"(max {phys['root_force_max']:.1f} N), feet carry "
-        f"{phys['weight_share_mean']:.2f} body weights on average, friction-cone "
-        f"violations {100 * phys['friction_violation']:.1f} %",
+        f"- `{preset}` physics: root residual force mean "
+        f"{phys[preset]['root_force_mean']:.1f} N (max {phys[preset]['root_force_max']:.1f} N), "
+        f"feet carry {phys[preset]['weight_share_mean']:.2f} body weights on average, "
+        f"friction-cone violations {100 * phys[preset]['friction_violation']:.1f} %",
         "",
         "Files: " + ", ".join(f"`{p.relative_to(out)}`" for p in files.values()),
         "",

@@ -80,13 +80,9 @@ def read_movicam_sequence(
                 f"{labels.shape}",
             )
         labels = labels[:, list(label_order)]
-        off = (labels < -1e-6) | (labels > 1.0 + 1e-6) | np.isnan(labels)
-        check_unit_range(
-            np.where(off, labels, np.clip(labels, 0.0, 1.0)),
-            "labels",
-            str(folder / "pred_con_gt.npy"),
-        )
-        labels = np.clip(labels, 0.0, 1.0)  # float noise at the ends
+        noise = (labels >= -1e-6) & (labels <= 1.0 + 1e-6)  # float noise at the ends
+        labels = np.where(noise, np.clip(labels, 0.0, 1.0), labels)
+        check_unit_range(labels, "labels", str(folder / "pred_con_gt.npy"))
     if (folder / "3d_joints.npy").is_file():
         joints = _load_npy(folder / "3d_joints.npy", "joints")
         if joints.ndim != 3 or joints.shape[0] != N or joints.shape[2] != 3 or joints.shape[1] < 24:
