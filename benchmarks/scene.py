@@ -168,7 +168,7 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
         f"of every joint within 15 cm): {before:.2f} s ({frames / before:,.0f} frames/s); "
         f"{before / after:.2f}x, best of {repeat} alternating runs; joints within "
         f"{diff * 1e3:.1g} mm |",
-        f"| the same, without the wall rows of foot points beside a riser "
+        f"| the same, without the wall rows of foot points and foot joints beside a riser "
         f"(`_SceneQuery._beside_wall`) | {walls_off:.2f} s | with them {after / walls_off:.2f}x "
         f"the time; joints moved by up to {moved * 1e3:.0f} mm |",
         f"| the same, without the second solve of a frame whose answer steps a foot point "

@@ -343,7 +343,9 @@ class Config:
             keep the whole step: a landing toe found inside a top must be out at
             once (capped at 0.5 m/s too, toes stayed up to 35 mm inside boxes). A
             joint can get inside: the rows of the joints beside a riser are the
-            height map's, which sees the floor in front of it. With ``gate_ramp``
+            height map's, which sees the floor in front of it (the foot joints take
+            walls as the foot points do, but not while lifted over an edge). With
+            ``gate_ramp``
             0.02, on one of the accuracy benchmark's moved-box draws of the zero-lag
             PHALP climb, a foot joint 19.6 mm into a box's edge was asked out at
             1.2 m/s in one 60 Hz step: the QP met it with the root residual at its
@@ -357,7 +359,9 @@ class Config:
             off. Giving the joints near a solid the mesh's nearest surface as their
             row instead (so that they never enter) also left no step inside a box but
             cost more: 8.0 mm and 0.86 on that climb, and a leg stopped by a post the
-            reference walks through diverged and was reset.
+            reference walks through diverged and was reset; the foot joints alone
+            taking walls moved the zero-lag climb's worst moved-box sliding 9.6 -> 9.1 mm
+            and its root residual in the air 753 -> 766 N, the rest by at most 1 N.
         use_scene: Use the scene; if False, a flat floor at the lowest reference
             foot height is used instead (the no-scene ablation).
         eps_abs: ProxSuite absolute accuracy, and the tolerance to which the

@@ -25,6 +25,7 @@ import os
 import time
 import warnings
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
@@ -80,6 +81,8 @@ _WALL_RANGE, _WALL_RISE = 0.10, 0.05
 #: A foot point that would move more than this in a step is looked ahead for
 #: (:meth:`_SceneQuery._wall_ahead`, :meth:`_SceneQuery._top_ahead`) [m].
 _LOOK_AHEAD_STEP = 0.01
+#: The foot joints (left_foot, right_foot), whose spheres take walls as the foot points do.
+_FOOT_JOINTS = (10, 11)
 _RING = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
 
 #: Depth below the height map's top [m] past which grounding asks the mesh how deep a
@@ -720,6 +723,11 @@ class _SceneQuery:
         self.scene = scene
         self.radius = radius  # (28,) foot points 0, then joint radii
 
+    @cached_property
+    def _cell(self) -> float:
+        """The default height map's larger node spacing [m]."""
+        return max(self.scene.heightmap().spacing)
+
     def __call__(self, points: np.ndarray, step: np.ndarray | None = None) -> Surface:
         """Rows of the 28 points (24 joints, then the 4 foot points, at ``points``).
 
@@ -791,8 +799,18 @@ class _SceneQuery:
         # the mesh there and drop the row. A point above a level cell of the height map
         # (the scene's top surface) is at most its vertical gap from the mesh: nothing
         # to check there.
+        # A foot joint's sphere reaches its radius (2 cm) past the toe point under it, so
+        # a toe stopped at a riser left the sphere that far inside it (the synthetic
+        # stair walk: 35 mm): the foot joints take walls as the foot points do.
+        fj = N_CONTACT + np.array(_FOOT_JOINTS, dtype=np.int64)
+        walls = self._beside_wall(p[fj], d[fj], self.radius[fj])
+        fixed = np.zeros(len(p), dtype=bool)
+        if walls is not None:
+            i = fj[walls[0]]
+            d[i], n[i], clear[i] = walls[1][walls[0]], walls[2][walls[0]], walls[1][walls[0]]
+            fixed[i] = True
         dj, ny = d[N_CONTACT:], n[N_CONTACT:, 1]
-        check = (dj < _OVERHANG_CHECK) & ((dj < 0.0) | (ny < _LEVEL_NORMAL))
+        check = (dj < _OVERHANG_CHECK) & ((dj < 0.0) | (ny < _LEVEL_NORMAL)) & ~fixed[N_CONTACT:]
         near = np.flatnonzero(check) + N_CONTACT
         if near.size:
             sd = self.scene.signed_distance(p[near]) - self.radius[near]
@@ -801,7 +819,7 @@ class _SceneQuery:
         return p, clear, n, d
 
     def _beside_wall(
-        self, feet: np.ndarray, d: np.ndarray
+        self, feet: np.ndarray, d: np.ndarray, radius: np.ndarray | float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Foot points beside a wall, well below the top behind it, and that wall.
 
@@ -823,22 +841,30 @@ class _SceneQuery:
         the PHALP climb's feet in front of their boxes).
 
         Args:
-            feet: (4, 3) foot points [m].
-            d: (4,) their height-map distances [m].
+            feet: (k, 3) foot points [m] (or the centres of spheres).
+            d: (k,) their height-map distances [m] (a sphere's: less its radius).
+            radius: (k,) or scalar, the spheres' radii [m]; 0 for points.
 
         Returns:
-            None when no point is beside such a wall; else (4,) bool, the points that
-            are, (4,) the wall's signed distance [m] and (4, 3) its outward normal
-            there (where the bool is set).
+            None when no point is beside such a wall; else (k,) bool, the points that
+            are, (k,) the wall's signed distance [m] (less the radius) and (k, 3) its
+            outward normal there (where the bool is set).
         """
-        # A wall can only be nearer than the height map says within d - 1 cm of a
-        # point above it (> 0, as |d| > 1 cm), and a point on (or 1 cm into) a surface
-        # has no wall to see.
+        radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), d.shape)
+        # A wall is a point's row when it is 1 cm nearer than the surface under it,
+        # dw < d - 1 cm, and a sphere's when dw < d + r - 1 cm: the foot joint's floor
+        # row is its toe's, r below it. So only a wall within d + 2r - 1 cm of the
+        # centre (> 0) can be one: a point on (or 1 cm into) a surface has none to see,
+        # a sphere resting on one can. The ring looks one cell farther: the height map
+        # spreads a riser over a cell.
         high = self.scene.highest_near(feet[:, 0], feet[:, 2], _WALL_RANGE)
-        asked = np.flatnonzero((np.abs(d) > 0.01) & (high > feet[:, 1] + _WALL_RISE))
+        within = d + 2.0 * radius - 0.01
+        asked = np.flatnonzero(((within > 0.0) | (d < -0.01)) & (high > feet[:, 1] + _WALL_RISE))
         if asked.size == 0:
             return None
-        reach = np.where(d[asked] > 0.0, np.minimum(_WALL_RANGE, d[asked] - 0.01), _WALL_RANGE)
+        reach = np.where(
+            d[asked] > 0.0, np.minimum(_WALL_RANGE, within[asked] + self._cell), _WALL_RANGE
+        )
         ring = (feet[asked][:, None, [0, 2]] + reach[:, None, None] * _RING).reshape(-1, 2)
         h = self.scene.surface(ring[:, 0], ring[:, 1])[0].reshape(-1, len(_RING))
         near = asked[h.max(axis=1) > feet[asked, 1] + _WALL_RISE]
@@ -860,7 +886,8 @@ class _SceneQuery:
             out = nm[:, [0, 2]] / np.maximum(np.linalg.norm(nm[:, [0, 2]], axis=1), 1e-9)[:, None]
             behind = (p - dm[:, None] * nm)[:, [0, 2]] - 0.01 * out
             top = self.scene.surface(behind[:, 0], behind[:, 1])[0]
-            nearer = (dm < dh - 0.01) | ((dm < 0.0) & (dm > dh + 0.01))
+            dm = dm - radius[near]
+            nearer = (dm < dh + radius[near] - 0.01) | ((dm < 0.0) & (dm > dh + 0.01))
             wall = (top > p[:, 1] + _WALL_RISE) & nearer & (dm < best[near]) & ~lost
             best[near[wall]], normal[near[wall]] = dm[wall], nm[wall]
         return best < np.inf, best, normal

@@ -514,6 +514,58 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
 
 
+def test_a_foot_joint_sphere_resting_in_front_of_a_wall_takes_the_wall() -> None:
+    """A foot joint is its toe's radius (2 cm) above the floor, so its floor row is its
+    toe's: its sphere 5 mm from a 40 cm box's side takes the side as its row (the toe's
+    wall row had left the sphere 2 cm inside a riser); 3 cm from it, the floor; the
+    ankle's 5 cm sphere beside the same side keeps its own row (the height map's)."""
+    from physdyn.refinement import _SceneQuery
+    from physdyn.scene import Scene
+
+    scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
+    joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
+    joints[10] = [0.525, 0.02, 0.25]  # left_foot: sphere 5 mm from the side
+    joints[11] = [0.55, 0.02, 0.10]  # right_foot: 3 cm from it
+    joints[7] = [0.56, 0.06, 0.25]  # left_ankle: its 5 cm sphere 1 cm from it
+    feet = np.array([[0.525, 0.0, 0.25], [2.0, 0.0, 0.0], [0.55, 0.0, 0.10], [2.2, 0.0, 0.0]])
+    radius = np.zeros(28)
+    radius[4 + 10] = radius[4 + 11] = 0.02
+    radius[4 + 7] = 0.05
+    surf = _SceneQuery(scene, radius)(np.concatenate([joints, feet]))
+    assert surf.distance[4 + 10] == pytest.approx(0.005, abs=1e-9)
+    np.testing.assert_allclose(surf.normal[4 + 10], [1.0, 0.0, 0.0], atol=1e-9)
+    assert surf.distance[4 + 11] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(surf.normal[4 + 11], [0.0, 1.0, 0.0], atol=1e-9)
+    assert surf.distance[4 + 7] == pytest.approx(0.01, abs=1e-9)
+    np.testing.assert_allclose(surf.normal[4 + 7], [0.0, 1.0, 0.0], atol=1e-9)
+
+
+def test_a_planted_foot_keeps_its_joint_sphere_out_of_the_riser_ahead() -> None:
+    """The stair example's walk: the corrupted estimate puts the standing feet a few
+    centimetres past the footholds the ground truth places against the risers. While a
+    foot's sole points are labelled in contact its foot joint's sphere stays out of the
+    riser (35 mm inside over 98 frames when only the sole points took walls); the soles
+    stay out too."""
+    from physdyn import synthetic
+    from physdyn.scene import Scene
+
+    scene = Scene.stairs(
+        step_height=0.15, step_depth=0.35, n_steps=3, origin=(0.0, 0.0, 1.0), landing=6.0
+    )
+    body = physdyn.Humanoid.default()
+    gt = synthetic.walk(body, n_steps=10, scene=scene)
+    est = synthetic.corrupt(gt, seed=0, body=body)
+    res = physdyn.refine(est, body=body, scene=scene, progress=False)
+    points = body.point_positions(res.q)
+    planted = res.contact_labels >= 0.5
+    for joint, soles in ((10, [0, 1]), (11, [2, 3])):
+        depth = body.joint_radius[joint] - scene.signed_distance(points[:, joint])
+        on = planted[:, soles].any(axis=1)
+        assert on.sum() > 100
+        assert depth[on].max() < 1e-3
+    assert scene.signed_distance(points[:, 24:].reshape(-1, 3)).min() > -1e-3
+
+
 def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -> None:
     """On the floor 2 cm inside a box's side, the mesh's nearest face is the box's
     bottom, whose row would push the point down through the floor: the row is the
