@@ -586,7 +586,8 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "--camera",
         default=None,
         metavar="TRAJ",
-        help="camera trajectory for camera-frame input: TUM/DROID txt or (N,4,4) .npy",
+        help="camera trajectory for camera-frame input: TUM/DROID txt, a DROID-SLAM "
+        "reconstruction folder (poses.npy, tstamps.npy) or (N,4,4) world-to-camera .npy",
     )
     p.add_argument(
         "--camera-start",

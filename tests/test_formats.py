@@ -312,6 +312,57 @@ def test_key_frame_trajectory_resampled_by_timestamps(tmp_path):
     )
 
 
+def _write_droid(folder: Path, frames: np.ndarray, c2w: np.ndarray) -> Path:
+    """A DROID-SLAM reconstruction folder: world-to-camera tx ty tz qx qy qz qw poses."""
+    folder.mkdir()
+    w2c = frontend.invert_poses(c2w)
+    q = Rotation.from_matrix(w2c[:, :3, :3]).as_quat()
+    np.save(folder / "poses.npy", np.concatenate([w2c[:, :3, 3], q], axis=1).astype(np.float32))
+    np.save(folder / "tstamps.npy", frames.astype(np.float32))
+    return folder
+
+
+def test_droid_reconstruction_folder_is_a_key_frame_trajectory(tmp_path):
+    """``reconstructions/NAME`` (or its poses.npy) reads as the same key frames written as
+    TUM text with frame indices; its mistakes are named, and a bare (N, 7) array is told
+    where it belongs."""
+    T, fps, every = 61, 30.0, 6
+    c2w = _smooth_c2w(T, fps)
+    keys = np.arange(0, T, every)
+    tum = trajectory.write_tum(tmp_path / "idx.txt", keys.astype(float), c2w[keys])
+    droid = _write_droid(tmp_path / "rec", keys, c2w[keys])
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", ".*11 poses for 61 frames")
+        want = trajectory.load_camera(tum, frames=T, fps=fps)
+        for camera in (droid, droid / "poses.npy"):
+            got = trajectory.load_camera(camera, frames=T, fps=fps)
+            np.testing.assert_allclose(got, want, atol=1e-5)  # float32 files
+    ts, back = trajectory.read_droid(droid)
+    np.testing.assert_array_equal(ts, keys)
+    np.testing.assert_allclose(back, c2w[keys], atol=1e-5)
+    with pytest.raises(InputError, match="tstamps are frame indices"):
+        trajectory.load_camera(droid, frames=T, fps=fps, start=0.0)
+    poses = np.load(droid / "poses.npy")
+    np.save(droid / "tstamps.npy", keys[:-1].astype(float))
+    with pytest.raises(InputError, match=r"tstamps\.npy: field 'tstamps': expected \(11,\)"):
+        trajectory.load_camera(droid, frames=T, fps=fps)
+    np.save(droid / "tstamps.npy", keys + 0.5)
+    with pytest.raises(InputError, match="whole frame indices"):
+        trajectory.load_camera(droid, frames=T, fps=fps)
+    np.save(droid / "tstamps.npy", keys.astype(float))
+    bad = poses.copy()
+    bad[3, 3:] *= 2.0
+    np.save(droid / "poses.npy", bad)
+    with pytest.raises(InputError, match=r"field 'poses\[3\]': expected finite numbers"):
+        trajectory.load_camera(droid, frames=T, fps=fps)
+    (tmp_path / "bare").mkdir()
+    np.save(tmp_path / "bare" / "poses.npy", poses)
+    with pytest.raises(InputError, match=r"\(11, 7\): rows of poses.*tstamps\.npy beside it"):
+        trajectory.load_camera(tmp_path / "bare" / "poses.npy", frames=T, fps=fps)
+    with pytest.raises(InputError, match="expected a DROID-SLAM reconstruction folder"):
+        trajectory.load_camera(tmp_path / "bare", frames=T, fps=fps)
+
+
 def test_orb_key_frames_resampled_against_ground_truth():
     """The real ORB-SLAM key frames (0.6 s apart) at 30 fps, against the camera's motion capture."""
     ts_gt, gt = trajectory.read_tum(need("camera/tum_fr1_xyz_groundtruth.txt"))

@@ -1674,8 +1674,9 @@ def test_cli_eval_reads_a_phalp_track_at_the_focal_length_given(tmp_path, capsys
 
 def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> None:
     """A TUM trajectory with fewer poses than the track's frames (key frames, absolute
-    timestamps) is resampled at the frames given ``--camera-start``: the refinement equals
-    the one on the same camera given pose by pose (it moves at constant speed)."""
+    timestamps) is resampled at the frames given ``--camera-start``, and a DROID-SLAM
+    reconstruction folder by its frame indices: each refinement equals the one on the
+    same camera given pose by pose (it moves at constant speed)."""
     from conftest import shared_file
 
     from physdyn.cli import main
@@ -1701,6 +1702,17 @@ def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> Non
         assert refine(kf, "--camera-start", str(t0)) == 0
     a, b = (RefinedMotion.load(tmp_path / f"{s}.npz") for s in ("all", "kf"))
     np.testing.assert_allclose(b.q, a.q, atol=1e-6)
+    # The same key frames as a DROID-SLAM reconstruction folder (world-to-camera poses,
+    # frame indices): no --camera-start to give.
+    droid = tmp_path / "droid"
+    droid.mkdir()
+    w2c = np.linalg.inv(c2w[keys])
+    quat = Rotation.from_matrix(w2c[:, :3, :3]).as_quat()
+    np.save(droid / "poses.npy", np.concatenate([w2c[:, :3, 3], quat], axis=1))
+    np.save(droid / "tstamps.npy", keys.astype(float))
+    with pytest.warns(UserWarning, match="12 poses for 67 frames"):
+        assert refine(droid) == 0
+    np.testing.assert_allclose(RefinedMotion.load(tmp_path / "droid.npz").q, a.q, atol=1e-6)
     # --camera-start times a --camera only
     assert main(["refine", str(pkl), "--camera-start", "0", "-o", str(tmp_path / "x.npz")]) == 2
     assert "no --camera" in capsys.readouterr().err

@@ -137,7 +137,8 @@ def read(
         path: File or folder.
         format: Force a format (one of :data:`FORMATS`); default detected.
         camera: Camera trajectory for camera-frame estimates (phalp): world-to-camera
-            (N, 4, 4) array or ``.npy``, or a TUM/DROID camera-to-world file.
+            (N, 4, 4) array or ``.npy``, a TUM/DROID camera-to-world file, or a
+            DROID-SLAM reconstruction folder (:func:`trajectory.read_droid`).
         **options: Passed to the format's reader (``track``, ``focal``, ``fps``, ``scale`` ...).
 
     Raises:

@@ -262,10 +262,11 @@ def read_phalp_track(
         track: Track id (``tid``); default the first person of the first record
             that has one.
         camera: None (static camera = world), world-to-camera extrinsics
-            (N, 4, 4) array or ``.npy``, or a TUM/DROID camera-to-world text
-            file. Extrinsics need one pose per record of the file; a TUM file
-            with another number of poses (key frames) is resampled at the
-            records by its timestamps, see :mod:`physdyn.formats.trajectory`.
+            (N, 4, 4) array or ``.npy``, a TUM/DROID camera-to-world text
+            file, or a DROID-SLAM reconstruction folder. Extrinsics need one pose
+            per record of the file; a TUM file or DROID-SLAM folder with another
+            number of poses (key frames) is resampled at the records by its
+            timestamps, see :mod:`physdyn.formats.trajectory`.
         focal: ``"phalp"`` / ``"4dhumans"`` (keep the stored depths) or the real
             focal length [px] (rescale depth, see the module docstring).
         fps: Frame rate of the video [1/s] (not stored in the file).

@@ -4,6 +4,12 @@
   **camera-to-world** pose of an OpenCV camera (x right, y down, z forward);
   lines starting with ``#`` are comments.
 * Extrinsics ``.npy`` (MoviCam ``cam_ext.npy``): (N, 4, 4) **world-to-camera**.
+* A DROID-SLAM reconstruction folder (``demo.py --reconstruction_path``:
+  ``reconstructions/NAME/``, or its ``poses.npy``): ``poses.npy`` (N, 7)
+  ``tx ty tz qx qy qz qw`` of the key frames, **world-to-camera** (lietorch's
+  ``SE3`` order; DROID-SLAM inverts them to draw its cameras), and
+  ``tstamps.npy`` (N,), their frame indices (in the frames DROID-SLAM was given:
+  with ``--stride`` s, frame k of the video is s k). Read by :func:`read_droid`.
 
 A trajectory with one pose per video frame is read pose by pose (its timestamps
 are not used). A TUM file with another number of poses (a key-frame trajectory:
@@ -36,6 +42,7 @@ __all__ = [
     "QUAT_TOL",
     "ROTATION_TOL",
     "load_camera",
+    "read_droid",
     "read_extrinsics",
     "read_tum",
     "resample_trajectory",
@@ -112,6 +119,83 @@ def write_tum(
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
+#: The files of a DROID-SLAM reconstruction folder that hold its camera.
+DROID_POSES, DROID_TSTAMPS = "poses.npy", "tstamps.npy"
+
+
+def read_droid(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Read the key-frame camera of a DROID-SLAM reconstruction folder.
+
+    Args:
+        path: The folder (``reconstructions/NAME``) or its ``poses.npy``.
+
+    Returns:
+        ``(frame indices (N,), cam_to_world (N, 4, 4))``: ``tstamps.npy`` and the
+        inverses of ``poses.npy``'s world-to-camera ``tx ty tz qx qy qz qw``.
+
+    Raises:
+        InputError: A missing file, poses that are not (N, 7) finite numbers with
+            unit quaternions (within :data:`QUAT_TOL`), or tstamps that are not
+            (N,) frame indices.
+    """
+    path = Path(path)
+    folder = path if path.is_dir() else path.parent
+    poses_path, tstamps_path = folder / DROID_POSES, folder / DROID_TSTAMPS
+    for f in (poses_path, tstamps_path):
+        if not f.is_file():
+            raise InputError(
+                str(folder),
+                f.name,
+                f"a DROID-SLAM reconstruction folder ({DROID_POSES} and {DROID_TSTAMPS})",
+                "no such file",
+            )
+    poses = load_npy(poses_path, "DROID-SLAM key-frame poses (N, 7)", "poses").astype(np.float64)
+    if poses.ndim != 2 or poses.shape[1] != 7 or len(poses) == 0:
+        raise InputError(
+            str(poses_path), "poses", "(N, 7) tx ty tz qx qy qz qw, N >= 1", f"{poses.shape}"
+        )
+    bad = ~np.isfinite(poses).all(axis=1)
+    norm = np.linalg.norm(poses[:, 3:], axis=1)
+    bad |= np.abs(norm - 1.0) > QUAT_TOL
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            str(poses_path),
+            f"poses[{i}]",
+            "finite numbers with a unit quaternion qx qy qz qw",
+            f"{poses[i]}",
+        )
+    ts = load_npy(tstamps_path, "DROID-SLAM frame indices (N,)", "tstamps").astype(np.float64)
+    if ts.shape != (len(poses),) or not np.isfinite(ts).all() or (ts < 0).any():
+        raise InputError(
+            str(tstamps_path),
+            "tstamps",
+            f"({len(poses)},) frame indices >= 0, one per pose of {DROID_POSES}",
+            f"shape {ts.shape}" if ts.shape != (len(poses),) else f"{ts[:5]}...",
+        )
+    if not np.all(ts == np.round(ts)):
+        raise InputError(
+            str(tstamps_path), "tstamps", "whole frame indices", f"{ts[ts != np.round(ts)][:3]}"
+        )
+    w2c = np.tile(np.eye(4), (len(poses), 1, 1))
+    w2c[:, :3, :3] = Rotation.from_quat(poses[:, 3:]).as_matrix()  # x, y, z, w like lietorch
+    w2c[:, :3, 3] = poses[:, :3]
+    return ts, invert_poses(w2c)
+
+
+def _is_droid(path: Path) -> bool:
+    """A DROID-SLAM reconstruction folder, or its (N, 7) ``poses.npy`` with its tstamps."""
+    if path.is_dir():
+        return True
+    if path.suffix != ".npy" or not (path.parent / DROID_TSTAMPS).is_file():
+        return False
+    try:
+        shape = np.load(path, mmap_mode="r", allow_pickle=False).shape
+    except (ValueError, OSError, EOFError):
+        return False  # read_extrinsics names what it is
+    return len(shape) == 2 and shape[1] == 7
+
+
 def read_extrinsics(path: str | os.PathLike[str]) -> np.ndarray:
     """Read world-to-camera extrinsics (N, 4, 4) from a ``.npy`` file (3x4 rows accepted)."""
     E = load_npy(path, "a .npy array of extrinsics (N, 4, 4)")
@@ -131,6 +215,17 @@ def _as_extrinsics(E: np.ndarray, source: str) -> np.ndarray:
     E = E.astype(np.float64)
     if E.ndim == 3 and E.shape[1:] == (3, 4):
         E = np.concatenate([E, np.tile([[[0.0, 0.0, 0.0, 1.0]]], (len(E), 1, 1))], axis=1)
+    if E.ndim == 2 and E.shape[1] in (7, 8):
+        raise InputError(
+            source,
+            "extrinsics",
+            "world-to-camera transforms (N, 4, 4)",
+            f"{E.shape}: rows of poses",
+            hint="a DROID-SLAM reconstruction's poses.npy is read with the tstamps.npy "
+            "beside it (pass its folder); a camera-to-world trajectory of "
+            "tx ty tz qx qy qz qw rows (DROID-SLAM's terminate()) goes in a TUM text file, "
+            "one 'timestamp tx ty tz qx qy qz qw' line per pose",
+        )
     if E.ndim != 3 or E.shape[1:] != (4, 4):
         raise InputError(source, "extrinsics", "world-to-camera transforms (N, 4, 4)", f"{E.shape}")
     bad = ~np.isfinite(E).all(axis=(1, 2))
@@ -248,8 +343,9 @@ def load_camera(
 
     Args:
         camera: None (static camera = world), an (N, 4, 4) world-to-camera
-            array, a ``.npy`` extrinsics file (world-to-camera), or a TUM/DROID
-            text file (camera-to-world, inverted here).
+            array, a ``.npy`` extrinsics file (world-to-camera), a TUM/DROID
+            text file (camera-to-world, inverted here), or a DROID-SLAM
+            reconstruction folder (:func:`read_droid`).
         frames: The video's number of frames T; with ``fps``, a TUM file of
             another length is resampled at the frames (:func:`resample_trajectory`).
         fps: The video's frame rate [1/s].
@@ -263,9 +359,19 @@ def load_camera(
     if isinstance(camera, np.ndarray):
         return _as_extrinsics(camera, "camera")
     path = Path(camera)
-    if path.suffix == ".npy":
+    if _is_droid(path):
+        if start is not None:
+            raise InputError(
+                str(path),
+                "camera_start",
+                "no start time: a DROID-SLAM reconstruction's tstamps are frame indices",
+                f"{start}",
+            )
+        ts, c2w = read_droid(path)
+    elif path.suffix == ".npy":
         return read_extrinsics(path)
-    ts, c2w = read_tum(path)
+    else:
+        ts, c2w = read_tum(path)
     if frames is not None and fps is not None and (len(c2w) != frames or start is not None):
         c2w = resample_trajectory(ts, c2w, frames, fps, start, str(path))
     return invert_poses(c2w)
