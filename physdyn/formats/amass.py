@@ -1,7 +1,9 @@
 """AMASS ``.npz`` (SMPL / SMPL-H / SMPL-X parameters, z up) and AIST++ ``.pkl`` (y up).
 
 AMASS keys: ``poses`` (T, 72 | 156 | 165) axis-angle, ``trans`` (T, 3) [m],
-``mocap_framerate`` or ``mocap_frame_rate``, ``betas``, ``gender``. The world is
+``mocap_framerate`` or ``mocap_frame_rate``, ``betas``; ``gender`` is not read (a
+:class:`~physdyn.motion.Motion` has none: the body's segment masses follow
+``Humanoid(..., gender=)``). The world is
 z up; physdyn's is y up: ``R_UP`` = -90° about x, (x, y, z) -> (x, z, -y),
 applied to the root orientation (``R_w = R_UP R_root``) and to the pelvis:
 SMPL rotates the root about the rest pelvis J0, so the z-up pelvis is
