@@ -123,7 +123,7 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     takes the foot points. Runs alternate, in one process; the fastest of each is
     kept.
     """
-    from physdyn import _surface_kernel, refinement
+    from physdyn import _surface_kernel, refinement, scene_query
     from physdyn.bench import bench_motion
 
     motion, body, scene = bench_motion(frames)
@@ -133,17 +133,18 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
     compiled = best(lambda: [hm.surface(x, z) for _ in range(1000)]) / 1000
     numpy_ = best(lambda: [hm._surface_numpy(x, z) for _ in range(1000)]) / 1000
     refinement.refine(motion.slice(0, 60), body=body, scene=scene, progress=False)  # JIT
-    level, kernel, rise = refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE, refinement._WALL_RISE
-    sides = refinement._SceneQuery.sides_entered
+    level, rise = scene_query._LEVEL_NORMAL, scene_query._WALL_RISE
+    kernel = _surface_kernel.AVAILABLE
+    sides = scene_query.SceneQuery.sides_entered
     times: dict[str, list[float]] = {"before": [], "now": [], "no walls": [], "no sides": []}
     joints = {}
     try:
         for _ in range(repeat):
             for run in times:
-                refinement._LEVEL_NORMAL = np.inf if run == "before" else level
+                scene_query._LEVEL_NORMAL = np.inf if run == "before" else level
                 _surface_kernel.AVAILABLE = kernel and run != "before"
-                refinement._WALL_RISE = np.inf if run == "no walls" else rise
-                refinement._SceneQuery.sides_entered = (  # type: ignore[method-assign]
+                scene_query._WALL_RISE = np.inf if run == "no walls" else rise
+                scene_query.SceneQuery.sides_entered = (  # type: ignore[method-assign]
                     (lambda *_: None) if run == "no sides" else sides
                 )
                 t0 = time.perf_counter()
@@ -151,9 +152,9 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
                 times[run].append(time.perf_counter() - t0)
                 joints[run] = res.joints
     finally:
-        refinement._LEVEL_NORMAL, _surface_kernel.AVAILABLE = level, kernel
-        refinement._WALL_RISE = rise
-        refinement._SceneQuery.sides_entered = sides  # type: ignore[method-assign]
+        scene_query._LEVEL_NORMAL, _surface_kernel.AVAILABLE = level, kernel
+        scene_query._WALL_RISE = rise
+        scene_query.SceneQuery.sides_entered = sides  # type: ignore[method-assign]
     before, after, walls_off, sides_off = (
         min(times[k]) for k in ("before", "now", "no walls", "no sides")
     )
@@ -169,10 +170,10 @@ def refine_scene_queries(frames: int = 1500, repeat: int = 3) -> list[str]:
         f"{before / after:.2f}x, best of {repeat} alternating runs; joints within "
         f"{diff * 1e3:.1g} mm |",
         f"| the same, without the wall rows of foot points and foot joints beside a riser "
-        f"(`_SceneQuery._beside_wall`) | {walls_off:.2f} s | with them {after / walls_off:.2f}x "
+        f"(`SceneQuery._beside_wall`) | {walls_off:.2f} s | with them {after / walls_off:.2f}x "
         f"the time; joints moved by up to {moved * 1e3:.0f} mm |",
         f"| the same, without the second solve of a frame whose answer steps a foot point "
-        f"into a solid's side (`_SceneQuery.sides_entered`) | {sides_off:.2f} s | with it "
+        f"into a solid's side (`SceneQuery.sides_entered`) | {sides_off:.2f} s | with it "
         f"{after / sides_off:.2f}x the time; joints moved by up to {resolved * 1e3:.0f} mm |",
     ]
 

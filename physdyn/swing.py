@@ -3,7 +3,7 @@
 A monocular estimate's swing foot often cuts the edge of the step or box it is
 climbing onto: the reference foot goes through the top's edge, a few centimetres
 under it, and lands late. The QP's rows see an edge only one step ahead
-(:meth:`physdyn.refinement._SceneQuery._top_ahead`) and then lift the foot over it
+(:meth:`physdyn.scene_query.SceneQuery._top_ahead`) and then lift the foot over it
 in that one step, a jerk that the stance foot and the root residual pay for.
 :func:`clear_tops` takes the lift into the reference before the QP sees it: where
 an unlabelled foot point of the reference, as tracked (its root raised by
@@ -18,7 +18,7 @@ the floor is grounding's and the non-penetration rows' business.
 On the real PHALP stair climb (``--scene auto``'s 9 boxes) the feet's vertical
 force peaked at 4.1 body weights with the QP's one-step lift alone, and with
 this lift at 2.8 while the QP's walls started 10 cm under a top and 2.0 with
-them at 5 cm (:data:`physdyn.refinement._WALL_RISE`: the QP now holds the foot at
+them at 5 cm (:data:`physdyn.scene_query._WALL_RISE`: the QP now holds the foot at
 the side until the lifted reference takes it within 5 cm of the top); 2.2 before
 either, when the toes cut 2 cm into the boxes. Those peaks were read at the
 result's 30 fps frames; over every step of the 60 Hz loop, with the lift the 99th
@@ -33,7 +33,7 @@ the boxes moved by up to 1.5 cm, on the zero-lag track: when a toe's label start
 the lift stops, its reference drops 6.5 cm into the box in one step, and the
 refined toe jumped 15 cm sideways onto the box). The frame is now solved again
 with the side it enters as its row
-(:meth:`physdyn.refinement._SceneQuery.sides_entered`).
+(:meth:`physdyn.scene_query.SceneQuery.sides_entered`).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ __all__ = ["BLEND", "MARGIN", "MAX_DEPTH", "clear_tops", "top_lifts"]
 #: Fade of a lift [s], the clearance a lifted foot gets above the top [m], and the
 #: deepest cut lifted [m]: :data:`physdyn.scene.BESIDE_DEPTH`, deeper than which a
 #: reference foot near a side is beside the solid (``Config.beside_depth``). Cuts
-#: deeper than :data:`physdyn.refinement._WALL_RISE` (5 cm) are walls to the QP: it
+#: deeper than :data:`physdyn.scene_query._WALL_RISE` (5 cm) are walls to the QP: it
 #: holds the foot at the side while the lifted reference takes it up, then steps it
 #: over the top.
 BLEND, MARGIN, MAX_DEPTH = 0.3, 0.02, BESIDE_DEPTH

@@ -137,7 +137,7 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert moved is not None and float(moved.group(2)) > 0.8
     # ... and no sole point ends a step of the 60 Hz loop inside a box by more than a few
     # millimetres, causal or zero-lag (measured: 0.9 mm at worst of the 20 draws; 26 mm
-    # before _SceneQuery.sides_entered, on the zero-lag track).
+    # before SceneQuery.sides_entered, on the zero-lag track).
     deepest = r"step of the 60 Hz loop inside a box [\d.]+ mm at the median, ([\d.]+)"
     depths = re.findall(deepest, table)
     assert len(depths) == 2 and max(float(d) for d in depths) < 3.0

@@ -17,8 +17,9 @@ from physdyn import _qp_kernel
 from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.qp import ANCHOR_REACH, FrameQP, FrameReference, tangents
-from physdyn.refinement import _SceneQuery, reference_motion
+from physdyn.refinement import reference_motion
 from physdyn.scene import Scene
+from physdyn.scene_query import SceneQuery
 from physdyn.synthetic import walk
 
 needs_numba = pytest.mark.skipif(not _qp_kernel.AVAILABLE, reason="numba is not installed")
@@ -78,7 +79,7 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
     fast_qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend="numba")
     tilted = hovering = anchored = 0
     for q, v, s, fr, scene in frames:
-        surf = _SceneQuery(scene, ref_qp.radius)(s.positions)
+        surf = SceneQuery(scene, ref_qp.radius)(s.positions)
         tilted += int(not np.allclose(surf.normal[:4], [0, 1, 0]))
         hovering += int(np.any(fr.contact & (surf.distance[:4] > 0)))
         P, G = ref_qp.assemble(s, q, v, fr, surf)
@@ -120,7 +121,7 @@ def test_touchdown_lead_draws_an_approaching_point_down(frames: list[tuple]) -> 
         for b in ("numpy", "numba")
     ]
     q, v, s, fr, scene = frames[1]
-    surf = _SceneQuery(scene, qps[0].radius)(s.positions)
+    surf = SceneQuery(scene, qps[0].radius)(s.positions)
     hovering = (surf.distance[:4] > 0) & (surf.distance[:4] < cfg.touch_range)
     assert hovering.any()
     k = int(np.flatnonzero(hovering)[0])
@@ -168,7 +169,7 @@ def test_anchors_follow_the_planted_points(frames: list[tuple], backend: str) ->
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
     qp = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend=backend)
     q, v, s, fr, scene = frames[1]
-    surf = _SceneQuery(scene, qp.radius)(s.positions)
+    surf = SceneQuery(scene, qp.radius)(s.positions)
     feet = s.positions[24:]
     contact = np.ones(4, dtype=bool)
     near = surf.distance[:4] <= Config.default().slide_gate
@@ -195,7 +196,7 @@ def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tu
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
     qp = FrameQP(body.model, Config.default(), 1 / 60, body.joint_radius, rot, backend="numpy")
     q, v, s, fr, scene = frames[1]
-    surf = _SceneQuery(scene, qp.radius)(s.positions)
+    surf = SceneQuery(scene, qp.radius)(s.positions)
     free = replace(fr, anchor=None)
     P0, _ = qp.assemble(s, q, v, free, surf)
     k = int(np.flatnonzero(P0.planted)[0])

@@ -496,8 +496,8 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
     outside (3 cm away) and inside (1 cm in: pushed out sideways, not 20 cm up); 3 cm
     below the top (less than _WALL_RISE, 5 cm) it is left to the height map (it may
     step onto the top)."""
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
     joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
@@ -509,7 +509,7 @@ def test_a_foot_point_beside_a_wall_well_below_its_top_sees_the_wall() -> None:
             [2.0, 0.01, 0.0],  # on the floor, far away
         ]
     )
-    surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
+    surf = SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
     np.testing.assert_allclose(surf.distance[:4], [0.03, -0.01, 0.37, 0.01], atol=1e-9)
     np.testing.assert_allclose(surf.normal[:4], [[1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]])
 
@@ -519,8 +519,8 @@ def test_a_foot_joint_sphere_resting_in_front_of_a_wall_takes_the_wall() -> None
     toe's: its sphere 5 mm from a 40 cm box's side takes the side as its row (the toe's
     wall row had left the sphere 2 cm inside a riser); 3 cm from it, the floor; the
     ankle's 5 cm sphere beside the same side keeps its own row (the height map's)."""
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
     joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
@@ -531,7 +531,7 @@ def test_a_foot_joint_sphere_resting_in_front_of_a_wall_takes_the_wall() -> None
     radius = np.zeros(28)
     radius[4 + 10] = radius[4 + 11] = 0.02
     radius[4 + 7] = 0.05
-    surf = _SceneQuery(scene, radius)(np.concatenate([joints, feet]))
+    surf = SceneQuery(scene, radius)(np.concatenate([joints, feet]))
     assert surf.distance[4 + 10] == pytest.approx(0.005, abs=1e-9)
     np.testing.assert_allclose(surf.normal[4 + 10], [1.0, 0.0, 0.0], atol=1e-9)
     assert surf.distance[4 + 11] == pytest.approx(0.0, abs=1e-9)
@@ -571,8 +571,8 @@ def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -
     bottom, whose row would push the point down through the floor: the row is the
     side the height map finds the way out by (3 cm: the first 1 cm ring past the
     side's steep cell)."""
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
     found, r, u, c = scene.way_out(np.array([[0.48, 0.0, 0.25]]), np.array([-0.4]), 0.01)
@@ -583,24 +583,24 @@ def test_a_foot_point_inside_a_box_at_the_floor_sees_the_side_not_the_bottom() -
     np.testing.assert_allclose(normal[0], [0.0, -1.0, 0.0])  # the bottom is nearest
     joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
     feet = np.array([[0.48, 0.005, 0.25], [2.0, 0.01, 0.0], [2.1, 0.01, 0.0], [2.2, 0.01, 0.0]])
-    query = _SceneQuery(scene, np.zeros(28))
+    query = SceneQuery(scene, np.zeros(28))
     surf = query(np.concatenate([joints, feet]))
     assert surf.distance[0] == pytest.approx(-0.03)
     np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-12)
 
 
 def test_a_step_the_answer_takes_into_a_side_makes_that_side_the_row() -> None:
-    """``_SceneQuery.sides_entered``: a toe the answer moves 4 cm into a 40 cm box's
+    """``SceneQuery.sides_entered``: a toe the answer moves 4 cm into a 40 cm box's
     side (20 cm below its top) gets the side as its row, 2 cm off; one that ends over
     the floor keeps its row (None: no second solve); one the answer takes through the
     top, from 2 cm above it, gets the top (a toe crossing a box's top edge had ended a
     step 8.9 mm inside, the entry through a top being left to the old row)."""
     from physdyn.qp import Surface
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
-    query = _SceneQuery(scene, np.zeros(28))
+    query = SceneQuery(scene, np.zeros(28))
     surf = Surface(np.full(28, 0.2), np.tile([0.0, 1.0, 0.0], (28, 1)))
     far = [[2.0, 0.01, 0.0], [2.1, 0.01, 0.0], [2.2, 0.01, 0.0]]
     feet = np.array([[0.52, 0.2, 0.25], *far])
@@ -623,14 +623,14 @@ def test_a_fast_foot_point_sees_the_wall_it_would_run_into_this_step() -> None:
     """2 cm above the floor and 5 cm beside a 40 cm box's side, a toe's row is the floor;
     moving 8 cm towards the box in this step (4.8 m/s at 60 Hz) it would end 3 cm inside,
     so its row is the side, 5 cm away; moving along the side, or 3 cm, it is the floor."""
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.4, 0.5)))
     joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
     feet = np.array([[0.55, 0.02, 0.25], [2.0, 0.01, 0.0], [2.5, 0.01, 0.0], [3.0, 0.01, 0.0]])
     points = np.concatenate([joints, feet])
-    query = _SceneQuery(scene, np.zeros(28))
+    query = SceneQuery(scene, np.zeros(28))
     still = query(points)
     np.testing.assert_allclose(still.distance[0], 0.02, atol=1e-9)
     towards = np.zeros((4, 3))
@@ -651,13 +651,13 @@ def test_a_fast_foot_point_steps_over_a_low_top_it_would_cut_this_step() -> None
     is the top, 3 cm above it (the step lifts it over the edge), while its clearance,
     which gates its force, stays its gap to the floor; moving along the side, or 3 cm,
     or towards a box whose top is 20 cm above it (a wall), it is not the top."""
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     joints = np.column_stack([np.full(24, 3.0), np.full(24, 2.0), np.zeros(24)])  # far away
     feet = np.array([[0.55, 0.07, 0.25], [2.0, 0.01, 0.0], [2.5, 0.01, 0.0], [3.0, 0.01, 0.0]])
     points = np.concatenate([joints, feet])
-    low = _SceneQuery(
+    low = SceneQuery(
         Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.1, 0.5))), np.zeros(28)
     )
     towards = np.zeros((4, 3))
@@ -672,13 +672,13 @@ def test_a_fast_foot_point_steps_over_a_low_top_it_would_cut_this_step() -> None
         moved[0] = step
         np.testing.assert_allclose(low(points, moved).distance[0], 0.07, atol=1e-9)
     high = Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.27, 0.5)))
-    surf = _SceneQuery(high, np.zeros(28))(points, towards)
+    surf = SceneQuery(high, np.zeros(28))(points, towards)
     np.testing.assert_allclose(surf.normal[0], [1.0, 0.0, 0.0], atol=1e-9)  # its side
     # Over the height map's steep cell at a riser's edge (0.7 mm from the side, 7.8 cm
     # below a 17 cm top), moving 2.2 cm into it along a slant, the mesh decides, as for
     # a point standing still: the side, not the top 7.8 cm up (which, on the accuracy
     # benchmark's stairs, let a heel push 1,800 N vertically there).
-    riser = _SceneQuery(
+    riser = SceneQuery(
         Scene.compose(Scene.flat(), Scene.box((0, 0, 0), (0.5, 0.17, 0.5))), np.zeros(28)
     )
     edge = points.copy()
@@ -698,7 +698,7 @@ def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
     alone the QP lifts the foot 15 cm in one step (measured) as the toe enters the post
     from the side; with the wall rows no foot point rises more than the height left to
     the height map (``_WALL_RISE``) in a step."""
-    from physdyn import refinement
+    from physdyn import scene_query
     from physdyn.scene import Scene
 
     clean, body = cmu_walk
@@ -718,8 +718,8 @@ def test_a_swing_foot_driven_into_a_post_is_not_lifted_onto_it_in_one_step(
         return float(np.abs(np.diff(body.point_positions(r.q)[:, 24:, 1], axis=0)).max())
 
     rise = largest_rise()
-    assert rise < refinement._WALL_RISE + 0.01  # measured 0.059 m (0.089 with a 10 cm rise)
-    monkeypatch.setattr(refinement, "_WALL_RISE", np.inf)
+    assert rise < scene_query._WALL_RISE + 0.01  # measured 0.059 m (0.089 with a 10 cm rise)
+    monkeypatch.setattr(scene_query, "_WALL_RISE", np.inf)
     assert largest_rise() > rise + 0.03  # measured 0.210 m
 
 
@@ -993,7 +993,7 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
     stored = refined.scene
     assert stored is not None and stored.name.startswith("floor + 9 footholds")
     # No sole point ends a step inside a box (a swing toe cut a top's edge by up to 22 mm
-    # before the look ahead of _SceneQuery._top_ahead).
+    # before the look ahead of SceneQuery._top_ahead).
     soles = refined.body.point_positions(refined.q)[:, 24:].reshape(-1, 3)
     assert stored.signed_distance(soles).min() > -0.001
     html = tmp_path / "stairs.html"
@@ -1218,15 +1218,15 @@ def test_mesh_check_of_joints_skips_level_cells_with_the_same_result(monkeypatch
     top (an overhang) or above a steep cell (a riser): on the demo's stairs the
     refinement is the same as with every joint near the surface checked, for a
     fraction of the mesh queries, and both drop the same rows (above the risers)."""
-    from physdyn import refinement
+    from physdyn import scene_query
     from physdyn.demo import demo_scene
-    from physdyn.refinement import _SceneQuery
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     body, est, _ = _shelf_walk(demo_scene())
     scene = demo_scene()
     queried, dropped = [], []
-    sd, measure = Scene.signed_distance, _SceneQuery._measure
+    sd, measure = Scene.signed_distance, SceneQuery._measure
 
     inside = [False]  # count the per-frame query's mesh checks only (not the grounding's)
 
@@ -1245,10 +1245,10 @@ def test_mesh_check_of_joints_skips_level_cells_with_the_same_result(monkeypatch
         return out
 
     monkeypatch.setattr(Scene, "signed_distance", counted)
-    monkeypatch.setattr(_SceneQuery, "_measure", measured)
+    monkeypatch.setattr(SceneQuery, "_measure", measured)
     runs = []
-    for level in (refinement._LEVEL_NORMAL, np.inf):  # inf: every joint near the surface
-        monkeypatch.setattr(refinement, "_LEVEL_NORMAL", level)
+    for level in (scene_query._LEVEL_NORMAL, np.inf):  # inf: every joint near the surface
+        monkeypatch.setattr(scene_query, "_LEVEL_NORMAL", level)
         queried.clear()
         dropped.clear()
         r = physdyn.refine(est, body=body, scene=scene, progress=False)
@@ -1282,8 +1282,9 @@ def test_a_foot_point_over_a_steep_cell_sees_the_box_and_may_not_stand_there() -
     foot point sees the box (its top edge, its side) as the mesh has it, and a foot
     point next to a wall may not push or hold still there; on the box's top it may."""
     from physdyn.qp import FrameReference, Surface
-    from physdyn.refinement import WALKABLE_NORMAL, _SceneQuery, walkable
+    from physdyn.refinement import WALKABLE_NORMAL, walkable
     from physdyn.scene import Scene
+    from physdyn.scene_query import SceneQuery
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (0.5, 0.3, 0.5)))
     xs = np.linspace(0.49, 0.51, 2001)
@@ -1299,7 +1300,7 @@ def test_a_foot_point_over_a_steep_cell_sees_the_box_and_may_not_stand_there() -
             [2.0, 0.01, 0.0],  # on the floor
         ]
     )
-    surf = _SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
+    surf = SceneQuery(scene, np.zeros(28))(np.concatenate([joints, feet]))
     gap = x - 0.5
     np.testing.assert_allclose(surf.distance[:4], [np.hypot(gap, 0.01), gap, 0.01, 0.01])
     np.testing.assert_allclose(surf.normal[0], [gap, 0.01, 0.0] / np.hypot(gap, 0.01))
