@@ -69,12 +69,8 @@ from physdyn.qp import (  # noqa: E402
     Surface,
     tangents,
 )
-from physdyn.refinement import (  # noqa: E402
-    RefinedMotion,
-    carried_anchors,
-    frame_reference,
-    tracked_reference,
-)
+from physdyn.reference import frame_reference, tracked_reference  # noqa: E402
+from physdyn.refinement import RefinedMotion, carried_anchors  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 RESULTS = _report.RESULTS

@@ -78,7 +78,8 @@ from physdyn.qp import (  # noqa: E402
     FrameProblem,
     FrameQP,
 )
-from physdyn.refinement import carried_anchors, frame_reference  # noqa: E402
+from physdyn.reference import frame_reference  # noqa: E402
+from physdyn.refinement import carried_anchors  # noqa: E402
 from physdyn.scene import Scene  # noqa: E402
 
 

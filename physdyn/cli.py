@@ -213,7 +213,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn import metrics
-    from physdyn.refinement import RefinedMotion, result_body
+    from physdyn.result import RefinedMotion, result_body
     from physdyn.scene import Scene
 
     stored_scenes: dict[str, Scene] = {}
@@ -290,7 +290,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     else:
         src = args.gt
     if contacts is not None:
-        from physdyn.refinement import checked_labels
+        from physdyn.reference import checked_labels
 
         contacts = checked_labels(contacts, T, src, of=f"the ground truth {args.gt}")
 
@@ -448,7 +448,7 @@ def _run_view(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn.body import Humanoid
-    from physdyn.refinement import result_body
+    from physdyn.result import result_body
 
     raw = _load_npz(args.result)
     mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
@@ -727,7 +727,7 @@ def _run_refine(args: argparse.Namespace) -> int:
         print(f"frame rate: {motion.fps:g} fps, the default: the input does not store it (--fps)")
     contacts = None  # checked before any work: one row per frame of the input
     if args.contacts is not None:
-        from physdyn.refinement import checked_labels
+        from physdyn.reference import checked_labels
 
         contacts = checked_labels(
             _read_labels(args.contacts),

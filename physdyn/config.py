@@ -247,7 +247,7 @@ class Config:
             against 139.8 and PA-MPJPE 55.7 against 55.4 mm.
         root_kd: Damping [1/s] of that PD (40 = critically damped with 400).
         ground_reference: Raise the root targets where the reference's feet are
-            inside the scene (:func:`physdyn.refinement.ground_reference`), so root
+            inside the scene (:func:`physdyn.reference.ground_reference`), so root
             supervision does not pull the body into the floor; False = the paper.
         ground_smoothing: Gaussian sigma [s] of that lift. The lift follows the
             reference's penetration depth, which is mostly its leg-pose error: a

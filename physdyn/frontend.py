@@ -519,12 +519,12 @@ def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[M
     ``max_tilt_deg`` from the torso's median up direction (:func:`torso_up`: a walk
     up stairs has no single floor plane under its feet), then :func:`level_to_floor`.
     Missing frames are interpolated for the fit
-    (:func:`physdyn.refinement.fill_missing`) and stay missing in the result.
+    (:func:`physdyn.reference.fill_missing`) and stay missing in the result.
 
     Returns:
         The levelled motion (floor at y = 0) and the fit.
     """
-    from physdyn.refinement import fill_missing
+    from physdyn.reference import fill_missing
 
     whole = fill_missing(motion)
     fit = fit_floor(
@@ -732,7 +732,7 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     Returns:
         The levelled motion, the scene, the floor fit and the footholds.
     """
-    from physdyn.refinement import fill_missing
+    from physdyn.reference import fill_missing
 
     levelled, fit = level_on_fitted_floor(motion)
     whole = fill_missing(levelled)

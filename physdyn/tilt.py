@@ -8,7 +8,7 @@ the whole body about the pelvis: one planted foot is lifted out of contact while
 the other sinks, and a planted foot slides as the tilt changes. The heights of
 the points labelled in contact measure that tilt directly (they should all lie on
 the surface), whatever the error in the body's height, which the grounding lift
-handles (:func:`physdyn.refinement.ground_reference`).
+handles (:func:`physdyn.reference.ground_reference`).
 
 Per frame t, with the labelled foot points k, their lever ``r_k = p_k - pelvis``
 and clearance ``c_k = y_k - h(x_k, z_k)`` [m], a small world-frame tilt

@@ -24,7 +24,7 @@ from conftest import load_benchmark
 import physdyn
 from physdyn.config import Config
 from physdyn.qp import N_CONTACT, FrameQP, QPStatus
-from physdyn.refinement import frame_reference
+from physdyn.reference import frame_reference
 from physdyn.scene import Scene
 
 TIGHT = {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}

@@ -17,7 +17,7 @@ from physdyn import _qp_kernel
 from physdyn.config import Config
 from physdyn.errors import InputError
 from physdyn.qp import ANCHOR_REACH, FrameQP, FrameReference, tangents
-from physdyn.refinement import reference_motion
+from physdyn.reference import reference_motion
 from physdyn.scene import Scene
 from physdyn.scene_query import SceneQuery
 from physdyn.synthetic import walk

@@ -1128,7 +1128,7 @@ def test_cli_eval_reads_motion_files_as_ground_truth(short_walk, tmp_path, capsy
 
 
 def test_ground_reference_raises_only_a_sunk_reference(cmu_walk) -> None:
-    from physdyn.refinement import ground_reference, reference_motion
+    from physdyn.reference import ground_reference, reference_motion
     from physdyn.scene import Scene
 
     clean, body = cmu_walk
@@ -1157,7 +1157,7 @@ def test_ground_reference_lifts_a_foot_inside_a_wall_by_its_true_depth() -> None
     """A foot point 2 cm inside the side of a 50 cm box is 40 cm below its top: the
     reference is raised by the 2 cm it is inside (sigma 0), not by the 40 cm; a point
     sunk 4 cm into the floor beside it still raises it by 4 cm."""
-    from physdyn.refinement import ground_reference
+    from physdyn.reference import ground_reference
     from physdyn.scene import Scene
 
     scene = Scene.compose(Scene.flat(), Scene.box((0.0, 0.0, 0.0), (1.0, 0.5, 1.0)))
@@ -1173,7 +1173,7 @@ def test_ground_reference_lifts_a_foot_inside_a_wall_by_its_true_depth() -> None
 
 
 def test_root_lookahead_keeps_the_last_velocity() -> None:
-    from physdyn.refinement import root_lookahead
+    from physdyn.reference import root_lookahead
 
     t = np.arange(5.0)[:, None]
     line = np.hstack([0.02 * t, np.full_like(t, 0.9), -0.01 * t])
@@ -1189,7 +1189,7 @@ def test_the_smoothed_root_path_keeps_its_speed_at_the_ends() -> None:
     frames: the walk below paid 322 N of root residual on its second-to-last frame
     (against 61 N at the median), and 98 N on its first."""
     from physdyn import synthetic
-    from physdyn.refinement import _smooth_path
+    from physdyn.reference import _smooth_path
 
     t = np.arange(12.0)[:, None]
     line = np.hstack([0.02 * t, np.full_like(t, 0.9), -0.01 * t])
@@ -1399,7 +1399,7 @@ def test_cli_refines_a_motion_file_with_missing_frames_on_every_scene(tmp_path, 
 
 
 def test_fill_missing_interpolates_and_keeps_what_is_there() -> None:
-    from physdyn.refinement import fill_missing
+    from physdyn.reference import fill_missing
 
     T = 5
     poses = np.zeros((T, 24, 3))

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 import physdyn
 from physdyn import synthetic
 from physdyn.errors import InputError
-from physdyn.refinement import tracked_reference
+from physdyn.reference import tracked_reference
 from physdyn.tilt import correct_tilt, tilt_angles
 
 
@@ -118,7 +118,7 @@ def test_refine_with_tilt_correction_is_closer_to_the_truth(walk) -> None:
 
 def test_given_labels_are_kept_and_estimated_ones_redone(walk, monkeypatch) -> None:
     import physdyn.contacts
-    from physdyn.refinement import TILT_ROUNDS
+    from physdyn.reference import TILT_ROUNDS
 
     body, gt = walk
     est = synthetic.corrupt(gt, seed=1, body=body)
