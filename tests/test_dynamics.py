@@ -130,3 +130,48 @@ def test_bad_inputs() -> None:
         dyn.compute(body.rest_q(), np.zeros(75)).jacobian("nose")
     with pytest.raises(InputError, match="no such file"):
         load_urdf("/nonexistent/robot.urdf")
+
+
+def _thrown(dt: float, seconds: float = 0.5) -> tuple[float, float, float]:
+    """Free flight as ``refine`` steps it: a = -M^-1 h from the one-pass dynamics, then the
+    loop's semi-implicit Lie-group step. Returns the drifts of the linear momentum from
+    p0 + m g t [N s] and of the angular momentum about the centre of mass [N m s], and
+    |L0|."""
+    from types import SimpleNamespace
+
+    from physdyn.refinement import _stepped
+
+    body = Humanoid.default()
+    model, data, dyn = body.model, body.model.createData(), body.dynamics()
+    q = body.rest_q().copy()
+    v = np.random.default_rng(3).normal(0.0, 1.0, model.nv)  # limbs swinging at ~1 rad/s
+    v[:6] = [0.5, 3.0, 0.2, 2.0, -1.0, 0.5]  # thrown up, spinning
+    h0 = pin.computeCentroidalMomentum(model, data, q, v)
+    p0, L0 = h0.linear.copy(), h0.angular.copy()
+    steps = round(seconds / dt)
+    none = np.zeros(model.nv)
+    for _ in range(steps):
+        s = dyn.compute(q, v)
+        a = np.linalg.solve(s.M, -s.h)
+        stepped = _stepped(model, q, v, dt, SimpleNamespace(a=a, forces=none, tau=none))
+        assert stepped is not None
+        q, v = stepped
+    h = pin.computeCentroidalMomentum(model, data, q, v)
+    p = p0 + body.total_mass * model.gravity.linear * steps * dt
+    return (
+        float(np.linalg.norm(h.linear - p)),
+        float(np.linalg.norm(h.angular - L0)),
+        float(np.linalg.norm(L0)),
+    )
+
+
+def test_free_flight_by_the_loop_s_integrator_conserves_momentum() -> None:
+    """A body thrown spinning, its limbs swinging, for 0.5 s: its linear momentum follows
+    m g t and its angular momentum about the centre of mass stays put, to first order in
+    the step: the drifts halve with it (at 1 ms, 0.8 N s of the 343 N s gravity adds and
+    0.2 % of |L0|)."""
+    coarse, fine = _thrown(2e-3), _thrown(1e-3)
+    m_g_t = Humanoid.default().total_mass * 9.81 * 0.5
+    assert fine[0] < 5e-3 * m_g_t and fine[1] < 5e-3 * fine[2]
+    for k in (0, 1):
+        assert 1.9 < coarse[k] / fine[k] < 2.1
