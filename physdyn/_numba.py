@@ -12,13 +12,16 @@ from typing import Any
 try:
     from numba import njit
 except ImportError:  # pragma: no cover - numba is a dependency, but degrade gracefully
-    njit = None
+    njit = None  # type: ignore[assignment]
 
 __all__ = ["AVAILABLE", "compiled"]
 
 AVAILABLE = njit is not None
 
 
-def compiled(fn: Callable[..., Any]) -> Callable[..., Any] | None:
-    """``fn`` compiled in nopython mode (cached on disk, no fast-math), or None without numba."""
-    return njit(cache=True, fastmath=False, nogil=True)(fn) if AVAILABLE else None
+def compiled(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` compiled in nopython mode (cached on disk, no fast-math).
+
+    Without numba, ``fn`` itself: callers choose their numpy path by :data:`AVAILABLE`.
+    """
+    return njit(cache=True, fastmath=False, nogil=True)(fn) if AVAILABLE else fn

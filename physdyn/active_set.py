@@ -47,7 +47,7 @@ import numpy as np
 try:
     from numba import njit
 except ImportError:  # pragma: no cover - numba is a dependency, but degrade gracefully
-    njit = None
+    njit = None  # type: ignore[assignment]
 
 __all__ = ["COMPILED", "hot_start"]
 

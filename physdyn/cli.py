@@ -488,6 +488,7 @@ def _run_view(args: argparse.Namespace) -> int:
 
     from physdyn.scene import Scene
 
+    scene: Scene | None
     if args.scene == "auto":
         # What `refine --scene auto` stood the motion on: its plants' footholds (the
         # result is already levelled on its floor).
@@ -537,7 +538,7 @@ def _read_motion(path: str, focal: float | str | None) -> tuple[Any, bool]:
 
     fmt = formats.detect_format(path)
     camera_frame = fmt in ("phalp", "movicam")
-    options = {"focal": focal} if camera_frame and focal is not None else {}
+    options: dict[str, Any] = {"focal": focal} if camera_frame and focal is not None else {}
     return formats.read(path, format=fmt, **options), camera_frame
 
 
@@ -677,7 +678,7 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--out", required=True, metavar="OUT.npz", help="result file")
 
 
-def _read_labels(path: str) -> object:
+def _read_labels(path: str) -> Any:
     from pathlib import Path
 
     if not Path(path).is_file():
@@ -1177,7 +1178,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"physdyn {__version__}")
     command = partial(argparse.ArgumentParser, formatter_class=_HelpWithDefaults)
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=command)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=command)  # type: ignore[call-overload]
     for add, _, _ in _COMMANDS:
         add(sub)
     return parser

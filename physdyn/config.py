@@ -619,7 +619,7 @@ class Config:
         try:
             import tomllib
         except ModuleNotFoundError:  # Python 3.10
-            import tomli as tomllib  # type: ignore[no-redef]
+            import tomli as tomllib  # type: ignore[no-redef, unused-ignore]
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

@@ -472,7 +472,7 @@ def _extend_back(state: np.ndarray, low: np.ndarray, frames: int) -> np.ndarray:
     if frames <= 0:
         return state
     s = state.copy()
-    for start in np.flatnonzero(state[1:] & ~state[:-1]) + 1:
+    for start in (np.flatnonzero(state[1:] & ~state[:-1]) + 1).tolist():
         for t in range(start - 1, max(start - 1 - frames, -1), -1):
             if s[t] or not low[t]:
                 break

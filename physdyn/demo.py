@@ -39,7 +39,7 @@ DEMO_N_STEPS = 13
 
 # The staircase: first riser 2.5 m ahead of the start, 3 x 15 cm, 35 cm treads,
 # a landing long enough for the rest of the walk.
-_STAIRS = {"step_height": 0.15, "step_depth": 0.35, "n_steps": 3, "landing": 4.5}
+_STAIRS: dict[str, Any] = {"step_height": 0.15, "step_depth": 0.35, "n_steps": 3, "landing": 4.5}
 _STAIRS_ORIGIN = (0.0, 0.0, 2.5)
 
 

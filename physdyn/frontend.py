@@ -610,7 +610,8 @@ def find_footholds(
         heel, toe = feet[:, 2 * side], feet[:, 2 * side + 1]
         planted = on[:, 2 * side] | on[:, 2 * side + 1]
         edges = np.diff(np.concatenate([[0], planted.astype(np.int8), [0]]))
-        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        starts, ends = np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()
+        for a, b in zip(starts, ends, strict=True):
             if b - a >= shortest:
                 top = float(np.median(np.minimum(heel[a:b, 1], toe[a:b, 1])))
                 mid = np.median(0.5 * (heel[a:b] + toe[a:b]), axis=0)
@@ -618,7 +619,7 @@ def find_footholds(
                 reach = float(np.max(motion.pelvis[a:b, 1])) - top  # pelvis above the plant
                 sole = np.median(np.stack([heel[a:b], toe[a:b]], axis=1), axis=0)  # (2, 3)
                 centre = np.array([mid[0], top, mid[2]])
-                plants.append((int(a), int(b), side, centre, along, reach, sole))
+                plants.append((a, b, side, centre, along, reach, sole))
     plants.sort(key=lambda p: (p[0], p[1]))
     standing = float(np.median([p[5] for p in plants])) if plants else 0.0
     holds = []
@@ -784,7 +785,7 @@ class OneEuroFilter:
         as it was; the channel restarts from its next finite sample if it has none.
         """
         x = np.asarray(x, dtype=np.float64)
-        if self._x is None:
+        if self._x is None or self._dx is None:
             self._x, self._dx = x.copy(), np.zeros_like(x)
             return x.copy()
         ok = np.isfinite(x)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -146,7 +147,7 @@ class Motion:
     def slice(self, start: int, stop: int | None = None) -> Motion:
         """Frames ``start:stop`` as a new motion."""
         s = np.s_[start:stop]
-        cut = {
+        cut: dict[str, Any] = {
             k: (None if getattr(self, k) is None else getattr(self, k)[s])
             for k in ("contacts", "joints", "confidence")
         }

@@ -319,7 +319,7 @@ class FrameQP:
         self._root_cap = INF if config.max_root_force is None else config.max_root_force * weight
         self.radius = np.concatenate([np.zeros(N_CONTACT), np.asarray(joint_radius, float)])
         self.rot = np.asarray(rot_index)
-        lin = range(1, 24) if config.lin_mode == "relative" else range(24)
+        lin = list(range(1, 24) if config.lin_mode == "relative" else range(24))
         if not config.lin_extremities:
             lin = [i for i in lin if i not in (10, 11, 22, 23)]  # feet and hands
         self.lin_joints = np.array(list(lin))
@@ -342,13 +342,15 @@ class FrameQP:
         self._X = np.zeros((n_rows, self.n))
         self._y = np.zeros(n_rows)
         # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
-        k, i, e = np.meshgrid(np.arange(N_CONTACT), np.arange(3), np.arange(N_EDGES), indexing="ij")
-        self._g_rows, self._g_cols = (3 * k + i).ravel(), (N_EDGES * k + e).ravel()
-        k, e, f = np.meshgrid(
+        pk, ax, ed = np.meshgrid(
+            np.arange(N_CONTACT), np.arange(3), np.arange(N_EDGES), indexing="ij"
+        )
+        self._g_rows, self._g_cols = (3 * pk + ax).ravel(), (N_EDGES * pk + ed).ravel()
+        pk, ed, ed2 = np.meshgrid(
             np.arange(N_CONTACT), np.arange(N_EDGES), np.arange(N_EDGES), indexing="ij"
         )
-        self._f_rows = (nv + N_EDGES * k + e).ravel()
-        self._f_cols = (nv + N_EDGES * k + f).ravel()
+        self._f_rows = (nv + N_EDGES * pk + ed).ravel()
+        self._f_cols = (nv + N_EDGES * pk + ed2).ravel()
         self._f_diag = np.arange(nv, self.n)
         self._a_diag = np.arange(nv)
         self._flat_pyramids = self._pyramids(self._up4)
@@ -604,16 +606,16 @@ class FrameQP:
             near = ref.contact if ref.approach is None else ref.approach
             hover = near & (d > 0) & (d < cfg.touch_range)
             if hover.any():
-                k = np.flatnonzero(hover)
-                Jn = np.einsum("ki,kij->kj", n_foot[k], J_pts[24 + k])
-                speed = d[k] / cfg.touch_time
+                hov = np.flatnonzero(hover)
+                Jn = np.einsum("ki,kij->kj", n_foot[hov], J_pts[24 + hov])
+                speed = d[hov] / cfg.touch_time
                 if cfg.touch_speed is not None:
                     speed = np.minimum(speed, cfg.touch_speed)
                 target = (-speed - Jn @ v) / dt
-                X[r : r + k.size, :nv] = cfg.w_touch * Jn
-                X[r : r + k.size, nv:] = 0.0
-                y[r : r + k.size] = cfg.w_touch * target
-                r += k.size
+                X[r : r + hov.size, :nv] = cfg.w_touch * Jn
+                X[r : r + hov.size, nv:] = 0.0
+                y[r : r + hov.size] = cfg.w_touch * target
+                r += hov.size
         Xr = X[:r]
         H = Xr.T @ Xr
         g = -(Xr.T @ y[:r])
@@ -685,7 +687,7 @@ class FrameQP:
         # The others' f_k = 0 is imposed by elimination, not by active rows: their
         # columns are decoupled (identity block, zero gradient, zero in every row).
         # Same solution; measured 30 % faster, as the KKT system loses 4 rows per point.
-        for k in np.flatnonzero(~push):
+        for k in np.flatnonzero(~push).tolist():
             cols = slice(nv + N_EDGES * k, nv + N_EDGES * (k + 1))
             H[cols, :] = 0.0
             H[:, cols] = 0.0

@@ -75,8 +75,8 @@ def fill_missing(motion: Motion) -> Motion:
     if joints is not None:
         t, good = np.arange(len(missing)), np.flatnonzero(~missing)
         flat = joints.reshape(len(missing), -1)
-        joints = np.stack([np.interp(t, good, flat[good, c]) for c in range(flat.shape[1])], 1)
-        joints = joints.reshape(motion.joints.shape)
+        filled = np.stack([np.interp(t, good, flat[good, c]) for c in range(flat.shape[1])], 1)
+        joints = filled.reshape(joints.shape)
     return replace(motion, poses=poses, pelvis=pelvis, joints=joints)
 
 

@@ -61,11 +61,16 @@ def result_body(data: Any, mass: float | None = None) -> Humanoid | None:
     keys = data.files if hasattr(data, "files") else data
     if not all(k in keys for k in BODY_KEYS):
         return None
+    return _stored_body(data, mass)
+
+
+def _stored_body(data: Any, mass: float | None = None) -> Humanoid:
+    """The body of :data:`BODY_KEYS` (all present); ``Humanoid`` checks the gender."""
     return Humanoid.from_rest_joints(
         data["body_rest_joints"],
         float(data["body_scale"]),
         float(data["mass"]) if mass is None else mass,
-        str(data["gender"]),
+        str(data["gender"]),  # type: ignore[arg-type]
     )
 
 
@@ -283,7 +288,7 @@ class RefinedMotion:
             fps=float(arrays["fps"]),
             config=Config.from_json(str(arrays["config"]), str(path)),
             timings=timings,
-            body=result_body(arrays),
+            body=_stored_body(arrays),
             scene=scene,
             input_frame=_input_frame(data.get("input_frame"), str(path)),
         )

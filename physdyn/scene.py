@@ -47,7 +47,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Literal, NamedTuple, overload
 
 import numpy as np
 
@@ -194,9 +194,9 @@ class HeightMap:
         c[:-1, :, 1] = g[1:, :] - g[:-1, :]
         c[:, :-1, 2] = g[:, 1:] - g[:, :-1]
         c[:-1, :-1, 3] = g[1:, 1:] - g[1:, :-1] - g[:-1, 1:] + g[:-1, :-1]
-        c = c.reshape(-1, 4)
-        c.setflags(write=False)
-        return c
+        cells = c.reshape(-1, 4)
+        cells.setflags(write=False)
+        return cells
 
     def _locate(self, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cell coefficients (N, 4) of each query (see ``_cells``) and fractions u, w (N,)."""
@@ -226,6 +226,19 @@ class HeightMap:
         x, z = _xz(x, z)
         x0, z0, x1, z1 = self.bounds
         return (x < x0) | (x > x1) | (z < z0) | (z > z1)
+
+    @overload
+    def height(self, x: Any, z: Any, return_outside: Literal[False] = False) -> np.ndarray: ...
+
+    @overload
+    def height(
+        self, x: Any, z: Any, return_outside: Literal[True]
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def height(
+        self, x: Any, z: Any, return_outside: bool
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
 
     def height(
         self, x: Any, z: Any, return_outside: bool = False
@@ -1127,7 +1140,7 @@ class Scene:
         except Exception as exc:
             raise InputError(src, "file", "a mesh trimesh can read", repr(exc)) from exc
         if isinstance(loaded, trimesh.Scene):  # force="mesh" of an empty scene
-            loaded = loaded.dump(concatenate=True) if loaded.geometry else None
+            loaded = loaded.dump(concatenate=True) if loaded.geometry else None  # type: ignore[assignment]
         faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
         verts = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
         if faces.ndim != 2 or len(faces) == 0:
@@ -1355,7 +1368,7 @@ class Scene:
             InputError: resolution < 2, bad bounds or margin, unknown method.
         """
         res_in = self.resolution if resolution is None else resolution
-        res = (res_in, res_in) if np.isscalar(res_in) else tuple(res_in)
+        res: tuple[Any, ...] = (res_in, res_in) if np.isscalar(res_in) else tuple(res_in)  # type: ignore[arg-type]
         if len(res) != 2 or any(isinstance(r, bool) or int(r) != r or int(r) < 2 for r in res):
             raise InputError(
                 self.name, "resolution", "an integer >= 2 (nodes per axis)", f"{res_in!r}"
@@ -1378,7 +1391,7 @@ class Scene:
                 raise InputError(
                     self.name, "bounds", "(x0, z0, x1, z1) with x1 > x0 and z1 > z0", f"{bounds!r}"
                 )
-            b = tuple(float(v) for v in bb)
+            b = (float(bb[0]), float(bb[1]), float(bb[2]), float(bb[3]))
         if method not in ("auto", "raster", "ray"):
             raise InputError(self.name, "method", "'auto', 'raster' or 'ray'", f"{method!r}")
         memo_key = (res, mg, b)
@@ -1396,7 +1409,7 @@ class Scene:
             except InputError:
                 hm = None  # a corrupt cache entry is rebuilt, never fatal
         if hm is None:
-            hm = HeightMap(b, res, self._build_grid(b, res, method), key)  # type: ignore[arg-type]
+            hm = HeightMap(b, res, self._build_grid(b, res, method), key)
             if use_cache:
                 try:
                     hm.save(path)
@@ -1437,6 +1450,19 @@ class Scene:
         return grid
 
     # ----------------------------------------------------------------- queries
+    @overload
+    def height(self, x: Any, z: Any, return_outside: Literal[False] = False) -> np.ndarray: ...
+
+    @overload
+    def height(
+        self, x: Any, z: Any, return_outside: Literal[True]
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def height(
+        self, x: Any, z: Any, return_outside: bool
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
+
     def height(
         self, x: Any, z: Any, return_outside: bool = False
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:

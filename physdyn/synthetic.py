@@ -428,9 +428,9 @@ def walk(
         keys_t.append(ti)
         keys_z.append(0.5 * (poses[0][2] + poses[1][2]))
         keys_g.append(0.5 * (plan.heel[k - 1, 1] + plan.heel[k, 1]))
-    keys_t = np.asarray(keys_t)
-    z = CubicSpline(keys_t, keys_z, bc_type="natural")(t)
-    ground = np.interp(t, keys_t, keys_g)
+    key_times = np.asarray(keys_t)
+    z = CubicSpline(key_times, keys_z, bc_type="natural")(t)
+    ground = np.interp(t, key_times, keys_g)
     ground = gaussian_filter1d(ground, sigma=0.25 * Ts * fps, mode="nearest") if T > 3 else ground
     x = plan.heel[:2, 0].mean() + 0.02 * body.skeleton.scale * np.sin(ph)
     sk = body.skeleton

@@ -136,9 +136,9 @@ def read_movicam(folder: str | os.PathLike[str], fps: float = 30.0, **options: A
     folder = Path(folder)
     seq = read_movicam_sequence(folder, options.pop("label_order", (0, 1, 2, 3)))
     kind, path = motion_source(folder)
-    if kind == "npz":
+    if kind == "npz" and path is not None:
         m = Motion.load(path)
-    elif kind == "pkl":
+    elif kind == "pkl" and path is not None:
         from physdyn.formats.phalp import read_phalp
 
         options.setdefault("world", "y_up")

@@ -401,16 +401,16 @@ def read_phalp_track(
 
     filled = np.zeros(n, dtype=bool)
     for i in missing if gaps == "interpolate" else []:
-        a = max(p for p in present if p < i)
-        b = min(p for p in present if p > i)
-        if bad[a] or bad[b]:
+        lo = max(p for p in present if p < i)
+        hi = min(p for p in present if p > i)
+        if bad[lo] or bad[hi]:
             bad[i] = True  # nothing to blend from: stays missing (NaN)
             Rg[i], tr[i], kp[i] = np.nan, np.nan, np.nan
             continue
-        w = (i - a) / (b - a)
-        Rg[i] = _blend(Rg[a], Rg[b], w)
-        tr[i] = (1 - w) * tr[a] + w * tr[b]
-        kp[i] = (1 - w) * kp[a] + w * kp[b]
+        s = (i - lo) / (hi - lo)
+        Rg[i] = _blend(Rg[lo], Rg[hi], s)
+        tr[i] = (1 - s) * tr[lo] + s * tr[hi]
+        kp[i] = (1 - s) * kp[lo] + s * kp[hi]
         filled[i] = True
     idx = np.asarray(use)
     Rg, tr, kp, conf, filled = Rg[idx], tr[idx], kp[idx], conf[idx], filled[idx]

@@ -38,7 +38,7 @@ import base64
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -353,14 +353,15 @@ def _tf(R: np.ndarray | None = None, p: Any = None) -> np.ndarray:
     return M
 
 
-def _track(name: str, jstype: str, frames: Sequence[int], values: np.ndarray) -> Any:
+def _track(name: str, jstype: str, frames: Sequence[float], values: np.ndarray) -> Any:
     from meshcat.animation import AnimationTrack
 
     vals = np.round(np.asarray(values, dtype=np.float64), 5)
-    if jstype == "boolean":
-        out = [bool(v) for v in vals]
-    else:
-        out = [[float(x) for x in row] for row in vals.reshape(len(frames), -1)]
+    out: list[Any] = (
+        [bool(v) for v in vals]
+        if jstype == "boolean"
+        else [[float(x) for x in row] for row in vals.reshape(len(frames), -1)]
+    )
     return AnimationTrack(name, jstype, [float(f) for f in frames], out)
 
 
@@ -379,7 +380,7 @@ def _animate(node: Any, anim: Any, clip_fps: float, tracks: list[Any]) -> None:
     anim.clips[node.path] = clip
 
 
-def _pose_tracks(frames: Sequence[int], M: np.ndarray) -> list[Any]:
+def _pose_tracks(frames: Sequence[float], M: np.ndarray) -> list[Any]:
     """Position + quaternion tracks from (K, 4, 4) transforms."""
     return [
         _track("position", "vector3", frames, M[:, :3, 3]),
@@ -953,16 +954,14 @@ def result_arrays(
         data = load_npz(result, "a physdyn result or motion .npz")
         return result_arrays(data, body, str(result))
 
+    get: Callable[[str], Any]
     if hasattr(result, "files") and hasattr(result, "__getitem__"):  # NpzFile
         get = {k: result[k] for k in result.files}.get
         keys = list(result.files)
     elif isinstance(result, Mapping):
         get, keys = result.get, list(result.keys())
     else:
-
-        def get(k: str) -> Any:
-            return getattr(result, k, None)
-
+        get = lambda k: getattr(result, k, None)  # noqa: E731
         keys = [k for k in _RESULT_KEYS if getattr(result, k, None) is not None]
 
     out: dict[str, Any] = {}

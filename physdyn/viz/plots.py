@@ -82,7 +82,7 @@ def _time_axis(
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.set_xlim(t[0], t[-1] if len(t) > 1 else t[0] + 1 / fps)
-    ax.legend(loc=loc, fontsize=8, ncol=ncol)
+    ax.legend(loc=loc, fontsize=8, ncol=ncol)  # type: ignore[call-overload]
     ax.grid(alpha=0.3)
 
 
