@@ -77,6 +77,22 @@ def _positive(text: str) -> float:
     return value
 
 
+def _whole(text: str) -> int:
+    """Argument type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, found {text}")
+    return value
+
+
+def _scale_or_auto(text: str) -> float | str:
+    """The ``--camera-scale`` option's type: ``auto`` or a positive number."""
+    return text if text == "auto" else _positive(text)
+
+
 def _focal(text: str) -> float | str:
     """The ``--focal`` option's value: a focal length in pixels, else a convention's name."""
     try:
@@ -600,6 +616,22 @@ def _add_refine(sub: argparse._SubParsersAction) -> None:
         "start, or are frame indices when all are whole numbers)",
     )
     p.add_argument(
+        "--camera-scale",
+        type=_scale_or_auto,
+        default=1.0,
+        metavar="S|auto",
+        help="metres per unit of the --camera trajectory's translation (a monocular SLAM run "
+        "has none of its own); auto: the scale under which the planted feet stay put",
+    )
+    p.add_argument(
+        "--camera-stride",
+        type=_whole,
+        default=1,
+        metavar="K",
+        help="video frames per frame index of a --camera timed in frame indices: the --stride "
+        "DROID-SLAM ran with (its demo.py's default is 3)",
+    )
+    p.add_argument(
         "--world",
         choices=["opencv", "y_up"],
         default=None,
@@ -707,11 +739,14 @@ def _run_refine(args: argparse.Namespace) -> int:
     from physdyn.refinement import MAX_RESET_SHARE, RefineWarning, refine, subject_body
     from physdyn.scene import Scene
 
-    if args.camera_start is not None and (args.camera is None or args.camera.endswith(".npy")):
-        found = "no --camera" if args.camera is None else f"--camera {args.camera} (extrinsics)"
-        raise InputError(
-            "--camera-start", "camera_start", "a --camera TUM trajectory to time", found
-        )
+    for option, value, default in (
+        ("--camera-start", args.camera_start, None),
+        ("--camera-stride", args.camera_stride, 1),
+        ("--camera-scale", args.camera_scale, 1.0),
+    ):
+        if value != default and args.camera is None:
+            field = option[2:].replace("-", "_")
+            raise InputError(option, field, "a --camera trajectory to time", "no --camera")
     words = (None, "flat", "stairs", "floor", "auto")
     if (args.up, args.scale) != (None, None) and args.scene in words:
         found = args.scene or "no --scene (the default floor)"
@@ -720,6 +755,10 @@ def _run_refine(args: argparse.Namespace) -> int:
         )
     reader_options = ("focal", "fps", "track", "gaps", "world", "camera_start")
     options = {k: getattr(args, k) for k in reader_options if getattr(args, k) is not None}
+    if args.camera_stride != 1:
+        options["camera_stride"] = args.camera_stride
+    if args.camera_scale != 1.0:
+        options["camera_scale"] = args.camera_scale
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
     motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:

@@ -41,6 +41,7 @@ __all__ = [
     "associate",
     "ate_rmse",
     "auto_scene",
+    "camera_scale",
     "camera_to_world_points",
     "camera_to_world_pose",
     "estimate_smoothing",
@@ -293,6 +294,84 @@ def align_trajectory(
     aligned[:, :3, :3] = sim.R @ est[:, :3, :3]
     aligned[:, :3, 3] = sim(est[:, :3, 3])
     return sim, aligned
+
+
+#: Time over which :func:`camera_scale` measures a foot's displacement [s]: over one
+#: frame a body estimate's centimetres of noise drown the camera's motion (3 cm of
+#: white noise, one draw, three scales: 0.44-1.37 of the true scale; over 0.2 s at
+#: 30 fps, 0.99-1.04).
+SCALE_LAG = 0.2
+#: :func:`camera_scale` calls the scale found when halving or doubling it makes the
+#: planted feet move this much more (the ratio of the costs).
+SCALE_CONTRAST = 1.2
+
+
+def camera_scale(
+    feet_c: np.ndarray, cam_to_world: np.ndarray, fps: float, trim: float = 0.2
+) -> tuple[float, float]:
+    """The scale of a monocular camera trajectory, from a body that stands on its feet.
+
+    Monocular SLAM (DROID-SLAM, ORB-SLAM) has no scale; a body estimate in the
+    camera frame (4D-Humans / PHALP with the real focal length) is metric. With
+    the world point of a foot ``x(t) = R_t p(t) + s c_t`` (``p`` in the camera
+    frame [m], ``(R_t, c_t)`` the camera's pose, ``c_t`` in the trajectory's
+    units), the planted foot is still: over each lag of :data:`SCALE_LAG`, the
+    slower of the two feet moves ``d_t(s) = min_k |Δ(R p_k) + s Δc|``. The scale
+    minimises the mean of ``d_t(s)^2`` over the ``1 - trim`` share of the lags
+    where it is smallest (flight, a turn on the spot and estimator outliers drop
+    out): a search on a log grid over four decades around
+    ``median |Δ(R p)| / median |Δc|``, then least squares on each lag's slower foot.
+    On a 5 s synthetic walk seen through the TUM fr1_xyz camera (1.5 m of camera
+    path), with the trajectory's units 0.4, 1 or 7 m, the scale is found within 1 %
+    without noise; over 10 draws of white noise on the feet, within 7 % with 1 cm
+    and within 11 % with 3 cm.
+
+    Args:
+        feet_c: (T, 2, 3) the left and right foot in the camera frame [m].
+        cam_to_world: (T, 4, 4) camera-to-world poses, translations in the
+            trajectory's units.
+        fps: Frame rate [1/s].
+        trim: Share of the lags left out (the largest residuals).
+
+    Returns:
+        ``(scale, contrast)``: metres per trajectory unit, and how much more the
+        feet move at half or twice that scale (the smaller ratio of the costs;
+        near 1: the camera moves too little to tell, below :data:`SCALE_CONTRAST`
+        the scale is not determined). ``(nan, 1.0)`` when the camera does not move.
+    """
+    p = np.asarray(feet_c, dtype=np.float64)
+    P = np.asarray(cam_to_world, dtype=np.float64)
+    lag = max(1, round(SCALE_LAG * fps))
+    if len(p) <= lag:
+        return float("nan"), 1.0
+    w = np.einsum("tij,tkj->tki", P[:, :3, :3], p)  # the feet turned into the world
+    a = w[lag:] - w[:-lag]  # (L, 2, 3) [m]
+    b = (P[lag:, :3, 3] - P[:-lag, :3, 3])[:, None, :]  # (L, 1, 3) [units]
+    ok = np.isfinite(a).all(axis=(1, 2)) & np.isfinite(b).all(axis=(1, 2))
+    a, b = a[ok], b[ok]
+    nb = np.linalg.norm(b[:, 0], axis=-1)
+    if len(a) < 3 or np.median(nb) <= 1e-12:
+        return float("nan"), 1.0
+    kept = max(1, int(len(a) * (1.0 - trim)))
+
+    def cost(s: float) -> float:
+        d = np.linalg.norm(a + s * b, axis=-1).min(axis=1)
+        return float(np.mean(np.sort(d)[:kept] ** 2))
+
+    s0 = float(np.median(np.linalg.norm(a, axis=-1)) / np.median(nb))
+    grid = s0 * np.logspace(-2.0, 2.0, 801)
+    s = float(grid[int(np.argmin([cost(g) for g in grid]))])
+    rows = np.arange(len(a))
+    for _ in range(3):
+        d = np.linalg.norm(a + s * b, axis=-1)
+        slow = np.argmin(d, axis=1)
+        keep = np.argsort(d[rows, slow])[:kept]
+        aa, bb = a[rows, slow][keep], b[keep, 0]
+        s = float(-np.sum(aa * bb) / np.sum(bb * bb))
+    if not s > 0:
+        return float("nan"), 1.0
+    contrast = min(cost(0.5 * s), cost(2.0 * s)) / max(cost(s), 1e-18)
+    return s, float(contrast)
 
 
 # ----------------------------------------------------------------------- the floor

@@ -24,6 +24,17 @@ from physdyn.motion import Motion
 from physdyn.qp import N_CONTACT, FrameReference
 from physdyn.scene import Scene
 
+__all__ = [
+    "TILT_ROUNDS",
+    "checked_labels",
+    "fill_missing",
+    "frame_reference",
+    "ground_reference",
+    "reference_motion",
+    "root_lookahead",
+    "tracked_reference",
+]
+
 #: Depth below the height map's top [m] past which grounding asks the mesh how deep a
 #: foot point really is (:func:`ground_reference`).
 _DEEP_INSIDE = 0.03
@@ -62,8 +73,8 @@ def fill_missing(motion: Motion) -> Motion:
     """The motion with its missing frames (NaN pose or pelvis) interpolated.
 
     The pelvis and ``joints`` linearly, the rotations by normalised quaternion lerp,
-    the ends held: what :func:`refine` tracks through a gap. For the steps that need
-    every frame (a floor fit, a plant's speed); :func:`refine` itself takes the
+    the ends held: what :func:`physdyn.refine` tracks through a gap. For the steps that need
+    every frame (a floor fit, a plant's speed); :func:`physdyn.refine` itself takes the
     motion with its gaps, to flag them (``REFERENCE_FILLED``). A :class:`Motion`
     has at least one frame that is not missing.
     """
@@ -237,7 +248,7 @@ def tracked_reference(
     cfg: Config,
     contacts: np.ndarray | None = None,
 ) -> tuple[dict[str, np.ndarray], Scene]:
-    """Everything :func:`refine` tracks, per frame, and the scene it refines on.
+    """Everything :func:`physdyn.refine` tracks, per frame, and the scene it refines on.
 
     :func:`reference_motion` (smoothed as ``cfg`` says), tilted about its pelvis
     onto its labelled foot points (:func:`physdyn.tilt.correct_tilt`, when

@@ -39,11 +39,13 @@ from physdyn.motion import Motion
 from physdyn.progress import progress_bar
 from physdyn.qp import N_CONTACT, FrameProblem, FrameQP, FrameReference, QPStatus, Surface
 from physdyn.reference import (
+    TILT_ROUNDS,
     checked_labels,
     fill_missing,
     frame_reference,
     ground_reference,
     reference_motion,
+    root_lookahead,
     tracked_reference,
 )
 from physdyn.result import BODY_KEYS, FRAME_ARRAYS, RefinedMotion, result_body
@@ -55,16 +57,22 @@ __all__ = [
     "FRAME_ARRAYS",
     "MAX_RESET_SHARE",
     "REFERENCE_FILLED",
+    "TILT_ROUNDS",
     "WALKABLE_NORMAL",
     "RefineWarning",
     "RefinedMotion",
+    "carried_anchors",
     "checked_labels",
     "fill_missing",
+    "frame_reference",
     "ground_reference",
     "reference_motion",
     "refine",
     "result_body",
+    "root_lookahead",
     "subject_body",
+    "substeps",
+    "tracked_reference",
     "walkable",
 ]
 

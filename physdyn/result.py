@@ -27,6 +27,8 @@ from physdyn.qp import N_CONTACT, QPStatus
 from physdyn.scene import Scene
 from physdyn.scene_query import SceneQuery
 
+__all__ = ["BODY_KEYS", "FRAME_ARRAYS", "RefinedMotion", "result_body"]
+
 #: Keys of a result file that describe the body it was refined on.
 BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
 
@@ -97,12 +99,12 @@ class RefinedMotion:
             (:mod:`physdyn.active_set`); 0 where ProxSuite solved the frame.
         fps: Frame rate [1/s].
         config: The configuration used.
-        timings: Total wall time per stage [s]: reference (:func:`tracked_reference`:
-            smoothing, labels, tilt correction, foot locking, grounding), then per
-            frame dynamics,
-            assembly, solve, integration.
+        timings: Total wall time per stage [s]: reference
+            (:func:`physdyn.reference.tracked_reference`: smoothing, labels, tilt
+            correction, foot locking, grounding), then per frame dynamics, assembly,
+            solve, integration.
         body: The humanoid the motion was refined on.
-        scene: The scene given to :func:`refine` (the floor y = 0 when none
+        scene: The scene given to :func:`physdyn.refine` (the floor y = 0 when none
             was), also with ``Config.use_scene`` off, where the optimizer
             ignores it: the world the motion is in. Saved with the result;
             ``physdyn view`` and ``physdyn eval`` use it when given no

@@ -133,11 +133,6 @@ class SceneQuery:
             d[i], n[i], clear[i] = distance, normal, distance
         if feet_only:
             return p, clear, n, d
-        # A joint under an overhang (a hand under a table), beside a riser, or above a
-        # riser's steep height-map cell sees a distance the mesh does not have: trust
-        # the mesh there and drop the row. A point above a level cell of the height map
-        # (the scene's top surface) is at most its vertical gap from the mesh: nothing
-        # to check there.
         # A foot joint's sphere reaches its radius (2 cm) past the toe point under it, so
         # a toe stopped at a riser left the sphere that far inside it (the synthetic
         # stair walk: 35 mm): the foot joints take walls as the foot points do.
@@ -148,6 +143,11 @@ class SceneQuery:
             i = fj[walls[0]]
             d[i], n[i], clear[i] = walls[1][walls[0]], walls[2][walls[0]], walls[1][walls[0]]
             fixed[i] = True
+        # A joint under an overhang (a hand under a table), beside a riser, or above a
+        # riser's steep height-map cell sees a distance the mesh does not have: trust
+        # the mesh there and drop the row. A point above a level cell of the height map
+        # (the scene's top surface) is at most its vertical gap from the mesh: nothing
+        # to check there.
         dj, ny = d[N_CONTACT:], n[N_CONTACT:, 1]
         check = (dj < _OVERHANG_CHECK) & ((dj < 0.0) | (ny < _LEVEL_NORMAL)) & ~fixed[N_CONTACT:]
         near = np.flatnonzero(check) + N_CONTACT
@@ -427,7 +427,8 @@ class SceneQuery:
 
         The body is raised by the deepest clearance of the rows a point can stand
         on (``margin`` above it), then moved horizontally out of the deepest wall a
-        foot point is inside (its row's normal times its depth): a first frame with
+        foot point or a foot joint's sphere is inside (its row's normal times its
+        depth): a first frame with
         a foot inside a box's side would otherwise be pushed out by the QP in one
         step (13-15 cm on the tests' box beside a standing foot), and raising the
         body takes such a foot only deeper behind the wall.
@@ -435,7 +436,8 @@ class SceneQuery:
         _, clear, n, d = self._measure(body.point_positions(q))
         stand = n[:, 1] >= WALKABLE_NORMAL
         low = float(np.min(clear, where=stand, initial=np.inf))
-        wall = np.flatnonzero(~stand[:N_CONTACT] & (d[:N_CONTACT] < 0.0))
+        feet = np.concatenate([np.arange(N_CONTACT), N_CONTACT + np.array(_FOOT_JOINTS)])
+        wall = feet[~stand[feet] & (d[feet] < 0.0)]
         if low >= 0 and wall.size == 0:
             return q
         q = q.copy()

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import pickle
+import re
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -323,9 +324,9 @@ def _write_droid(folder: Path, frames: np.ndarray, c2w: np.ndarray) -> Path:
 
 
 def test_droid_reconstruction_folder_is_a_key_frame_trajectory(tmp_path):
-    """``reconstructions/NAME`` (or its poses.npy) reads as the same key frames written as
-    TUM text with frame indices; its mistakes are named, and a bare (N, 7) array is told
-    where it belongs."""
+    """``reconstructions/NAME`` (or a poses file in it) reads as the same key frames written
+    as TUM text with frame indices, its indices counted in steps of DROID-SLAM's --stride;
+    its mistakes are named, and a bare (N, 7) array is told where it belongs."""
     T, fps, every = 61, 30.0, 6
     c2w = _smooth_c2w(T, fps)
     keys = np.arange(0, T, every)
@@ -333,34 +334,57 @@ def test_droid_reconstruction_folder_is_a_key_frame_trajectory(tmp_path):
     droid = _write_droid(tmp_path / "rec", keys, c2w[keys])
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", ".*11 poses for 61 frames")
+        warnings.filterwarnings("ignore", ".*40 of 61 frames lie outside")  # the stride missed
         want = trajectory.load_camera(tum, frames=T, fps=fps)
         for camera in (droid, droid / "poses.npy"):
             got = trajectory.load_camera(camera, frames=T, fps=fps)
             np.testing.assert_allclose(got, want, atol=1e-5)  # float32 files
+        # DROID-SLAM run with --stride 3: the same poses at frame indices keys / 3.
+        strided = _write_droid(tmp_path / "s3", keys // 3, c2w[keys])  # 0, 2, ... 20
+        with pytest.warns(UserWarning, match="camera_stride=3"):
+            trajectory.load_camera(strided, frames=T, fps=fps)
+        got = trajectory.load_camera(strided, frames=T, fps=fps, stride=3)
+        np.testing.assert_allclose(got, want, atol=1e-5)
+        # Another poses file in the folder is read as given, with the folder's tstamps.
+        np.save(droid / "poses_fixed.npy", np.load(droid / "poses.npy"))
+        np.testing.assert_allclose(
+            trajectory.load_camera(droid / "poses_fixed.npy", frames=T, fps=fps), want, atol=1e-5
+        )
     ts, back = trajectory.read_droid(droid)
     np.testing.assert_array_equal(ts, keys)
     np.testing.assert_allclose(back, c2w[keys], atol=1e-5)
     with pytest.raises(InputError, match="tstamps are frame indices"):
         trajectory.load_camera(droid, frames=T, fps=fps, start=0.0)
+    with pytest.raises(InputError, match=r"field 'camera_stride'.*timestamps in seconds"):
+        seconds = trajectory.write_tum(tmp_path / "s.txt", keys / fps, c2w[keys])
+        trajectory.load_camera(seconds, frames=T, fps=fps, stride=3)
     poses = np.load(droid / "poses.npy")
     np.save(droid / "tstamps.npy", keys[:-1].astype(float))
     with pytest.raises(InputError, match=r"tstamps\.npy: field 'tstamps': expected \(11,\)"):
         trajectory.load_camera(droid, frames=T, fps=fps)
-    np.save(droid / "tstamps.npy", keys + 0.5)
-    with pytest.raises(InputError, match="whole frame indices"):
-        trajectory.load_camera(droid, frames=T, fps=fps)
+    for bad, field in ((keys + 0.5, "tstamps[0]"), (keys[::-1], "tstamps[1]")):
+        np.save(droid / "tstamps.npy", bad.astype(float))
+        with pytest.raises(InputError, match=re.escape(f"field '{field}': expected increasing")):
+            trajectory.load_camera(droid, frames=T, fps=fps)
     np.save(droid / "tstamps.npy", keys.astype(float))
     bad = poses.copy()
     bad[3, 3:] *= 2.0
     np.save(droid / "poses.npy", bad)
-    with pytest.raises(InputError, match=r"field 'poses\[3\]': expected finite numbers"):
+    with pytest.raises(InputError, match=r"field 'poses\[3\]': expected 7 finite numbers") as e:
         trajectory.load_camera(droid, frames=T, fps=fps)
+    assert "\n" not in str(e.value)
+    with open(droid / "poses.npy", "wb") as f:  # a zip under the name
+        np.savez(f, poses=poses)
+    with pytest.raises(InputError, match=r"poses\.npy: field '\(file\)'.*found a zip archive"):
+        trajectory.load_camera(droid / "poses.npy", frames=T, fps=fps)
     (tmp_path / "bare").mkdir()
     np.save(tmp_path / "bare" / "poses.npy", poses)
     with pytest.raises(InputError, match=r"\(11, 7\): rows of poses.*tstamps\.npy beside it"):
         trajectory.load_camera(tmp_path / "bare" / "poses.npy", frames=T, fps=fps)
-    with pytest.raises(InputError, match="expected a DROID-SLAM reconstruction folder"):
+    with pytest.raises(InputError, match=r"tstamps\.npy: field '\(file\)'.*DROID-SLAM"):
         trajectory.load_camera(tmp_path / "bare", frames=T, fps=fps)
+    with pytest.raises(InputError, match="field 'camera_stride': expected no stride"):
+        trajectory.load_camera(tmp_path / "bare" / "poses.npy", stride=2)
 
 
 def test_orb_key_frames_resampled_against_ground_truth():
@@ -869,3 +893,75 @@ def test_extrinsics_must_be_rigid_transforms():
     E[5, 3] = [1.0, 2.0, 3.0, 4.0]
     with pytest.raises(InputError, match=r"extrinsics\[5\]': expected a last row \[0, 0, 0, 1\]"):
         trajectory.load_camera(E)
+
+
+def _walk_seen_by(camera_c2w: np.ndarray, fps: float = 30.0) -> tuple[dict, Motion]:
+    """PHALP records of a synthetic walk seen by a moving camera (y-up world, metric)."""
+    import physdyn
+    from physdyn import synthetic
+
+    gt = synthetic.walk(physdyn.Humanoid.default(), n_steps=10, fps=fps)
+    R, c = camera_c2w[:, :3, :3], camera_c2w[:, :3, 3]
+    Rw = Rotation.from_rotvec(gt.poses[:, 0]).as_matrix()
+    local = Rotation.from_rotvec(gt.poses[:, 1:].reshape(-1, 3)).as_matrix()
+    local = local.reshape(gt.n_frames, 23, 3, 3)
+    recs = {}
+    for t in range(gt.n_frames):
+        pelvis_c = R[t].T @ (gt.pelvis[t] - c[t])
+        recs[f"img/{t:06d}.jpg"] = {
+            "time": t,
+            "tid": [1],
+            "conf": [0.9],
+            "size": [[1080, 1920]],
+            "camera": [pelvis_c - amass.rest_pelvis()],
+            "3d_joints": [np.zeros((45, 3))],
+            "smpl": [
+                {
+                    "global_orient": (R[t].T @ Rw[t])[None],
+                    "body_pose": local[t],
+                    "betas": np.zeros(10),
+                }
+            ],
+        }
+    return recs, gt
+
+
+def test_monocular_camera_scale_from_the_planted_feet(tmp_path):
+    """A walk seen through the real TUM fr1_xyz hand-held camera (placed 3.5 m away),
+    given as a monocular SLAM would (translation in units of 0.4 m): camera_scale="auto"
+    finds 0.4 m per unit from the planted feet and puts the walk back where it was; the
+    unscaled camera gets a warning that names the scale; a static camera has none to find.
+    On the feet alone (frontend.camera_scale), 1 cm of white noise moves it by < 10 %,
+    3 cm by < 15 % (measured over 10 draws: 7 % and 11 % at most)."""
+    import joblib
+
+    ts, c2w = trajectory.read_tum(need("camera/tum_fr1_xyz_groundtruth.txt"))
+    fps = 30.0
+    cam = trajectory.resample_trajectory(ts, c2w, 300, fps, float(ts[0]))
+    cam[:, :3, :3] = np.eye(3)  # y up: the TUM orientations say nothing about this world
+    cam[:, :3, 3] += [1.0, 1.2, -3.5] - cam[0, :3, 3]
+    recs, gt = _walk_seen_by(cam, fps)  # 148 frames
+    T = gt.n_frames
+    cam = cam[:T]
+    p = tmp_path / "walk.pkl"
+    joblib.dump(recs, p)
+    slam = cam.copy()
+    slam[:, :3, 3] = (cam[:, :3, 3] - cam[0, :3, 3]) / 0.4 + [2.0, -1.0, 0.5]
+    E = frontend.invert_poses(slam)
+    track = phalp.read_phalp_track(p, camera=E, world="y_up", camera_scale="auto")
+    assert track.camera_scale == pytest.approx(0.4, rel=0.02)
+    shift = track.motion.pelvis - gt.pelvis
+    assert np.abs(shift - shift[0]).max() < 0.02  # the walk, moved as a whole
+    with pytest.warns(UserWarning, match=r"scaled by 0\.4"):
+        phalp.read_phalp_track(p, camera=E, world="y_up")
+    static = np.tile(np.eye(4), (T, 1, 1))
+    with pytest.raises(InputError, match=r"field 'camera_scale'.*no motion"):
+        phalp.read_phalp_track(p, camera=static, world="y_up", camera_scale="auto")
+    # The estimator alone: its feet in the camera frame with centimetres of noise.
+    feet_c = np.einsum("tji,tkj->tki", cam[:, :3, :3], gt.joints[:, [10, 11]] - cam[:, None, :3, 3])
+    for noise, rel in ((0.01, 0.10), (0.03, 0.15)):
+        noisy = feet_c + np.random.default_rng(1).normal(0.0, noise, feet_c.shape)
+        for units in (0.4, 7.0):
+            slam[:, :3, 3] = (cam[:, :3, 3] - cam[0, :3, 3]) / units
+            s, contrast = frontend.camera_scale(noisy, slam, fps)
+            assert s == pytest.approx(units, rel=rel) and contrast > 1.2

@@ -1714,8 +1714,19 @@ def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> Non
     with pytest.warns(UserWarning, match="12 poses for 67 frames"):
         assert refine(droid) == 0
     np.testing.assert_allclose(RefinedMotion.load(tmp_path / "droid.npz").q, a.q, atol=1e-6)
+    # DROID-SLAM run with --stride 3 numbers its frames 0, 2, ... 22: --camera-stride 3.
+    strided = tmp_path / "strided"
+    strided.mkdir()
+    np.save(strided / "poses.npy", np.load(droid / "poses.npy"))
+    np.save(strided / "tstamps.npy", keys / 3.0)
+    with pytest.warns(UserWarning, match="12 poses for 67 frames"):
+        assert refine(strided, "--camera-stride", "3") == 0
+    np.testing.assert_allclose(RefinedMotion.load(tmp_path / "strided.npz").q, a.q, atol=1e-6)
+    out = str(tmp_path / "x.npz")
+    assert main(["refine", str(pkl), "--camera-stride", "3", "-o", out]) == 2
+    assert "--camera-stride: field 'camera_stride'" in capsys.readouterr().err
     # --camera-start times a --camera only
-    assert main(["refine", str(pkl), "--camera-start", "0", "-o", str(tmp_path / "x.npz")]) == 2
+    assert main(["refine", str(pkl), "--camera-start", "0", "-o", out]) == 2
     assert "no --camera" in capsys.readouterr().err
 
 

@@ -52,10 +52,17 @@ from typing import Any, Literal
 
 import numpy as np
 
+from physdyn import frontend
 from physdyn.errors import InputError, check_positive, describe_value
-from physdyn.formats._smpl import rest_pelvis
+from physdyn.formats._smpl import fk, rest_pelvis
 from physdyn.formats.trajectory import load_camera
-from physdyn.frontend import WorldFrame, camera_to_world_points, camera_to_world_pose
+from physdyn.frontend import (
+    SCALE_CONTRAST,
+    WorldFrame,
+    camera_to_world_points,
+    camera_to_world_pose,
+    invert_poses,
+)
 from physdyn.io import describe_file
 from physdyn.motion import Motion
 
@@ -89,6 +96,11 @@ def stored_focal(size: tuple[int, int] | np.ndarray) -> float:
     return 5000.0 / 256.0 * float(max(size))
 
 
+#: A scale the planted feet find this many times the one given, or less than its
+#: inverse, gets a warning.
+SCALE_MISMATCH = 1.5
+
+
 @dataclass(frozen=True, eq=False)
 class PhalpTrack:
     """One tracked person read from a PHALP / 4D-Humans file.
@@ -102,6 +114,9 @@ class PhalpTrack:
         focal: Focal length used for the depth [px].
         track: The track id read.
         filled: (T,) bool, True where a gap was interpolated.
+        camera_scale: Metres per unit of the camera trajectory's translation used.
+        scale_found: With a moving camera, :func:`physdyn.frontend.camera_scale`'s
+            ``(scale, contrast)`` of the trajectory from the track's planted feet.
     """
 
     motion: Motion
@@ -112,6 +127,8 @@ class PhalpTrack:
     focal: float
     track: int
     filled: np.ndarray
+    camera_scale: float = 1.0
+    scale_found: tuple[float, float] | None = None
 
     @property
     def sole_points(self) -> np.ndarray:
@@ -254,6 +271,8 @@ def read_phalp_track(
     gaps: Literal["error", "interpolate", "skip"] = "error",
     world: WorldFrame | np.ndarray = "opencv",
     camera_start: float | None = None,
+    camera_stride: int = 1,
+    camera_scale: float | Literal["auto"] = 1.0,
 ) -> PhalpTrack:
     """Read one person's track from a PHALP / 4D-Humans pickle.
 
@@ -275,6 +294,15 @@ def read_phalp_track(
             :func:`physdyn.frontend.world_rotation`.
         camera_start: Timestamp [s] of the video's first frame in a TUM
             ``camera`` file (default: its timestamps count from the video's start).
+        camera_stride: Video frames per frame index of a ``camera`` timed in frame
+            indices (DROID-SLAM's ``--stride``), see
+            :func:`physdyn.formats.trajectory.load_camera`.
+        camera_scale: Metres per unit of the ``camera``'s translation: 1 for a
+            metric trajectory (motion capture, a SLAM with depth or IMU); a
+            monocular SLAM run has none of its own, and ``"auto"`` takes the one
+            under which the track's planted feet stay put
+            (:func:`physdyn.frontend.camera_scale`, on the SMPL feet in the camera
+            frame, metric with the real ``focal``).
 
     Returns:
         The :class:`PhalpTrack`.
@@ -315,7 +343,7 @@ def read_phalp_track(
             f"missing in {len(missing)} frames, first {recs[missing[0]][0]!r}",
             hint="pass gaps='interpolate' or gaps='skip'; physdyn refine --gaps interpolate",
         )
-    E = load_camera(camera, frames=len(recs), fps=fps, start=camera_start)
+    E = load_camera(camera, frames=len(recs), fps=fps, start=camera_start, stride=camera_stride)
     if E is not None and len(E) != len(recs):
         raise InputError(
             str(camera) if not isinstance(camera, np.ndarray) else "camera",
@@ -417,6 +445,40 @@ def read_phalp_track(
 
     # Pelvis in the camera: SMPL rotates the root about J0, so pelvis = transl + J0.
     p_c = tr + rest_pelvis()
+    scale, fitted = 1.0, None
+    if E is not None:
+        feet_c = fk(Rg, p_c)[:, [10, 11]]  # SMPL's feet in the camera frame [m]
+        fitted = frontend.camera_scale(feet_c, invert_poses(E[idx]), fps)
+        if not np.isfinite(fitted[0]):
+            fitted = None
+        if camera_scale == "auto":
+            if fitted is None or fitted[1] < SCALE_CONTRAST:
+                raise InputError(
+                    str(camera) if not isinstance(camera, np.ndarray) else "camera",
+                    "camera_scale",
+                    "a camera that moves enough for its scale to show in the planted feet "
+                    f"(halving or doubling it moving them {SCALE_CONTRAST:g}x as much)",
+                    "no motion" if fitted is None else f"{fitted[1]:.2f}x at {fitted[0]:.3g}",
+                    hint="give the scale: camera_scale= (physdyn refine --camera-scale S)",
+                )
+            scale = fitted[0]
+        else:
+            scale = check_positive(
+                camera_scale, "camera_scale", str(path), "metres per unit (a positive number)"
+            )
+            if fitted is not None and fitted[1] >= SCALE_CONTRAST:
+                ratio = fitted[0] / scale
+                if not 1 / SCALE_MISMATCH < ratio < SCALE_MISMATCH:
+                    warnings.warn(
+                        f"{path}: the planted feet stay put with the camera trajectory's "
+                        f"translation scaled by {fitted[0]:.3g}, not the {scale:g} given: a "
+                        "monocular SLAM trajectory has no scale of its own; "
+                        "camera_scale='auto' (physdyn refine --camera-scale auto) uses "
+                        f"{fitted[0]:.3g}",
+                        stacklevel=2,
+                    )
+        E = E.copy()
+        E[:, :3, 3] *= scale
     R_wc = None if E is None else E[idx, :3, :3]
     T_wc = None if E is None else E[idx, :3, 3]
     R_w, p_w = camera_to_world_pose(Rg[:, 0], p_c, R_wc, T_wc, world=world)
@@ -440,6 +502,8 @@ def read_phalp_track(
         focal=f,
         track=int(track),
         filled=filled,
+        camera_scale=scale,
+        scale_found=fitted,
     )
 
 

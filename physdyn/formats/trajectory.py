@@ -5,11 +5,13 @@
   lines starting with ``#`` are comments.
 * Extrinsics ``.npy`` (MoviCam ``cam_ext.npy``): (N, 4, 4) **world-to-camera**.
 * A DROID-SLAM reconstruction folder (``demo.py --reconstruction_path``:
-  ``reconstructions/NAME/``, or its ``poses.npy``): ``poses.npy`` (N, 7)
+  ``reconstructions/NAME/``, or a poses file in it): ``poses.npy`` (N, 7)
   ``tx ty tz qx qy qz qw`` of the key frames, **world-to-camera** (lietorch's
   ``SE3`` order; DROID-SLAM inverts them to draw its cameras), and
-  ``tstamps.npy`` (N,), their frame indices (in the frames DROID-SLAM was given:
-  with ``--stride`` s, frame k of the video is s k). Read by :func:`read_droid`.
+  ``tstamps.npy`` (N,), their frame indices among the images DROID-SLAM was
+  given: with its ``--stride`` K (3 by default in its ``demo.py``) index k is
+  video frame K k (``load_camera(stride=K)``, ``physdyn refine --camera-stride K``).
+  Read by :func:`read_droid`, and always resampled at the video's frames.
 
 A trajectory with one pose per video frame is read pose by pose (its timestamps
 are not used). A TUM file with another number of poses (a key-frame trajectory:
@@ -70,7 +72,13 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """
     path = Path(path)
     if not path.is_file():
-        raise InputError(str(path), "(file)", "an existing TUM trajectory file", "no such file")
+        raise InputError(
+            str(path),
+            "(file)",
+            "an existing camera trajectory (a TUM text file, a DROID-SLAM reconstruction "
+            "folder or an (N, 4, 4) .npy)",
+            "no such file",
+        )
     try:
         text = path.read_text()
     except UnicodeDecodeError as exc:
@@ -127,26 +135,28 @@ def read_droid(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """Read the key-frame camera of a DROID-SLAM reconstruction folder.
 
     Args:
-        path: The folder (``reconstructions/NAME``) or its ``poses.npy``.
+        path: The folder (``reconstructions/NAME``: its ``poses.npy``), or a poses
+            file itself (N, 7); the frame indices are the ``tstamps.npy`` beside it.
 
     Returns:
         ``(frame indices (N,), cam_to_world (N, 4, 4))``: ``tstamps.npy`` and the
-        inverses of ``poses.npy``'s world-to-camera ``tx ty tz qx qy qz qw``.
+        inverses of the world-to-camera ``tx ty tz qx qy qz qw`` poses. The indices
+        count the frames DROID-SLAM was given (see ``stride`` of :func:`load_camera`).
 
     Raises:
         InputError: A missing file, poses that are not (N, 7) finite numbers with
             unit quaternions (within :data:`QUAT_TOL`), or tstamps that are not
-            (N,) frame indices.
+            (N,) increasing whole frame indices, naming the first bad entry.
     """
     path = Path(path)
-    folder = path if path.is_dir() else path.parent
-    poses_path, tstamps_path = folder / DROID_POSES, folder / DROID_TSTAMPS
+    poses_path = path / DROID_POSES if path.is_dir() else path
+    tstamps_path = poses_path.parent / DROID_TSTAMPS
     for f in (poses_path, tstamps_path):
         if not f.is_file():
             raise InputError(
-                str(folder),
-                f.name,
-                f"a DROID-SLAM reconstruction folder ({DROID_POSES} and {DROID_TSTAMPS})",
+                str(f),
+                "(file)",
+                f"a DROID-SLAM reconstruction ({DROID_POSES} and {DROID_TSTAMPS} in one folder)",
                 "no such file",
             )
     poses = load_npy(poses_path, "DROID-SLAM key-frame poses (N, 7)", "poses").astype(np.float64)
@@ -155,27 +165,35 @@ def read_droid(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
             str(poses_path), "poses", "(N, 7) tx ty tz qx qy qz qw, N >= 1", f"{poses.shape}"
         )
     bad = ~np.isfinite(poses).all(axis=1)
-    norm = np.linalg.norm(poses[:, 3:], axis=1)
-    bad |= np.abs(norm - 1.0) > QUAT_TOL
+    bad |= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) > QUAT_TOL
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
+        row = " ".join(f"{v:.6g}" for v in poses[i])
         raise InputError(
             str(poses_path),
             f"poses[{i}]",
-            "finite numbers with a unit quaternion qx qy qz qw",
-            f"{poses[i]}",
+            "7 finite numbers tx ty tz qx qy qz qw with a unit quaternion",
+            f"{row} ({int(bad.sum())} such poses)",
         )
     ts = load_npy(tstamps_path, "DROID-SLAM frame indices (N,)", "tstamps").astype(np.float64)
-    if ts.shape != (len(poses),) or not np.isfinite(ts).all() or (ts < 0).any():
+    if ts.shape != (len(poses),):
         raise InputError(
             str(tstamps_path),
             "tstamps",
-            f"({len(poses)},) frame indices >= 0, one per pose of {DROID_POSES}",
-            f"shape {ts.shape}" if ts.shape != (len(poses),) else f"{ts[:5]}...",
+            f"({len(poses)},) frame indices, one per pose of {poses_path.name}",
+            f"shape {ts.shape}",
         )
-    if not np.all(ts == np.round(ts)):
+    wrong = ~np.isfinite(ts) | (ts < 0) | (ts != np.round(ts))
+    if len(ts) > 1:
+        wrong[1:] |= ts[1:] <= ts[:-1]
+    if wrong.any():
+        i = int(np.flatnonzero(wrong)[0])
         raise InputError(
-            str(tstamps_path), "tstamps", "whole frame indices", f"{ts[ts != np.round(ts)][:3]}"
+            str(tstamps_path),
+            f"tstamps[{i}]",
+            "increasing whole frame indices >= 0"
+            + (f" (tstamps[{i - 1}] is {ts[i - 1]:g})" if i > 0 else ""),
+            f"{ts[i]:g}",
         )
     w2c = np.tile(np.eye(4), (len(poses), 1, 1))
     w2c[:, :3, :3] = Rotation.from_quat(poses[:, 3:]).as_matrix()  # x, y, z, w like lietorch
@@ -184,16 +202,16 @@ def read_droid(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _is_droid(path: Path) -> bool:
-    """A DROID-SLAM reconstruction folder, or its (N, 7) ``poses.npy`` with its tstamps."""
+    """A folder (read as a DROID-SLAM reconstruction), or an (N, 7) ``.npy`` with tstamps beside."""
     if path.is_dir():
         return True
     if path.suffix != ".npy" or not (path.parent / DROID_TSTAMPS).is_file():
         return False
     try:
-        shape = np.load(path, mmap_mode="r", allow_pickle=False).shape
-    except (ValueError, OSError, EOFError):
-        return False  # read_extrinsics names what it is
-    return len(shape) == 2 and shape[1] == 7
+        arr = np.load(path, mmap_mode="r", allow_pickle=False)
+    except Exception:  # not an array (a zip, text): read_extrinsics names what it is
+        return False
+    return isinstance(arr, np.ndarray) and arr.ndim == 2 and arr.shape[1] == 7
 
 
 def read_extrinsics(path: str | os.PathLike[str]) -> np.ndarray:
@@ -338,6 +356,7 @@ def load_camera(
     frames: int | None = None,
     fps: float | None = None,
     start: float | None = None,
+    stride: int = 1,
 ) -> np.ndarray | None:
     """World-to-camera extrinsics (N, 4, 4) from any camera argument.
 
@@ -347,31 +366,74 @@ def load_camera(
             text file (camera-to-world, inverted here), or a DROID-SLAM
             reconstruction folder (:func:`read_droid`).
         frames: The video's number of frames T; with ``fps``, a TUM file of
-            another length is resampled at the frames (:func:`resample_trajectory`).
+            another length, and a DROID-SLAM folder, are resampled at the frames
+            (:func:`resample_trajectory`).
         fps: The video's frame rate [1/s].
         start: Timestamp of the video's first frame [s], see :func:`resample_trajectory`.
+        stride: Video frames per frame index of the trajectory: DROID-SLAM's
+            ``--stride`` (its ``demo.py`` takes every 3rd image by default), for a
+            folder or a TUM file timed in frame indices.
 
     Returns:
         None for None, else (N, 4, 4) world-to-camera (N = T when resampled).
+
+    Raises:
+        InputError: A bad file (see the readers), ``start`` for a trajectory timed
+            in frame indices or for extrinsics, or ``stride`` for one timed in
+            seconds.
     """
+    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+        raise InputError("camera", "camera_stride", "a whole number of frames >= 1", f"{stride!r}")
     if camera is None:
         return None
-    if isinstance(camera, np.ndarray):
-        return _as_extrinsics(camera, "camera")
+    source = "camera" if isinstance(camera, np.ndarray) else str(camera)
+    if isinstance(camera, np.ndarray) or (
+        Path(camera).suffix == ".npy" and not _is_droid(Path(camera))
+    ):
+        for name, value, default in (("camera_start", start, None), ("camera_stride", stride, 1)):
+            if value != default:
+                raise InputError(
+                    source,
+                    name,
+                    f"no {name.split('_')[1]}: extrinsics have one pose per frame",
+                    f"{value}",
+                )
+        if isinstance(camera, np.ndarray):
+            return _as_extrinsics(camera, source)
+        return read_extrinsics(camera)
     path = Path(camera)
-    if _is_droid(path):
+    droid = _is_droid(path)
+    if droid:
         if start is not None:
             raise InputError(
-                str(path),
+                source,
                 "camera_start",
                 "no start time: a DROID-SLAM reconstruction's tstamps are frame indices",
                 f"{start}",
             )
         ts, c2w = read_droid(path)
-    elif path.suffix == ".npy":
-        return read_extrinsics(path)
     else:
         ts, c2w = read_tum(path)
-    if frames is not None and fps is not None and (len(c2w) != frames or start is not None):
-        c2w = resample_trajectory(ts, c2w, frames, fps, start, str(path))
+    if stride != 1:
+        if start is not None or not np.all(ts == np.round(ts)):
+            raise InputError(
+                source,
+                "camera_stride",
+                "a trajectory timed in frame indices (whole-number timestamps)",
+                "timestamps in seconds",
+            )
+        ts = ts * stride
+    elif droid and frames is not None and len(ts) > 1 and ts[-1] > 0:
+        ratio = (frames - 1) / ts[-1]
+        if ratio >= 1.8:
+            warnings.warn(
+                f"{source}: its last key frame is frame {ts[-1]:g} of a {frames}-frame "
+                f"video: if DROID-SLAM ran with --stride {round(ratio)} (its demo.py's default "
+                f"is 3), each of its frame indices is {round(ratio)} video frames: pass "
+                f"camera_stride={round(ratio)} (physdyn refine --camera-stride {round(ratio)})",
+                stacklevel=2,
+            )
+    resample = droid or len(c2w) != frames or start is not None
+    if frames is not None and fps is not None and resample:
+        c2w = resample_trajectory(ts, c2w, frames, fps, start, source)
     return invert_poses(c2w)
