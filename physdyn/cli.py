@@ -760,7 +760,17 @@ def _run_refine(args: argparse.Namespace) -> int:
     if args.camera_scale != 1.0:
         options["camera_scale"] = args.camera_scale
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
-    motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
+    if fmt == "phalp" and args.camera_scale == "auto":
+        from physdyn.formats.phalp import read_phalp_track
+
+        track = read_phalp_track(args.input, camera=args.camera, **options)
+        motion = track.motion
+        print(
+            f"camera: {track.camera_scale:.4g} m per unit of {args.camera}'s translation, the "
+            "scale under which the planted feet stay put (--camera-scale auto)"
+        )
+    else:
+        motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:
         print(f"read: {motion.source}")  # which track and records of a PHALP file
     if args.fps is None and _rate_unknown(args.input, fmt):

@@ -926,7 +926,7 @@ def _walk_seen_by(camera_c2w: np.ndarray, fps: float = 30.0) -> tuple[dict, Moti
     return recs, gt
 
 
-def test_monocular_camera_scale_from_the_planted_feet(tmp_path):
+def test_monocular_camera_scale_from_the_planted_feet(tmp_path, capsys):
     """A walk seen through the real TUM fr1_xyz hand-held camera (placed 3.5 m away),
     given as a monocular SLAM would (translation in units of 0.4 m): camera_scale="auto"
     finds 0.4 m per unit from the planted feet and puts the walk back where it was; the
@@ -954,6 +954,13 @@ def test_monocular_camera_scale_from_the_planted_feet(tmp_path):
     assert np.abs(shift - shift[0]).max() < 0.02  # the walk, moved as a whole
     with pytest.warns(UserWarning, match=r"scaled by 0\.4"):
         phalp.read_phalp_track(p, camera=E, world="y_up")
+    from physdyn.cli import main
+
+    tum = trajectory.write_tum(tmp_path / "slam.txt", np.arange(T, dtype=float), slam)
+    argv = ["refine", str(p), "--camera", str(tum), "--world", "y_up", "--scene", "floor"]
+    assert main([*argv, "--camera-scale", "auto", "-o", str(tmp_path / "r.npz")]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"camera: 0\.4\d* m per unit of .*slam\.txt's translation", out), out
     static = np.tile(np.eye(4), (T, 1, 1))
     with pytest.raises(InputError, match=r"field 'camera_scale'.*no motion"):
         phalp.read_phalp_track(p, camera=static, world="y_up", camera_scale="auto")
