@@ -318,8 +318,8 @@ def camera_scale(
     units), the planted foot is still: over each lag of :data:`SCALE_LAG`, the
     slower of the two feet moves ``d_t(s) = min_k |Δ(R p_k) + s Δc|``. The scale
     minimises the mean of ``d_t(s)^2`` over the ``1 - trim`` share of the lags
-    where it is smallest (flight, a turn on the spot and estimator outliers drop
-    out): a search on a log grid over four decades around
+    where it is smallest (so that lags in flight and estimator outliers do not
+    count): a search on a log grid over four decades around
     ``median |Δ(R p)| / median |Δc|``, then least squares on each lag's slower foot.
     On a 5 s synthetic walk seen through the TUM fr1_xyz camera (1.5 m of camera
     path), with the trajectory's units 0.4, 1 or 7 m, the scale is found within 1 %
