@@ -324,7 +324,12 @@ def camera_scale(
     On a 5 s synthetic walk seen through the TUM fr1_xyz camera (1.5 m of camera
     path), with the trajectory's units 0.4, 1 or 7 m, the scale is found within 1 %
     without noise; over 10 draws of white noise on the feet, within 7 % with 1 cm
-    and within 11 % with 3 cm.
+    and within 11 % with 3 cm. On the accuracy benchmark's simulated estimates
+    (:mod:`physdyn.estimate`: the CMU walk and the AIST++ dance, seeds 0-2, seen
+    through the real ORB-SLAM key frames), whose depth error drifts, it is 0-29 %
+    off the scale of the ORB trajectory fitted to the camera's motion capture
+    (contrast 1.16-1.51), where the paper's two-frame alignment on ground truth is
+    within 0.2 %: the body's depth is the ruler, so its error is the scale's.
 
     Args:
         feet_c: (T, 2, 3) the left and right foot in the camera frame [m].
