@@ -109,10 +109,18 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     if not rows:
         raise InputError(str(path), "(poses)", "at least one pose line", "none")
     a = np.asarray(rows)
-    T = np.tile(np.eye(4), (len(a), 1, 1))
-    T[:, :3, :3] = Rotation.from_quat(a[:, 4:8]).as_matrix()  # scipy order x, y, z, w like TUM
-    T[:, :3, 3] = a[:, 1:4]
-    return a[:, 0], T
+    return a[:, 0], _transforms(a[:, 1:8])
+
+
+def _transforms(tq: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) rigid transforms of (N, 7) rows ``tx ty tz qx qy qz qw``.
+
+    scipy's quaternion order (x, y, z, w) is TUM's and lietorch's (DROID-SLAM).
+    """
+    T = np.tile(np.eye(4), (len(tq), 1, 1))
+    T[:, :3, :3] = Rotation.from_quat(tq[:, 3:7]).as_matrix()
+    T[:, :3, 3] = tq[:, :3]
+    return T
 
 
 def write_tum(
@@ -195,10 +203,7 @@ def read_droid(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
             + (f" (tstamps[{i - 1}] is {ts[i - 1]:g})" if i > 0 else ""),
             f"{ts[i]:g}",
         )
-    w2c = np.tile(np.eye(4), (len(poses), 1, 1))
-    w2c[:, :3, :3] = Rotation.from_quat(poses[:, 3:]).as_matrix()  # x, y, z, w like lietorch
-    w2c[:, :3, 3] = poses[:, :3]
-    return ts, invert_poses(w2c)
+    return ts, invert_poses(_transforms(poses))
 
 
 def _is_droid(path: Path) -> bool:
@@ -387,9 +392,8 @@ def load_camera(
     if camera is None:
         return None
     source = "camera" if isinstance(camera, np.ndarray) else str(camera)
-    if isinstance(camera, np.ndarray) or (
-        Path(camera).suffix == ".npy" and not _is_droid(Path(camera))
-    ):
+    droid = not isinstance(camera, np.ndarray) and _is_droid(Path(camera))
+    if isinstance(camera, np.ndarray) or (Path(camera).suffix == ".npy" and not droid):
         for name, value, default in (("camera_start", start, None), ("camera_stride", stride, 1)):
             if value != default:
                 raise InputError(
@@ -402,7 +406,6 @@ def load_camera(
             return _as_extrinsics(camera, source)
         return read_extrinsics(camera)
     path = Path(camera)
-    droid = _is_droid(path)
     if droid:
         if start is not None:
             raise InputError(
