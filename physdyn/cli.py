@@ -202,6 +202,15 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--window", type=int, default=100, help="W-/WA-MPJPE window [frames]")
     p.add_argument(
+        "--frame",
+        choices=("result", "input"),
+        default="result",
+        help="where a physdyn result refined with --scene floor or auto is scored: 'result' "
+        "as stored, in the scene's world (default); 'input' moved back by its input_frame "
+        "into the frame of the file it was refined from, for a GT in that file's frame "
+        "(pose and trajectory metrics; penetration stays on the scene)",
+    )
+    p.add_argument(
         "--focal", type=_focal, default=None, help=f"{FOCAL_HELP}, for PHALP files among them"
     )
     output = p.add_mutually_exclusive_group()
@@ -222,6 +231,34 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     )
 
 
+def _scored_frame(joints: Any, input_frame: Any, path: str, frame: str) -> Any:
+    """A result's joints in the frame ``eval --frame`` scores them in, said on stderr.
+
+    Args:
+        joints: (T, 24, 3) the result's joints in its scene's world [m].
+        input_frame: (4, 4) its rigid transform to its input file's frame.
+        path: The result file, for the message.
+        frame: ``"result"`` (joints as stored) or ``"input"`` (moved back).
+
+    Returns:
+        (T, 24, 3) joints [m]; the result's sole points stay in the scene's world.
+    """
+    import numpy as np
+
+    R, t = input_frame[:3, :3], input_frame[:3, 3]
+    turn = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+    moved = f"turned {turn:.1f} deg and moved {float(np.linalg.norm(t)):.3f} m"
+    if frame == "input":
+        print(f"{path}: scored in its input file's frame ({moved}; --frame)", file=sys.stderr)
+        return joints @ R.T + t
+    print(
+        f"{path}: scored in the world it was refined in, {moved} from its input file's "
+        "(--frame input scores it against a ground truth in that file's frame)",
+        file=sys.stderr,
+    )
+    return joints
+
+
 def _run_eval(args: argparse.Namespace) -> int:
     import json
     import math
@@ -233,6 +270,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     from physdyn.scene import Scene
 
     stored_scenes: dict[str, Scene] = {}
+    input_frames: dict[str, np.ndarray] = {}  # results that refine moved before refining
     results: set[str] = set()  # the files that are physdyn results (forces, torques)
 
     def load(path: str) -> tuple[np.ndarray, float | None, np.ndarray | None, np.ndarray | None]:
@@ -268,6 +306,12 @@ def _run_eval(args: argparse.Namespace) -> int:
             stored = Scene.from_arrays(data, path)
             if stored is not None:
                 stored_scenes[path] = stored
+            if body is not None and "input_frame" in data:
+                from physdyn.result import checked_input_frame
+
+                frame = checked_input_frame(data["input_frame"], path)
+                if frame is not None and not np.allclose(frame, np.eye(4), atol=1e-9):
+                    input_frames[path] = frame
             if body is not None and {"tau", "contact_forces", "config"} <= set(data):
                 results.add(path)
         else:
@@ -334,6 +378,8 @@ def _run_eval(args: argparse.Namespace) -> int:
             )
         if pfps is not None and abs(pfps - fps) > 1e-6 * fps:
             raise InputError(path, "fps", f"{fps:g} (the frame rate of {args.gt})", f"{pfps:g}")
+        if path in input_frames:
+            joints = _scored_frame(joints, input_frames[path], path, args.frame)
         # A physdyn result carries its body: score its own soles, not the joint
         # approximation (which puts them a few millimetres off).
         rows[name] = metrics.evaluate(

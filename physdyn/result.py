@@ -27,7 +27,7 @@ from physdyn.qp import N_CONTACT, QPStatus
 from physdyn.scene import Scene
 from physdyn.scene_query import SceneQuery
 
-__all__ = ["BODY_KEYS", "FRAME_ARRAYS", "RefinedMotion", "result_body"]
+__all__ = ["BODY_KEYS", "FRAME_ARRAYS", "RefinedMotion", "checked_input_frame", "result_body"]
 
 #: Keys of a result file that describe the body it was refined on.
 BODY_KEYS = ("body_rest_joints", "body_scale", "mass", "gender")
@@ -292,12 +292,23 @@ class RefinedMotion:
             timings=timings,
             body=_stored_body(arrays),
             scene=scene,
-            input_frame=_input_frame(data.get("input_frame"), str(path)),
+            input_frame=checked_input_frame(data.get("input_frame"), str(path)),
         )
 
 
-def _input_frame(value: np.ndarray | None, source: str) -> np.ndarray | None:
-    """A result file's ``input_frame``: None, or a (4, 4) rigid transform."""
+def checked_input_frame(value: np.ndarray | None, source: str) -> np.ndarray | None:
+    """A result file's ``input_frame``, checked.
+
+    Args:
+        value: The stored array, or None when the file has none.
+        source: The file, for the error.
+
+    Returns:
+        None, or the (4, 4) rigid transform ``[[R, t], [0, 1]]``.
+
+    Raises:
+        InputError: Not (4, 4), NaN/inf, or a block that is not a rotation.
+    """
     if value is None:
         return None
     T = np.asarray(value, dtype=np.float64)

@@ -1083,6 +1083,49 @@ def test_cli_eval_scores_a_result_on_its_own_soles(short_walk, tmp_path, capsys)
     assert table[head + 2].split()[:2] == ["pred", f"{expected['root_force_mean']:.0f}"]
 
 
+def test_cli_eval_frame_input_scores_a_moved_result_in_its_files_frame(
+    short_walk, tmp_path, capsys
+) -> None:
+    """A result that `refine` moved before refining (its ``input_frame``) is scored as
+    stored by default, with a note; ``--frame input`` moves its joints back, so against a
+    ground truth in the input file's frame it scores what the unmoved result scores
+    against the unmoved truth; penetration stays on the scene's soles."""
+    import json
+
+    from physdyn.cli import main
+    from scipy.spatial.transform import Rotation
+
+    from physdyn.frontend import transform_motion
+
+    motion, body = short_walk
+    r = physdyn.refine(corrupt(motion, seed=2), body=body, progress=False)
+    turn = np.eye(4)
+    turn[:3, :3] = Rotation.from_rotvec(np.radians([6.0, 0.0, 4.0])).as_matrix()
+    turn[:3, 3] = [0.3, -0.7, 0.2]
+    plain = r.save(tmp_path / "plain.npz")
+    moved = replace(r, input_frame=turn).save(tmp_path / "moved.npz")
+    gt = motion.save(tmp_path / "gt.npz")
+    gt_input = transform_motion(motion, turn).save(tmp_path / "gt_input.npz")
+
+    def scores(*args: str) -> tuple[dict[str, float], str]:
+        assert main(["eval", *args, "--json"]) == 0
+        printed = capsys.readouterr()
+        return next(iter(json.loads(printed.out).values())), printed.err
+
+    truth, err = scores(str(plain), str(gt))
+    assert "scored in" not in err  # no input_frame, nothing to say
+    back, err = scores(str(moved), str(gt_input), "--frame", "input")
+    assert "scored in its input file's frame (turned 7.2 deg and moved 0.787 m" in err
+    as_stored, err = scores(str(moved), str(gt_input))
+    assert "--frame input scores it against a ground truth in that file's frame" in err
+    for key in truth:
+        assert back[key] == pytest.approx(truth[key], rel=1e-6, abs=1e-6), key
+    # As stored, the tilt is pose error to the hip-centred MPJPE, not to the aligned ones.
+    assert as_stored["MPJPE"] > truth["MPJPE"] + 20.0
+    assert as_stored["PA-MPJPE"] == pytest.approx(truth["PA-MPJPE"], rel=1e-6)
+    assert as_stored["penetration_pct"] == truth["penetration_pct"]
+
+
 @pytest.mark.filterwarnings("ignore:.*SMPL-H")  # the AMASS file's hand joints are dropped
 def test_cli_eval_reads_motion_files_as_ground_truth(short_walk, tmp_path, capsys) -> None:
     """`physdyn eval` takes the ground truth as a BVH or an AMASS file, as `refine` reads
