@@ -1092,9 +1092,9 @@ def test_cli_eval_frame_input_scores_a_moved_result_in_its_files_frame(
     against the unmoved truth; penetration stays on the scene's soles."""
     import json
 
-    from physdyn.cli import main
     from scipy.spatial.transform import Rotation
 
+    from physdyn.cli import main
     from physdyn.frontend import transform_motion
 
     motion, body = short_walk
