@@ -102,8 +102,10 @@ def _focal(text: str) -> float | str:
 
 
 FOCAL_HELP = (
-    "PHALP/4D-Humans focal length: the convention phalp or 4dhumans, or the camera's focal "
-    "length in pixels (1500 for the tracks in ../shared/data)"
+    "PHALP/4D-Humans focal length: the camera's focal length in pixels (1500 for the tracks "
+    "in ../shared/data), 'diagonal' (the default: the video's diagonal in pixels, a guess "
+    "for an unknown camera) or a stored convention, phalp or 4dhumans (a 37500 px lens for "
+    "1080p)"
 )
 
 
@@ -627,7 +629,10 @@ def _overlay_motion(
         motion = transform_motion(motion, np.linalg.inv(np.asarray(input_frame)))
         print(f"{role}: {path} moved into the result's world (its input_frame)")
     if camera_frame and focal is None:
-        print(f"{role}: {path} read at PHALP's own focal length: give --focal as to refine")
+        print(
+            f"{role}: {path} read at a focal length of the video's diagonal in pixels: give "
+            "--focal as to refine"
+        )
     return motion
 
 
@@ -806,15 +811,22 @@ def _run_refine(args: argparse.Namespace) -> int:
     if args.camera_scale != 1.0:
         options["camera_scale"] = args.camera_scale
     fmt = args.format or formats.detect_format(args.input)  # once: a pickle is unpickled
-    if fmt == "phalp" and args.camera_scale == "auto":
+    if fmt == "phalp":  # read as a track, to say what its focal length and scale are
         from physdyn.formats.phalp import read_phalp_track
 
         track = read_phalp_track(args.input, camera=args.camera, **options)
         motion = track.motion
-        print(
-            f"camera: {track.camera_scale:.4g} m per unit of {args.camera}'s translation, the "
-            "scale under which the planted feet stay put (--camera-scale auto)"
-        )
+        if args.focal is None:
+            H, W = track.image_size
+            print(
+                f"focal: {track.focal:.0f} px, the diagonal of the {W} x {H} video: a guess "
+                "for an unknown camera (--focal PX, the camera's own)"
+            )
+        if args.camera_scale == "auto":
+            print(
+                f"camera: {track.camera_scale:.4g} m per unit of {args.camera}'s translation, "
+                "the scale under which the planted feet stay put (--camera-scale auto)"
+            )
     else:
         motion = formats.read(args.input, format=fmt, camera=args.camera, **options)
     if motion.source and motion.source != args.input:
@@ -1023,8 +1035,8 @@ def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
     fixes = []
     if phalp_without_focal:
         fixes.append(
-            "pass the camera's focal length, --focal PX (the track's depths are PHALP's "
-            "stored ones, for its 256-pixel render)"
+            "pass the camera's focal length, --focal PX (the track's depths assume one of "
+            "the video's diagonal in pixels)"
         )
     if scene_spec not in ("floor", "auto"):
         fixes.append("--scene floor moves the motion onto y = 0")

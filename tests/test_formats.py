@@ -79,14 +79,27 @@ def test_phalp_real_clip_levelled(clip):
         assert 0.5 < speed < 2.0
 
 
-def test_phalp_stored_focal_is_default():
+def test_phalp_focal_default_is_the_videos_diagonal():
+    """Without a focal length the depth is read at the video's diagonal in pixels; the
+    stored convention (a 37500 px lens) puts the walker 111 "m" away, and with it the
+    estimator's depth noise: its pelvis jumps at tens of metres per second."""
     path = need("estimator/phalp_walk.pkl")
     tr = phalp.read_phalp_track(path)
-    assert tr.focal == pytest.approx(5000 / 256 * 1920)
-    assert 100 < -tr.motion.pelvis[:, 2].mean() < 120  # depth ~111 "m" in that convention
-    near = phalp.read_phalp_track(path, focal=PHONE_FOCAL)
-    np.testing.assert_allclose(near.motion.pelvis[:, 0], tr.motion.pelvis[:, 0])
-    np.testing.assert_allclose(near.motion.poses, tr.motion.poses)
+    assert tr.focal == pytest.approx(np.hypot(1080, 1920))
+    stored = phalp.read_phalp_track(path, focal="phalp")
+    assert stored.focal == pytest.approx(5000 / 256 * 1920)
+    assert 100 < -stored.motion.pelvis[:, 2].mean() < 120  # depth ~111 "m" in that convention
+    assert 5 < -tr.motion.pelvis[:, 2].mean() < 8  # 111 * 2203 / 37500
+    for other in (stored, phalp.read_phalp_track(path, focal=PHONE_FOCAL)):
+        np.testing.assert_allclose(other.motion.pelvis[:, 0], tr.motion.pelvis[:, 0])
+        np.testing.assert_allclose(other.motion.poses, tr.motion.poses)
+
+    def top_speed(track: phalp.PhalpTrack) -> float:
+        return float(np.linalg.norm(np.diff(track.motion.pelvis, axis=0), axis=1).max() * 30)
+
+    assert top_speed(stored) > 50.0 > 8.0 > top_speed(tr)  # m/s (measured 81.8 and 5.1)
+    with pytest.raises(InputError, match="expected 'diagonal', 'phalp', '4dhumans' or a focal"):
+        phalp.read_phalp_track(path, focal="wide")
 
 
 @pytest.mark.parametrize("clip,T", [("walk", 67), ("stair_up", 116)])
@@ -452,14 +465,14 @@ def test_phalp_synthetic_camera_and_focal(tmp_path):
     # A moving camera: world-to-camera extrinsics translate the world.
     E = np.tile(np.eye(4), (6, 1, 1))
     E[:, :3, 3] = [0.0, 0.0, -1.0]
-    m2 = formats.read(p, camera=E, world="y_up")
+    m2 = formats.read(p, camera=E, world="y_up", focal="phalp")  # the stored depth, 100
     np.testing.assert_allclose(m2.pelvis[:, 2], 101.0 + amass.rest_pelvis()[2])
     with pytest.raises(InputError, match="extrinsics"):
         formats.read(p, camera=E[:4])
     # A TUM key-frame trajectory (frames 0, 2, 5 of 6 at 25 fps) is resampled at the
     # records: a camera moving at constant speed is recovered exactly.
     E[:, 2, 3] = -1.0 - 0.1 * np.arange(6)
-    m2 = formats.read(p, camera=E, world="y_up")
+    m2 = formats.read(p, camera=E, world="y_up")  # at the default focal, the diagonal
     keys = np.array([0, 2, 5])
     kf = trajectory.write_tum(tmp_path / "kf.txt", keys / 25.0, frontend.invert_poses(E[keys]))
     with pytest.warns(UserWarning, match="3 poses for 6 frames"):
@@ -948,16 +961,18 @@ def test_monocular_camera_scale_from_the_planted_feet(tmp_path, capsys):
     slam = cam.copy()
     slam[:, :3, 3] = (cam[:, :3, 3] - cam[0, :3, 3]) / 0.4 + [2.0, -1.0, 0.5]
     E = frontend.invert_poses(slam)
-    track = phalp.read_phalp_track(p, camera=E, world="y_up", camera_scale="auto")
+    # _walk_seen_by's depths are metric at the stored focal length (--focal phalp).
+    track = phalp.read_phalp_track(p, camera=E, world="y_up", focal="phalp", camera_scale="auto")
     assert track.camera_scale == pytest.approx(0.4, rel=0.02)
     shift = track.motion.pelvis - gt.pelvis
     assert np.abs(shift - shift[0]).max() < 0.02  # the walk, moved as a whole
     with pytest.warns(UserWarning, match=r"scaled by 0\.4"):
-        phalp.read_phalp_track(p, camera=E, world="y_up")
+        phalp.read_phalp_track(p, camera=E, world="y_up", focal="phalp")
     from physdyn.cli import main
 
     tum = trajectory.write_tum(tmp_path / "slam.txt", np.arange(T, dtype=float), slam)
-    argv = ["refine", str(p), "--camera", str(tum), "--world", "y_up", "--scene", "floor"]
+    argv = ["refine", str(p), "--camera", str(tum), "--world", "y_up", "--focal", "phalp"]
+    argv += ["--scene", "floor"]
     assert main([*argv, "--camera-scale", "auto", "-o", str(tmp_path / "r.npz")]) == 0
     out = capsys.readouterr().out
     assert re.search(r"camera: 0\.4\d* m per unit of .*slam\.txt's translation", out), out

@@ -1676,6 +1676,27 @@ def test_cli_help_states_every_default(capsys) -> None:
     assert "--max-fps MAX_FPS highest displayed frame rate (default: 30.0)" in help_of("view")
 
 
+def test_cli_refines_a_real_track_at_the_videos_diagonal_without_a_focal(tmp_path, capsys):
+    """Given no ``--focal``, a PHALP track is read at the video's diagonal in pixels, and
+    says so: the real walk then refines on every frame, where the stored convention's
+    37500 px lens reset 40 % of them (its depth noise magnified 25 times)."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+    from physdyn.qp import QPStatus
+
+    pkl = str(shared_file("estimator/phalp_walk.pkl"))
+    statuses = {}
+    for focal in ([], ["--focal", "phalp"]):
+        out = tmp_path / f"w{len(focal)}.npz"
+        assert main(["refine", pkl, *focal, "-o", str(out)]) == 0
+        said = capsys.readouterr()
+        assert ("focal: 2203 px, the diagonal of the 1920 x 1080 video" in said.out) == (not focal)
+        statuses[bool(focal)] = RefinedMotion.load(out).status & 15
+    assert np.all(statuses[False] == QPStatus.SOLVED)
+    assert np.mean(statuses[True] != QPStatus.SOLVED) > 0.3  # measured 40 %
+
+
 def test_cli_focal_by_name_and_labels_checked_before_work(tmp_path, capsys) -> None:
     """``--focal 4dhumans`` is a convention, not a number that fails to parse; a label file
     of another length is refused before anything is done with the track."""
@@ -1688,7 +1709,8 @@ def test_cli_focal_by_name_and_labels_checked_before_work(tmp_path, capsys) -> N
     assert main(["refine", str(pkl), "--focal", "4dhumans", "--scene", "floor", "-o", out]) == 0
     capsys.readouterr()
     assert main(["refine", str(pkl), "--focal", "pixels", "-o", out]) == 2
-    assert "expected 'phalp', '4dhumans' or a focal length [px]" in capsys.readouterr().err
+    said = capsys.readouterr().err
+    assert "expected 'diagonal', 'phalp', '4dhumans' or a focal length [px]" in said
     labels = shared_file("estimator/phalp_stair_up_labels.csv")
     assert main(["refine", str(pkl), "--focal", "1500", "--contacts", str(labels), "-o", out]) == 2
     said = capsys.readouterr()
@@ -1710,10 +1732,13 @@ def test_cli_eval_reads_a_phalp_track_at_the_focal_length_given(tmp_path, capsys
     assert main(["refine", pkl, "--focal", "1500", "--scene", "flat", "-o", out]) == 0
     capsys.readouterr()
     scores = {}
-    for focal in ([], ["--focal", "1500"]):
-        assert main(["eval", out, pkl, "--json", *focal]) == 0
-        scores[bool(focal)] = json.loads(capsys.readouterr().out)["w"]["W-MPJPE"]
-    assert scores[True] < 0.5 * scores[False], scores  # measured 160 against 589 mm
+    for focal in ("phalp", "diagonal", "1500"):
+        assert main(["eval", out, pkl, "--json", "--focal", focal]) == 0
+        scores[focal] = json.loads(capsys.readouterr().out)["w"]["W-MPJPE"]
+    # The stored convention's 37500 px lens magnifies the depth noise 25 times; the
+    # diagonal's 2203 px is near the camera's 1500 (W-MPJPE fits a scale).
+    assert scores["1500"] < 0.5 * scores["phalp"], scores  # measured 160 against 589 mm
+    assert scores["diagonal"] < 1.1 * scores["1500"], scores  # measured 161
 
 
 def test_cli_refine_times_a_key_frame_camera_trajectory(tmp_path, capsys) -> None:

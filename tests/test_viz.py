@@ -350,5 +350,5 @@ def test_cli_view_puts_the_input_where_refine_put_it(tmp_path: Path, capsys) -> 
     assert "moved into the result's world" in said and "--focal" not in said
     html = tmp_path / "v.html"
     assert main(["view", str(out), "--reference", pkl, "-o", str(html)]) == 0
-    assert "read at PHALP's own focal length: give --focal" in capsys.readouterr().out
+    assert "the video's diagonal in pixels: give --focal as to refine" in capsys.readouterr().out
     assert "reference" in manifest(html.read_text())["overlays"]

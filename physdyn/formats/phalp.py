@@ -12,11 +12,21 @@ Focal-length convention (checked on the bundled clip by re-projecting
 with ``f_stored = 5000 / 256 * max(H, W)`` pixels on the full image, principal
 point at the image centre — the same number for PHALP (focal 5000 on its
 256-pixel render) and for the 4D-Humans demo (``scaled_focal_length``). That
-lens is a strong telephoto (37500 px for 1080p), so people sit ~100 m away.
-``focal="phalp"`` or ``"4dhumans"`` keeps the stored depths. A float ``f`` (the
-real camera's focal length in pixels of the full image) rescales the depth
-``tz -> tz * f / f_stored``; ``tx, ty`` are kept, which preserves the image
-projection of the root (``x / z * f`` is unchanged) and the body's metric size.
+lens is a strong telephoto (37500 px for 1080p), so people sit ~100 m away, and
+the estimator's per-frame depth noise is magnified as much: read so, the real
+walk in ``../shared/data`` has its pelvis jump at up to 82 m/s between frames
+(5.1 m/s at the diagonal's focal length, 3.7 at 1500 px), and ``physdyn refine``
+resets 40 % of its frames. A float ``f`` (the real camera's focal length in
+pixels of the full image) rescales the depth ``tz -> tz * f / f_stored``;
+``tx, ty`` are kept, which preserves the image projection of the root
+(``x / z * f`` is unchanged) and the body's metric size. When the camera's is
+not known, ``focal="diagonal"`` (the default) takes the video's diagonal in
+pixels, ``hypot(H, W)`` (2203 px for 1080p: a 47 degree horizontal field of
+view), the usual guess of video human-motion pipelines for an unknown camera; a
+phone's main camera is wider (the tests use 1500 px for the 1080p clips). Read
+at 2203 px, both real tracks refine on every frame (measured: root residual 176
+and 244 N, against 151 and 184 N at 1500 px). ``focal="phalp"`` or
+``"4dhumans"`` keeps the stored depths.
 
 3D keypoints: the 45 keypoints are **not** SMPL's 24 joints: the first 25 are
 OpenPose BODY_25 (nose, neck, right shoulder ... right heel), the other 20 the
@@ -67,8 +77,10 @@ from physdyn.io import describe_file
 from physdyn.motion import Motion
 
 __all__ = [
+    "FOCAL_CONVENTIONS",
     "OPENPOSE25",
     "PhalpTrack",
+    "focal_length",
     "is_phalp",
     "load_records",
     "read_phalp",
@@ -88,12 +100,36 @@ OPENPOSE25: tuple[str, ...] = (
 #: Keypoint indices of the sole points: left heel, left big toe, right heel, right big toe.
 SOLE_KEYPOINTS = (21, 19, 24, 22)
 
-Focal = Literal["phalp", "4dhumans"] | float
+Focal = Literal["diagonal", "phalp", "4dhumans"] | float
+#: The names ``focal`` takes besides a number [px] (the module docstring says what each is).
+FOCAL_CONVENTIONS = ("diagonal", "phalp", "4dhumans")
 
 
 def stored_focal(size: tuple[int, int] | np.ndarray) -> float:
     """Focal length [px] the stored ``camera`` translation assumes: 5000 / 256 * max(H, W)."""
     return 5000.0 / 256.0 * float(max(size))
+
+
+def focal_length(focal: Focal, size: tuple[int, int] | np.ndarray) -> float:
+    """The focal length [px] a ``focal`` option means for a video of ``size`` (H, W) [px].
+
+    Args:
+        focal: A focal length [px], ``"diagonal"`` (``hypot(H, W)``) or a stored
+            convention, ``"phalp"`` / ``"4dhumans"`` (:func:`stored_focal`).
+        size: (H, W) of the video [px].
+
+    Raises:
+        InputError: An unknown name, or a focal length that is not positive.
+    """
+    if isinstance(focal, str):
+        if focal not in FOCAL_CONVENTIONS:
+            expected = ", ".join(repr(c) for c in FOCAL_CONVENTIONS) + " or a focal length [px]"
+            raise InputError("focal", "focal", expected, repr(focal))
+        return float(np.hypot(*size)) if focal == "diagonal" else stored_focal(size)
+    f = float(focal)
+    if not np.isfinite(f) or f <= 0:
+        raise InputError("focal", "focal", "a positive focal length [px]", repr(focal))
+    return f
 
 
 #: A scale the planted feet find this many times the one given, or less than its
@@ -266,7 +302,7 @@ def read_phalp_track(
     path: str | os.PathLike[str],
     track: int | None = None,
     camera: str | os.PathLike[str] | np.ndarray | None = None,
-    focal: Focal = "phalp",
+    focal: Focal = "diagonal",
     fps: float = 30.0,
     gaps: Literal["error", "interpolate", "skip"] = "error",
     world: WorldFrame | np.ndarray = "opencv",
@@ -286,8 +322,9 @@ def read_phalp_track(
             per record of the file; a TUM file or DROID-SLAM folder with another
             number of poses (key frames) is resampled at the records by its
             timestamps, see :mod:`physdyn.formats.trajectory`.
-        focal: ``"phalp"`` / ``"4dhumans"`` (keep the stored depths) or the real
-            focal length [px] (rescale depth, see the module docstring).
+        focal: The real focal length [px], ``"diagonal"`` (the video's diagonal
+            in pixels, a guess for an unknown camera) or ``"phalp"`` /
+            ``"4dhumans"`` (keep the stored depths); see the module docstring.
         fps: Frame rate of the video [1/s] (not stored in the file).
         gaps: Policy for frames inside the track where the person is missing.
         world: Frame of the camera trajectory's world, see
@@ -414,18 +451,8 @@ def read_phalp_track(
             stacklevel=2,
         )
         Rg[bad], tr[bad], kp[bad], conf[bad] = np.nan, np.nan, np.nan, 0.0
-    f_s = stored_focal(size)
-    if isinstance(focal, str):
-        if focal not in ("phalp", "4dhumans"):
-            raise InputError(
-                "focal", "focal", "'phalp', '4dhumans' or a focal length [px]", repr(focal)
-            )
-        f = f_s
-    else:
-        f = float(focal)
-        if not np.isfinite(f) or f <= 0:
-            raise InputError("focal", "focal", "a positive focal length [px]", repr(focal))
-    tr[:, 2] *= f / f_s
+    f = focal_length(focal, size)
+    tr[:, 2] *= f / stored_focal(size)
 
     filled = np.zeros(n, dtype=bool)
     for i in missing if gaps == "interpolate" else []:
