@@ -248,7 +248,14 @@ def _refine_upsampled(
     progress: bool | None,
     dump_failures: str | os.PathLike[str] | None,
 ) -> RefinedMotion:
-    """Refine at k times the input rate and keep every k-th frame (the input's frames)."""
+    """Refine at k times the input rate and return the input's frames.
+
+    The state (q, v, poses, joints) and labels are every k-th step's; the contact
+    forces and torques of frame t are their means over the k steps from frame t to
+    t + 1 (the last frame: its one step), so that their impulse over the frame is
+    the one that moved the body: a sample every k-th step would alias the 60 Hz
+    forces (a contact that pushes in one step of two shows at either 0 or twice).
+    """
     T = motion.n_frames
     if contacts is not None:
         contacts = np.repeat(
@@ -264,6 +271,11 @@ def _refine_upsampled(
     # A frame is as good as the worst of the substeps that lead to it.
     sub = np.maximum.reduceat(r.status & 15, np.minimum(keep, len(r.status) - 1))
     status = (status & ~15) | np.maximum(status & 15, sub)
+    per_frame = np.diff(np.append(keep, len(r.status)))  # steps from each frame on
+
+    def frame_mean(x: np.ndarray) -> np.ndarray:
+        return np.add.reduceat(x, keep, axis=0) / per_frame.reshape(-1, *([1] * (x.ndim - 1)))
+
     iters = np.add.reduceat(r.iterations, keep)
     solve_time = np.add.reduceat(r.solve_time, keep)
     kkt = np.add.reduceat(r.kkt_solves, keep)
@@ -273,9 +285,9 @@ def _refine_upsampled(
         poses=r.poses[keep],
         pelvis=r.pelvis[keep],
         joints=r.joints[keep],
-        contact_forces=r.contact_forces[keep],
+        contact_forces=frame_mean(r.contact_forces),
         contact_labels=r.contact_labels[keep],
-        tau=r.tau[keep],
+        tau=frame_mean(r.tau),
         status=status,
         iterations=iters,
         solve_time=solve_time,

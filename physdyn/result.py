@@ -87,10 +87,13 @@ class RefinedMotion:
         pelvis: (T, 3) world pelvis position [m].
         joints: (T, 24, 3) world SMPL joint positions [m].
         contact_forces: (T, 4, 3) ground reaction forces at left_heel, left_toe,
-            right_heel, right_toe, world frame [N].
+            right_heel, right_toe, world frame [N], acting from frame t to t + 1
+            (of an input refined at k steps per frame, ``Config.min_fps``: their
+            mean over those k steps).
         contact_labels: (T, 4) the labels used, in [0, 1].
         tau: (T, 75) generalised forces; tau[:, :6] is the root residual
-            ("virtual force", base frame) [N, N m], the rest joint torques [N m].
+            ("virtual force", base frame) [N, N m], the rest joint torques [N m];
+            from frame t to t + 1 as ``contact_forces``.
         status: (T,) int: :class:`physdyn.qp.QPStatus` code, plus
             :data:`physdyn.refinement.REFERENCE_FILLED` where the reference was interpolated.
         iterations: (T,) ProxSuite iterations (0 where the hot start solved the frame).

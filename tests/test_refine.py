@@ -797,7 +797,18 @@ def test_low_frame_rate_is_upsampled_and_returned_at_its_own_rate(short_walk) ->
     assert k == 2 and substeps(motion.fps) == 1
     fine = physdyn.refine(slow.resample(k * slow.fps), body=body, progress=False)
     np.testing.assert_array_equal(fine.q[::k], r.q)
-    np.testing.assert_array_equal(fine.contact_forces[::k], r.contact_forces)
+    # Forces and torques are the means over each frame's steps: the same impulse.
+    for key in ("contact_forces", "tau"):
+        every = getattr(fine, key)
+        mean = np.concatenate([0.5 * (every[:-1:2] + every[1::2]), every[-1:]])
+        np.testing.assert_allclose(getattr(r, key), mean, rtol=1e-12, atol=1e-9)
+        assert not np.allclose(getattr(r, key), every[::k])  # not one step's sample
+    dt = 1.0 / fine.fps
+    np.testing.assert_allclose(
+        r.contact_forces[:-1, :, 1].sum() * k * dt,
+        fine.contact_forces[:-1, :, 1].sum() * dt,
+        rtol=1e-12,
+    )
 
 
 def test_motion_resample_keeps_coinciding_frames(short_walk) -> None:
