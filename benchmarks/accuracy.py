@@ -1011,6 +1011,8 @@ CONFIG_SWEEP = (
     ("slide_gate 0.05 m", {"slide_gate": 0.05}),
     ("slide_gate 0.08 m", {"slide_gate": 0.08}),
     ("slide_gate None (the label alone)", {"slide_gate": None}),
+    ("slide_release 0.01 s", {"slide_release": 0.01}),
+    ("slide_release 0.03 s", {"slide_release": 0.03}),
     ("w_touch 10", {"w_touch": 10.0}),
     ("w_touch 30", {"w_touch": 30.0}),
     ("touch_lead 0", {"touch_lead": 0.0}),

@@ -50,6 +50,7 @@ PAR = (
     "depenetration",
     "gate_ramp",
     "touch_speed",
+    "slide_release",
 )
 
 
@@ -109,6 +110,7 @@ def _fill_rows(
     non_penetration, gate_distance = par[18] > 0.5, par[19]
     force_cap, root_cap, inf = par[20], par[21], par[22]
     depenetration, gate_ramp, touch_speed = par[23], par[24], par[25]
+    release = par[26]  # 0: a labelled point above slide_gate is free
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -216,6 +218,10 @@ def _fill_rows(
                 f2 += e2 / dt
             lo[k], hi[k] = -slide_eps - f1, slide_eps - f1
             lo[K + k], hi[K + k] = -slide_eps - f2, slide_eps - f2
+        elif no_sliding and contact[k] and release > 0.0:
+            bound = slide_eps + (dist[k] - slide_gate) / release
+            lo[k], hi[k] = -bound - f1, bound - f1
+            lo[K + k], hi[K + k] = -bound - f2, bound - f2
     for i in range(28):
         p = 24 + i if i < K else i - K  # dynamics index of the QP's point i
         fn = 0.0

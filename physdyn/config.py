@@ -335,6 +335,20 @@ class Config:
             label that outlasts the real contact (or a reference foot floating a
             few cm above the floor) freezes a foot in the air while the root is
             pulled along, and the root residual diverges (see benchmarks/RESULTS.md).
+        slide_release: A labelled point h above ``slide_gate`` may slide at most
+            ``slide_eps + h / slide_release`` [m/s] along the surface (a time [s]):
+            released gradually, not all at once; ``None`` (the default): free above
+            the gate. Free, a toe crossing the gate while its label holds jumps by
+            the tracking error it was held against (4 cm in one 60 Hz step on the
+            real PHALP walk). On the accuracy benchmark (flat floor, 3 seeds) 0.03 s
+            took foot sliding from 5.41 to 4.75 mm and jitter from 15.2 to 13.6, for
+            W-MPJPE 151 -> 156 mm and PA-MPJPE 52.55 -> 52.60 mm, and the real PHALP
+            walk's sliding on its hand labels from 13.1 to 11.3 mm. It is not the
+            default because a point above the gate cannot push: what holds it is the
+            root residual (the walk's 147 -> 166 N), and a foot that hovers labelled
+            for long is held against the body (a swing foot caught by a post, with
+            the other hovering 3-4.5 cm up: one frame diverged and was reset, where
+            free it had none). ``paper`` gates by the label alone (``slide_gate`` None).
         non_penetration: Add the non-penetration rows (foot points and joints).
         depenetration_speed: Fastest a joint found inside the scene is moved out
             [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``
@@ -439,6 +453,7 @@ class Config:
     slide_eps: float = 1e-3
     slide_anchors: bool = True
     slide_gate: float | None = 0.03
+    slide_release: float | None = None
     non_penetration: bool = True
     depenetration_speed: float | None = None
     use_scene: bool = True
@@ -531,6 +546,7 @@ class Config:
             gate_ramp=None,
             depenetration_speed=None,
             slide_gate=None,
+            slide_release=None,
             slide_anchors=False,
             max_force=None,
             max_root_force=None,
@@ -570,6 +586,9 @@ class Config:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "config") -> Config:
         """Build from a dict; unknown keys are an error (a typo is not silently ignored)."""
+        if not isinstance(data, dict):
+            found = "null" if data is None else f"{type(data).__name__} {repr(data)[:40]}"
+            raise InputError(source, "(json)", "an object of Config fields {name: value}", found)
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:

@@ -383,6 +383,7 @@ class FrameQP:
             "depenetration": inf_or(c.depenetration_speed),
             "gate_ramp": 0.0 if c.gate_ramp is None else c.gate_ramp,
             "touch_speed": inf_or(c.touch_speed),
+            "slide_release": 0.0 if c.slide_release is None else c.slide_release,
         }
         self._depenetration = par["depenetration"]
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
@@ -660,8 +661,13 @@ class FrameQP:
                 keep = planted & (slid[:N_CONTACT] ** 2 + slid[N_CONTACT:] ** 2 <= ANCHOR_REACH**2)
                 anchors[keep] = anchor[keep]
                 ft += np.where(np.concatenate([keep, keep]), slid, 0.0) / dt  # NaN: not kept
-            lo[: 2 * N_CONTACT] = np.where(slide, -cfg.slide_eps - ft, -INF)
-            hi[: 2 * N_CONTACT] = np.where(slide, cfg.slide_eps - ft, INF)
+            bound = np.where(slide, cfg.slide_eps, INF)
+            if cfg.slide_release is not None and cfg.slide_gate is not None:
+                lifted = ref.contact & ~planted  # labelled, above the gate
+                opened = cfg.slide_eps + (d - cfg.slide_gate) / cfg.slide_release
+                bound = np.where(np.concatenate([lifted, lifted]), np.tile(opened, 2), bound)
+            lo[: 2 * N_CONTACT] = -bound - ft
+            hi[: 2 * N_CONTACT] = bound - ft
         pen = slice(2 * N_CONTACT, self._f_row0)
         nrm = surf.normal[self._to_points]  # normals in the dynamics' point order
         C[pen, :nv] = (dt * np.einsum("ki,kij->kj", nrm, J_pts))[self._order]

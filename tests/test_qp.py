@@ -218,6 +218,39 @@ def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tu
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_labelled_point_above_the_slide_gate_is_released_gradually(frames, backend) -> None:
+    """Labelled points at 0, 1 and 2 cm above the 3 cm gate may slide at slide_eps, then
+    eps + 1 cm / 0.03 s and eps + 2 cm / 0.03 s; unlabelled, or with slide_release None,
+    they are free."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    from physdyn.qp import Surface
+
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    d = np.concatenate([[0.01, 0.04, 0.05, 0.05], np.full(24, 0.5)])
+    surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
+    frame = replace(fr, contact=np.array([True, True, True, False]), anchor=None)
+    eps = Config.default().slide_eps
+    for release, bound in ((0.03, [eps, eps + 0.01 / 0.03, eps + 0.02 / 0.03]), (None, None)):
+        cfg = replace(Config.default(), slide_release=release)
+        assert cfg.slide_gate == 0.03
+        qp = FrameQP(body.model, cfg, 1 / 60, body.joint_radius, rot, backend=backend)
+        P, _ = qp.assemble(s, q, v, frame, surf)
+        # Rows t . J v_next in [l, u] around -t . J v: their half-width is the bound.
+        half = 0.5 * (P.u[:8] - P.l[:8])
+        for row in (0, 4):  # t1 and t2 of the four points
+            assert half[row] == pytest.approx(eps)
+            if bound is None:
+                assert np.all(P.u[row + 1 : row + 4] > 1e19)  # the solver's infinity
+            else:
+                np.testing.assert_allclose(half[row + 1 : row + 3], bound[1:], rtol=1e-9)
+                assert P.u[row + 3] > 1e19  # unlabelled: free
+    assert Config.paper().slide_release is None
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_a_joint_inside_is_moved_out_at_the_depenetration_speed(frames, backend) -> None:
     """19 mm inside at 60 Hz: a foot point's row asks for all of it in the step
     (1.14 m/s), a joint's for ``depenetration_speed`` (0.5 m/s), or all with None."""
