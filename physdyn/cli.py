@@ -11,7 +11,7 @@ import argparse
 import contextlib
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from physdyn.errors import InputError
 
@@ -268,6 +268,7 @@ def _run_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn import metrics
+    from physdyn.errors import check_positive, check_shape
     from physdyn.result import RefinedMotion, result_body
     from physdyn.scene import Scene
 
@@ -291,6 +292,15 @@ def _run_eval(args: argparse.Namespace) -> int:
         """
         from physdyn.refinement import subject_body
 
+        def incomplete(frames: int, lost: int) -> NoReturn:
+            raise InputError(
+                path,
+                "joints",
+                "a complete motion (eval scores every frame)",
+                f"{lost} of {frames} frames missing (NaN/inf)",
+                hint="refine the file first (it fills missing frames), or cut them",
+            )
+
         data = _load_npz(path) if path.endswith(".npz") else {}
         if data and "joints" not in data and "poses" not in data:
             raise InputError(
@@ -301,10 +311,18 @@ def _run_eval(args: argparse.Namespace) -> int:
             )
         if "joints" in data:
             joints = np.asarray(data["joints"], dtype=np.float64)
-            fps = float(data["fps"]) if "fps" in data else None
+            fps = (
+                check_positive(data["fps"], "fps", path, "a positive frame rate [Hz]")
+                if "fps" in data
+                else None
+            )
             contacts = np.asarray(data["contacts"]) if "contacts" in data else None
             body = result_body(data) if "q" in data else None
-            feet = None if body is None else body.point_positions(data["q"])[:, 24:]
+            feet = None
+            if body is not None:
+                want = (len(joints), body.model.nq)
+                q = check_shape(data["q"], want, "q", f"{path} (one row per frame of 'joints')")
+                feet = body.point_positions(q)[:, 24:]
             stored = Scene.from_arrays(data, path)
             if stored is not None:
                 stored_scenes[path] = stored
@@ -318,6 +336,8 @@ def _run_eval(args: argparse.Namespace) -> int:
                 results.add(path)
         else:
             motion, _ = _read_motion(path, args.focal)
+            if motion.missing.any():
+                incomplete(motion.n_frames, int(motion.missing.sum()))
             body = subject_body(motion)
             points = body.point_positions(body.q_from_smpl(motion.poses, motion.pelvis))
             own = motion.joints is not None and bool(np.isfinite(motion.joints).all())
@@ -326,7 +346,7 @@ def _run_eval(args: argparse.Namespace) -> int:
         if joints.ndim != 3 or joints.shape[1:] != (24, 3) or joints.shape[0] < 1:
             raise InputError(path, "joints", "an array (T, 24, 3) [m]", f"{joints.shape}")
         if not np.all(np.isfinite(joints)):
-            raise InputError(path, "joints", "finite values", "NaN/inf entries")
+            incomplete(len(joints), int(np.sum(~np.isfinite(joints).all(axis=(1, 2)))))
         return joints, fps, contacts, feet
 
     gt, fps, gt_contacts, gt_feet = load(args.gt)
@@ -512,10 +532,13 @@ def _run_view(args: argparse.Namespace) -> int:
     import numpy as np
 
     from physdyn.body import Humanoid
+    from physdyn.motion import check_subject
     from physdyn.result import result_body
 
     raw = _load_npz(args.result)
-    mass = args.mass if args.mass is not None else float(raw.get("mass", 70.0))
+    mass = args.mass
+    if mass is None:
+        mass = check_subject("mass", raw["mass"], args.result) if "mass" in raw else 70.0
     with _about(args.result):
         stored = result_body(raw, mass=mass)  # a physdyn result: the very body it was refined on
     if args.height is not None:
@@ -523,7 +546,7 @@ def _run_view(args: argparse.Namespace) -> int:
     elif stored is not None:
         body = stored
     elif "height" in raw:
-        body = Humanoid.from_height(float(raw["height"]), mass=mass)
+        body = Humanoid.from_height(check_subject("height", raw["height"], args.result), mass=mass)
     elif "joints" in raw and np.shape(raw["joints"])[1:] == (24, 3):
         body = Humanoid.from_joints(raw["joints"], mass=mass, source=args.result)
     else:
@@ -623,6 +646,11 @@ def _overlay_motion(
     import numpy as np
 
     motion, camera_frame = _read_motion(path, focal)
+    if motion.missing.any():  # the viewer draws every frame: fill them as refine does
+        from physdyn.reference import fill_missing
+
+        print(f"{role}: {path}: {int(motion.missing.sum())} missing frames interpolated")
+        motion = fill_missing(motion)
     if input_frame is not None:
         from physdyn.frontend import transform_motion
 
@@ -1273,18 +1301,25 @@ class _HelpWithDefaults(argparse.HelpFormatter):
         return f"{text} (default: %(default)s)"
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, as every other error is."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``physdyn`` command."""
     from functools import partial
 
     from physdyn import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="physdyn",
         description="Physically plausible, scene-aware human motion from monocular estimates.",
     )
     parser.add_argument("--version", action="version", version=f"physdyn {__version__}")
-    command = partial(argparse.ArgumentParser, formatter_class=_HelpWithDefaults)
+    command = partial(_Parser, formatter_class=_HelpWithDefaults)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=command)  # type: ignore[call-overload]
     for add, _, _ in _COMMANDS:
         add(sub)
@@ -1384,6 +1419,25 @@ def _check_outputs(args: argparse.Namespace) -> None:
             tempfile.TemporaryFile(dir=base).close()
         except OSError as exc:
             raise InputError(path, flag, "a writable folder", f"{base}: {exc.strerror}") from exc
+        if kind == "file" and p.exists():
+            for given in _inputs(args):
+                if Path(given).exists() and p.resolve() == Path(given).resolve():
+                    raise InputError(
+                        path, flag, "a file other than the inputs", "an input of the command"
+                    )
+
+
+#: The options that name an input file (a list for eval's PRED).
+_INPUTS = ("input", "result", "mesh", "pred", "gt", "reference", "contacts", "camera", "config")
+
+
+def _inputs(args: argparse.Namespace) -> list[str]:
+    """The input paths the command was given (``_check_outputs`` will not overwrite one)."""
+    found: list[str] = []
+    for name in _INPUTS:
+        value = getattr(args, name, None)
+        found += [str(v) for v in value] if isinstance(value, list) else [str(value)] * bool(value)
+    return found
 
 
 if __name__ == "__main__":

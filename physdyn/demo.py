@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from physdyn.errors import InputError
+
 __all__ = ["DEMO_N_STEPS", "demo_scene", "run_demo"]
 
 #: Heel strikes of the demo walk: ~6.5 s at 60 fps (~390 frames).
@@ -107,7 +109,8 @@ def run_demo(
         ``seconds`` (total wall time).
 
     Raises:
-        InputError: For an unknown preset.
+        InputError: For an unknown preset, or a folder where a file goes (or the
+            other way round) in ``out_dir``, before any work.
     """
     from physdyn import metrics, synthetic
     from physdyn.body import Humanoid
@@ -118,6 +121,12 @@ def run_demo(
     t_start = time.perf_counter()
     cfg = Config.preset(preset)  # fail early on a bad name
     out = Path(out_dir)
+    # Fail before the work, not with half the files written.
+    for name in ("result.npz", "input.npz", "gt.npz", "viewer.html", "report.md", "plots"):
+        if (out / name).is_dir() != (name == "plots") and (out / name).exists():
+            found = "a file" if name == "plots" else "a folder"
+            expected = "a folder to write into" if name == "plots" else "a file to write"
+            raise InputError(str(out / name), "(file)", expected, found)
     out.mkdir(parents=True, exist_ok=True)
     body = Humanoid.default()
     scene = demo_scene()

@@ -37,8 +37,20 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
 
     The temporary file lives in the same folder so the final ``os.replace`` is
     atomic. On an exception the temporary file is removed and ``path`` is untouched.
+
+    Raises:
+        InputError: ``path`` is a folder, or one of its folders is a file.
     """
     path = Path(path)
+    if path.is_dir():  # before the work: os.replace would fail after it
+        raise InputError(str(path), "(file)", "a file path to write", "a folder")
+    for folder in path.parents:
+        if folder.exists():
+            if not folder.is_dir():
+                raise InputError(
+                    str(path), "(file)", "a path whose folders exist", f"{folder} is a file"
+                )
+            break
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(
         dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp"

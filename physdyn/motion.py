@@ -19,7 +19,15 @@ from physdyn.errors import (
 )
 from physdyn.io import atomic_savez, load_npz
 
-__all__ = ["FPS_RANGE", "MASS_RANGE", "MAX_DISTANCE", "MAX_ROTATION", "STATURE_RANGE", "Motion"]
+__all__ = [
+    "FPS_RANGE",
+    "MASS_RANGE",
+    "MAX_DISTANCE",
+    "MAX_ROTATION",
+    "STATURE_RANGE",
+    "Motion",
+    "check_subject",
+]
 
 #: A person's stature [m] and mass [kg]: outside them the number is almost surely in
 #: other units (170 for cm, 1700 for mm, 154 for lb).
@@ -122,12 +130,10 @@ class Motion:
             betas = betas.ravel()
             check_finite(betas, "betas", src)
             object.__setattr__(self, "betas", betas)
-        for name, bounds, unit in (("height", STATURE_RANGE, "m"), ("mass", MASS_RANGE, "kg")):
+        for name in ("height", "mass"):
             val = getattr(self, name)
             if val is not None:
-                val = check_positive(val, name, src)
-                _check_range(val, bounds, name, src, unit)
-                object.__setattr__(self, name, val)
+                object.__setattr__(self, name, check_subject(name, val, src))
 
     @property
     def n_frames(self) -> int:
@@ -276,6 +282,26 @@ def _check_magnitude(a: np.ndarray, limit: float, field: str, source: str, unit:
             f"values within +-{limit:g} {unit}",
             f"{a[idx]:.3g} at {where} ({int(bad.any(axis=-1).sum())} such)",
         )
+
+
+def check_subject(name: str, value: Any, source: str) -> float:
+    """A subject's ``"height"`` [m] or ``"mass"`` [kg]: one number in its plausible range.
+
+    Args:
+        name: ``"height"`` (:data:`STATURE_RANGE`) or ``"mass"`` (:data:`MASS_RANGE`).
+        value: A number or a one-element array (as stored in an ``.npz``).
+        source: The file or argument, for the error.
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        InputError: Text, several values, NaN, or a value outside the range.
+    """
+    bounds, unit = (STATURE_RANGE, "m") if name == "height" else (MASS_RANGE, "kg")
+    val = check_positive(value, name, source)
+    _check_range(val, bounds, name, source, unit)
+    return val
 
 
 def _check_range(

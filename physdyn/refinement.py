@@ -16,7 +16,8 @@ fails, the next state is the reference's, placed out of the scene (raised off
 what it stands in, moved out of a wall a foot is inside), and the frame's status
 says so. Frames whose reference is NaN (estimator dropouts) are
 filled by interpolation between their valid neighbours (``REFERENCE_FILLED``
-flag). The loop never raises on a frame and never emits NaN.
+flag), and so is every frame a reader filled with confidence 0 (a PHALP gap read
+with ``gaps="interpolate"``). The loop never raises on a frame and never emits NaN.
 """
 
 from __future__ import annotations
@@ -198,6 +199,10 @@ def refine(
         result = _refine_upsampled(motion, k, body, scene, cfg, contacts, progress, dump_failures)
     else:
         result = _refine(motion, body, scene, cfg, contacts, progress, dump_failures)
+    if motion.confidence is not None and np.any(motion.confidence == 0.0):
+        result = replace(
+            result, status=np.where(motion.confidence == 0.0, REFERENCE_FILLED, 0) | result.status
+        )
     if result.reset_share > MAX_RESET_SHARE:
         warnings.warn(
             RefineWarning(

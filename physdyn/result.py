@@ -20,9 +20,9 @@ import numpy as np
 
 from physdyn.body import Humanoid
 from physdyn.config import Config
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_positive, describe_value
 from physdyn.io import atomic_savez
-from physdyn.motion import Motion
+from physdyn.motion import Motion, check_subject
 from physdyn.qp import N_CONTACT, QPStatus
 from physdyn.scene import Scene
 from physdyn.scene_query import SceneQuery
@@ -66,12 +66,12 @@ def result_body(data: Any, mass: float | None = None) -> Humanoid | None:
     return _stored_body(data, mass)
 
 
-def _stored_body(data: Any, mass: float | None = None) -> Humanoid:
+def _stored_body(data: Any, mass: float | None = None, source: str = "result") -> Humanoid:
     """The body of :data:`BODY_KEYS` (all present); ``Humanoid`` checks the gender."""
     return Humanoid.from_rest_joints(
         data["body_rest_joints"],
-        float(data["body_scale"]),
-        float(data["mass"]) if mass is None else mass,
+        check_positive(data["body_scale"], "body_scale", source),
+        check_subject("mass", data["mass"], source) if mass is None else mass,
         str(data["gender"]),  # type: ignore[arg-type]
     )
 
@@ -275,7 +275,7 @@ class RefinedMotion:
                 )
         iters = data.get("iterations", np.zeros(len(arrays["q"]), int))
         kkt = data.get("kkt_solves", np.zeros_like(iters))
-        timings = json.loads(str(data["timings"])) if "timings" in data else {}
+        timings = _timings(data.get("timings"), str(path))
         scene = Scene.from_arrays(data, str(path))
         return cls(
             q=arrays["q"],
@@ -290,13 +290,29 @@ class RefinedMotion:
             iterations=iters,
             solve_time=arrays["solve_time"],
             kkt_solves=kkt,
-            fps=float(arrays["fps"]),
+            fps=check_positive(arrays["fps"], "fps", str(path), "a positive frame rate [Hz]"),
             config=Config.from_json(str(arrays["config"]), str(path)),
             timings=timings,
-            body=_stored_body(arrays),
+            body=_stored_body(arrays, source=str(path)),
             scene=scene,
             input_frame=checked_input_frame(data.get("input_frame"), str(path)),
         )
+
+
+def _timings(value: Any, source: str) -> dict[str, float]:
+    """A result file's ``timings``: JSON text of {stage: seconds}, or {} when absent."""
+    if value is None:
+        return {}
+    expected = "JSON text of {stage: seconds} (physdyn refine --out)"
+    try:
+        timings = json.loads(str(value))
+    except json.JSONDecodeError:
+        timings = None
+    if not isinstance(timings, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in timings.values()
+    ):
+        raise InputError(source, "timings", expected, describe_value(value))
+    return {str(k): float(v) for k, v in timings.items()}
 
 
 def checked_input_frame(value: np.ndarray | None, source: str) -> np.ndarray | None:

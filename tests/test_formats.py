@@ -315,10 +315,18 @@ def test_key_frame_trajectory_resampled_by_timestamps(tmp_path):
         warnings.filterwarnings("ignore", ".*9 poses for")
         held = frontend.invert_poses(trajectory.load_camera(late, frames=T, fps=fps))
     np.testing.assert_allclose(held[:12], np.broadcast_to(c2w[12], (12, 4, 4)), atol=1e-6)
-    # Timestamps that go back are refused, naming the pose.
+    # Timestamps that go back are refused, naming the line (the file's header is line 1),
+    # in a key-frame trajectory and in one read pose by pose alike.
     bad = trajectory.write_tum(tmp_path / "bad.txt", np.array([0.0, 0.1, 0.05]), c2w[:3])
-    with pytest.raises(InputError, match="timestamp of pose 2"):
+    with pytest.raises(InputError, match=r"line 4: timestamp.*line 3 is at 0\.1"):
         trajectory.load_camera(bad, frames=T, fps=fps)
+    back = np.arange(T) / fps
+    back[5] = back[3]
+    back_file = trajectory.write_tum(tmp_path / "back.txt", back, c2w)
+    with pytest.raises(InputError, match="timestamps that increase"):
+        trajectory.load_camera(back_file, frames=T, fps=fps)
+    with pytest.raises(InputError, match="timestamp of pose 2"):  # arrays: by pose
+        trajectory.resample_trajectory(np.array([0.0, 0.1, 0.05]), c2w[:3], T, fps)
     # One pose per frame is still read pose by pose, whatever its timestamps.
     same = trajectory.write_tum(tmp_path / "all.txt", t0 + np.arange(T) * 7.0, c2w)
     np.testing.assert_allclose(

@@ -188,6 +188,8 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
                 stack.append(last if last is not None else -1)
                 i += 1
             elif t == "}":
+                if not stack:
+                    raise ValueError("a '}' that closes no '{'")
                 stack.pop()
                 i += 1
             elif t == "OFFSET":
@@ -207,6 +209,8 @@ def parse_bvh(path: str | os.PathLike[str]) -> Bvh:
                 i += 2 + n
             else:
                 raise ValueError(f"unexpected token {tok[i]!r}")
+        if stack:
+            raise ValueError(f"MOTION with {len(stack)} '{{' of the hierarchy not closed")
         i += 1
         part = "MOTION"
         if tok[i].rstrip(":").upper() != "FRAMES":

@@ -68,7 +68,8 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
 
     Raises:
         InputError: Missing or binary file, a line that is not 8 finite numbers
-            or whose quaternion is not unit (within :data:`QUAT_TOL`), naming the line.
+            or whose quaternion is not unit (within :data:`QUAT_TOL`), or timestamps
+            that do not increase, naming the line.
     """
     path = Path(path)
     if not path.is_file():
@@ -83,7 +84,7 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
         text = path.read_text()
     except UnicodeDecodeError as exc:
         raise InputError(str(path), "(file)", "a TUM text trajectory", describe_file(path)) from exc
-    rows = []
+    rows, lines = [], []
     for i, line in enumerate(text.splitlines(), 1):
         s = line.strip()
         if not s or s.startswith("#"):
@@ -106,9 +107,19 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
                 str(path), f"line {i}: qx qy qz qw", "a unit quaternion", f"norm {norm:.4g}"
             )
         rows.append(vals)
+        lines.append(i)
     if not rows:
         raise InputError(str(path), "(poses)", "at least one pose line", "none")
     a = np.asarray(rows)
+    back = np.flatnonzero(np.diff(a[:, 0]) <= 0)
+    if back.size:  # a trajectory read pose by pose would take them in the wrong order
+        k = int(back[0]) + 1
+        raise InputError(
+            str(path),
+            f"line {lines[k]}: timestamp",
+            f"timestamps that increase (line {lines[k - 1]} is at {a[k - 1, 0]:.6f})",
+            f"{a[k, 0]:.6f}",
+        )
     return a[:, 0], _transforms(a[:, 1:8])
 
 

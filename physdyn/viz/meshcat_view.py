@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_shape
+from physdyn.errors import InputError, check_shape, describe_value
 
 if TYPE_CHECKING:
     import meshcat
@@ -996,7 +996,7 @@ def result_arrays(
     shapes = {
         "contact_forces": (T, 4, 3),
         "contact_labels": (T, 4),
-        "tau": (T, None),
+        "tau": (T, None if body is None else body.model.nv),
         "status": (T,),
         "solve_time": (T,),
     }
@@ -1004,8 +1004,13 @@ def result_arrays(
         if k in out:
             if k == "status":
                 arr = np.asarray(out[k])
-                if arr.shape != shape:
-                    raise InputError(source, k, f"an array {shape}", f"{arr.shape}")
+                whole = arr.dtype.kind in "iub" or (
+                    arr.dtype.kind == "f"
+                    and bool(np.all(np.isfinite(arr) & (arr == np.round(arr))))
+                )
+                if arr.shape != shape or not whole or bool(np.any(arr < 0)):
+                    found = f"{arr.shape}" if arr.shape != shape else describe_value(arr)
+                    raise InputError(source, k, f"an array {shape} of status codes >= 0", found)
                 out[k] = arr.astype(np.int64)
             else:
                 out[k] = check_shape(out[k], shape, k, source)
