@@ -1063,8 +1063,8 @@ def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
     fixes = []
     if phalp_without_focal:
         fixes.append(
-            "pass the camera's focal length, --focal PX (the track's depths assume one of "
-            "the video's diagonal in pixels)"
+            "pass the camera's focal length, --focal PX (the track's depths assume a focal "
+            "length of the video's diagonal in pixels)"
         )
     if scene_spec not in ("floor", "auto"):
         fixes.append("--scene floor moves the motion onto y = 0")
