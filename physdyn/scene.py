@@ -1411,7 +1411,10 @@ class Scene:
             except InputError:
                 hm = None  # a corrupt cache entry is rebuilt, never fatal
         if hm is None:
-            hm = HeightMap(b, res, self._build_grid(b, res, method), key)
+            try:
+                hm = HeightMap(b, res, self._build_grid(b, res, method), key)
+            except InputError as exc:  # the scene's name (its mesh file), not the class's
+                raise exc.about(self.name) if exc.source == "HeightMap" else exc from None
             if use_cache:
                 try:
                     hm.save(path)
