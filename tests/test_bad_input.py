@@ -186,3 +186,36 @@ def test_eval_says_a_motion_with_missing_frames_is_incomplete(files, tmp_path, c
     assert main(["view", str(files["result"]), "--gt", str(path), "-o", str(out)]) == 0
     assert "3 missing frames interpolated" in capsys.readouterr().out
     assert out.stat().st_size > 0
+
+
+def test_a_focal_length_no_lens_has_is_warned_about(tmp_path) -> None:
+    import joblib
+    from test_formats import _phalp_records
+
+    path = tmp_path / "track.pkl"
+    joblib.dump(_phalp_records(), path)
+    with pytest.warns(UserWarning, match=r"1e-09 px gives the 1920 x 1080 video .* of 180 deg"):
+        physdyn.formats.read(path, focal=1e-9)
+
+
+@pytest.mark.filterwarnings("ignore:.*3 poses for 6 frames")  # said as well, rightly
+def test_a_droid_reconstruction_past_the_video_is_warned_about(tmp_path) -> None:
+    from physdyn.formats import trajectory
+
+    folder = tmp_path / "reconstruction"
+    folder.mkdir()
+    poses = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (3, 1))
+    np.save(folder / "poses.npy", poses)
+    np.save(folder / "tstamps.npy", np.array([0.0, 100.0, 200.0]))
+    with pytest.warns(UserWarning, match="run to frame 200 of a 6-frame video"):
+        trajectory.load_camera(folder, frames=6, fps=30.0)
+
+
+def test_a_movicam_array_that_is_a_folder_is_named(tmp_path) -> None:
+    from physdyn.errors import InputError
+    from physdyn.formats.movicam import read_movicam_sequence
+
+    np.save(tmp_path / "cam_ext.npy", np.tile(np.eye(4), (5, 1, 1)))
+    (tmp_path / "pred_con_gt.npy").mkdir()
+    with pytest.raises(InputError, match=r"pred_con_gt\.npy: field '\(file\)'.*found a folder"):
+        read_movicam_sequence(tmp_path)

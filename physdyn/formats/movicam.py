@@ -70,6 +70,9 @@ def read_movicam_sequence(
     E = read_extrinsics(folder / "cam_ext.npy")
     N = len(E)
     labels = joints = None
+    for name in ("pred_con_gt.npy", "3d_joints.npy"):  # a folder there is not "no file"
+        if (folder / name).is_dir():
+            raise InputError(str(folder / name), "(file)", "a .npy array", "a folder")
     if (folder / "pred_con_gt.npy").is_file():
         labels = _load_npy(folder / "pred_con_gt.npy", "labels")
         if labels.shape != (N, 4):

@@ -118,6 +118,10 @@ def focal_length(focal: Focal, size: tuple[int, int] | np.ndarray) -> float:
             convention, ``"phalp"`` / ``"4dhumans"`` (:func:`stored_focal`).
         size: (H, W) of the video [px].
 
+    Warns:
+        UserWarning: A focal length whose horizontal field of view is below 1 or
+            above 150 degrees.
+
     Raises:
         InputError: An unknown name, or a focal length that is not positive.
     """
@@ -129,6 +133,13 @@ def focal_length(focal: Focal, size: tuple[int, int] | np.ndarray) -> float:
     f = float(focal)
     if not np.isfinite(f) or f <= 0:
         raise InputError("focal", "focal", "a positive focal length [px]", repr(focal))
+    fov = float(np.degrees(2.0 * np.arctan(0.5 * size[1] / f)))
+    if not 1.0 <= fov <= 150.0:  # no lens: another unit, or a crop's focal length
+        warnings.warn(
+            f"a focal length of {f:g} px gives the {size[1]} x {size[0]} video a horizontal "
+            f"field of view of {fov:.3g} deg: it should be in pixels of the full image",
+            stacklevel=3,
+        )
     return f
 
 
