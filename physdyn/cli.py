@@ -1190,8 +1190,8 @@ def _print_support(result: Any, scene: Any, fixes: str) -> None:
 #: How far a sole point [m] and a joint's sphere [m] may end inside the scene before
 #: ``refine`` warns. The QP's rows hold the soles to within a millimetre; the joints'
 #: spheres are rough, and the rows of a joint beside a riser are the height map's
-#: (but the foot joints'): a foot joint's 2 cm sphere lifted over a riser's edge
-#: clips it by up to 17 mm (examples/refine_on_stairs.py).
+#: (but the foot joints', which take the mesh's there: a foot joint's 2 cm sphere
+#: lifted over a riser's edge ends up to 4 mm inside, examples/refine_on_stairs.py).
 INSIDE_SOLE, INSIDE_JOINT = 0.01, 0.05
 
 

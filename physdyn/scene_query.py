@@ -11,6 +11,8 @@ where the mesh decides (Coal, through :class:`physdyn.scene.Scene`):
   the wall (:meth:`SceneQuery._beside_wall`), and a fast foot point the wall or
   the low top it would run into this step (:meth:`SceneQuery._wall_ahead`,
   :meth:`SceneQuery._top_ahead`);
+* a foot joint's sphere that reaches over an edge takes the mesh's nearest surface
+  (:meth:`SceneQuery._edge_rows`);
 * a joint whose height-map row the mesh contradicts by 2 cm has no row;
 * after the solve, a foot point whose step enters a solid's side takes that side
   and the frame is solved again (:meth:`SceneQuery.sides_entered`).
@@ -143,6 +145,7 @@ class SceneQuery:
             i = fj[walls[0]]
             d[i], n[i], clear[i] = walls[1][walls[0]], walls[2][walls[0]], walls[1][walls[0]]
             fixed[i] = True
+        fixed[self._edge_rows(p, d, n, clear, fj[~fixed[fj]])] = True
         # A joint under an overhang (a hand under a table), beside a riser, or above a
         # riser's steep height-map cell sees a distance the mesh does not have: trust
         # the mesh there and drop the row. A point above a level cell of the height map
@@ -156,6 +159,48 @@ class SceneQuery:
             drop = near[sd > d[near] + 0.02]
             d[drop], clear[drop] = 1e6, np.inf
         return p, clear, n, d
+
+    def _edge_rows(
+        self, p: np.ndarray, d: np.ndarray, n: np.ndarray, clear: np.ndarray, i: np.ndarray
+    ) -> np.ndarray:
+        """Foot-joint spheres whose reach holds a surface above their bottom: the mesh's row.
+
+        The height map sees only the surface under a sphere's centre: lifted over a
+        riser's edge, the sphere's side meets the edge while its centre is still over
+        the lower tread (examples/refine_on_stairs.py: 17 mm inside for a frame, the
+        real PHALP climb 11 mm). Where the height map within ``r`` plus a cell rises
+        above the sphere's bottom, the mesh's nearest surface (its distance less
+        ``r``; its normal, around an edge up and back, lets the sphere slide over it
+        where a wall's would stop it) is the row when it is nearer. Measured: the
+        stair example's deepest swing sphere 16.9 -> 4.3 mm (its jitter 72.3 ->
+        70.8), the real PHALP climb's 11.0 -> 0.0 mm.
+
+        Args:
+            p: (28, 3) the points, foot points first, as in :meth:`_measure`.
+            d: (28,) their rows' distances [m], changed in place.
+            n: (28, 3) their rows' normals, changed in place.
+            clear: (28,) their clearances [m], changed in place.
+            i: Indices into ``p`` of the foot-joint spheres to check.
+
+        Returns:
+            The indices whose row is now the mesh's.
+        """
+        if i.size == 0:
+            return i
+        r = self.radius[i]
+        reach = float(r.max()) + self._cell
+        high = self.scene.highest_near(p[i, 0], p[i, 2], reach)
+        ask = i[high > p[i, 1] - r]
+        if ask.size == 0:
+            return ask
+        dm, nm = self.scene.nearest_surface(p[ask])
+        dm = dm - self.radius[ask]
+        # Nearer than the height map's row, and not under it (an overhang's row is the
+        # joints' check below, which drops it).
+        nearer = (dm < d[ask] - 1e-4) & (d[ask] > -_OVERHANG_CHECK)
+        k = ask[nearer]
+        d[k], n[k], clear[k] = dm[nearer], nm[nearer], dm[nearer]
+        return k
 
     def _beside_wall(
         self, feet: np.ndarray, d: np.ndarray, radius: np.ndarray | float = 0.0

@@ -544,8 +544,9 @@ def test_a_planted_foot_keeps_its_joint_sphere_out_of_the_riser_ahead() -> None:
     """The stair example's walk: the corrupted estimate puts the standing feet a few
     centimetres past the footholds the ground truth places against the risers. While a
     foot's sole points are labelled in contact its foot joint's sphere stays out of the
-    riser (35 mm inside over 98 frames when only the sole points took walls); the soles
-    stay out too."""
+    riser (35 mm inside over 98 frames when only the sole points took walls); lifted
+    over a riser's edge it ends at most 5 mm inside (17 mm on the height map's rows,
+    3.0 and 4.3 mm measured); the soles stay out too."""
     from physdyn import synthetic
     from physdyn.scene import Scene
 
@@ -563,6 +564,7 @@ def test_a_planted_foot_keeps_its_joint_sphere_out_of_the_riser_ahead() -> None:
         on = planted[:, soles].any(axis=1)
         assert on.sum() > 100
         assert depth[on].max() < 1e-3
+        assert depth[~on].max() < 5e-3
     assert scene.signed_distance(points[:, 24:].reshape(-1, 3)).min() > -1e-3
 
 

@@ -81,9 +81,9 @@ def test_the_real_stair_climb_steps_over_its_box_edges_without_a_jerk() -> None:
     """The real PHALP climb on `--scene auto`'s boxes, refined at 60 fps so that every
     step of the loop is seen (a 30 fps track is refined at 60 Hz and returned at its
     own frames): with the swing feet raised in the reference the feet's vertical force
-    stays lower (99th percentile over the steps 1.77 against 2.65 body weights, both
-    measured), the root residual is smaller (193 against 245 N) and no sole point
-    ends a step inside a box. The largest single step is not lower (3.22 against 2.95
+    stays lower (99th percentile over the steps 1.75 against 2.29 body weights, both
+    measured), the root residual is smaller (192 against 260 N) and no sole point
+    ends a step inside a box. The largest single step is not lower (3.22 against 2.86
     body weights): with the lift it is a toe's push on the floor, 1.7 cm above it
     (inside the proximity gate), at 0.45 s, before any box."""
     from conftest import shared_file
