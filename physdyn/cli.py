@@ -872,6 +872,11 @@ def _run_refine(args: argparse.Namespace) -> int:
             of=motion.source or args.input,
         )
     estimate = formats.is_estimate(args.input, fmt)
+    if estimate and fmt == "movicam" and args.focal is None:  # its PHALP pickle, read so
+        print(
+            "focal: the diagonal of the video in pixels: a guess for an unknown camera "
+            "(--focal PX, the camera's own)"
+        )
     zero_lag = args.smooth == "zero-lag"
     if args.smooth in ("on", "zero-lag") or (args.smooth == "auto" and estimate):
         from physdyn.frontend import estimate_smoothing, smooth_estimate

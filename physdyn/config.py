@@ -501,6 +501,13 @@ class Config:
                 f"at most gate_distance ({self.gate_distance}) [m], or none",
                 repr(self.gate_ramp),
             )
+        if self.slide_release is not None and self.slide_release <= 0.0:
+            raise InputError(
+                "Config",
+                "slide_release",
+                "a positive time [s], or none (off)",
+                repr(self.slide_release),
+            )
         if self.foot_lock > 1.0:
             raise InputError("Config", "foot_lock", "a share in [0, 1]", repr(self.foot_lock))
         if self.max_iter < 1:

@@ -160,7 +160,11 @@ class RefinedMotion:
         it touches as the QP models it (:class:`SceneQuery`, without its look
         ahead): the height map's, but the mesh's over a height map's steep cell
         (a riser's edge, where the bilinear cell's tilted normal is no surface:
-        it flagged vertical forces there) or beside a wall.
+        it flagged vertical forces there) or beside a wall. The clearances are the
+        frames' own; of an input refined at k steps per frame the forces are the
+        means over the frame's steps, so a point that comes down into the gate
+        within the frame shows force above it (on the real PHALP walk at 30 fps,
+        a sole point 39 mm up; at the loop's own steps none beyond the 3 cm gate).
 
         Returns:
             The diagnostics dict, ``force_above_1cm`` included.

@@ -949,7 +949,9 @@ class Scene:
         if not Path(spec).is_file():
             words = ", ".join(("flat", "stairs", *others))
             if not str(spec).strip():
-                raise InputError("--scene", "scene", f"{words} or an existing mesh file", "''")
+                raise InputError(
+                    "--scene", "scene", f"{words} or an existing mesh file", repr(spec)
+                )
             found = "a folder" if Path(spec).is_dir() else "no such file"
             raise InputError(spec, "(file)", f"{words} or an existing mesh file", found)
         return cls.from_mesh(spec, up=up or "y", scale=1.0 if scale is None else scale, **kw)

@@ -219,9 +219,9 @@ def test_no_sliding_rows_pull_a_planted_point_back_to_its_anchor(frames: list[tu
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_a_labelled_point_above_the_slide_gate_is_released_gradually(frames, backend) -> None:
-    """Labelled points at 0, 1 and 2 cm above the 3 cm gate may slide at slide_eps, then
-    eps + 1 cm / 0.03 s and eps + 2 cm / 0.03 s; unlabelled, or with slide_release None,
-    they are free."""
+    """Labelled points 2 cm under the 3 cm gate, 1 cm and 2 cm above it may slide at
+    slide_eps, eps + 1 cm / 0.03 s and eps + 2 cm / 0.03 s; unlabelled, or with
+    slide_release None, they are free; 0 is no release time."""
     if backend == "numba":
         pytest.importorskip("numba", reason="numba is not installed")
     from physdyn.qp import Surface
@@ -248,6 +248,8 @@ def test_a_labelled_point_above_the_slide_gate_is_released_gradually(frames, bac
                 np.testing.assert_allclose(half[row + 1 : row + 3], bound[1:], rtol=1e-9)
                 assert P.u[row + 3] > 1e19  # unlabelled: free
     assert Config.paper().slide_release is None
+    with pytest.raises(InputError, match="slide_release"):
+        replace(Config.default(), slide_release=0.0)
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])

@@ -24,8 +24,8 @@ not known, ``focal="diagonal"`` (the default) takes the video's diagonal in
 pixels, ``hypot(H, W)`` (2203 px for 1080p: a 47 degree horizontal field of
 view), the usual guess of video human-motion pipelines for an unknown camera; a
 phone's main camera is wider (the tests use 1500 px for the 1080p clips). Read
-at 2203 px, both real tracks refine on every frame (measured: root residual 176
-and 231 N, against 147 and 172 N at 1500 px). ``focal="phalp"`` or
+at 2203 px, both real tracks refine on every frame (measured: root residual 173
+and 234 N, against 147 and 172 N at 1500 px). ``focal="phalp"`` or
 ``"4dhumans"`` keeps the stored depths.
 
 3D keypoints: the 45 keypoints are **not** SMPL's 24 joints: the first 25 are
