@@ -11,7 +11,7 @@ Penetration is DESIGN.md's vertical clearance ``y - h(x, z)``: a toe touching a
 riser's face, a millimetre or two inside it, counts as deep as the step is high
 (on the default walk no sole point ends inside: a standing foot's joint sphere
 keeps it off the riser ahead, and a sphere lifted over a riser's edge ends at
-most 3-4 mm inside it, for a frame).
+most 4.3 mm inside it, for a frame).
 
 Run::
 

@@ -340,10 +340,11 @@ class Config:
             released gradually, not all at once; ``None`` (the default): free above
             the gate. Free, a toe crossing the gate while its label holds jumps by
             the tracking error it was held against (4 cm in one 60 Hz step on the
-            real PHALP walk). On the accuracy benchmark (flat floor, 3 seeds) 0.03 s
-            took foot sliding from 5.41 to 4.75 mm and jitter from 15.2 to 13.6, for
-            W-MPJPE 151 -> 156 mm and PA-MPJPE 52.55 -> 52.60 mm, and the real PHALP
-            walk's sliding on its hand labels from 13.1 to 11.3 mm. It is not the
+            real PHALP walk). On the accuracy benchmark (flat floor, 3 seeds; its
+            knob table, and for the jitter a run of the whole benchmark with it on)
+            0.03 s took foot sliding from 5.41 to 4.75 mm and jitter from 15.2 to
+            13.6, for W-MPJPE 151 -> 156 mm and PA-MPJPE 52.55 -> 52.60 mm, and the
+            real PHALP walk's sliding on its hand labels from 13.1 to 11.3 mm. It is not the
             default because a point above the gate cannot push: what holds it is the
             root residual (the walk's 147 -> 166 N), and a foot that hovers labelled
             for long is held against the body (a swing foot caught by a post, with

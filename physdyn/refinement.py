@@ -177,7 +177,8 @@ def refine(
         The :class:`RefinedMotion`, at the input's frame rate. Inputs slower than
         ``config.min_fps`` are refined at an integer multiple of their rate (the
         reference interpolated between frames) and returned at their own frames;
-        a frame's status is the worst of the sub-steps that lead to it.
+        a frame's status is the worst of its steps (from it to the next frame,
+        whose forces it holds as their means).
 
     Raises:
         InputError: Arguments of the wrong kind, labels of the wrong shape or range;
@@ -273,7 +274,7 @@ def _refine_upsampled(
     keep = np.arange(T) * k
     status = r.status[keep].copy()
     status[missing] |= REFERENCE_FILLED
-    # A frame is as good as the worst of the substeps that lead to it.
+    # A frame is as good as the worst of its steps (from it to the next frame: its forces').
     sub = np.maximum.reduceat(r.status & 15, np.minimum(keep, len(r.status) - 1))
     status = (status & ~15) | np.maximum(status & 15, sub)
     per_frame = np.diff(np.append(keep, len(r.status)))  # steps from each frame on
