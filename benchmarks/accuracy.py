@@ -448,6 +448,7 @@ def run_sequence(
         pts = body.point_positions(res.q)[:, 24:]
         diag = res.physics(scene)
         diag["flight_impulse_share"] = flight_impulse_share(res.contact_forces, gt_labels)
+        diag["joint_sphere_depth_mm"] = joint_sphere_depth(res, scene)
         codes, counts = np.unique(res.status, return_counts=True)
         add(
             row_name,
@@ -604,6 +605,11 @@ def _mean_or_none(vals: list[float | None]) -> float | None:
     return float(np.mean(v)) if v else None
 
 
+def _max_or_none(vals: list[float | None]) -> float | None:
+    v = [x for x in vals if x is not None]
+    return float(np.max(v)) if v else None
+
+
 #: A foot is planted over a step when both its sole points move less than this [m].
 PLANTED_STEP = 0.005
 
@@ -673,8 +679,21 @@ def planted_feet_table(motions: list[tuple[str, physdyn.Motion, physdyn.Humanoid
     return "\n".join(lines)
 
 
+def joint_sphere_depth(res: physdyn.RefinedMotion, scene: physdyn.Scene) -> float:
+    """The deepest any joint's sphere ends inside the scene over the motion [mm] (0: none).
+
+    A joint's depth is its radius less the scene's signed distance of its centre
+    (:meth:`physdyn.Scene.signed_distance`: the mesh's, which sees a riser's side).
+    """
+    body = res.body
+    joints = body.point_positions(res.q)[:, :24]
+    sd = scene.signed_distance(joints.reshape(-1, 3)).reshape(joints.shape[:2])
+    return 1000.0 * max(0.0, float(np.max(body.joint_radius[None, :] - sd)))
+
+
 def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[str]) -> str:
-    """Physics diagnostics of ``paper`` and ``default``, means over the seeds."""
+    """Physics diagnostics of ``paper`` and ``default``: means over the seeds (the joint
+    spheres' depth: the seeds' deepest)."""
     keys = (
         "root_force_mean",
         "root_force_max",
@@ -685,6 +704,7 @@ def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[s
         "force_above_1cm",
         "airborne_share",
         "root_force_airborne",
+        "joint_sphere_depth_mm",
     )
     lines = [
         "| scene | motion | preset | " + " | ".join(keys) + " | solver statuses (all seeds) |",
@@ -696,7 +716,9 @@ def diag_table(per_scene: dict[str, dict[tuple[str, int], Any]], motions: list[s
                 rs = [r["rows"][cfg] for (mm, _), r in runs.items() if mm == m]
                 cells = []
                 for k in keys:
-                    v = _mean_or_none([r["physics"][k] for r in rs])
+                    values = [r["physics"].get(k) for r in rs]
+                    deepest = k == "joint_sphere_depth_mm"
+                    v = _max_or_none(values) if deepest else _mean_or_none(values)
                     cells.append("n/a" if v is None else f"{v:.3g}")
                 counts: dict[str, int] = {}
                 for r in rs:
@@ -1829,7 +1851,10 @@ than 1 cm above the surface (the QP lets a labelled point within `gate_distance`
 push; `paper` gates by the label alone); `airborne_share` the frames where the feet push
 with less than 1 % of the body weight in all, `root_force_airborne` the mean root residual
 force in them (on these motions the feet are always near the floor, so those frames are
-a labelled foot hovering above `gate_distance` or a contact the labels missed).
+a labelled foot hovering above `gate_distance` or a contact the labels missed);
+`joint_sphere_depth_mm` the deepest any of the 24 joints' spheres ends inside the scene
+over the seeds (its radius less the mesh's signed distance of its centre; DESIGN.md §5
+keeps every joint sphere out; `SceneQuery._edge_rows` since 2026-12-24).
 
 {diag_table(per_scene, names)}
 
