@@ -219,3 +219,27 @@ def test_a_movicam_array_that_is_a_folder_is_named(tmp_path) -> None:
     (tmp_path / "pred_con_gt.npy").mkdir()
     with pytest.raises(InputError, match=r"pred_con_gt\.npy: field '\(file\)'.*found a folder"):
         read_movicam_sequence(tmp_path)
+
+
+def test_a_camera_or_focal_length_out_of_range_is_named(tmp_path) -> None:
+    """A camera a thousand kilometres away, or a focal length that puts the person there,
+    used to be reported as the track's pelvis out of range."""
+    import joblib
+    from test_formats import _phalp_records
+
+    from physdyn.errors import InputError
+    from physdyn.formats import trajectory
+
+    path = tmp_path / "track.pkl"
+    joblib.dump(_phalp_records(), path)
+    c2w = np.tile(np.eye(4), (6, 1, 1))
+    c2w[:, 0, 3] = 1e6
+    far = trajectory.write_tum(tmp_path / "far.txt", np.arange(6) / 30.0, c2w)
+    with pytest.raises(InputError, match=r"far\.txt: field 'translation'.*found 1e\+06 m"):
+        physdyn.formats.read(path, camera=far, focal=1500.0)
+    c2w[:, 0, 3] = 0.1 * np.arange(6)  # 10 cm per frame: metres, not millions
+    near = trajectory.write_tum(tmp_path / "near.txt", np.arange(6) / 30.0, c2w)
+    with pytest.raises(InputError, match=r"at camera_scale 1e\+09"):
+        physdyn.formats.read(path, camera=near, focal=1500.0, camera_scale=1e9)
+    with pytest.raises(InputError, match=r"field 'focal'.* away"), pytest.warns(UserWarning):
+        physdyn.formats.read(path, focal=1e30)

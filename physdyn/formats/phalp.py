@@ -74,7 +74,7 @@ from physdyn.frontend import (
     invert_poses,
 )
 from physdyn.io import describe_file
-from physdyn.motion import Motion
+from physdyn.motion import MAX_DISTANCE, Motion
 
 __all__ = [
     "FOCAL_CONVENTIONS",
@@ -464,6 +464,14 @@ def read_phalp_track(
         Rg[bad], tr[bad], kp[bad], conf[bad] = np.nan, np.nan, np.nan, 0.0
     f = focal_length(focal, size)
     tr[:, 2] *= f / stored_focal(size)
+    deepest = float(np.nanmax(tr[:, 2], initial=0.0))
+    if deepest > MAX_DISTANCE:  # said of the focal length, not of the motion it made
+        raise InputError(
+            "focal",
+            "focal",
+            f"a focal length [px] that puts the person within {MAX_DISTANCE:g} m",
+            f"{f:g} px, {deepest:.3g} m away",
+        )
 
     filled = np.zeros(n, dtype=bool)
     for i in missing if gaps == "interpolate" else []:
@@ -517,6 +525,16 @@ def read_phalp_track(
                     )
         E = E.copy()
         E[:, :3, 3] *= scale
+        far = float(np.abs(invert_poses(E[idx])[:, :3, 3]).max())  # camera centres [m]
+        if far > MAX_DISTANCE:
+            name = str(camera) if isinstance(camera, str | os.PathLike) else "camera"
+            scaled = "" if scale == 1.0 else f" at camera_scale {scale:g}"
+            raise InputError(
+                name,
+                "translation",
+                f"camera positions within {MAX_DISTANCE:g} m of the origin",
+                f"{far:.3g} m{scaled}",
+            )
     R_wc = None if E is None else E[idx, :3, :3]
     T_wc = None if E is None else E[idx, :3, 3]
     R_w, p_w = camera_to_world_pose(Rg[:, 0], p_c, R_wc, T_wc, world=world)
