@@ -182,7 +182,8 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
         help="benchmark metrics of predicted motions against ground truth (DESIGN.md §8)",
         description="Compare one or more predicted motions with a ground truth; one table row "
         "per PRED. Each file is an .npz with 'joints' (T,24,3) and 'fps' (a physdyn result "
-        "or motion file) or any motion file 'physdyn refine' reads (BVH, AMASS .npz, AIST++ "
+        "or motion file; a PRED without 'fps' is taken at GT's) or any motion file "
+        "'physdyn refine' reads (BVH, AMASS .npz, AIST++ "
         ".pkl), whose joints and sole points then come from its subject's body. Foot metrics "
         "use a result's own sole points (its q on its body) and a read motion's body's; "
         "the sole points of other .npz files are approximated from their joints. All files "
@@ -1424,6 +1425,16 @@ def _check_outputs(args: argparse.Namespace) -> None:
             tempfile.TemporaryFile(dir=base).close()
         except OSError as exc:
             raise InputError(path, flag, "a writable folder", f"{base}: {exc.strerror}") from exc
+        given_input = getattr(args, "input", None)
+        if args.command == "refine" and given_input and Path(given_input).is_dir():
+            folder = Path(given_input).resolve()
+            if folder in p.resolve().parents:  # it would be the folder's motion next time
+                raise InputError(
+                    path,
+                    flag,
+                    f"a file outside the input folder {given_input}",
+                    "a file in it (the next refine of the folder would read it as its motion)",
+                )
         if kind == "file" and p.exists():
             for given in _inputs(args):
                 if Path(given).exists() and p.resolve() == Path(given).resolve():

@@ -243,3 +243,14 @@ def test_a_camera_or_focal_length_out_of_range_is_named(tmp_path) -> None:
         physdyn.formats.read(path, camera=near, focal=1500.0, camera_scale=1e9)
     with pytest.raises(InputError, match=r"field 'focal'.* away"), pytest.warns(UserWarning):
         physdyn.formats.read(path, focal=1e30)
+
+
+def test_a_result_is_not_written_into_the_input_folder(tmp_path, capsys) -> None:
+    """A result saved in a MoviCam folder would be read as the folder's motion by the next
+    ``refine`` of it (a physdyn .npz comes first there)."""
+    folder = tmp_path / "sequence"
+    folder.mkdir()
+    np.save(folder / "cam_ext.npy", np.tile(np.eye(4), (5, 1, 1)))
+    out = folder / "refined.npz"
+    _fails(capsys, ["refine", str(folder), "-o", str(out)], "a file outside the input folder")
+    assert not out.exists()
