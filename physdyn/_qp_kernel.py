@@ -51,6 +51,7 @@ PAR = (
     "gate_ramp",
     "touch_speed",
     "slide_release",
+    "w_hover",
 )
 
 
@@ -111,6 +112,7 @@ def _fill_rows(
     force_cap, root_cap, inf = par[20], par[21], par[22]
     depenetration, gate_ramp, touch_speed = par[23], par[24], par[25]
     release = par[26]  # 0: a labelled point above slide_gate is free
+    w_hover = par[27]
 
     # T_f = -Jc^T G; G is block diagonal (point k's 3 rows x its 4 edge columns).
     for c in range(nv):
@@ -185,6 +187,28 @@ def _fill_rows(
                     X[r, c] = 0.0
                 y[r] = w_touch * (-min(d / touch_time, touch_speed) - nvel) / dt
                 r += 1
+
+    # Hover: a labelled point above slide_gate keeps its tangential velocity, softly:
+    # w (t . J a + t . J v / dt) along t1 and t2.
+    if w_hover > 0.0:
+        for k in range(K):
+            d = dist[k]
+            if contact[k] and d > slide_gate and d < touch_range:
+                for axis in range(2):
+                    tvel = 0.0
+                    for c in range(nv):
+                        if axis == 0:
+                            jt = t1[k, 0] * J[24 + k, 0, c] + t1[k, 1] * J[24 + k, 1, c]
+                            jt += t1[k, 2] * J[24 + k, 2, c]
+                        else:
+                            jt = t2[k, 0] * J[24 + k, 0, c] + t2[k, 1] * J[24 + k, 1, c]
+                            jt += t2[k, 2] * J[24 + k, 2, c]
+                        X[r, c] = w_hover * jt
+                        tvel += jt * v[c]
+                    for c in range(nv, n):
+                        X[r, c] = 0.0
+                    y[r] = -w_hover * tvel / dt
+                    r += 1
 
     # Inequalities. Row blocks: slide (8), penetration (28), f >= 0 (16), caps (4), root (3).
     C[:, :] = 0.0

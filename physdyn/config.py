@@ -350,6 +350,20 @@ class Config:
             for long is held against the body (a swing foot caught by a post, with
             the other hovering 3-4.5 cm up: one frame diverged and was reset, where
             free it had none). ``paper`` gates by the label alone (``slide_gate`` None).
+        w_hover: Weight of a soft term that keeps a labelled foot point's tangential
+            velocity at zero while it is above ``slide_gate`` (and below
+            ``touch_range``), ``w (t . J a + t . J v / dt)`` along both tangents: where
+            the no-sliding rows stop, the foot is held softly, not released at once.
+            0 (off) by default. On the accuracy benchmark (flat floor, 3 seeds; its
+            knob table) 10 / 30 / 100 gave foot sliding 4.95 / 4.62 / 4.33 mm (5.41
+            off) at W-MPJPE 151 / 151 / 162 mm (151) and PA-MPJPE 52.6 / 52.7 / 52.8
+            (52.5); at 30 on 10 seeds 4.43 mm (5.46 off, -72 % of the input's), W-MPJPE
+            155 (154). At 30 the real PHALP walk's sliding on its hand labels went
+            13.1 -> 11.0 mm, but a point that cannot push is held by the torques and
+            the root residual (the walk's 147 -> 171 N), the real climb refined at
+            60 fps had its feet's vertical force's 99th percentile go 1.75 -> 2.23
+            body weights, and a swing foot driven into a post rose 6.4 cm in one
+            step (5.9 off): not vetted enough to be the default.
         non_penetration: Add the non-penetration rows (foot points and joints).
         depenetration_speed: Fastest a joint found inside the scene is moved out
             [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``
@@ -455,6 +469,7 @@ class Config:
     slide_anchors: bool = True
     slide_gate: float | None = 0.03
     slide_release: float | None = None
+    w_hover: float = 0.0
     non_penetration: bool = True
     depenetration_speed: float | None = None
     use_scene: bool = True
@@ -541,6 +556,7 @@ class Config:
             w_root=0.1,
             w_root_vertical=0.0,
             w_touch=0.0,
+            w_hover=0.0,
             foot_lock=0.0,
             tilt_correction=False,
             ground_reference=False,

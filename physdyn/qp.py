@@ -337,8 +337,9 @@ class FrameQP:
         self._to_points = np.argsort(self._order)  # surf order -> dynamics point order
         self._up4 = np.tile([0.0, 1.0, 0.0], (N_CONTACT, 1))
         self._no_rows, self._no_rhs = np.zeros((0, self.n)), np.zeros(0)
-        # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision.
-        n_rows = nv + 1 + 3 * len(self.lin_joints) + 3 + N_CONTACT
+        # The stacked least-squares rows: torques (nv + 1), linear PD, root supervision,
+        # touchdown (one per foot point), hover (two per foot point).
+        n_rows = nv + 1 + 3 * len(self.lin_joints) + 3 + N_CONTACT + 2 * N_CONTACT
         self._X = np.zeros((n_rows, self.n))
         self._y = np.zeros(n_rows)
         # Scatter indices: G's block diagonal (12 x 16) and H's 4 x 4 force blocks.
@@ -384,6 +385,7 @@ class FrameQP:
             "gate_ramp": 0.0 if c.gate_ramp is None else c.gate_ramp,
             "touch_speed": inf_or(c.touch_speed),
             "slide_release": 0.0 if c.slide_release is None else c.slide_release,
+            "w_hover": c.w_hover,
         }
         self._depenetration = par["depenetration"]
         # The kernel reads them by position: the order is _qp_kernel.PAR's.
@@ -617,6 +619,20 @@ class FrameQP:
                 X[r : r + hov.size, nv:] = 0.0
                 y[r : r + hov.size] = cfg.w_touch * target
                 r += hov.size
+        if cfg.w_hover > 0 and cfg.slide_gate is not None:
+            # Hover: t . (J a) = -t . J v / dt, softly, for labelled points above the gate.
+            held = np.flatnonzero(ref.contact & (d > cfg.slide_gate) & (d < cfg.touch_range))
+            if held.size:
+                Jt = np.concatenate(
+                    [
+                        np.einsum("ki,kij->kj", t1[held], J_pts[24 + held]),
+                        np.einsum("ki,kij->kj", t2[held], J_pts[24 + held]),
+                    ]
+                )
+                X[r : r + len(Jt), :nv] = cfg.w_hover * Jt
+                X[r : r + len(Jt), nv:] = 0.0
+                y[r : r + len(Jt)] = -cfg.w_hover * (Jt @ v) / dt
+                r += len(Jt)
         Xr = X[:r]
         H = Xr.T @ Xr
         g = -(Xr.T @ y[:r])

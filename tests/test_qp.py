@@ -60,7 +60,8 @@ def frames() -> list[tuple]:
 
 @needs_numba
 @pytest.mark.parametrize(
-    "preset", PRESETS + ["hard_root", "absolute_lin", "gate_ramp", "touch_speed"]
+    "preset",
+    PRESETS + ["hard_root", "absolute_lin", "gate_ramp", "touch_speed", "hover", "release"],
 )
 def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> None:
     body = physdyn.Humanoid.default()
@@ -72,6 +73,10 @@ def test_compiled_assembly_matches_numpy(frames: list[tuple], preset: str) -> No
         cfg = replace(Config.default(), gate_ramp=0.03)  # every hovering point in the band
     elif preset == "touch_speed":
         cfg = replace(Config.default(), touch_speed=0.3)  # the frames hover up to 8 cm
+    elif preset == "hover":
+        cfg = replace(Config.default(), w_hover=30.0)
+    elif preset == "release":
+        cfg = replace(Config.default(), slide_release=0.03)
     else:
         cfg = getattr(Config, preset)()
     rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
@@ -250,6 +255,38 @@ def test_a_labelled_point_above_the_slide_gate_is_released_gradually(frames, bac
     assert Config.paper().slide_release is None
     with pytest.raises(InputError, match="slide_release"):
         replace(Config.default(), slide_release=0.0)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_the_hover_term_holds_a_labelled_point_above_the_gate_softly(frames, backend) -> None:
+    """A labelled foot point above slide_gate adds w^2 (t.J)'(t.J) to H and
+    w^2 (t.J)' (t.J v) / dt to g along both tangents; one under the gate (held by the
+    no-sliding rows), one unlabelled or one out of touch_range adds nothing."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    from physdyn.qp import Surface
+
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    nv, dt = body.model.nv, 1 / 60
+    d = np.concatenate([[0.01, 0.05, 0.05, 0.5], np.full(24, 0.5)])
+    surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
+    frame = replace(fr, contact=np.array([True, True, False, True]), anchor=None)
+    P = {}
+    for w in (0.0, 30.0):
+        cfg = replace(Config.default(), w_hover=w)
+        qp = FrameQP(body.model, cfg, dt, body.joint_radius, rot, backend=backend)
+        P[w] = qp.assemble(s, q, v, frame, surf)[0]
+    t1, t2 = tangents(surf.normal[:4])
+    Jt = np.stack([t1[1] @ s.jacobians[25], t2[1] @ s.jacobians[25]])  # the left toe only
+    np.testing.assert_allclose(
+        P[30.0].H[:nv, :nv] - P[0.0].H[:nv, :nv], 900.0 * Jt.T @ Jt, rtol=1e-9, atol=1e-6
+    )
+    np.testing.assert_allclose(
+        P[30.0].g[:nv] - P[0.0].g[:nv], 900.0 * Jt.T @ (Jt @ v) / dt, rtol=1e-9, atol=1e-6
+    )
+    assert Config.paper().w_hover == 0.0
 
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
