@@ -1037,6 +1037,7 @@ CONFIG_SWEEP = (
     ("slide_release 0.03 s", {"slide_release": 0.03}),
     ("w_hover 0 (off)", {"w_hover": 0.0}),
     ("w_hover 10", {"w_hover": 10.0}),
+    ("w_hover 30", {"w_hover": 30.0}),
     ("w_hover 100", {"w_hover": 100.0}),
     ("w_touch 10", {"w_touch": 10.0}),
     ("w_touch 30", {"w_touch": 30.0}),
