@@ -58,6 +58,16 @@ def frames() -> list[tuple]:
     return out
 
 
+def _first_frame(frames: list[tuple], backend: str) -> tuple:
+    """(body, rot, q, v, s, fr) of the fixture's first frame; skips numba when missing."""
+    if backend == "numba":
+        pytest.importorskip("numba", reason="numba is not installed")
+    body = physdyn.Humanoid.default()
+    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
+    q, v, s, fr, _ = frames[0]
+    return body, rot, q, v, s, fr
+
+
 @needs_numba
 @pytest.mark.parametrize(
     "preset",
@@ -227,13 +237,9 @@ def test_a_labelled_point_above_the_slide_gate_is_released_gradually(frames, bac
     """Labelled points 2 cm under the 3 cm gate, 1 cm and 2 cm above it may slide at
     slide_eps, eps + 1 cm / 0.03 s and eps + 2 cm / 0.03 s; unlabelled, or with
     slide_release None, they are free; 0 is no release time."""
-    if backend == "numba":
-        pytest.importorskip("numba", reason="numba is not installed")
     from physdyn.qp import Surface
 
-    body = physdyn.Humanoid.default()
-    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
-    q, v, s, fr, _ = frames[0]
+    body, rot, q, v, s, fr = _first_frame(frames, backend)
     d = np.concatenate([[0.01, 0.04, 0.05, 0.05], np.full(24, 0.5)])
     surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
     frame = replace(fr, contact=np.array([True, True, True, False]), anchor=None)
@@ -262,13 +268,9 @@ def test_the_hover_term_holds_a_labelled_point_above_the_gate_softly(frames, bac
     """A labelled foot point above slide_gate adds w^2 (t.J)'(t.J) to H and
     w^2 (t.J)' (t.J v) / dt to g along both tangents; one under the gate (held by the
     no-sliding rows), one unlabelled or one out of touch_range adds nothing."""
-    if backend == "numba":
-        pytest.importorskip("numba", reason="numba is not installed")
     from physdyn.qp import Surface
 
-    body = physdyn.Humanoid.default()
-    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
-    q, v, s, fr, _ = frames[0]
+    body, rot, q, v, s, fr = _first_frame(frames, backend)
     nv, dt = body.model.nv, 1 / 60
     d = np.concatenate([[0.01, 0.05, 0.05, 0.5], np.full(24, 0.5)])
     surf = Surface(d, np.tile([0.0, 1.0, 0.0], (28, 1)))
@@ -293,13 +295,9 @@ def test_the_hover_term_holds_a_labelled_point_above_the_gate_softly(frames, bac
 def test_a_joint_inside_is_moved_out_at_the_depenetration_speed(frames, backend) -> None:
     """19 mm inside at 60 Hz: a foot point's row asks for all of it in the step
     (1.14 m/s), a joint's for ``depenetration_speed`` (0.5 m/s), or all with None."""
-    if backend == "numba":
-        pytest.importorskip("numba", reason="numba is not installed")
     from physdyn.qp import Surface
 
-    body = physdyn.Humanoid.default()
-    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
-    q, v, s, fr, _ = frames[0]
+    body, rot, q, v, s, fr = _first_frame(frames, backend)
     inside = Surface(np.full(28, -0.019), np.tile([0.0, 1.0, 0.0], (28, 1)))
     pen = slice(8, 36)  # after the 8 no-sliding rows: 4 foot points, then 24 joints
     for speed, joint in ((0.5, 0.5), (None, 0.019 * 60)):
@@ -349,13 +347,9 @@ def test_touch_speed_caps_the_speed_the_touchdown_term_asks(frames, backend) -> 
     """The touchdown row asks n . v_next = -min(d / touch_time, touch_speed): capped, the
     gradient moves by w_touch^2 (d / touch_time - touch_speed) / dt along the point's
     normal Jacobian; below the cap nothing changes."""
-    if backend == "numba":
-        pytest.importorskip("numba", reason="numba is not installed")
     from physdyn.qp import Surface
 
-    body = physdyn.Humanoid.default()
-    rot = np.concatenate([[3, 4, 5], np.arange(6, body.model.nv)])
-    q, v, s, fr, _ = frames[0]
+    body, rot, q, v, s, fr = _first_frame(frames, backend)
     nv, dt = body.model.nv, 1 / 60
     for d0, cap in ((0.08, 0.5), (0.01, 0.5)):  # asks 1.6 m/s (capped), 0.2 m/s (not)
         d = np.concatenate([[d0, 0.5, 0.5, 0.5], np.full(24, 0.5)])
