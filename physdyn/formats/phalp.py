@@ -493,14 +493,16 @@ def read_phalp_track(
     p_c = tr + rest_pelvis()
     scale, fitted = 1.0, None
     if E is not None:
+        camera_name = str(camera) if isinstance(camera, str | os.PathLike) else "camera"
+        c2w = invert_poses(E[idx])  # its centres scale with its translation
         feet_c = fk(Rg, p_c)[:, [10, 11]]  # SMPL's feet in the camera frame [m]
-        fitted = frontend.camera_scale(feet_c, invert_poses(E[idx]), fps)
+        fitted = frontend.camera_scale(feet_c, c2w, fps)
         if not np.isfinite(fitted[0]):
             fitted = None
         if camera_scale == "auto":
             if fitted is None or fitted[1] < SCALE_CONTRAST:
                 raise InputError(
-                    str(camera) if not isinstance(camera, np.ndarray) else "camera",
+                    camera_name,
                     "camera_scale",
                     "a camera that moves enough for its scale to show in the planted feet "
                     f"(halving or doubling it moving them {SCALE_CONTRAST:g}x as much)",
@@ -525,12 +527,11 @@ def read_phalp_track(
                     )
         E = E.copy()
         E[:, :3, 3] *= scale
-        far = float(np.abs(invert_poses(E[idx])[:, :3, 3]).max())  # camera centres [m]
+        far = scale * float(np.abs(c2w[:, :3, 3]).max())  # camera centres [m]
         if far > MAX_DISTANCE:
-            name = str(camera) if isinstance(camera, str | os.PathLike) else "camera"
             scaled = "" if scale == 1.0 else f" at camera_scale {scale:g}"
             raise InputError(
-                name,
+                camera_name,
                 "translation",
                 f"camera positions within {MAX_DISTANCE:g} m of the origin",
                 f"{far:.3g} m{scaled}",
