@@ -437,17 +437,17 @@ def load_camera(
                 "timestamps in seconds",
             )
         ts = ts * stride
-    if droid and frames is not None and len(ts) > 1 and ts[-1] > 1.5 * frames:
-        warnings.warn(
-            f"{source}: its key frames run to frame {ts[-1]:g} of a {frames}-frame video"
-            + (f" at --camera-stride {stride}" if stride != 1 else "")
-            + ": a stride too large, or another video's reconstruction; the frames past "
-            "the video are not used",
-            stacklevel=2,
-        )
-    elif stride == 1 and droid and frames is not None and len(ts) > 1 and ts[-1] > 0:
-        ratio = (frames - 1) / ts[-1]
-        if ratio >= 1.8:
+    if droid and frames is not None and len(ts) > 1:
+        ratio = (frames - 1) / ts[-1] if ts[-1] > 0 else 0.0
+        if ts[-1] > 1.5 * frames:
+            warnings.warn(
+                f"{source}: its key frames run to frame {ts[-1]:g} of a {frames}-frame video"
+                + (f" at --camera-stride {stride}" if stride != 1 else "")
+                + ": a stride too large, or another video's reconstruction; the frames past "
+                "the video are not used",
+                stacklevel=2,
+            )
+        elif stride == 1 and ratio >= 1.8:
             warnings.warn(
                 f"{source}: its last key frame is frame {ts[-1]:g} of a {frames}-frame "
                 f"video: if DROID-SLAM ran with --stride {round(ratio)} (its demo.py's default "
