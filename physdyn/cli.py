@@ -1397,6 +1397,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
     import tempfile
     from pathlib import Path
 
+    from physdyn.io import nearest_existing
+
     for name, kind in _OUTPUTS.items():
         path = getattr(args, name, None)
         if path is None:
@@ -1416,9 +1418,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
             )
         if kind == "dir" and p.exists() and not p.is_dir():
             raise InputError(path, flag, "a folder to write into", "a file")
-        base = p if kind == "dir" else p.parent
-        while not base.exists() and base != base.parent:
-            base = base.parent
+        base = nearest_existing(p if kind == "dir" else p.parent)
         if not base.is_dir():
             raise InputError(path, flag, "a path whose folders can be created", f"{base} is a file")
         try:

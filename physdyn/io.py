@@ -28,6 +28,7 @@ __all__ = [
     "is_number",
     "load_npy",
     "load_npz",
+    "nearest_existing",
 ]
 
 
@@ -44,13 +45,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     path = Path(path)
     if path.is_dir():  # before the work: os.replace would fail after it
         raise InputError(str(path), "(file)", "a file path to write", "a folder")
-    for folder in path.parents:
-        if folder.exists():
-            if not folder.is_dir():
-                raise InputError(
-                    str(path), "(file)", "a path whose folders exist", f"{folder} is a file"
-                )
-            break
+    base = nearest_existing(path.parent)
+    if not base.is_dir():
+        raise InputError(str(path), "(file)", "a path whose folders exist", f"{base} is a file")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(
         dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp"
@@ -67,6 +64,16 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def nearest_existing(path: Path) -> Path:
+    """``path`` or, if it does not exist, its nearest ancestor that does.
+
+    The folders a write would create start below it; a file there means they cannot.
+    """
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
 
 
 def atomic_savez(path: str | os.PathLike[str], **arrays: Any) -> Path:
