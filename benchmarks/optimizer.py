@@ -246,17 +246,9 @@ def baseline_problem(
         Jn = np.einsum("ki,kij->kj", surf.normal[k], J_pts[24 + k])
         rows.append((Jn, (-d_feet[k] / cfg.touch_time - Jn @ v) / dt, cfg.w_touch))
     # Hover: labelled feet above the slide gate keep their tangential velocity, softly.
-    if cfg.w_hover > 0 and cfg.slide_gate is not None:
-        held = np.flatnonzero(ref.contact & (d_feet > cfg.slide_gate) & (d_feet < cfg.touch_range))
-        if held.size:
-            t1, t2 = tangents(surf.normal[:N_CONTACT])
-            Jt = np.concatenate(
-                [
-                    np.einsum("ki,kij->kj", t1[held], J_pts[24 + held]),
-                    np.einsum("ki,kij->kj", t2[held], J_pts[24 + held]),
-                ]
-            )
-            rows.append((Jt, -(Jt @ v) / dt, cfg.w_hover))
+    if cfg.w_hover > 0:
+        t1, t2 = tangents(surf.normal[:N_CONTACT])
+        rows.append((*frame_qp.hover_rows(s, v, ref, d_feet, t1, t2), cfg.w_hover))
     for A_, b_, w in rows:
         P[ia, ia] += w * w * (A_.T @ A_)
         g[ia] -= w * w * (A_.T @ b_)

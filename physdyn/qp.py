@@ -529,6 +529,40 @@ class FrameQP:
         A_eq, b_eq = self._equality(R, root_target)
         return FrameProblem(H, g, A_eq, b_eq, C, lo, hi, push, planted, anchors), G
 
+    def hover_rows(
+        self,
+        s: DynamicsState,
+        v: np.ndarray,
+        ref: FrameReference,
+        distance: np.ndarray,
+        t1: np.ndarray,
+        t2: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The hover task t . J a = -t . J v / dt (numpy; no weight, ``Config.w_hover``).
+
+        For each labelled foot point above ``slide_gate`` and below ``touch_range``,
+        along both tangents: its next-step tangential velocity asked to be zero.
+
+        Args:
+            s: Dynamics at the state (28 points, the 4 foot points last).
+            v: (nv,) state velocity.
+            ref: The frame's reference (its ``contact`` labels).
+            distance: (4,) the foot points' distances to their surfaces [m].
+            t1: (4, 3) the first tangent of each of those surfaces.
+            t2: (4, 3) the second.
+
+        Returns:
+            ``(J (2 m, nv), rhs (2 m,))`` for the m points held: t1 rows, then t2.
+        """
+        cfg = self.cfg
+        gate = np.inf if cfg.slide_gate is None else cfg.slide_gate
+        held = np.flatnonzero(ref.contact & (distance > gate) & (distance < cfg.touch_range))
+        J_feet = s.jacobians[24 + held]
+        Jt = np.concatenate(
+            [np.einsum("ki,kij->kj", t1[held], J_feet), np.einsum("ki,kij->kj", t2[held], J_feet)]
+        )
+        return Jt, -(Jt @ v) / self.dt
+
     def linear_pd_rows(
         self, s: DynamicsState, ref: FrameReference
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -619,20 +653,12 @@ class FrameQP:
                 X[r : r + hov.size, nv:] = 0.0
                 y[r : r + hov.size] = cfg.w_touch * target
                 r += hov.size
-        if cfg.w_hover > 0 and cfg.slide_gate is not None:
-            # Hover: t . (J a) = -t . J v / dt, softly, for labelled points above the gate.
-            held = np.flatnonzero(ref.contact & (d > cfg.slide_gate) & (d < cfg.touch_range))
-            if held.size:
-                Jt = np.concatenate(
-                    [
-                        np.einsum("ki,kij->kj", t1[held], J_pts[24 + held]),
-                        np.einsum("ki,kij->kj", t2[held], J_pts[24 + held]),
-                    ]
-                )
-                X[r : r + len(Jt), :nv] = cfg.w_hover * Jt
-                X[r : r + len(Jt), nv:] = 0.0
-                y[r : r + len(Jt)] = -cfg.w_hover * (Jt @ v) / dt
-                r += len(Jt)
+        if cfg.w_hover > 0:
+            Jt, rhs = self.hover_rows(s, v, ref, d, t1, t2)
+            X[r : r + len(Jt), :nv] = cfg.w_hover * Jt
+            X[r : r + len(Jt), nv:] = 0.0
+            y[r : r + len(Jt)] = cfg.w_hover * rhs
+            r += len(Jt)
         Xr = X[:r]
         H = Xr.T @ Xr
         g = -(Xr.T @ y[:r])
