@@ -23,10 +23,12 @@ __all__ = [
     "estimate_contacts",
     "foot_points_from_joints",
     "labels_from_ground_truth",
+    "leg_scale",
 ]
 
 CONTACT_NAMES = ("left_heel", "left_toe", "right_heel", "right_toe")
 
+_KNEES = (4, 5)  # left_knee, right_knee
 _ANKLES = (7, 8)  # left_ankle, right_ankle
 _FEET = (10, 11)  # left_foot, right_foot
 
@@ -46,23 +48,31 @@ HEEL_DROP, TOE_DROP = _neutral_drops()
 def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
     """Approximate heel and toe sole points from SMPL joints.
 
-    The foot's rotation R is estimated as the smallest rotation taking the rest
-    ankle -> foot-joint bone onto the observed one (its twist about that bone is
-    not observable from joints, and is small for a foot). Then
+    The rotation R of each foot is estimated from two bones, the foot bone
+    a = foot - ankle and the shank b = ankle - knee: with the orthonormal frame
+    F(a, b) = [a/|a|, e3 x a/|a|, e3], e3 = (a x b)/|a x b|, and F0 its value on the
+    neutral rest skeleton, R = F F0^T. Then
 
         heel = ankle + R (0, -HEEL_DROP[side] scale, 0),
         toe  = foot  + R (0, -TOE_DROP scale, 0),
 
-    which are :class:`physdyn.Humanoid`'s heel and toe points whenever the foot
-    joint itself is not flexed: exact in the rest pose and for any pitch or yaw
-    of a rigid foot (heel strike, toe-off), where dropping straight down would
-    put the sole centimetres off.
+    which are :class:`physdyn.Humanoid`'s heel and toe points exactly whenever
+    the ankle and foot joints are not rotated against the shank: in the rest pose
+    and under any rotation of the whole lower leg (heading, hip and knee),
+    where dropping straight down would put the sole centimetres off. An ankle
+    rotation is recovered up to the foot's twist about the foot bone, which
+    joints cannot show (measured on the neutral body, rotating the ankle alone by
+    0.4 rad: 7.6 mm at most for a pitch, 2.7 for a yaw, 25 for a roll; on the
+    real motions of ../shared/data, against the body's own points: 1.6 mm at most
+    on the AIST++ dance, 16 on the CMU walk, 19 on a PHALP track). The smallest
+    rotation taking the rest foot bone onto the observed one, used before
+    2026-12-24, put a sole 12 cm off for a body facing -z.
 
     Args:
         joints: (T, 24, 3) world joint positions [m], SMPL order.
         scale: Subject size relative to the SMPL neutral skeleton
-            (``Humanoid.skeleton.scale``; :func:`physdyn.metrics.evaluate`
-            measures it from the ground truth and uses it for both motions).
+            (``Humanoid.skeleton.scale``; the metrics of :mod:`physdyn.metrics`,
+            given joints, take each motion's own :func:`leg_scale`).
 
     Returns:
         (T, 4, 3) world points [m]: left_heel, left_toe, right_heel, right_toe.
@@ -76,20 +86,58 @@ def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
         raise InputError("argument", "scale", "a positive number", f"{scale!r}")
     rest = Skeleton.neutral().rest_joints
     pts = np.empty((j.shape[0], 4, 3))
-    for side, (ankle, foot) in enumerate(zip(_ANKLES, _FEET, strict=True)):
-        d0 = rest[foot] - rest[ankle]
-        d0 /= np.linalg.norm(d0)
-        d = j[:, foot] - j[:, ankle]
-        n = np.linalg.norm(d, axis=1, keepdims=True)
-        d = np.where(n > 1e-9, d / np.maximum(n, 1e-12), d0)  # degenerate bone: rest direction
-        u = np.cross(d0, d)  # sin(angle) * axis
-        c = np.clip(d @ d0, -1.0 + 1e-9, None)  # cos(angle)
+    for side, (knee, ankle, foot) in enumerate(zip(_KNEES, _ANKLES, _FEET, strict=True)):
+        F0 = _bone_frame(rest[foot] - rest[ankle], rest[ankle] - rest[knee])
+        R = _bone_frame(j[:, foot] - j[:, ankle], j[:, ankle] - j[:, knee], F0) @ F0.T
         for k, (origin, drop) in enumerate(((ankle, HEEL_DROP[side]), (foot, TOE_DROP))):
-            v = np.array([0.0, -drop * s, 0.0])
-            uv = np.cross(u, v)
-            rv = v + uv + np.cross(u, uv) / (1.0 + c)[:, None]  # Rodrigues, R v
-            pts[:, 2 * side + k] = j[:, origin] + rv
+            pts[:, 2 * side + k] = j[:, origin] - drop * s * R[..., 1]
     return pts
+
+
+def leg_scale(joints: Any) -> float:
+    """The size of the legs the joints show, relative to the SMPL neutral skeleton.
+
+    s = median_t (sum over both legs of |knee - ankle| + |ankle - foot|) / the same
+    on the neutral rest skeleton: the ``scale`` of :func:`foot_points_from_joints`,
+    measured on the bones that carry the sole points.
+
+    Args:
+        joints: (T, 24, 3) world joint positions [m], SMPL order.
+
+    Returns:
+        The scale (1.0 for the neutral skeleton); 1.0 when the legs have no length
+        (hand-made points), where there is nothing to measure.
+
+    Raises:
+        InputError: Wrong shape or NaN.
+    """
+    j = check_shape(joints, (None, 24, 3), "joints")
+
+    def legs(p: np.ndarray) -> np.ndarray:
+        shank = np.linalg.norm(p[..., _KNEES, :] - p[..., _ANKLES, :], axis=-1)
+        foot = np.linalg.norm(p[..., _ANKLES, :] - p[..., _FEET, :], axis=-1)
+        return (shank + foot).sum(axis=-1)
+
+    measured = float(np.median(legs(j))) if len(j) else 0.0
+    return measured / float(legs(Skeleton.neutral().rest_joints)) if measured > 1e-6 else 1.0
+
+
+def _bone_frame(a: np.ndarray, b: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
+    """(..., 3, 3) frame [a/|a|, e3 x a/|a|, e3], e3 = a x b / |a x b|, in columns.
+
+    Where the bones are degenerate (zero length, or parallel: no foot is) the
+    ``fallback`` frame is used (the rest frame: the points drop straight down).
+    """
+    n = np.cross(a, b)
+    la = np.linalg.norm(a, axis=-1, keepdims=True)
+    ln = np.linalg.norm(n, axis=-1, keepdims=True)
+    ok = (ln > 1e-12) & (la > 1e-12)
+    e1 = a / np.where(ok, la, 1.0)
+    e3 = n / np.where(ok, ln, 1.0)
+    F = np.stack([e1, np.cross(e3, e1), e3], axis=-1)
+    if fallback is not None and not ok.all():
+        F = np.where(ok[..., None], F, fallback)
+    return F
 
 
 def _check_points(points: Any) -> np.ndarray:

@@ -414,13 +414,12 @@ def smoothness_error(pred: Any, gt: Any, fps: float = 60.0) -> float:
 def _foot_points(joints: np.ndarray) -> np.ndarray:
     """(T, 4, 3) sole points left_heel, left_toe, right_heel, right_toe [m].
 
-    :func:`physdyn.contacts.foot_points_from_joints`: heel = ankle joint moved
-    down by the neutral heel height of its side, toe = foot joint moved down by
-    2 cm, both scaled by the subject's leg length.
+    :func:`physdyn.contacts.foot_points_from_joints` at the size of the legs the
+    joints themselves show (:func:`physdyn.contacts.leg_scale`).
     """
-    from physdyn.contacts import foot_points_from_joints
+    from physdyn.contacts import foot_points_from_joints, leg_scale
 
-    return foot_points_from_joints(joints)
+    return foot_points_from_joints(joints, scale=leg_scale(joints))
 
 
 def _feet(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
@@ -504,9 +503,10 @@ def foot_sliding(pred: Any, contacts: Any = None, gt: Any = None) -> float:
     from the ground-truth toe moving less than 1 cm over that step.
 
     Args:
-        pred: Predicted joints (T, 24, 3) [m] (toe = foot joint 10/11 lowered
-            by 2 cm), foot points (T, 4, 3) in the order left_heel, left_toe,
-            right_heel, right_toe, or toe points (T, 2, 3) [left, right].
+        pred: Predicted joints (T, 24, 3) [m] (toe = foot joint 10/11 moved 2 cm
+            down the foot, :func:`physdyn.contacts.foot_points_from_joints`),
+            foot points (T, 4, 3) in the order left_heel, left_toe, right_heel,
+            right_toe, or toe points (T, 2, 3) [left, right].
         contacts: Optional (T, 4) ground-truth labels in [0, 1], order
             left_heel, left_toe, right_heel, right_toe.
         gt: Ground-truth joints / foot points / toe points (same forms as

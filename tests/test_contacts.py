@@ -50,15 +50,30 @@ def test_foot_points_from_joints():
     np.testing.assert_allclose(p[:, 2], j[:, 8] - [0, HEEL_DROP[1] * 1.1, 0])
     np.testing.assert_allclose(p[:, 3], j[:, 11] - [0, TOE_DROP * 1.1, 0])
     # A foot pitched about its ankle (toes up, heel strike) about an axis across the
-    # foot bone (no twist): the points pitch with it.
+    # foot bone, the shank still: the points pitch with it, up to the foot's twist
+    # about its bone, which joints cannot show (measured 0.034 mm).
     bone = rest[10] - rest[7]
     axis = np.cross(bone, [0.0, 1.0, 0.0])
     R = Rotation.from_rotvec(0.4 * axis / np.linalg.norm(axis)).as_matrix()
     k = j.copy()
     k[:, 10] = k[:, 7] + (j[:, 10] - j[:, 7]) @ R.T
     pitched = foot_points_from_joints(k, scale=1.1)
-    np.testing.assert_allclose(pitched[:, 0], k[:, 7] + R @ [0, -HEEL_DROP[0] * 1.1, 0])
-    np.testing.assert_allclose(pitched[:, 1], k[:, 10] + R @ [0, -TOE_DROP * 1.1, 0])
+    np.testing.assert_allclose(pitched[:, 0], k[:, 7] + R @ [0, -HEEL_DROP[0] * 1.1, 0], atol=1e-4)
+    np.testing.assert_allclose(pitched[:, 1], k[:, 10] + R @ [0, -TOE_DROP * 1.1, 0], atol=1e-4)
+    # The whole lower leg rotated about its knee, by any rotation (a body facing -z
+    # included, where the smallest rotation onto the foot bone put the heel above
+    # its ankle): exact.
+    for rotvec in ([0.0, np.pi, 0.0], [0.3, -2.0, 0.5]):
+        R = Rotation.from_rotvec(rotvec).as_matrix()
+        k = j.copy()
+        for knee, below in ((4, (7, 10)), (5, (8, 11))):
+            k[:, below] = k[:, [knee]] + (j[:, below] - j[:, [knee]]) @ R.T
+        turned = foot_points_from_joints(k, scale=1.1)
+        for side, (ankle, foot) in enumerate(((7, 10), (8, 11))):
+            heel = k[:, ankle] + R @ [0, -HEEL_DROP[side] * 1.1, 0]
+            np.testing.assert_allclose(turned[:, 2 * side], heel, atol=1e-12)
+            toe = k[:, foot] + R @ [0, -TOE_DROP * 1.1, 0]
+            np.testing.assert_allclose(turned[:, 2 * side + 1], toe, atol=1e-12)
     with pytest.raises(InputError, match="joints"):
         foot_points_from_joints(np.zeros((5, 22, 3)))
     with pytest.raises(InputError, match="scale"):
@@ -244,6 +259,23 @@ def test_foot_points_from_joints_match_the_body() -> None:
         pts = body.point_positions(q)
         approx = foot_points_from_joints(pts[None, :24], scale=body.skeleton.scale)[0]
         np.testing.assert_allclose(approx, pts[24:], atol=1e-9)
+
+
+def test_foot_points_from_joints_on_real_motion() -> None:
+    """Real mocap (the CMU walk, turning and walking back) on the default body:
+    within 2 cm of the body's own sole points in every frame (measured 16.2 mm; the
+    smallest rotation onto the foot bone, used before, 84 mm), 1 mm vertically at
+    the median (measured 0.9; before 2.5)."""
+    from conftest import shared_file
+
+    from physdyn.body import Humanoid
+
+    motion = physdyn.formats.read(shared_file("motion/cmu_131_01_walk.bvh"))
+    body = Humanoid.default()
+    q = body.q_from_smpl(motion.poses, motion.pelvis)
+    err = np.abs(foot_points_from_joints(body.joint_positions(q)) - body.foot_positions(q))
+    assert err.max() < 0.02
+    assert np.median(err[..., 1]) < 0.001
 
 
 def test_estimated_contacts_agree_with_hand_annotation_on_a_real_walk() -> None:

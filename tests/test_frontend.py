@@ -299,18 +299,25 @@ def test_a_foothold_box_covers_the_heel_and_toe_of_a_turned_foot():
 
 
 def test_footholds_of_an_estimate_and_of_a_flat_walk():
-    """A corrupted estimate of the walk up stairs finds the same plants a few cm off; a
-    walk on the flat floor finds none, and its scene is the floor itself."""
+    """Corrupted estimates of the walk up stairs find the same plants a few cm off; a
+    walk on the flat floor finds none, and its scene is the floor itself.
+
+    The error is mostly the floor's tilt, fitted to an estimate that drifts (1-2.3 deg
+    over these seeds); measured over seeds 0-3: at most 8.4 cm, median 2.4 cm (a
+    foothold on the wrong tread would be 15 cm off)."""
     import physdyn
     from physdyn import synthetic
     from physdyn.frontend import auto_scene
 
-    _, scene, est = _stairs_walk(seed=0)
-    _, _, _, holds = auto_scene(est)
-    assert len(holds) == 9
-    tops = np.array([f.centre[1] for f in holds])
-    treads = np.array([float(scene.height(f.centre[0], f.centre[2])) for f in holds])
-    assert np.all(np.abs(tops - treads) < 0.08) and np.median(np.abs(tops - treads)) < 0.03
+    errors = []
+    for seed in range(4):
+        _, scene, est = _stairs_walk(seed=seed)
+        _, _, _, holds = auto_scene(est)
+        assert len(holds) == 9, seed
+        tops = np.array([f.centre[1] for f in holds])
+        treads = np.array([float(scene.height(f.centre[0], f.centre[2])) for f in holds])
+        errors.append(np.abs(tops - treads))
+    assert np.max(errors) < 0.10 and np.median(errors) < 0.03
     body = physdyn.Humanoid.default()
     flat = synthetic.corrupt(synthetic.walk(body, n_steps=8), seed=0, body=body)
     _, floor, _, none = auto_scene(flat)
@@ -390,3 +397,37 @@ def test_fit_floor_fits_only_the_height_of_a_clip_too_short_for_a_tilt() -> None
     assert fit.offset == pytest.approx(0.01)
     long = np.repeat(feet[:1], 5, axis=0)  # 5 frames of the same stance: the tilt is fitted
     assert fit_floor(long, fps=30.0, up_hint=up).normal[0] < -0.05
+
+
+def test_the_front_end_does_not_depend_on_the_heading() -> None:
+    """The real PHALP walk turned about the vertical: its sole points turn with it, its
+    floor is the same and no foothold appears. The sole points used to take the foot's
+    rotation as the smallest one onto its bone, which put a heel 12 cm off for a body
+    facing -z; turned by 90 or 180 deg this walk then got a box, and the stair climb's
+    feet carried 0.56-0.81 of its weight instead of 0.94 at its recorded heading."""
+    from conftest import shared_file
+    from scipy.spatial.transform import Rotation
+
+    import physdyn
+    from physdyn.frontend import (
+        auto_scene,
+        foot_points,
+        smooth_estimate,
+        torso_up,
+        transform_motion,
+    )
+
+    track = physdyn.formats.read(shared_file("estimator/phalp_walk.pkl"), focal=1500)
+    walk = smooth_estimate(track)
+    feet = foot_points(walk)
+    levelled, _, _, holds = auto_scene(walk)
+    assert holds == []
+    heights = foot_points(levelled)[..., 1]
+    for deg in (90, 180, 270):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_rotvec(np.radians(deg) * torso_up(walk)).as_matrix()
+        turned = transform_motion(walk, T)
+        np.testing.assert_allclose(foot_points(turned), feet @ T[:3, :3].T, atol=1e-9)
+        levelled, _, _, holds = auto_scene(turned)
+        assert holds == [], deg
+        np.testing.assert_allclose(foot_points(levelled)[..., 1], heights, atol=1e-6)

@@ -188,7 +188,7 @@ def test_smoothness_hand_case():
 
 # ------------------------------------------------------------------------- feet
 _REST = Skeleton.neutral().rest_joints
-LEFT_FOOT, RIGHT_FOOT = [7, 10], [8, 11]  # ankle and foot joint: one rigid foot
+LEFT_FOOT, RIGHT_FOOT = [4, 7, 10], [5, 8, 11]  # knee, ankle, foot joint: one rigid lower leg
 
 
 def _standing(T: int) -> np.ndarray:
@@ -204,6 +204,8 @@ def _standing(T: int) -> np.ndarray:
         j[:, ankle] = j[0, ankle]
         j[:, ankle, 1] = -low
         j[:, foot] = j[:, ankle] + (_REST[foot] - _REST[ankle])
+        knee = 4 + side
+        j[:, knee] = j[:, ankle] + (_REST[knee] - _REST[ankle])  # neutral legs: scale 1
     return j
 
 
@@ -525,3 +527,21 @@ def test_evaluate_with_exact_sole_points():
     assert res["MPJPE"] == pytest.approx(0.0, abs=1e-9)
     with pytest.raises(InputError, match="pred_feet"):
         evaluate(gt, gt, pred_feet=low[:5])
+
+
+def test_joints_alone_are_scored_on_their_own_size_of_feet() -> None:
+    """A clean walk of a 1.5 m and of a 1.9 m subject, given as joints alone: the scene
+    metrics see the soles of that subject (within 1 mm of the body's own on average),
+    not those of the 1.70 m neutral skeleton (then the 1.5 m walk was 7.7 mm deep in
+    every frame and the 1.9 m one floated 2.3 mm)."""
+    import physdyn
+    from physdyn import synthetic
+
+    for height in (1.5, 1.9):
+        body = physdyn.Humanoid.from_height(height)
+        walk = synthetic.walk(body, n_steps=3)
+        own = body.foot_positions(body.q_from_smpl(walk.poses, walk.pelvis))
+        exact = metrics.scene_metrics(own)
+        scored = metrics.evaluate(walk.joints, walk.joints, fps=walk.fps, contacts=walk.contacts)
+        for key in ("penetration_mm", "above_mm"):
+            assert abs(scored[key] - exact[key]) < 1.0, (height, key, scored[key], exact[key])

@@ -81,11 +81,12 @@ def test_the_real_stair_climb_steps_over_its_box_edges_without_a_jerk() -> None:
     """The real PHALP climb on `--scene auto`'s boxes, refined at 60 fps so that every
     step of the loop is seen (a 30 fps track is refined at 60 Hz and returned at its
     own frames): with the swing feet raised in the reference the feet's vertical force
-    stays lower (99th percentile over the steps 1.75 against 2.29 body weights, both
-    measured), the root residual is smaller (192 against 260 N) and no sole point
-    ends a step inside a box. The largest single step is not lower (3.22 against 2.86
-    body weights): with the lift it is a toe's push on the floor, 1.7 cm above it
-    (inside the proximity gate), at 0.45 s, before any box."""
+    peaks lower (largest step 1.70 against 2.66 body weights, 99th percentile 1.54
+    against 1.66, both measured) and no sole point ends a step more than 1 mm inside a
+    box (0.9 mm against 2.3). The root residual is about the same (283 against 292 N).
+    Before 2026-12-24 the boxes were placed from sole points that depended on the
+    heading, and this climb's were luckier: 1.75 against 2.29 at the 99th percentile,
+    192 against 260 N."""
     from conftest import shared_file
 
     from physdyn import frontend
@@ -100,11 +101,8 @@ def test_the_real_stair_climb_steps_over_its_box_edges_without_a_jerk() -> None:
         assert r.fps == fine.fps
         weight = r.body.total_mass * 9.81
         soles = r.body.point_positions(r.q)[:, 24:].reshape(-1, 3)
-        runs[on] = (
-            np.percentile(r.contact_forces[..., 1].sum(axis=1), 99) / weight,
-            r.physics()["root_force_mean"],
-            scene.signed_distance(soles).min(),
-        )
+        vertical = r.contact_forces[..., 1].sum(axis=1) / weight
+        runs[on] = (vertical.max(), np.percentile(vertical, 99), scene.signed_distance(soles).min())
     assert runs[True][0] < runs[False][0] - 0.5
-    assert runs[True][1] < runs[False][1] - 20.0
-    assert runs[True][2] > -0.001
+    assert runs[True][1] < runs[False][1]
+    assert runs[True][2] > -0.001 and runs[True][2] > runs[False][2]
