@@ -48,6 +48,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from dataclasses import asdict, fields, replace
 from pathlib import Path
 from typing import Any
@@ -67,7 +68,7 @@ from physdyn.metrics import (
     format_table,
     rte_errors,
 )
-from physdyn.refinement import subject_body, substeps
+from physdyn.refinement import RefineWarning, subject_body, substeps
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 OUT = Path(__file__).with_name("accuracy")
@@ -76,6 +77,14 @@ SEEDS = (0, 1, 2)
 FPS = 30.0
 PAPER_PLAIN = "paper (speed-rule labels)"
 GAP = 0.15  # [m] horizontal clearance between any ground-truth foot point and an object
+
+
+def refine(*args: Any, **kwargs: Any) -> physdyn.RefinedMotion:
+    """``physdyn.refine`` without its weak-support warnings: the tables report each row's
+    support (the feet's share of the body weight), and the baselines' is weak by design."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RefineWarning)
+        return physdyn.refine(*args, **kwargs)
 
 
 # ------------------------------------------------------------------ motions
@@ -103,7 +112,7 @@ def load_motions(
 def _decimate(m: physdyn.Motion, name: str) -> physdyn.Motion:
     """Every k-th frame, k = fps / FPS (the recordings are at 120 and 60 fps); else resampled."""
     k = round(m.fps / FPS)
-    if k < 1 or abs(m.fps / k - FPS) > 0.01 * FPS:  # (BVH frame times are rounded: 120.005 fps)
+    if k < 1 or abs(m.fps / k - FPS) > 0.01 * FPS:
         return replace(m.resample(FPS), source=f"{name} ({m.fps:g} fps resampled to {FPS:g})")
     joints = None if m.joints is None else m.joints[::k]
     return replace(
@@ -441,9 +450,7 @@ def run_sequence(
     for row_name, cfg_name, labels in runs:
         cfg = physdyn.Config.preset(cfg_name)
         t0 = time.perf_counter()
-        res = physdyn.refine(
-            est, body=body, scene=scene, config=cfg, contacts=labels, progress=False
-        )
+        res = refine(est, body=body, scene=scene, config=cfg, contacts=labels, progress=False)
         wall = time.perf_counter() - t0
         pts = body.point_positions(res.q)[:, 24:]
         diag = res.physics(scene)
@@ -1072,7 +1079,7 @@ def _refined_item(
     ``truth`` is a :func:`flat_cases` case's ground-truth fields; the item scores the
     refined joints and the body's own sole points against them.
     """
-    res = physdyn.refine(
+    res = refine(
         est, body=body, scene=truth["scene"], config=config, contacts=contacts, progress=False
     )
     pts = body.point_positions(res.q)[:, 24:]
@@ -1222,7 +1229,7 @@ def shifted_boxes(
                 replace(h, centre=h.centre + d, feet=None if h.feet is None else h.feet + d)
             )
         scene = foothold_scene(moved)
-        res = physdyn.refine(fine, body=body, scene=scene, progress=False)
+        res = refine(fine, body=body, scene=scene, progress=False)
         soles = body.point_positions(res.q)[:, 24:]
         slides.append(foot_sliding(soles[::k], contacts=hand))
         shares.append(res.physics(scene)["weight_share_mean"])
@@ -1294,7 +1301,7 @@ def real_tracks_table() -> str:
                     jitter(pts[:, :24], m.fps),
                 )
             for cfg in ("default",) if zero_lag else ("paper", "default"):
-                res = physdyn.refine(
+                res = refine(
                     motion,
                     body=body,
                     scene=scene,

@@ -20,12 +20,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 
 from _common import positive, run
 
 import physdyn
 from physdyn import metrics, synthetic
 from physdyn.demo import demo_scene
+from physdyn.refinement import RefineWarning
 
 PRESETS = ("paper", "default", "only_angular", "only_linear", "no_scene_no_root")
 
@@ -66,11 +68,15 @@ def main() -> int:
     rows = {"input": score(est.joints, soles(body.q_from_smpl(est.poses, est.pelvis)))}
     for name in PRESETS:
         t0 = time.perf_counter()
-        r = physdyn.refine(est, body=body, scene=scene, config=physdyn.Config.preset(name))
+        with warnings.catch_warnings():
+            # The scene is the ground truth's: weak support is the preset's, printed below.
+            warnings.simplefilter("ignore", RefineWarning)
+            r = physdyn.refine(est, body=body, scene=scene, config=physdyn.Config.preset(name))
         rows[name] = score(r.joints, soles(r.q))
         print(
             f"{name}: {r.n_frames / (time.perf_counter() - t0):.0f} frames/s, "
-            f"{int((r.status != 0).sum())} frames not solved normally"
+            f"{int((r.status != 0).sum())} frames not solved normally, the feet carry "
+            f"{r.physics(scene)['weight_share_mean']:.2f} of the body weight"
         )
     print()
     print(metrics.format_table(rows, markdown=args.markdown))

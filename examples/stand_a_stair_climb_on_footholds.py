@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ import physdyn
 from physdyn import synthetic
 from physdyn.frontend import auto_scene, level_on_fitted_floor, smooth_estimate
 from physdyn.metrics import foot_sliding
-from physdyn.refinement import subject_body
+from physdyn.refinement import RefineWarning, subject_body
 
 
 def main() -> int:
@@ -82,7 +83,10 @@ def main() -> int:
     }
     forces = {}
     for name, (m, s) in runs.items():
-        r = physdyn.refine(m, body=body, scene=s, progress=False)
+        with warnings.catch_warnings():
+            # The one floor's weak support is what this example shows: printed below.
+            warnings.simplefilter("ignore", RefineWarning)
+            r = physdyn.refine(m, body=body, scene=s, progress=False)
         d = r.physics(s)
         slide = ""
         if labels is not None:

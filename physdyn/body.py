@@ -47,7 +47,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from physdyn.errors import InputError, check_shape
+from physdyn.errors import InputError, check_finite, check_shape
+from physdyn.motion import _rotvec_from_matrices, check_subject
 from physdyn.skeleton import FOOT_POINT_NAMES, JOINT_NAMES, N_JOINTS, PARENTS, Skeleton, _positive
 
 __all__ = ["GRAVITY", "PIN_ORDER", "Humanoid", "Segment"]
@@ -255,9 +256,13 @@ class Humanoid:
     """A human body on SMPL's skeleton, with real masses and inertias.
 
     Args:
-        skeleton: The subject's skeleton.
-        mass: Total body mass [kg].
+        skeleton: The subject's skeleton (stature in
+            :data:`physdyn.motion.STATURE_RANGE`, 0.5-2.5 m).
+        mass: Total body mass [kg], in :data:`physdyn.motion.MASS_RANGE` (5-400 kg).
         gender: Which de Leva table: ``"male"``, ``"female"`` or ``"neutral"`` (their mean).
+
+    Raises:
+        InputError: A gender not in the list, or a stature or mass out of its range.
 
     The dynamics model (:attr:`model`) has a free-flyer root at the pelvis
     (q = [x y z qx qy qz qw]) and one spherical joint (quaternion, 3 DoF) per
@@ -270,8 +275,11 @@ class Humanoid:
     def __init__(self, skeleton: Skeleton, mass: float = 70.0, gender: Gender = "neutral") -> None:
         if gender not in ("neutral", "male", "female"):
             raise InputError("Humanoid", "gender", "'neutral', 'male' or 'female'", repr(gender))
+        # A stature or mass outside the human range is almost surely in other units
+        # (centimetres, grams): refused as Motion refuses it.
+        check_subject("height", skeleton.height, "Humanoid")
         self.skeleton = skeleton
-        self.mass = _positive(mass, "mass")
+        self.mass = check_subject("mass", mass, "Humanoid")
         self.gender: Gender = gender
 
     # -------------------------------------------------------------- builders
@@ -483,6 +491,10 @@ class Humanoid:
 
         Returns:
             (T, 99) configurations (or (99,) for a single frame), quaternions xyzw.
+
+        Raises:
+            InputError: Wrong shapes, NaN, a matrix that is not a rotation (det <= 0),
+                or not exactly one of ``pelvis`` and ``transl``.
         """
         poses = np.asarray(poses, dtype=np.float64)
         single = poses.ndim == 2 or (
@@ -491,9 +503,11 @@ class Humanoid:
         if single:
             poses = poses[None]
         if poses.ndim == 4 and poses.shape[1:] == (N_JOINTS, 3, 3):
-            rot = Rotation.from_matrix(
-                check_shape(poses, (None, N_JOINTS, 3, 3), "poses").reshape(-1, 3, 3)
+            rotvec = _rotvec_from_matrices(
+                check_shape(poses, (None, N_JOINTS, 3, 3), "poses"), "q_from_smpl"
             )
+            check_finite(rotvec, "poses", "q_from_smpl")
+            rot = Rotation.from_rotvec(rotvec.reshape(-1, 3))
         else:
             rot = Rotation.from_rotvec(
                 check_shape(poses, (None, N_JOINTS, 3), "poses").reshape(-1, 3)
@@ -527,11 +541,20 @@ class Humanoid:
         Returns:
             ``(poses, pelvis)``: (T, 24, 3) axis-angle [rad] (angles in [0, pi]) and
             (T, 3) pelvis position [m]; without the T axis for a single q.
+
+        Raises:
+            InputError: A wrong shape, or a zero quaternion (no rotation to read).
         """
         q = np.asarray(q, dtype=np.float64)
         single = q.ndim == 1
         q = check_shape(q[None] if single else q, (None, self.model.nq), "q")
         quat = q[:, self.q_slices].reshape(-1, 4)
+        norm = np.linalg.norm(quat, axis=1)
+        if (norm < 1e-9).any():
+            t, j = divmod(int(np.argmax(norm < 1e-9)), N_JOINTS)
+            raise InputError(
+                "smpl_from_q", "q", "unit quaternions", f"a zero quaternion at frame {t}, joint {j}"
+            )
         poses = Rotation.from_quat(quat).as_rotvec().reshape(q.shape[0], N_JOINTS, 3)
         pelvis = q[:, :3].copy()
         return (poses[0], pelvis[0]) if single else (poses, pelvis)

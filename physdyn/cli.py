@@ -133,7 +133,12 @@ def _add_urdf(sub: argparse._SubParsersAction) -> None:
         help="subject height [m] (default: SMPL neutral, 1.70)",
     )
     p.add_argument("--mass", type=_body_mass, default=70.0, help="subject mass [kg] (default 70)")
-    p.add_argument("--gender", choices=["neutral", "male", "female"], default="neutral")
+    p.add_argument(
+        "--gender",
+        choices=["neutral", "male", "female"],
+        default="neutral",
+        help="which de Leva segment-mass table (neutral: the mean of the two; default)",
+    )
     p.add_argument("-o", "--out", required=True, help="output .urdf path")
 
 
@@ -421,6 +426,7 @@ def _run_eval(args: argparse.Namespace) -> int:
         if args.physics and path in results:
             with _about(path):
                 physics[name] = RefinedMotion.load(path).physics(scene)
+        _note_far_from_scene(path, rows[name], scene)
 
     if args.json:
         clean = {
@@ -448,9 +454,44 @@ def _run_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Mean depth under, or height above, the scene of a row's lowest sole point [mm] beyond
+#: which eval says the motion is not standing in that scene.
+FAR_FROM_SCENE_MM = 300.0
+
+
+def _note_far_from_scene(path: str, row: dict[str, float], scene: Any) -> None:
+    """A note (stderr) when a scored motion's feet are far under or over the scene.
+
+    Its scene metrics are then those of another world: a camera-frame 4D-Humans /
+    PHALP track (y down the image, the person metres in front of the lens), or a
+    motion in other units. ``eval`` scores files as they are; ``refine`` puts a track
+    on a floor.
+    """
+    import math
+
+    name = "the floor y = 0" if scene is None else scene.name
+    for key, where in (("penetration_mm", "under"), ("above_mm", "above")):
+        value = row.get(key, float("nan"))
+        if math.isfinite(value) and value > FAR_FROM_SCENE_MM:
+            print(
+                f"note: the feet of {path} are {value / 1000:.2f} m {where} the scene "
+                f"({name}) on average: its scene metrics are not about standing in it "
+                "(a camera-frame track? physdyn refine levels a PHALP track onto a floor; "
+                "eval scores a file as it is)",
+                file=sys.stderr,
+            )
+
+
 # -------------------------------------------------------------------------- scene
 def _add_scene(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scene", help="build the height map of a mesh (or 'flat', 'stairs')")
+    p = sub.add_parser(
+        "scene",
+        help="build the height map of a mesh (or 'flat', 'stairs')",
+        description="Build the height map of a scene's ground (a mesh file, or the words flat "
+        "or stairs), save it as an .npz (physdyn.scene.HeightMap.load reads it) and, with "
+        "--png, draw it: a way to check a mesh's up axis, units and extent before refining on "
+        "it (refine --scene MESH builds and caches its own).",
+    )
     p.add_argument("mesh", metavar="MESH", help="mesh file (obj, ply, stl, glb), flat or stairs")
     p.add_argument("--heightmap", required=True, metavar="OUT.npz", help="output height map")
     p.add_argument("--resolution", type=int, default=1024, help="nodes per axis (default 1024)")
@@ -931,8 +972,13 @@ def _run_refine(args: argparse.Namespace) -> int:
     )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
-    fixes = _scene_fixes(scene_spec, estimate and args.focal is None)
-    _warn_if_implausible(motion, args.input, _world_fix(fmt, args.world, args.camera))
+    fixes = _scene_fixes(scene_spec, estimate, args.focal)
+    depth = (
+        ", or depths read at a wrong focal length: --focal PX, the camera's own"
+        if estimate and (args.focal is None or isinstance(args.focal, str))
+        else ""
+    )
+    _warn_if_implausible(motion, args.input, _world_fix(fmt, args.world, args.camera), depth)
     if scene_spec != "floor":  # there the motion was just put on the floor
         _warn_if_floating(motion, body, scene, config, args.input, fixes)
     t0 = time.perf_counter()
@@ -966,7 +1012,7 @@ def _run_refine(args: argparse.Namespace) -> int:
         print(
             f"warning: {result.reset_share:.0%} of the frames diverged from the reference and "
             "were reset to it: the result is mostly the reference, not a refinement. The scene is "
-            f"probably not where the motion is ({scene.name}): {fixes}",
+            f"probably not where the motion is ({scene.name}), or the motion jumps: {fixes}",
             file=sys.stderr,
         )
     print(f"wrote {result.save(args.out)}")  # last: a run that fails on the way writes nothing
@@ -1010,10 +1056,11 @@ def _world_fix(fmt: str, world: str | None, camera: str | None) -> str:
 MAX_MISSING_SHARE = 0.25
 
 
-def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
+def _warn_if_implausible(motion: Any, source: str, fix: str = "", depth: str = "") -> None:
     """A warning when many frames are missing, the body is upside down, or moves too fast.
 
-    ``fix``: what to try for an upside-down body, appended to its warning.
+    ``fix``: what to try for an upside-down body, appended to its warning; ``depth``:
+    another cause of a pelvis too fast, appended to that one (a track's focal length).
     """
     import numpy as np
 
@@ -1045,7 +1092,7 @@ def _warn_if_implausible(motion: Any, source: str, fix: str = "") -> None:
     print(
         f"warning: the pelvis of {source} moves at {speed[t]:.3g} m/s between frames {t} and "
         f"{t + 1}, faster than a person ({MAX_PELVIS_SPEED:g} m/s): wrong units, a wrong --fps, "
-        "or a broken frame or camera pose there",
+        f"or a broken frame or camera pose there{depth}",
         file=sys.stderr,
     )
 
@@ -1064,13 +1111,22 @@ def _rate_unknown(path: str, fmt: str) -> bool:
     return False
 
 
-def _scene_fixes(scene_spec: str, phalp_without_focal: bool) -> str:
-    """What to try when the scene is not where the motion is, for the warnings."""
+def _scene_fixes(scene_spec: str, estimate: bool, focal: Any) -> str:
+    """What to try when the scene is not where the motion is, for the warnings.
+
+    ``estimate``: a 4D-Humans / PHALP track, whose depths follow the focal length it is
+    read at (``focal``, the ``--focal`` given: None, a convention word or a number).
+    """
     fixes = []
-    if phalp_without_focal:
+    if estimate and (focal is None or isinstance(focal, str)):
+        assumed = (
+            "the video's diagonal in pixels"
+            if focal in (None, "diagonal")
+            else f"the stored {focal} convention, a telephoto that puts people ~100 m away"
+        )
         fixes.append(
             "pass the camera's focal length, --focal PX (the track's depths assume a focal "
-            "length of the video's diagonal in pixels)"
+            f"length of {assumed})"
         )
     if scene_spec not in ("floor", "auto"):
         fixes.append("--scene floor moves the motion onto y = 0")

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_shape
+from physdyn.errors import InputError, check_positive, check_shape
 from physdyn.skeleton import Skeleton
 
 __all__ = [
@@ -81,9 +81,7 @@ def foot_points_from_joints(joints: Any, scale: float = 1.0) -> np.ndarray:
         InputError: Wrong shape, NaN, or a non-positive scale.
     """
     j = check_shape(joints, (None, 24, 3), "joints")
-    s = float(scale)
-    if not np.isfinite(s) or s <= 0:
-        raise InputError("argument", "scale", "a positive number", f"{scale!r}")
+    s = check_positive(scale, "scale")
     rest = Skeleton.neutral().rest_joints
     pts = np.empty((j.shape[0], 4, 3))
     for side, (knee, ankle, foot) in enumerate(zip(_KNEES, _ANKLES, _FEET, strict=True)):
@@ -138,6 +136,12 @@ def _bone_frame(a: np.ndarray, b: np.ndarray, fallback: np.ndarray | None = None
     if fallback is not None and not ok.all():
         F = np.where(ok[..., None], F, fallback)
     return F
+
+
+def _is_number(value: Any) -> bool:
+    """One finite real number (not text, not an array of several)."""
+    arr = np.asarray(value)
+    return arr.dtype.kind in "iuf" and arr.size == 1 and bool(np.isfinite(arr))
 
 
 def _check_points(points: Any) -> np.ndarray:
@@ -309,17 +313,15 @@ class ContactEstimator:
             "height_scale",
             "speed_scale",
         ):
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise InputError("ContactEstimator", name, "a positive number", f"{v!r}")
+            check_positive(getattr(self, name), name, "ContactEstimator")
         if self.stance_ratio is not None and not (
-            np.isfinite(self.stance_ratio) and self.stance_ratio >= 1.0
+            _is_number(self.stance_ratio) and self.stance_ratio >= 1.0
         ):
             raise InputError(
                 "ContactEstimator", "stance_ratio", "None or a number >= 1", repr(self.stance_ratio)
             )
         if self.still_time is not None and not (
-            np.isfinite(self.still_time) and self.still_time >= 0
+            _is_number(self.still_time) and self.still_time >= 0
         ):
             raise InputError(
                 "ContactEstimator",
@@ -329,7 +331,7 @@ class ContactEstimator:
             )
         for name in ("min_contact", "min_gap", "height_window", "landing_lead"):
             v = getattr(self, name)
-            if not np.isfinite(v) or v < 0:
+            if not (_is_number(v) and v >= 0):
                 raise InputError("ContactEstimator", name, "a non-negative duration [s]", f"{v!r}")
         if self.exit_height < self.enter_height:
             raise InputError(

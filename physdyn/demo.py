@@ -141,6 +141,16 @@ def run_demo(
     names = ["paper"] if preset == "paper" else ["paper", preset]
     results: dict[str, Any] = {}
     rate: dict[str, float] = {}
+    # The compiled kernels are built on a machine's first run (numba caches them on
+    # disk): outside the timed runs, so that a rate is the refinement's, not the build's.
+    t0 = time.perf_counter()
+    for name in names:
+        c = cfg if name == preset else Config.preset(name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RefineWarning)
+            refine(est.slice(0, 4), body=body, scene=scene, config=c, progress=False)
+    if time.perf_counter() - t0 > 2.0:
+        _say(f"compiled the numba kernels in {time.perf_counter() - t0:.0f} s (once)", quiet)
     for name in names:
         c = cfg if name == preset else Config.preset(name)
         t0 = time.perf_counter()

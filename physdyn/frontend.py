@@ -79,6 +79,13 @@ def world_rotation(world: WorldFrame | np.ndarray) -> np.ndarray:
             with y down (monocular SLAM, or no trajectory at all): returns
             :data:`CV_TO_WORLD`. ``"y_up"`` when that world is already y up
             (identity). Or an explicit (3, 3) rotation.
+
+    Returns:
+        The (3, 3) float64 rotation ``W``: physdyn world = ``W`` extrinsics' world.
+
+    Raises:
+        InputError: An unknown name, or a matrix that is not (3, 3), not finite or
+            not a proper rotation (orthonormal within 1e-6, determinant +1).
     """
     if isinstance(world, str):
         if world == "opencv":
@@ -86,13 +93,33 @@ def world_rotation(world: WorldFrame | np.ndarray) -> np.ndarray:
         if world == "y_up":
             return np.eye(3)
         raise InputError("world", "world", "'opencv', 'y_up' or a (3, 3) rotation", repr(world))
-    return check_shape(world, (3, 3), "world")
+    W = check_shape(world, (3, 3), "world", "world")
+    off = float(np.abs(W.T @ W - np.eye(3)).max())
+    det = float(np.linalg.det(W))
+    if off > 1e-6 or det < 0.0:
+        raise InputError(
+            "world",
+            "world",
+            "a proper rotation (R^T R = I within 1e-6, determinant +1)",
+            f"max |R^T R - I| = {off:.3g}, determinant {det:.6g}",
+        )
+    return W
 
 
 def invert_poses(poses: np.ndarray) -> np.ndarray:
     """Invert rigid transforms: (N, 4, 4) or (4, 4) -> the same shape.
 
     Camera-to-world <-> world-to-camera: ``[R | t]^-1 = [R^T | -R^T t]``.
+
+    Args:
+        poses: (N, 4, 4) or (4, 4) rigid transforms (any leading axes; the rotation
+            block is assumed orthonormal, only transposed).
+
+    Returns:
+        The inverses, float64, of the same shape; the last row is (0, 0, 0, 1).
+
+    Raises:
+        InputError: Trailing axes other than (4, 4).
     """
     P = np.asarray(poses, dtype=np.float64)
     if P.shape[-2:] != (4, 4):
@@ -189,6 +216,19 @@ def camera_to_world_points(
     """Points (T, k, 3) [m] from the camera frame to the physdyn world: ``W R^T (x_c - T)``.
 
     Same conventions as :func:`camera_to_world_pose`; ``R_wc`` (T, 3, 3), ``T_wc`` (T, 3).
+
+    Args:
+        x_c: (T, k, 3) points in the camera frame [m].
+        R_wc: (T, 3, 3) world-to-camera rotations; None = identity (camera = world).
+        T_wc: (T, 3) world-to-camera translations [m]; None = zero (used only with
+            ``R_wc``).
+        world: Frame of the extrinsics' world (see :func:`world_rotation`).
+
+    Returns:
+        (T, k, 3) world points [m].
+
+    Raises:
+        InputError: A bad ``world`` (:func:`world_rotation`).
     """
     x_c = np.asarray(x_c, dtype=np.float64)
     W = world_rotation(world)
@@ -204,8 +244,14 @@ def associate(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Match timestamps: for each ``t_a`` the nearest ``t_b`` within ``max_dt`` seconds.
 
+    Args:
+        t_a: (N,) timestamps [s].
+        t_b: (M,) timestamps [s] (M >= 1), any order.
+        max_dt: Largest accepted time difference [s].
+
     Returns:
-        ``(ia, ib)`` integer index arrays of the matched pairs (each b used once at most).
+        ``(ia, ib)`` integer index arrays of the matched pairs (each b used once at most:
+        the first ``t_a`` matched to it keeps it), in increasing ``ia``.
     """
     t_a = np.asarray(t_a, dtype=np.float64)
     t_b = np.asarray(t_b, dtype=np.float64)
@@ -226,7 +272,15 @@ def associate(
 
 
 def ate_rmse(aligned: np.ndarray, ref: np.ndarray) -> float:
-    """Absolute trajectory error: RMS distance [m] between camera centres (N, 4, 4)."""
+    """Absolute trajectory error: RMS distance [m] between camera centres (N, 4, 4).
+
+    Args:
+        aligned: (N, 4, 4) camera-to-world poses, e.g. from :func:`align_trajectory`.
+        ref: (N, 4, 4) reference camera-to-world poses [m], same frames.
+
+    Returns:
+        ``sqrt(mean_i |c_aligned_i - c_ref_i|^2)`` [m] over the translations.
+    """
     d = np.asarray(aligned)[:, :3, 3] - np.asarray(ref)[:, :3, 3]
     return float(np.sqrt(np.mean(np.sum(d**2, axis=1))))
 
@@ -404,6 +458,16 @@ def foot_points(motion: Motion) -> np.ndarray:
     SMPL skeleton, with :func:`physdyn.contacts.foot_points_from_joints` (scaled by
     ``motion.height`` / 1.70 m when the height is known): a floor fitted to these
     is the plane the soles stand on, not the one through the ankle joints.
+
+    Args:
+        motion: The motion (world frame), without missing frames.
+
+    Returns:
+        (T, 4, 3) sole points [m].
+
+    Raises:
+        InputError: Missing (NaN) frames: fill them first
+            (:func:`physdyn.reference.fill_missing`).
     """
     from physdyn.contacts import foot_points_from_joints
     from physdyn.formats._smpl import fk
@@ -429,6 +493,14 @@ def torso_up(motion: Motion) -> np.ndarray:
     People stand and walk upright, so this is a good prior for the floor normal
     when the feet alone do not define one plane (stairs: RANSAC then finds a single
     tread, whose few points give a noisy normal).
+
+    Args:
+        motion: The motion, without missing frames (a NaN frame makes the result NaN:
+            :func:`physdyn.reference.fill_missing` first).
+
+    Returns:
+        (3,) unit vector: the per-coordinate median of the frames' unit pelvis-to-neck
+        (SMPL joint 0 to 12) directions, renormalised.
     """
     from physdyn.formats._smpl import fk
 
@@ -564,6 +636,12 @@ def levelling(fit: FloorFit) -> np.ndarray:
 
     ``p' = Q p - (0, offset, 0)``, ``Q`` the minimal rotation taking ``fit.normal``
     to +y (the heading is kept): the floor becomes y = 0.
+
+    Args:
+        fit: The floor (:func:`fit_floor`).
+
+    Returns:
+        (4, 4) transform ``[[Q, (0, -offset, 0)], [0, 1]]``.
     """
     T = np.eye(4)
     T[:3, :3] = _rot_between(fit.normal, np.array([0.0, 1.0, 0.0]))
@@ -576,6 +654,14 @@ def transform_motion(motion: Motion, transform: np.ndarray) -> Motion:
 
     Joint 0's orientation, the pelvis and ``joints`` are transformed; missing frames
     (NaN) stay missing.
+
+    Args:
+        motion: The motion.
+        transform: (4, 4) rigid transform (rotation block a proper rotation, ``t`` [m]).
+
+    Returns:
+        A copy of ``motion`` with ``poses[:, 0]``, ``pelvis`` (T, 3) [m] and
+        ``joints`` (T, 24, 3) [m] moved; every other field kept.
     """
     T = np.asarray(transform, dtype=np.float64)
     R, t = T[:3, :3], T[:3, 3]
@@ -592,6 +678,13 @@ def level_to_floor(motion: Motion, fit: FloorFit) -> Motion:
     """Rotate the world so the floor normal is +y and shift the floor to y = 0.
 
     :func:`transform_motion` by :func:`levelling`; missing frames stay missing.
+
+    Args:
+        motion: The motion.
+        fit: Its floor (:func:`fit_floor`).
+
+    Returns:
+        The levelled motion: the floor is y = 0, its normal +y.
     """
     return transform_motion(motion, levelling(fit))
 
@@ -605,8 +698,15 @@ def level_on_fitted_floor(motion: Motion, max_tilt_deg: float = 20.0) -> tuple[M
     Missing frames are interpolated for the fit
     (:func:`physdyn.reference.fill_missing`) and stay missing in the result.
 
+    Args:
+        motion: The motion (world frame, roughly y up).
+        max_tilt_deg: Largest angle between the floor's normal and the torso's up [deg].
+
     Returns:
-        The levelled motion (floor at y = 0) and the fit.
+        The levelled motion (floor at y = 0) and the fit (in the input's frame).
+
+    Raises:
+        InputError: With fewer than 3 usable foot points (:func:`fit_floor`).
     """
     from physdyn.reference import fill_missing
 
@@ -814,8 +914,16 @@ def auto_scene(motion: Motion) -> tuple[Motion, Scene, FloorFit, list[Foothold]]
     the floor or on a box, and the returned fit's offset is that of the floor under
     the lowest plant, so that :func:`levelling` of it is the whole move.
 
+    Args:
+        motion: The motion (world frame, roughly y up).
+
     Returns:
-        The levelled motion, the scene, the floor fit and the footholds.
+        ``(levelled, scene, fit, footholds)``: the levelled motion (floor at y = 0),
+        the scene (:func:`foothold_scene`: ``Scene.flat()`` without footholds), the
+        floor fit and the footholds (:func:`find_footholds`, in time order).
+
+    Raises:
+        InputError: With fewer than 3 usable foot points (:func:`fit_floor`).
     """
     from physdyn.reference import fill_missing
 
@@ -890,6 +998,15 @@ class OneEuroFilter:
         cutoff, with time constant tau = 1 / (2 pi f_c), one pass responds with
         H = 1 / (1 + j w tau) and the mean with Re H = 1 / (1 + (w tau)^2), no phase at
         all, and at the cutoff half the amplitude where one pass keeps 0.71.
+
+        Args:
+            signal: (T, ...) samples along the first axis; NaN entries are dropouts
+                (see :meth:`__call__`).
+            fps: Sampling rate [1/s].
+            zero_lag: Average the forward and the backward pass.
+
+        Returns:
+            (T, ...) float64 filtered signal, the shape of ``signal``; NaN where it is NaN.
         """
         sig = np.asarray(signal, dtype=np.float64)
         if not len(sig):
@@ -975,6 +1092,18 @@ def smooth_motion(
     (:meth:`OneEuroFilter.filter`): no lag, for offline use. NaN frames
     (dropouts) stay NaN. :data:`ESTIMATE_SMOOTHING` is what ``physdyn refine``
     uses on per-frame estimates.
+
+    Args:
+        motion: The motion (world frame).
+        min_cutoff: Minimum cutoff frequency [Hz].
+        beta: Speed coefficient [s / unit]; the units are rotation-matrix entries
+            and metres.
+        d_cutoff: Cutoff of the derivative [Hz].
+        zero_lag: Two-way filter (forward and backward, averaged).
+
+    Returns:
+        A copy of ``motion`` with ``poses`` (T, 24, 3), ``pelvis`` (T, 3) [m] and
+        ``joints`` smoothed; other fields kept.
     """
     f = OneEuroFilter(min_cutoff, beta, d_cutoff)
     ok = np.isfinite(motion.poses).all(axis=-1)  # (T, 24)
@@ -993,6 +1122,12 @@ def estimate_smoothing(zero_lag: bool = False) -> tuple[float, float]:
     """The One-Euro settings of :func:`smooth_estimate`: (minimum cutoff [Hz], beta).
 
     :data:`ESTIMATE_SMOOTHING`, or with ``zero_lag`` :data:`ZERO_LAG_SMOOTHING`.
+
+    Args:
+        zero_lag: The settings of the two-way filter.
+
+    Returns:
+        ``(min_cutoff [Hz], beta [s / unit])``.
     """
     return ZERO_LAG_SMOOTHING if zero_lag else ESTIMATE_SMOOTHING
 
@@ -1003,6 +1138,13 @@ def smooth_estimate(motion: Motion, zero_lag: bool = False) -> Motion:
     :func:`smooth_motion` at :data:`ESTIMATE_SMOOTHING` (minimum cutoff 1 Hz, beta
     0.7), or with ``zero_lag`` the two-way filter at :data:`ZERO_LAG_SMOOTHING`
     (:func:`estimate_smoothing`).
+
+    Args:
+        motion: The per-frame estimate (world frame).
+        zero_lag: Two-way filter at :data:`ZERO_LAG_SMOOTHING`.
+
+    Returns:
+        The smoothed copy (:func:`smooth_motion`).
     """
     cutoff, beta = estimate_smoothing(zero_lag)
     return smooth_motion(motion, min_cutoff=cutoff, beta=beta, zero_lag=zero_lag)
@@ -1016,6 +1158,17 @@ def handeye(T_EH: np.ndarray, T_EF: np.ndarray, T_MF: np.ndarray) -> np.ndarray:
     rigid body the mocap tracks on the camera rig, F = the checkerboard
     (fiducial) tracked by the mocap, M = the camera seeing it; ``T_AB`` maps B
     coordinates to A. The result maps camera coordinates to the tracked body.
+
+    Args:
+        T_EH: (4, 4) or (N, 4, 4) tracked rig body -> mocap world (translations [m]).
+        T_EF: (4, 4) or (N, 4, 4) checkerboard -> mocap world.
+        T_MF: (4, 4) or (N, 4, 4) checkerboard -> camera.
+
+    Returns:
+        (4, 4) or (N, 4, 4) ``T_HM``: camera -> tracked body (the inputs broadcast).
+
+    Raises:
+        InputError: An input whose trailing axes are not (4, 4) (:func:`invert_poses`).
     """
     A, B, C = (np.asarray(x, dtype=np.float64) for x in (T_EH, T_EF, T_MF))
     return invert_poses(A) @ B @ invert_poses(C)

@@ -34,7 +34,13 @@ from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_finite, check_shape, check_unit_range
+from physdyn.errors import (
+    InputError,
+    check_finite,
+    check_positive,
+    check_shape,
+    check_unit_range,
+)
 from physdyn.transforms import apply_similarity, umeyama
 
 __all__ = [
@@ -838,10 +844,10 @@ def physics_diagnostics(
     if tau.shape[1] < 6:
         raise InputError("physics_diagnostics", "tau", f"({T}, 75)", f"{tau.shape}")
     n = _unit_normals(normals, f.shape, "physics_diagnostics")
-    mass = float(mass)
-    if not np.isfinite(mass) or mass <= 0:
-        raise InputError("physics_diagnostics", "mass", "a positive mass [kg]", repr(mass))
-    mu = float(mu)
+    mass = check_positive(mass, "mass", "physics_diagnostics", "a positive mass [kg]")
+    if np.asarray(mu).dtype.kind not in "iuf" or np.asarray(mu).size != 1:
+        raise InputError("physics_diagnostics", "mu", "a friction coefficient >= 0", repr(mu))
+    mu = float(np.asarray(mu).reshape(()))
     if not np.isfinite(mu) or mu < 0:
         raise InputError("physics_diagnostics", "mu", "a friction coefficient >= 0", repr(mu))
     fn = (f * n).sum(axis=-1)
@@ -897,10 +903,18 @@ def airborne_frames(contact_forces: Any, mass: float, normals: Any = None) -> np
         contact_forces: (T, 4, 3) contact forces in world [N].
         mass: Body mass [kg].
         normals: (T, 4, 3) unit surface normals under the points, or None for +y.
+
+    Returns:
+        (T,) True where the feet push with less than 1 % of m g.
+
+    Raises:
+        InputError: Wrong shapes, NaN, a zero normal, or a mass that is not a
+            positive number.
     """
     f = check_shape(contact_forces, (None, 4, 3), "contact_forces", "airborne_frames")
     n = _unit_normals(normals, f.shape, "airborne_frames")
-    return _airborne((f * n).sum(axis=-1), float(mass))
+    m = check_positive(mass, "mass", "airborne_frames", "a positive mass [kg]")
+    return _airborne((f * n).sum(axis=-1), m)
 
 
 def _force_above(fn: np.ndarray, clearance: Any, T: int) -> dict[str, float]:

@@ -135,6 +135,21 @@ class Motion:
             if val is not None:
                 object.__setattr__(self, name, check_subject(name, val, src))
 
+    def __repr__(self) -> str:
+        # The arrays are thousands of numbers: a summary, not the dataclass dump.
+        has = [n for n in ("joints", "contacts", "confidence") if getattr(self, n) is not None]
+        subject = "".join(
+            f", {n} {v:g} {u}"
+            for n, v, u in (("height", self.height, "m"), ("mass", self.mass, "kg"))
+            if v is not None
+        )
+        lost = int(self.missing.sum())
+        return (
+            f"Motion({self.source!r}: {self.n_frames} frames at {self.fps:g} fps"
+            f"{', with ' + ', '.join(has) if has else ''}{subject}"
+            f"{f', {lost} missing' if lost else ''})"
+        )
+
     @property
     def n_frames(self) -> int:
         """Number of frames T."""
@@ -175,8 +190,7 @@ class Motion:
         """
         from scipy.spatial.transform import Rotation, Slerp
 
-        if not np.isfinite(fps) or fps <= 0:
-            raise InputError(self.source, "fps", "a positive frame rate", repr(fps))
+        fps = check_positive(fps, "fps", self.source, "a positive frame rate")
         if self.missing.any():
             raise InputError(
                 self.source,

@@ -145,6 +145,16 @@ class RefinedMotion:
         """Number of frames T."""
         return int(self.q.shape[0])
 
+    def __repr__(self) -> str:
+        # The arrays are thousands of numbers: a summary, not the dataclass dump.
+        solved = int(np.sum((self.status & 15) == QPStatus.SOLVED))
+        scene = "" if self.scene is None else f", scene {self.scene.name!r}"
+        return (
+            f"RefinedMotion({self.n_frames} frames at {self.fps:g} fps, preset "
+            f"{self.config.name!r}, body {self.body.height:.2f} m {self.body.mass:g} kg{scene}, "
+            f"{solved} frames solved by the QP)"
+        )
+
     @property
     def reset_share(self) -> float:
         """Share of the frames whose state diverged and was reset to the reference."""

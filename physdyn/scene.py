@@ -391,10 +391,26 @@ class HeightMap:
             raise InputError(str(path), "(file)", expected, repr(exc)) from exc
 
 
+def _coordinate(value: Any, name: str) -> np.ndarray:
+    """``value`` as a float64 array, or InputError naming it for text, None, ragged lists."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        try:
+            found = describe_value(value)
+        except (TypeError, ValueError):  # a ragged list
+            found = repr(exc)
+        raise InputError("query", name, "numbers or a numeric array [m]", found) from None
+
+
 def _xz(x: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Broadcast and validate query coordinates (float64, finite)."""
-    x = np.asarray(x, dtype=np.float64)
-    z = np.asarray(z, dtype=np.float64)
+    """Broadcast and validate query coordinates (float64, finite).
+
+    Raises:
+        InputError: Non-numeric ``x`` or ``z``, shapes that do not broadcast, NaN/inf.
+    """
+    x = _coordinate(x, "x")
+    z = _coordinate(z, "z")
     if x.shape != z.shape:
         try:
             x, z = np.broadcast_arrays(x, z)
@@ -903,6 +919,13 @@ class Scene:
             size: Side [m] of the square quad used to display it (and of the
                 height map of a floor-only scene); queries are analytic everywhere.
             **kw: ``resolution``, ``margin``, ``name``.
+
+        Returns:
+            The floor scene.
+
+        Raises:
+            InputError: A height that is not a finite number, a size that is not
+                positive.
         """
         h = _number(height, "height", "Scene.flat", "a finite height [m]")
         if not np.isfinite(h):
@@ -929,8 +952,12 @@ class Scene:
                 ``floor``), named in the error as accepted.
             **kw: ``resolution``, ``margin``, ``name``.
 
+        Returns:
+            :meth:`flat`, :meth:`stairs` (their defaults) or :meth:`from_mesh` of the file.
+
         Raises:
-            InputError: If ``spec`` is none of these (naming the missing file).
+            InputError: If ``spec`` is none of these (naming the missing file), or
+                ``up`` / ``scale`` come with ``flat``, ``stairs`` or one of ``others``.
         """
         if not isinstance(spec, str | os.PathLike):
             raise InputError("scene", "spec", "flat, stairs or a mesh file path", repr(spec))
@@ -968,6 +995,13 @@ class Scene:
             yaw: Turn about the vertical axis through the box's centre [rad]
                 (counter-clockwise seen from above: +x towards -z).
             **kw: ``resolution``, ``margin``, ``name``.
+
+        Returns:
+            A scene of one box mesh (kind "box"), without a floor.
+
+        Raises:
+            InputError: ``lo`` or ``hi`` not finite 3-vectors, ``hi`` not above
+                ``lo`` on every axis, or a non-finite ``yaw``.
         """
         import trimesh
 
@@ -1017,6 +1051,14 @@ class Scene:
             direction: (3,) horizontal climbing direction.
             landing: Extra depth of the top landing after the last tread [m].
             **kw: ``resolution``, ``margin``, ``name``.
+
+        Returns:
+            The scene: a floor at ``origin_y`` and the staircase mesh (kind "stairs").
+
+        Raises:
+            InputError: Non-positive sizes (``landing`` may be 0), ``n_steps`` not
+                an integer >= 1, a bad ``origin`` or a ``direction`` without a
+                horizontal part.
         """
         src = "Scene.stairs"
         h = _positive(step_height, "step_height", src)
@@ -1066,6 +1108,14 @@ class Scene:
             landing: Depth of the top landing [m].
             angle: Slope angle [degrees] in (0, 90); sets ``length = rise / tan(angle)``.
             **kw: ``resolution``, ``margin``, ``name``.
+
+        Returns:
+            The scene: a floor at ``origin_y`` and the ramp mesh (kind "ramp").
+
+        Raises:
+            InputError: Non-positive sizes (``landing`` may be 0), an angle outside
+                (0, 90), neither ``length`` nor ``angle``, a bad ``origin`` or a
+                ``direction`` without a horizontal part.
         """
         src = "Scene.ramp"
         r = _positive(rise, "rise", src)
@@ -1093,6 +1143,17 @@ class Scene:
         Heights are the maximum over the parts (exact for a union seen from
         above); signed distances the minimum (exact outside the union, inside
         it the depth below the nearest part's surface, never the wrong sign).
+
+        Args:
+            *scenes: The scenes to join (at least one).
+            **kw: ``resolution`` (default the largest of ``scenes``), ``margin``
+                (default the first scene's), ``name`` (default their names joined by " + ").
+
+        Returns:
+            One scene holding all their solids, in order.
+
+        Raises:
+            InputError: No scene, or an argument that is not a :class:`Scene`.
         """
         if not scenes:
             raise InputError("Scene.compose", "scenes", "at least one Scene", "none")
@@ -1118,7 +1179,10 @@ class Scene:
                 handedness and face winding are kept).
             scale: Factor to metres (0.001 for a millimetre mesh), applied after
                 the rotation.
-            **kw: ``resolution``, ``margin``, ``name``.
+            **kw: ``resolution``, ``margin``, ``name`` (default the file name).
+
+        Returns:
+            A scene of one mesh solid (kind "mesh"; y up, metres), without a floor.
 
         Raises:
             InputError: Missing/empty/unreadable file, no faces, NaN vertices,
@@ -1165,7 +1229,11 @@ class Scene:
             vertices: (V, 3) vertex positions [m].
             faces: (F, 3) vertex indices of the triangles.
             source: Name for messages.
-            **kw: ``resolution``, ``margin``, ``name``.
+            **kw: ``resolution``, ``margin``, ``name`` (default "mesh").
+
+        Returns:
+            A scene of one mesh solid (kind "mesh"), vertices merged by position
+            and closed parts wound outward; without a floor.
 
         Raises:
             InputError: Wrong shapes, NaN vertices, indices out of range, or no
@@ -1205,6 +1273,10 @@ class Scene:
         hold the meshes' triangles one after the other, each mesh's indices
         counted from its own first vertex. :meth:`from_arrays` rebuilds the same
         geometry bit for bit (same heights, distances and height-map hash).
+
+        Returns:
+            ``{"scene": 0-d str array (the JSON), "scene_vertices": (V, 3) float64 [m],
+            "scene_faces": (F, 3) int64}``.
         """
         solids: list[dict[str, Any]] = []
         verts, faces = [np.zeros((0, 3))], [np.zeros((0, 3), dtype=np.int64)]
@@ -1238,6 +1310,10 @@ class Scene:
         Args:
             data: A mapping or an open ``.npz`` with the :data:`SCENE_KEYS`.
             source: The file, for messages.
+
+        Returns:
+            The rebuilt :class:`Scene` (its stored name, resolution and margin), or
+            None when ``data`` has no ``scene`` key.
 
         Raises:
             InputError: A ``scene`` entry that :meth:`to_arrays` did not write
@@ -1314,6 +1390,17 @@ class Scene:
         """``(x0, z0, x1, z1)`` [m]: the meshes' x/z bounding box plus ``margin``.
 
         A floor-only scene uses its display quad.
+
+        Args:
+            margin: Margin on every side [m], >= 0; default ``self.margin``.
+                Ignored by a floor-only scene.
+
+        Returns:
+            The bounds ``(x0, z0, x1, z1)`` [m]; a floor-only scene's are
+            ``(-s, -s, s, s)`` with ``s`` half its largest floor's ``size``.
+
+        Raises:
+            InputError: A negative or non-numeric ``margin``.
         """
         m = self.margin if margin is None else _positive(margin, "margin", self.name, True)
         if self.meshes:
@@ -1329,7 +1416,19 @@ class Scene:
         margin: float,
         bounds: tuple[float, float, float, float],
     ) -> str:
-        """sha256 of the geometry (vertices, faces, floor heights) and the grid settings."""
+        """sha256 of the geometry (vertices, faces, floor heights) and the grid settings.
+
+        The height-map cache's key (:meth:`heightmap`). Floor sizes and the scene's
+        name do not enter it.
+
+        Args:
+            resolution: ``(nx, nz)`` height-map nodes.
+            margin: Margin around the meshes [m].
+            bounds: ``(x0, z0, x1, z1)`` [m] of the height map.
+
+        Returns:
+            The hash as 64 hexadecimal characters.
+        """
         h = hashlib.sha256(_HASH_VERSION)
         for s in self.solids:
             if isinstance(s, _Floor):
@@ -1495,7 +1594,19 @@ class Scene:
         return self.heightmap().height(x, z, return_outside)
 
     def normal(self, x: Any, z: Any) -> np.ndarray:
-        """(..., 3) unit surface normal from the gradient of the interpolated h(x, z)."""
+        """(..., 3) unit surface normal from the gradient of the interpolated h(x, z).
+
+        Args:
+            x: Array [m] of any shape (broadcast with ``z``).
+            z: Array [m] of any shape.
+
+        Returns:
+            (..., 3) unit normals (world, y component > 0) of the broadcast shape;
+            (0, 1, 0) everywhere in a floor-only scene.
+
+        Raises:
+            InputError: Non-numeric or NaN/inf coordinates, or shapes that do not broadcast.
+        """
         if self.is_flat:
             x, z = _xz(x, z)
             n = np.zeros((*x.shape, 3))
@@ -1508,6 +1619,13 @@ class Scene:
 
         Used by the optimizer every frame for its 28 points; :meth:`height` and
         :meth:`normal` are the validated, any-shape queries.
+
+        Args:
+            x: (N,) float64 x coordinates [m], finite.
+            z: (N,) float64 z coordinates [m], finite.
+
+        Returns:
+            ``(h (N,) [m], normal (N, 3))``: heights and unit normals (y component > 0).
         """
         if self.is_flat:
             n = np.zeros((x.shape[0], 3))
@@ -1520,6 +1638,14 @@ class Scene:
 
         :meth:`HeightMap.local_max` of the default height map, queried as
         :meth:`surface` is (the optimizer's per-frame check for a wall nearby).
+
+        Args:
+            x: (N,) float64 x coordinates [m], finite.
+            z: (N,) float64 z coordinates [m], finite.
+            radius: Search radius [m], >= 0 (rounded up to whole grid cells).
+
+        Returns:
+            (N,) heights [m]; the top floor's height in a floor-only scene.
         """
         if self.is_flat:
             return np.full(x.shape, self._top_floor)
@@ -1569,6 +1695,15 @@ class Scene:
         lowest vertex where nothing is hit), computed at the points themselves;
         between nodes it is the surface, not the bilinear blend. Cost grows with the
         number of triangles: meant for the few points over a steep cell.
+
+        Args:
+            x: (N,) x coordinates [m] (no validation).
+            z: (N,) z coordinates [m].
+
+        Returns:
+            (N,) heights [m]: the highest floor or mesh point on the vertical line
+            through each (x, z); the meshes' lowest vertex where that line meets
+            no solid.
         """
         x, z = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
         h = np.full(x.shape, -np.inf)
@@ -1609,6 +1744,20 @@ class Scene:
         beside a riser, and a foot joint then found 19 mm inside a box made the QP
         throw a toe 107 mm into the next one (``Config.depenetration_speed`` says
         what cures that and what it costs; 0.9 mm at worst with the blend).
+
+        Args:
+            points: (..., 3) world points [m].
+            beside_depth: Depth below the top [m] beyond which a point nearer a side
+                is taken as beside the solid; None (default): the gap below the top.
+            exact: Over steep cells use the mesh's own top (:meth:`exact_height`,
+                default); False keeps the height map's blend.
+
+        Returns:
+            (...) clearances [m], the shape of ``points`` without its last axis:
+            positive above the surface, negative below.
+
+        Raises:
+            InputError: Non-numeric points, a last axis other than 3, or NaN/inf.
         """
         p = _points(points)
         c = p[..., 1] - self.height(p[..., 0], p[..., 2])

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from physdyn.errors import InputError
+from physdyn.errors import InputError, check_shape
 
 __all__ = ["Similarity", "apply_similarity", "umeyama"]
 
@@ -43,16 +43,21 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Simila
     (reflections are excluded), t.
 
     Args:
-        src: (N, 3) points.
+        src: (N, 3) points (any unit; ``t`` comes out in ``dst``'s).
         dst: (N, 3) corresponding points.
         with_scale: Fit the scale s; otherwise s = 1 (rigid fit).
 
     Returns:
         The fitted :class:`Similarity`. With fewer than 3 non-collinear points
         the rotation about the degenerate axis is the minimum-norm choice SVD gives.
+        Points without spread (all equal) give s = 1.
+
+    Raises:
+        InputError: ``src`` or ``dst`` not a numeric (N, 3) array or not finite
+            (NaN/inf), or the two of different lengths or empty.
     """
-    src = np.asarray(src, dtype=np.float64).reshape(-1, 3)
-    dst = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
+    src = check_shape(src, (None, 3), "src", "umeyama")
+    dst = check_shape(dst, (None, 3), "dst", "umeyama")
     if src.shape != dst.shape or src.shape[0] < 1:
         raise InputError(
             "umeyama", "points", "two (N, 3) arrays of equal N >= 1", f"{src.shape} and {dst.shape}"
@@ -72,6 +77,14 @@ def umeyama(src: np.ndarray, dst: np.ndarray, with_scale: bool = True) -> Simila
 
 
 def apply_similarity(sim: Similarity, x: np.ndarray) -> np.ndarray:
-    """S R x + t for points x (..., 3)."""
+    """Map points x (..., 3) to ``s R x + t``.
+
+    Args:
+        sim: The similarity (scale ``s``, rotation ``R`` (3, 3), translation ``t`` (3,)).
+        x: (..., 3) points, in the units ``sim`` was fitted on (e.g. [m]).
+
+    Returns:
+        (..., 3) float64 transformed points, the shape of ``x``.
+    """
     x = np.asarray(x, dtype=np.float64)
     return sim.s * x @ sim.R.T + sim.t

@@ -11,6 +11,7 @@ import pytest
 import physdyn
 from physdyn import synthetic
 from physdyn.cli import main
+from physdyn.errors import InputError
 from physdyn.refinement import REFERENCE_FILLED
 
 
@@ -254,3 +255,33 @@ def test_a_result_is_not_written_into_the_input_folder(tmp_path, capsys) -> None
     out = folder / "refined.npz"
     _fails(capsys, ["refine", str(folder), "-o", str(out)], "a file outside the input folder")
     assert not out.exists()
+
+
+def _api_cases():
+    from physdyn import metrics
+    from physdyn.contacts import ContactEstimator, foot_points_from_joints
+
+    body = physdyn.Humanoid.default()
+    forces, tau = np.zeros((3, 4, 3)), np.zeros((3, 75))
+    return [
+        (lambda: metrics.physics_diagnostics(forces, tau, mass="a"), "mass"),
+        (lambda: metrics.physics_diagnostics(forces, tau, mu="a"), "mu"),
+        (lambda: metrics.airborne_frames(forces, 0), "mass"),  # was all False, silently
+        (lambda: metrics.airborne_frames(forces, "x"), "mass"),
+        (lambda: body.q_from_smpl(np.ones((2, 24, 3, 3)), np.zeros((2, 3))), "poses"),
+        (lambda: body.smpl_from_q(np.zeros((3, 99))), "zero quaternion at frame 0, joint 0"),
+        (lambda: physdyn.Humanoid.from_height(170), "height"),  # centimetres
+        (lambda: physdyn.Humanoid.default(mass=70000), "mass"),  # grams
+        (lambda: ContactEstimator(enter_height="a"), "enter_height"),
+        (lambda: ContactEstimator(still_time="a"), "still_time"),
+        (lambda: foot_points_from_joints(np.zeros((2, 24, 3)), scale="a"), "scale"),
+        (lambda: synthetic.walk(body, n_steps=2).resample("x"), "fps"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(12))
+def test_library_calls_refuse_bad_arguments_with_input_error(case: int) -> None:
+    """Each of these escaped as a bare numpy / scipy error (or passed silently)."""
+    call, field = _api_cases()[case]
+    with pytest.raises(InputError, match=field):
+        call()

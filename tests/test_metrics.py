@@ -545,3 +545,17 @@ def test_joints_alone_are_scored_on_their_own_size_of_feet() -> None:
         scored = metrics.evaluate(walk.joints, walk.joints, fps=walk.fps, contacts=walk.contacts)
         for key in ("penetration_mm", "above_mm"):
             assert abs(scored[key] - exact[key]) < 1.0, (height, key, scored[key], exact[key])
+
+
+def test_cli_eval_notes_a_camera_frame_track(capsys) -> None:
+    """A PHALP track scored as it is stands 1.09 m under the floor (its camera frame):
+    eval says so once, beside its 100 % penetration."""
+    from conftest import shared_file
+
+    from physdyn.cli import main
+
+    pkl = str(shared_file("estimator/phalp_walk.pkl"))
+    assert main(["eval", pkl, pkl, "--focal", "1500"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("m under the scene (the floor y = 0) on average") == 1
+    assert "a camera-frame track?" in err

@@ -124,3 +124,19 @@ def test_load_says_what_a_non_npz_file_is(tmp_path):
         e = info.value
         assert (e.field, e.found) == ("(file)", found)
         assert e.expected == "a physdyn motion .npz (poses, pelvis, fps)"
+
+
+def test_repr_is_a_summary_not_the_arrays() -> None:
+    """`print(motion)` / `print(result)` gave hundreds of lines of arrays."""
+    import physdyn
+    from physdyn import synthetic
+
+    body = physdyn.Humanoid.default()
+    walk = synthetic.walk(body, n_steps=2)
+    result = physdyn.refine(walk.slice(0, 20), body=body, progress=False)
+    for obj, words in (
+        (walk, [f"{walk.n_frames} frames at 60 fps", "joints", "height 1.7 m"]),
+        (result, ["20 frames at 60 fps", "'default'", "1.70 m", "20 frames solved"]),
+    ):
+        text = repr(obj)
+        assert len(text) < 300 and "\n" not in text and all(w in text for w in words), text

@@ -1706,6 +1706,9 @@ def test_cli_refines_a_real_track_at_the_videos_diagonal_without_a_focal(tmp_pat
         assert main(["refine", pkl, *focal, "-o", str(out)]) == 0
         said = capsys.readouterr()
         assert ("focal: 2203 px, the diagonal of the 1920 x 1080 video" in said.out) == (not focal)
+        if focal:  # the warnings name the focal length, not only the scene
+            assert "or depths read at a wrong focal length: --focal PX" in said.err
+            assert "the stored phalp convention, a telephoto" in said.err
         statuses[bool(focal)] = RefinedMotion.load(out).status & 15
     assert np.all(statuses[False] == QPStatus.SOLVED)
     assert np.mean(statuses[True] != QPStatus.SOLVED) > 0.3  # measured 40 %

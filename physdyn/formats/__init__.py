@@ -37,6 +37,14 @@ def is_estimate(path: str | os.PathLike[str], fmt: str) -> bool:
     (:func:`physdyn.formats.movicam.motion_source`): such motion jitters frame to
     frame, and ``physdyn refine --smooth auto`` smooths it first. Motion capture and
     physdyn motion files are taken as they are.
+
+    Args:
+        path: The motion file or folder.
+        fmt: Its format name (one of :data:`FORMATS`, e.g. from :func:`detect_format`).
+
+    Returns:
+        True for ``"phalp"``, and for ``"movicam"`` when the folder's motion is a
+        pickle; False otherwise.
     """
     if fmt == "phalp":
         return True
@@ -64,6 +72,12 @@ def _pickle_kind(path: Path) -> str | None:
 
 def detect_format(path: str | os.PathLike[str]) -> str:
     """The format name of ``path`` from its content (see the module docstring).
+
+    Args:
+        path: A motion file or a MoviCam sequence folder.
+
+    Returns:
+        One of :data:`FORMATS`.
 
     Raises:
         InputError: Missing path or unknown content.
@@ -141,8 +155,12 @@ def read(
             DROID-SLAM reconstruction folder (:func:`trajectory.read_droid`).
         **options: Passed to the format's reader (``track``, ``focal``, ``fps``, ``scale`` ...).
 
+    Returns:
+        The motion in the physdyn world (y up, metres).
+
     Raises:
-        InputError: Unknown format or bad content.
+        InputError: Unknown format or bad content, a ``camera`` with a format other
+            than phalp, or an option the format's reader does not take.
     """
     fmt = detect_format(path) if format is None else format
     if fmt not in FORMATS:
@@ -212,6 +230,25 @@ def write(
     """Write a motion atomically as ``physdyn`` (.npz), ``amass`` (.npz) or ``bvh``.
 
     The format defaults from the extension: ``.bvh`` -> bvh, otherwise physdyn.
+    Contact forces are not a motion: write them with
+    :func:`physdyn.formats.csv.write_contacts_csv` (``format="csv"`` is refused).
+
+    Args:
+        path: Output file (``.npz`` or ``.bvh``).
+        motion: The motion to write.
+        format: ``"physdyn"``, ``"amass"`` or ``"bvh"``; default from the extension.
+        **options: Passed to the writer: ``gender`` for amass
+            (:func:`physdyn.formats.amass.write_amass`, default ``"neutral"``);
+            ``offsets`` (24, 3) [m], ``units_per_metre`` and ``order`` for bvh
+            (:func:`physdyn.formats.bvh.write_bvh`). Ignored for physdyn.
+
+    Returns:
+        The written path.
+
+    Raises:
+        InputError: A format other than physdyn, amass or bvh, or a bad bvh
+            ``order`` or ``units_per_metre``.
+        TypeError: An option the chosen writer does not take.
     """
     fmt = format or ("bvh" if Path(path).suffix.lower() == ".bvh" else "physdyn")
     if fmt == "physdyn":

@@ -156,9 +156,17 @@ def read_aistpp(path: str | os.PathLike[str], fps: float = 60.0) -> Motion:
     already y up (the floor sits near y = 0.71 m in AIST++'s frame, not at 0).
     AIST++ annotations are 60 fps.
 
+    Args:
+        path: The ``.pkl``.
+        fps: Frame rate [1/s] (the pickle stores none; default 60, AIST++'s).
+
+    Returns:
+        The y-up :class:`~physdyn.motion.Motion`: poses (T, 24, 3) axis-angle,
+        pelvis (T, 3) [m].
+
     Raises:
-        InputError: A truncated pickle, missing keys, wrong shapes, or a
-            ``smpl_scaling`` that is not one positive number.
+        InputError: A truncated pickle, missing keys, wrong shapes, a
+            ``smpl_scaling`` that is not one positive number, or a bad ``fps``.
     """
     path = Path(path)
     src = str(path)

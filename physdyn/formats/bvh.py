@@ -269,6 +269,13 @@ def _guess_scale(b: Bvh) -> float:
     return min(_UNITS, key=lambda u: abs(np.log(max(leg * u, 1e-12) / 0.8)))
 
 
+def _frame_rate(frame_time: float) -> float:
+    """1 / frame_time [1/s], snapped to the nearest whole rate within 0.01 %."""
+    fps = 1.0 / frame_time
+    whole = round(fps)
+    return float(whole) if whole > 0 and abs(fps - whole) <= 1e-4 * fps else fps
+
+
 def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion:
     """Read a BVH file as a SMPL-24 Motion (see the module docstring for the method).
 
@@ -277,7 +284,9 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
         scale: Metres per file unit; default guessed (0.056444 for CMU).
 
     Returns:
-        Motion with ``poses``, ``pelvis``, ``joints`` (T, 24, 3) [m], ``fps = 1 / frame time``.
+        Motion with ``poses``, ``pelvis``, ``joints`` (T, 24, 3) [m], ``fps = 1 / frame
+        time``, taken as the whole number it is within 0.01 % of (a Frame Time is
+        written with a few decimals: CMU's 0.00833333 s is 120.00005 fps; 29.97 stays).
         A MOTION frame with a NaN/inf value is a missing frame (all NaN; a warning
         says how many).
 
@@ -304,7 +313,7 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
     W, P = b.world()
     P = P * s
     idx = {n: k for k, n in enumerate(b.names)}
-    fps = 1.0 / b.frame_time
+    fps = _frame_rate(b.frame_time)
     if all(n in idx for n in JOINT_NAMES):
         k = [idx[n] for n in JOINT_NAMES]
         G = W[:, k]
@@ -401,7 +410,7 @@ def write_bvh(
     T = motion.n_frames
     R = Rotation.from_rotvec(motion.poses.reshape(-1, 3))
     eul = R.as_euler(order, degrees=True).reshape(T, 24, 3)
-    lines += ["MOTION", f"Frames: {T}", f"Frame Time: {1.0 / motion.fps:.10f}"]
+    lines += ["MOTION", f"Frames: {T}", f"Frame Time: {1.0 / motion.fps!r}"]
     pos = motion.pelvis * units_per_metre
     for t in range(T):
         row = [*pos[t], *np.concatenate([eul[t, j] for j in dfs])]

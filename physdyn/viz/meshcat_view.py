@@ -743,12 +743,16 @@ def build_viewer(
             )
         legend.append((CONTACT_COLOR, "foot point in contact"))
 
-    # ---- camera: orbit centre above the mean pelvis, viewed from the side/front
+    # ---- camera: orbit centre above the mean pelvis, viewed from the side/front. The
+    # viewer's orbit controls look at the world origin whatever /Cameras/default's
+    # transform (three.js lookAt takes the target in world coordinates), so the scene is
+    # moved to put that centre at the origin: a motion 3 m away was shown off-screen.
     centre = pelvis_all.mean(axis=0)
-    centre[1] = floor_y + 0.9 * body.height / 1.7
-    extent = float(np.ptp(allp[:, [0, 2]], axis=0).max())
+    centre[1] = max(floor_y + 0.9 * body.height / 1.7, float(np.mean(pelvis_all[:, 1])))
+    extent = float(max(np.ptp(allp[:, [0, 2]], axis=0).max(), np.ptp(allp[:, 1]) + body.height))
     dist = max(2.4, 1.2 * extent + 1.2)
-    vis["/Cameras/default"].set_transform(_tf(p=(Y_UP_TO_Z_UP[:3, :3] @ centre)))
+    root.set_transform(Y_UP_TO_Z_UP @ _tf(p=-centre))
+    vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(v) for v in dist * np.array([0.95, 0.4, 0.3])]
     )
@@ -762,6 +766,7 @@ def build_viewer(
             "generator": "physdyn.viz",
             "root": f"/meshcat/{ROOT}",
             "up": "world y up, shown z up (+90 deg about x on the root node)",
+            "origin": [float(v) for v in centre],
             "frames": T,
             "fps": fps,
             "display_frames": K,
