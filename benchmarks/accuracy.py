@@ -121,7 +121,7 @@ def _decimate(m: physdyn.Motion, name: str) -> physdyn.Motion:
         pelvis=m.pelvis[::k],
         joints=joints,
         fps=m.fps / k,
-        source=f"{name} ({m.fps / k:g} fps)",
+        source=f"{name} ({round(m.fps / k, 2):g} fps)",
     )
 
 

@@ -649,8 +649,10 @@ def _run_view(args: argparse.Namespace) -> int:
     )
     T, fps = result["q"].shape[0], result["fps"]
     shown, clip_fps = display_frames(T, fps, args.max_fps)
-    played = "" if len(shown) == T else f", shown as {len(shown)} at {clip_fps:g} Hz"
-    print(f"wrote {out} ({T} frames at {fps:g} Hz{played}, {out.stat().st_size / 1e6:.1f} MB)")
+    # Rates to 2 decimals: a BVH's rounded Frame Time reads 120 fps as 120.00005.
+    played = "" if len(shown) == T else f", shown as {len(shown)} at {round(clip_fps, 2):g} Hz"
+    size = out.stat().st_size / 1e6
+    print(f"wrote {out} ({T} frames at {round(fps, 2):g} Hz{played}, {size:.1f} MB)")
     if args.plots:
         for name, path in plot_all(result, body, scene, args.plots).items():
             print(f"wrote {path} ({name})")
@@ -999,8 +1001,8 @@ def _run_refine(args: argparse.Namespace) -> int:
         result = replace(result, input_frame=input_frame)
     codes, counts = np.unique(result.status, return_counts=True)
     print(
-        f"refined {result.n_frames} frames at {result.fps:g} fps on {scene.name} with preset "
-        f"'{config.name}' in {elapsed:.2f} s ({result.n_frames / elapsed:.0f} frames/s)"
+        f"refined {result.n_frames} frames at {round(result.fps, 2):g} fps on {scene.name} with "
+        f"preset '{config.name}' in {elapsed:.2f} s ({result.n_frames / elapsed:.0f} frames/s)"
     )
     for code, count in zip(codes, counts, strict=True):
         name = QPStatus.NAMES.get(int(code) & 15, "?")

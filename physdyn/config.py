@@ -358,12 +358,15 @@ class Config:
             knob table) 10 / 30 / 100 gave foot sliding 4.95 / 4.62 / 4.33 mm (5.41
             off) at W-MPJPE 151 / 151 / 162 mm (151) and PA-MPJPE 52.6 / 52.7 / 52.8
             (52.5); at 30 on 10 seeds 4.43 mm (5.46 off, -72 % of the input's), W-MPJPE
-            155 (154). At 30 the real PHALP walk's sliding on its hand labels went
-            13.1 -> 11.0 mm, but a point that cannot push is held by the torques and
-            the root residual (the walk's 147 -> 171 N), the real climb refined at
-            60 fps had its feet's vertical force's 99th percentile go 1.75 -> 2.23
-            body weights, and a swing foot driven into a post rose 6.4 cm in one
-            step (5.9 off): not vetted enough to be the default.
+            155 (154). At 30 (real tracks measured on 2026-12-23, before the
+            front-end's sole points turned with the heading) the real PHALP walk's
+            sliding on its hand labels went 13.1 -> 11.0 mm, but a point that cannot
+            push is held by the torques and the root residual (the walk's 147 -> 171
+            N), the real climb refined at 60 fps had its feet's vertical force's 99th
+            percentile go 1.75 -> 2.23 body weights (one step of 2.65 at 1.43 s, where
+            no point was held: the state differed after the earlier holds), and a
+            swing foot driven into a post rose 6.4 cm in one step (5.9 off): not
+            vetted enough to be the default.
         non_penetration: Add the non-penetration rows (foot points and joints).
         depenetration_speed: Fastest a joint found inside the scene is moved out
             [m/s]: its row asks ``n . v_next >= min(-d / dt, depenetration_speed)``

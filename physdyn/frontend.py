@@ -836,7 +836,11 @@ def foothold_scene(
 
     On the PHALP stair climb (the two feet's plants 0.21 m apart across at the
     median, 0.17 m along), ``default`` preset, feet's share of the body weight / foot
-    sliding on the hand labels [mm] / root residual [N], measured once:
+    sliding on the hand labels [mm] / root residual [N], measured once, on plants
+    found before 2026-12-24 from sole points that depended on the heading (the climb
+    as recorded was a lucky heading: turned by 90-270 deg its feet carried 0.56-0.81;
+    with the sole points that turn with the body, the default boxes give 0.78 as
+    recorded and 0.84 on average over 4 headings x 4 box placements):
 
     ==================  ================  ================  ================
     smoothing           centred 0.28 x    covering, margin  covering, margin

@@ -21,9 +21,12 @@ this lift at 2.8 while the QP's walls started 10 cm under a top and 2.0 with
 them at 5 cm (:data:`physdyn.scene_query._WALL_RISE`: the QP now holds the foot at
 the side until the lifted reference takes it within 5 cm of the top); 2.2 before
 either, when the toes cut 2 cm into the boxes. Those peaks were read at the
-result's 30 fps frames; over every step of the 60 Hz loop, with the lift the 99th
-percentile is 1.75 body weights against 2.29 without, and the mean root residual
-192 N against 260 (``tests/test_swing.py``). Tuned with the 10 cm walls, on the
+result's 30 fps frames; over every step of the 60 Hz loop, with the lift the largest
+is 1.70 body weights against 2.66 without (99th percentile 1.54 against 1.66), the
+deepest a sole point ends a step in a box 0.9 against 2.3 mm, and the mean root
+residual about the same, 283 against 292 N (``tests/test_swing.py``; on the boxes
+found before 2026-12-24 from heading-dependent sole points: 1.75 against 2.29 at the
+99th percentile, 192 against 260 N). Tuned with the 10 cm walls, on the
 30 fps frames: a 0.1 s fade and a 1 cm margin gave 3.7 body weights and a toe
 3.7 mm inside a box; 0.2 s, 1 cm: 3.2 and 0.6 mm; 0.2 s, 2 cm: 2.9 and none. The
 lift is planned on the reference's feet, and the refined feet are centimetres

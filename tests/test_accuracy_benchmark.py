@@ -27,7 +27,7 @@ def test_a_given_motion_joins_the_benchmark_at_30_fps_on_the_floor(tmp_path: Pat
     mine.save(path)
     motions = bench.load_motions(quick=False, extra=(path,))
     assert [name for name, _, _ in motions] == ["cmu_walk", "aistpp_dance", "my_walk"]
-    # The 120 fps BVH keeps every 4th frame, not a resampling.
+    # The 120.00005 fps BVH (its Frame Time rounded) keeps every 4th frame, not a resampling.
     bvh = physdyn.formats.read(shared_file("motion/cmu_131_01_walk.bvh"))
     np.testing.assert_array_equal(motions[0][1].poses, bvh.poses[::4])
     _, m, body = motions[-1]

@@ -139,7 +139,7 @@ def test_cmu_bvh():
     path = need("motion/cmu_131_01_walk.bvh")
     assert formats.detect_format(path) == "bvh"
     m = formats.read(path)
-    assert m.n_frames == 994 and m.fps == 120.0  # Frame Time 0.00833333: 120.00005 fps
+    assert m.n_frames == 994 and m.fps == pytest.approx(120.0, rel=1e-5)  # 0.00833333 s
     J = m.joints
     bl = np.linalg.norm(J[:, 1:] - J[:, list(PARENTS[1:])], axis=-1)
     assert bl.std(0).max() < 0.01
@@ -190,12 +190,11 @@ def test_bvh_round_trip(tmp_path):
         np.testing.assert_allclose(back.pelvis, m.pelvis, atol=1e-6)
         np.testing.assert_allclose(back.joints, fk(m.poses, m.pelvis), atol=1e-6)
         assert back.fps == pytest.approx(m.fps, rel=1e-8)
-    # The frame rate comes back as written: 30 fps was 30.00000003 with a 10-decimal
-    # Frame Time; a rate that is not whole (NTSC's 29.97) is kept as it is.
+    # The frame rate comes back as written, to full precision: 30 fps was 30.00000003
+    # with the 10-decimal Frame Time written before.
     for fps in (30.0, 29.97, 120.0):
         p = bvh.write_bvh(tmp_path / "rate.bvh", replace(m, fps=fps))
-        back_fps = formats.read(p).fps
-        assert back_fps == fps if fps.is_integer() else back_fps == pytest.approx(fps, rel=1e-12)
+        assert formats.read(p).fps == pytest.approx(fps, rel=1e-14)
 
 
 def test_bvh_keeps_the_skeleton_of_a_motion_with_joints(tmp_path):

@@ -269,13 +269,6 @@ def _guess_scale(b: Bvh) -> float:
     return min(_UNITS, key=lambda u: abs(np.log(max(leg * u, 1e-12) / 0.8)))
 
 
-def _frame_rate(frame_time: float) -> float:
-    """1 / frame_time [1/s], snapped to the nearest whole rate within 0.01 %."""
-    fps = 1.0 / frame_time
-    whole = round(fps)
-    return float(whole) if whole > 0 and abs(fps - whole) <= 1e-4 * fps else fps
-
-
 def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion:
     """Read a BVH file as a SMPL-24 Motion (see the module docstring for the method).
 
@@ -285,8 +278,8 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
 
     Returns:
         Motion with ``poses``, ``pelvis``, ``joints`` (T, 24, 3) [m], ``fps = 1 / frame
-        time``, taken as the whole number it is within 0.01 % of (a Frame Time is
-        written with a few decimals: CMU's 0.00833333 s is 120.00005 fps; 29.97 stays).
+        time`` as the file writes it (CMU's 0.00833333 s is 120.00005 fps; physdyn
+        writes the Frame Time to full precision, so its files read back at their rate).
         A MOTION frame with a NaN/inf value is a missing frame (all NaN; a warning
         says how many).
 
@@ -313,7 +306,7 @@ def read_bvh(path: str | os.PathLike[str], scale: float | None = None) -> Motion
     W, P = b.world()
     P = P * s
     idx = {n: k for k, n in enumerate(b.names)}
-    fps = _frame_rate(b.frame_time)
+    fps = 1.0 / b.frame_time
     if all(n in idx for n in JOINT_NAMES):
         k = [idx[n] for n in JOINT_NAMES]
         G = W[:, k]
