@@ -433,7 +433,7 @@ def _feet(value: Any, field: str, n_frames: int | None = None) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 3 and arr.shape[1:] == (24, 3):
         return _foot_points(_joints(arr, field, n_frames))
-    arr = check_shape(arr, (n_frames, 4, 3), "joints", field)
+    arr = check_shape(arr, (n_frames, 4, 3), "joints (T, 24, 3) or foot points", field)
     if arr.shape[0] < 1:
         raise InputError(field, "joints", "at least 1 frame", "0 frames")
     return arr

@@ -1697,15 +1697,18 @@ class Scene:
         number of triangles: meant for the few points over a steep cell.
 
         Args:
-            x: (N,) x coordinates [m] (no validation).
+            x: (N,) x coordinates [m].
             z: (N,) z coordinates [m].
 
         Returns:
             (N,) heights [m]: the highest floor or mesh point on the vertical line
             through each (x, z); the meshes' lowest vertex where that line meets
             no solid.
+
+        Raises:
+            InputError: Non-numeric ``x`` or ``z``.
         """
-        x, z = np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64)
+        x, z = _coordinate(x, "x"), _coordinate(z, "z")
         h = np.full(x.shape, -np.inf)
         for m in self.meshes:
             np.maximum(h, _top_at(m.mesh.vertices, m.mesh.faces, x, z), out=h)

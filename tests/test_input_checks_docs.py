@@ -43,6 +43,9 @@ def test_scene_queries_name_non_numeric_coordinates(scene: Scene) -> None:
         scene.height([[0.0, 1.0], [2.0]], 0.0)  # ragged
     assert err.value.field == "x"
     assert float(scene.height(0.5, 0.5)) == pytest.approx(0.0 if scene.is_flat else 1.0)
+    with pytest.raises(InputError) as err:
+        scene.exact_height("a", np.zeros(1))
+    assert err.value.field == "x"
 
 
 def test_world_rotation_refuses_a_matrix_that_is_not_a_rotation() -> None:
