@@ -974,12 +974,12 @@ def _run_refine(args: argparse.Namespace) -> int:
     )
     if body is None:
         body = subject_body(motion, mass=args.mass, height=args.height)
-    fixes = _scene_fixes(scene_spec, estimate, args.focal)
-    depth = (
-        ", or depths read at a wrong focal length: --focal PX, the camera's own"
-        if estimate and (args.focal is None or isinstance(args.focal, str))
-        else ""
-    )
+    # A track read at a guessed focal length (the diagonal, a convention): its depths may
+    # be what is wrong, which the warnings say.
+    guessed = estimate and (args.focal is None or isinstance(args.focal, str))
+    fixes = _scene_fixes(scene_spec, args.focal if guessed else None, guessed)
+    depth = ", or depths read at a wrong focal length: --focal PX, the camera's own"
+    depth = depth if guessed else ""
     _warn_if_implausible(motion, args.input, _world_fix(fmt, args.world, args.camera), depth)
     if scene_spec != "floor":  # there the motion was just put on the floor
         _warn_if_floating(motion, body, scene, config, args.input, fixes)
@@ -1113,14 +1113,14 @@ def _rate_unknown(path: str, fmt: str) -> bool:
     return False
 
 
-def _scene_fixes(scene_spec: str, estimate: bool, focal: Any) -> str:
+def _scene_fixes(scene_spec: str, focal: Any = None, guessed: bool = False) -> str:
     """What to try when the scene is not where the motion is, for the warnings.
 
-    ``estimate``: a 4D-Humans / PHALP track, whose depths follow the focal length it is
-    read at (``focal``, the ``--focal`` given: None, a convention word or a number).
+    ``guessed``: a 4D-Humans / PHALP track read at a guessed focal length, whose depths
+    follow it (``focal``, the ``--focal`` given: None for the diagonal, or a convention).
     """
     fixes = []
-    if estimate and (focal is None or isinstance(focal, str)):
+    if guessed:
         assumed = (
             "the video's diagonal in pixels"
             if focal in (None, "diagonal")
