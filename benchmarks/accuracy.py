@@ -1237,6 +1237,43 @@ def shifted_boxes(
     return np.array(slides), np.array(shares), np.array(depths)
 
 
+#: Headings the real tracks are turned to about the vertical before ``--scene auto`` [deg].
+TURNS = (90, 180, 270)
+
+
+def turned_track(
+    name: str, smoothed: physdyn.Motion, hand: np.ndarray, recorded: physdyn.RefinedMotion
+) -> str:
+    """``default`` on ``--scene auto`` with the track turned about the vertical (:data:`TURNS`).
+
+    Where a motion faces in its world should not matter; before 2026-12-24 it did (the
+    front-end's sole points depended on the heading). ``recorded``: the refinement of
+    the track as recorded, for comparison. Returns the note's text.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from physdyn.frontend import auto_scene, torso_up, transform_motion
+    from physdyn.metrics import foot_sliding
+
+    shares, slides, boxes = [], [], []
+    for deg in TURNS:
+        turn = np.eye(4)
+        turn[:3, :3] = Rotation.from_rotvec(np.radians(deg) * torso_up(smoothed)).as_matrix()
+        motion, scene, _, holds = auto_scene(transform_motion(smoothed, turn))
+        body = subject_body(motion)
+        res = refine(motion, body=body, scene=scene, progress=False)
+        shares.append(f"{res.physics(scene)['weight_share_mean']:.2f}")
+        slides.append(f"{foot_sliding(body.point_positions(res.q)[:, 24:], contacts=hand):.1f}")
+        boxes.append(str(len(holds)))
+    share = recorded.physics(recorded.scene)["weight_share_mean"]
+    return (
+        f"{name}, `default`, the track turned about the vertical by "
+        f"{' / '.join(str(d) for d in TURNS)} deg before `--scene auto`: the feet's share "
+        f"{' / '.join(shares)} ({share:.2f} as recorded), foot sliding "
+        f"{' / '.join(slides)} mm, footholds {' / '.join(boxes)}"
+    )
+
+
 def real_tracks_table() -> str:
     """Real estimator outputs, no ground truth: what can be measured on them.
 
@@ -1260,7 +1297,7 @@ def real_tracks_table() -> str:
         "root_force_airborne (N) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    notes, moved_notes = [], []
+    notes, moved_notes, turned_notes = [], [], []
 
     def row(
         name: str, label: str, sliding: float, jit: float, d: dict[str, float] | None = None
@@ -1325,6 +1362,7 @@ def real_tracks_table() -> str:
                 )
             if zero_lag:
                 continue
+            turned_notes.append(turned_track(name, smooth_estimate(raw), hand, res))
             on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
             hits = (on & truth).sum()
             notes.append(
@@ -1333,7 +1371,8 @@ def real_tracks_table() -> str:
                 f"labels' precision {hits / max(on.sum(), 1):.2f}, recall "
                 f"{hits / max(truth.sum(), 1):.2f} against the hand annotation"
             )
-    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}." for n in notes + moved_notes)
+    every = notes + moved_notes + turned_notes
+    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}." for n in every)
 
 
 #: DeepMimic's reference clips in ``pybullet_data`` (motion capture retargeted to its

@@ -135,6 +135,18 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
         table,
     )
     assert moved is not None and float(moved.group(1)) > 0.7
+    # Where the tracks face does not matter: turned about the vertical, the walk refines
+    # to the same share and the climb's feet still carry it (measured 0.87 / 0.86 / 0.86;
+    # with the sole points used before 2026-12-24, 0.56 / 0.61 / 0.81).
+    turned = re.findall(
+        r"turned about the vertical by [\d /]+ deg before `--scene auto`: "
+        r"the feet's share ([\d. /]+) \(([\d.]+) as recorded\)",
+        table,
+    )
+    assert len(turned) == 2
+    walk_shares = [float(v) for v in turned[0][0].split(" / ")]
+    assert max(abs(v - float(turned[0][1])) for v in walk_shares) < 0.02
+    assert min(float(v) for v in turned[1][0].split(" / ")) > 0.7
     # ... and no sole point ends a step of the 60 Hz loop inside a box by more than a few
     # millimetres, causal or zero-lag (measured: 0.9 mm at worst of the 20 draws; 26 mm
     # before SceneQuery.sides_entered, on the zero-lag track).
