@@ -49,6 +49,7 @@ __all__ = [
     "fit_floor",
     "foot_points",
     "foothold_scene",
+    "geometric_median",
     "handeye",
     "interpolate_poses",
     "invert_poses",
@@ -487,6 +488,33 @@ def _plane(pts: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(n @ c)
 
 
+def geometric_median(points: np.ndarray, iterations: int = 50) -> np.ndarray:
+    """The point minimising the sum of distances to ``points`` (Weiszfeld's iteration).
+
+    A robust centre that, unlike the per-coordinate median, turns with the points: the
+    geometric median of ``points @ R.T`` is ``R`` times theirs, so a box or an up
+    direction found from it does not depend on which way the motion faces.
+
+    Args:
+        points: (N, D) points (N >= 1), e.g. [m].
+        iterations: Weiszfeld steps from the mean (each shrinks the sum of distances).
+
+    Returns:
+        (D,) the geometric median, in the points' units.
+
+    Raises:
+        InputError: Not a non-empty (N, D) array of finite numbers.
+    """
+    p = check_shape(points, (None, None), "points", "geometric_median")
+    if len(p) < 1:
+        raise InputError("geometric_median", "points", "at least one point", "none")
+    x = p.mean(axis=0)
+    for _ in range(iterations):
+        w = 1.0 / np.maximum(np.linalg.norm(p - x, axis=1), 1e-12)
+        x = (w[:, None] * p).sum(axis=0) / w.sum()
+    return x
+
+
 def torso_up(motion: Motion) -> np.ndarray:
     """(3,) unit median direction from the pelvis to the neck over the motion.
 
@@ -499,15 +527,16 @@ def torso_up(motion: Motion) -> np.ndarray:
             :func:`physdyn.reference.fill_missing` first).
 
     Returns:
-        (3,) unit vector: the per-coordinate median of the frames' unit pelvis-to-neck
-        (SMPL joint 0 to 12) directions, renormalised.
+        (3,) unit vector: the geometric median of the frames' unit pelvis-to-neck
+        (SMPL joint 0 to 12) directions, renormalised (it turns with the motion; a
+        per-coordinate median would not).
     """
     from physdyn.formats._smpl import fk
 
     J = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
     d = J[:, 12] - J[:, 0]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    up = np.median(d, axis=0)
+    up = geometric_median(d)
     return up / np.linalg.norm(up)
 
 
@@ -762,7 +791,8 @@ def find_footholds(
     speed rules alone (its height is what is being found): slow horizontally, or
     twice as slow as the other foot (a camera-frame track moves its planted feet with
     the camera). Its top is the median over the run of the foot's lowest sole
-    point, its centre the median of the foot's centre, its heading the direction of
+    point, its centre the geometric median (:func:`geometric_median`, which turns
+    with the motion) of the foot's centre, its heading the direction of
     travel from the plant before it to the plant after it (either foot): a monocular
     estimate's foot yaw was 25-60 degrees off the stairs' direction on the PHALP
     stair climb, and boxes turned to it caught the other foot. Plants whose top is
@@ -798,10 +828,11 @@ def find_footholds(
         for a, b in zip(starts, ends, strict=True):
             if b - a >= shortest:
                 top = float(np.median(np.minimum(heel[a:b, 1], toe[a:b, 1])))
-                mid = np.median(0.5 * (heel[a:b] + toe[a:b]), axis=0)
-                along = np.median(toe[a:b] - heel[a:b], axis=0)  # the foot's own heading
+                # Geometric, not per-coordinate, medians: a box must turn with the motion.
+                mid = geometric_median(0.5 * (heel[a:b] + toe[a:b]))
+                along = geometric_median(toe[a:b] - heel[a:b])  # the foot's own heading
                 reach = float(np.max(motion.pelvis[a:b, 1])) - top  # pelvis above the plant
-                sole = np.median(np.stack([heel[a:b], toe[a:b]], axis=1), axis=0)  # (2, 3)
+                sole = np.stack([geometric_median(heel[a:b]), geometric_median(toe[a:b])])
                 centre = np.array([mid[0], top, mid[2]])
                 plants.append((a, b, side, centre, along, reach, sole))
     plants.sort(key=lambda p: (p[0], p[1]))
@@ -837,10 +868,10 @@ def foothold_scene(
     On the PHALP stair climb (the two feet's plants 0.21 m apart across at the
     median, 0.17 m along), ``default`` preset, feet's share of the body weight / foot
     sliding on the hand labels [mm] / root residual [N], measured once, on plants
-    found before 2026-12-24 from sole points that depended on the heading (the climb
-    as recorded was a lucky heading: turned by 90-270 deg its feet carried 0.56-0.81;
-    with the sole points that turn with the body, the default boxes give 0.78 as
-    recorded and 0.84 on average over 4 headings x 4 box placements):
+    found before 2026-12-24 from sole points and per-coordinate medians that depended
+    on the heading (the climb as recorded was a lucky heading: turned by 90-270 deg its
+    feet carried 0.56-0.81; with boxes that turn with the motion, the default boxes give
+    0.82 at every heading):
 
     ==================  ================  ================  ================
     smoothing           centred 0.28 x    covering, margin  covering, margin

@@ -22,9 +22,9 @@ them at 5 cm (:data:`physdyn.scene_query._WALL_RISE`: the QP now holds the foot 
 the side until the lifted reference takes it within 5 cm of the top); 2.2 before
 either, when the toes cut 2 cm into the boxes. Those peaks were read at the
 result's 30 fps frames; over every step of the 60 Hz loop, with the lift the largest
-is 1.70 body weights against 2.66 without (99th percentile 1.54 against 1.66), the
-deepest a sole point ends a step in a box 0.9 against 2.3 mm, and the mean root
-residual about the same, 283 against 292 N (``tests/test_swing.py``; on the boxes
+is 1.71 body weights against 2.97 without (99th percentile 1.52 against 1.64), the
+deepest a sole point ends a step in a box 0.1 against 2.1 mm, and the mean root
+residual about the same, 260 against 266 N (``tests/test_swing.py``; on the boxes
 found before 2026-12-24 from heading-dependent sole points: 1.75 against 2.29 at the
 99th percentile, 192 against 260 N). Tuned with the 10 cm walls, on the
 30 fps frames: a 0.1 s fade and a 1 cm margin gave 3.7 body weights and a toe

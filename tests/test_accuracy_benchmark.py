@@ -124,29 +124,29 @@ def test_real_tracks_table_measures_sliding_on_the_hand_labels() -> None:
     assert float(zero_default[2]) > 0.8  # 0.90
     # The stair climb stands on its footholds (--scene auto): 0.13 on its one floor.
     stair_in, stair_default = (rows[("phalp_stair_up", r)] for r in ("input", "default"))
-    assert float(stair_default[2]) > 0.7  # measured 0.78
+    assert float(stair_default[2]) > 0.7  # measured 0.82
     assert float(stair_default[0]) < 0.6 * float(stair_in[0])
     assert "9 footholds" in table
     # Where the boxes are matters: moved by up to 1.5 cm, the causal climb's feet carry
-    # 0.81 of the body at the median of 10 draws (0.54 at worst).
+    # 0.82 of the body at the median of 10 draws (0.54 at worst).
     moved = re.search(
         r"phalp_stair_up, `default`, its \d+ boxes .*?the feet's share ([\d.]+) at the median, "
         r"([\d.]+) at worst",
         table,
     )
     assert moved is not None and float(moved.group(1)) > 0.7
-    # Where the tracks face does not matter: turned about the vertical, the walk refines
-    # to the same share and the climb's feet still carry it (measured 0.87 / 0.86 / 0.86;
-    # with the sole points used before 2026-12-24, 0.56 / 0.61 / 0.81).
+    # Where the tracks face does not matter: turned about the vertical, both refine to the
+    # share they have as recorded (measured 0.92 and 0.82 at every heading; with the sole
+    # points and per-coordinate medians used before 2026-12-24, the climb's 0.94 as
+    # recorded was 0.56 / 0.61 / 0.81 turned).
     turned = re.findall(
         r"turned about the vertical by [\d /]+ deg before `--scene auto`: "
         r"the feet's share ([\d. /]+) \(([\d.]+) as recorded\)",
         table,
     )
     assert len(turned) == 2
-    walk_shares = [float(v) for v in turned[0][0].split(" / ")]
-    assert max(abs(v - float(turned[0][1])) for v in walk_shares) < 0.02
-    assert min(float(v) for v in turned[1][0].split(" / ")) > 0.7
+    for shares, recorded in turned:
+        assert max(abs(float(v) - float(recorded)) for v in shares.split(" / ")) < 0.02
     # ... and no sole point ends a step of the 60 Hz loop inside a box by more than a few
     # millimetres, causal or zero-lag (measured: 0.9 mm at worst of the 20 draws; 26 mm
     # before SceneQuery.sides_entered, on the zero-lag track).

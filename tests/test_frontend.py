@@ -303,7 +303,7 @@ def test_footholds_of_an_estimate_and_of_a_flat_walk():
     walk on the flat floor finds none, and its scene is the floor itself.
 
     The error is mostly the floor's tilt, fitted to an estimate that drifts (1-2.3 deg
-    over these seeds); measured over seeds 0-3: at most 8.4 cm, median 2.4 cm (a
+    over these seeds); measured over seeds 0-3: at most 6.9 cm, median 2.2 cm (a
     foothold on the wrong tread would be 15 cm off)."""
     import physdyn
     from physdyn import synthetic
@@ -403,7 +403,8 @@ def test_the_front_end_does_not_depend_on_the_heading() -> None:
     """The real PHALP walk turned about the vertical: its sole points turn with it, its
     floor is the same and no foothold appears. The sole points used to take the foot's
     rotation as the smallest one onto its bone, which put a heel 12 cm off for a body
-    facing -z; turned by 90 or 180 deg this walk then got a box, and the stair climb's
+    facing -z, and the footholds took per-coordinate medians, which do not turn with the
+    points; turned by 90 or 180 deg this walk then got a box, and the stair climb's
     feet carried 0.56-0.81 of its weight instead of 0.94 at its recorded heading."""
     from conftest import shared_file
     from scipy.spatial.transform import Rotation
@@ -431,3 +432,37 @@ def test_the_front_end_does_not_depend_on_the_heading() -> None:
         levelled, _, _, holds = auto_scene(turned)
         assert holds == [], deg
         np.testing.assert_allclose(foot_points(levelled)[..., 1], heights, atol=1e-6)
+    # The stair climb's boxes turn with it: the same tops, the same distances between
+    # them and the same turns from one to the next (per-coordinate medians moved them by
+    # up to 5 mm, which moved the feet's share by a tenth of the body weight).
+    climb = smooth_estimate(
+        physdyn.formats.read(shared_file("estimator/phalp_stair_up.pkl"), focal=1500)
+    )
+    boxes = []
+    for deg in (0, 180):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_rotvec(np.radians(deg) * torso_up(climb)).as_matrix()
+        boxes.append(auto_scene(transform_motion(climb, T))[3])
+    assert len(boxes[0]) == len(boxes[1]) == 9
+    for key in (
+        lambda hs: [h.centre[1] for h in hs],
+        lambda hs: np.linalg.norm(np.diff([h.centre for h in hs], axis=0), axis=1),
+        lambda hs: np.angle(np.exp(1j * np.diff([h.heading for h in hs]))),
+    ):
+        np.testing.assert_allclose(key(boxes[0]), key(boxes[1]), atol=1e-9)
+
+
+def test_geometric_median_turns_with_its_points() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from physdyn.frontend import geometric_median
+
+    # Three points on a line: the middle one (the mean is elsewhere); an outlier barely moves it.
+    np.testing.assert_allclose(geometric_median(np.array([[0.0], [1.0], [10.0]])), [1.0], atol=1e-6)
+    pts = np.random.default_rng(0).normal(size=(40, 3))
+    pts[0] = [50.0, 0.0, 0.0]
+    R = Rotation.from_rotvec([0.3, -1.2, 0.7]).as_matrix()
+    np.testing.assert_allclose(geometric_median(pts @ R.T), R @ geometric_median(pts), atol=1e-9)
+    assert np.linalg.norm(geometric_median(pts)) < 0.5  # the mean is 1.25 away
+    with pytest.raises(InputError, match="points"):
+        geometric_median(np.zeros((0, 3)))

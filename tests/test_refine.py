@@ -969,7 +969,7 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
     """A real climb up stairs: levelled on its one fitted floor, the root residual lifts
     the body (and `refine` warns); `--scene auto` also puts a box under each raised
     plant, and the feet carry the body (measured: 0.13 of its weight on the raw track's
-    floor, 0.78 on the smoothed track's footholds)."""
+    floor, 0.82 on the smoothed track's footholds)."""
     from conftest import shared_file
 
     from physdyn.cli import main
@@ -1022,7 +1022,7 @@ def test_cli_refine_stands_a_real_stair_climb_on_footholds(tmp_path, capsys) -> 
         printed = capsys.readouterr()
         above[bool(scene)] = json.loads(printed.out)["auto"]["above_mm"]
         assert ("the one" in printed.err and stored.name in printed.err) == (not scene)
-    # The lowest sole point stands 20 mm above the scene on average, and the feet on the
+    # The lowest sole point stands 19 mm above the scene on average, and the feet on the
     # boxes 0.63 m above the floor alone (measured).
     assert above[False] < 30.0 and above[True] > 300.0
 

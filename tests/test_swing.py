@@ -81,9 +81,9 @@ def test_the_real_stair_climb_steps_over_its_box_edges_without_a_jerk() -> None:
     """The real PHALP climb on `--scene auto`'s boxes, refined at 60 fps so that every
     step of the loop is seen (a 30 fps track is refined at 60 Hz and returned at its
     own frames): with the swing feet raised in the reference the feet's vertical force
-    peaks lower (largest step 1.70 against 2.66 body weights, 99th percentile 1.54
-    against 1.66, both measured) and no sole point ends a step more than 1 mm inside a
-    box (0.9 mm against 2.3). The root residual is about the same (283 against 292 N).
+    peaks lower (largest step 1.71 against 2.97 body weights, 99th percentile 1.52
+    against 1.64, both measured) and no sole point ends a step more than 1 mm inside a
+    box (0.1 mm against 2.1). The root residual is about the same (260 against 266 N).
     Before 2026-12-24 the boxes were placed from sole points that depended on the
     heading, and this climb's were luckier: 1.75 against 2.29 at the 99th percentile,
     192 against 260 N."""
