@@ -523,18 +523,21 @@ def torso_up(motion: Motion) -> np.ndarray:
     tread, whose few points give a noisy normal).
 
     Args:
-        motion: The motion, without missing frames (a NaN frame makes the result NaN:
-            :func:`physdyn.reference.fill_missing` first).
+        motion: The motion; its missing (NaN) frames are left out.
 
     Returns:
         (3,) unit vector: the geometric median of the frames' unit pelvis-to-neck
         (SMPL joint 0 to 12) directions, renormalised (it turns with the motion; a
         per-coordinate median would not).
+
+    Raises:
+        InputError: No frame with a pelvis and a neck.
     """
     from physdyn.formats._smpl import fk
 
     J = motion.joints if motion.joints is not None else fk(motion.poses, motion.pelvis)
     d = J[:, 12] - J[:, 0]
+    d = d[np.isfinite(d).all(axis=1)]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     up = geometric_median(d)
     return up / np.linalg.norm(up)

@@ -466,3 +466,18 @@ def test_geometric_median_turns_with_its_points() -> None:
     assert np.linalg.norm(geometric_median(pts)) < 0.5  # the mean is 1.25 away
     with pytest.raises(InputError, match="points"):
         geometric_median(np.zeros((0, 3)))
+
+
+def test_torso_up_leaves_missing_frames_out() -> None:
+    from dataclasses import replace
+
+    import physdyn
+    from physdyn import synthetic
+    from physdyn.frontend import torso_up
+
+    walk = synthetic.walk(physdyn.Humanoid.default(), n_steps=2)
+    poses, pelvis = walk.poses.copy(), walk.pelvis.copy()
+    poses[3], pelvis[3] = np.nan, np.nan
+    gappy = replace(walk, poses=poses, pelvis=pelvis, joints=None)
+    up = torso_up(gappy)
+    assert np.isfinite(up).all() and up[1] > 0.99 and np.linalg.norm(up) == pytest.approx(1.0)
