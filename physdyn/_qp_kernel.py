@@ -189,26 +189,27 @@ def _fill_rows(
                 r += 1
 
     # Hover: a labelled point above slide_gate keeps its tangential velocity, softly:
-    # w (t . J a + t . J v / dt) along t1 and t2.
+    # w (t . J a + t . J v / dt) along t1 and t2 (rows r and r + 1).
     if w_hover > 0.0:
         for k in range(K):
             d = dist[k]
             if contact[k] and d > slide_gate and d < touch_range:
-                for axis in range(2):
-                    tvel = 0.0
-                    for c in range(nv):
-                        if axis == 0:
-                            jt = t1[k, 0] * J[24 + k, 0, c] + t1[k, 1] * J[24 + k, 1, c]
-                            jt += t1[k, 2] * J[24 + k, 2, c]
-                        else:
-                            jt = t2[k, 0] * J[24 + k, 0, c] + t2[k, 1] * J[24 + k, 1, c]
-                            jt += t2[k, 2] * J[24 + k, 2, c]
-                        X[r, c] = w_hover * jt
-                        tvel += jt * v[c]
-                    for c in range(nv, n):
-                        X[r, c] = 0.0
-                    y[r] = -w_hover * tvel / dt
-                    r += 1
+                p = 24 + k
+                v1 = 0.0
+                v2 = 0.0
+                for c in range(nv):
+                    a1 = t1[k, 0] * J[p, 0, c] + t1[k, 1] * J[p, 1, c] + t1[k, 2] * J[p, 2, c]
+                    a2 = t2[k, 0] * J[p, 0, c] + t2[k, 1] * J[p, 1, c] + t2[k, 2] * J[p, 2, c]
+                    X[r, c] = w_hover * a1
+                    X[r + 1, c] = w_hover * a2
+                    v1 += a1 * v[c]
+                    v2 += a2 * v[c]
+                for c in range(nv, n):
+                    X[r, c] = 0.0
+                    X[r + 1, c] = 0.0
+                y[r] = -w_hover * v1 / dt
+                y[r + 1] = -w_hover * v2 / dt
+                r += 2
 
     # Inequalities. Row blocks: slide (8), penetration (28), f >= 0 (16), caps (4), root (3).
     C[:, :] = 0.0
