@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from physdyn.errors import InputError, check_positive, check_shape
+from physdyn.errors import InputError, check_at_least, check_positive, check_shape
 from physdyn.skeleton import Skeleton
 
 __all__ = [
@@ -136,12 +136,6 @@ def _bone_frame(a: np.ndarray, b: np.ndarray, fallback: np.ndarray | None = None
     if fallback is not None and not ok.all():
         F = np.where(ok[..., None], F, fallback)
     return F
-
-
-def _is_number(value: Any) -> bool:
-    """One finite real number (not text, not an array of several)."""
-    arr = np.asarray(value)
-    return arr.dtype.kind in "iuf" and arr.size == 1 and bool(np.isfinite(arr))
 
 
 def _check_points(points: Any) -> np.ndarray:
@@ -314,25 +308,13 @@ class ContactEstimator:
             "speed_scale",
         ):
             check_positive(getattr(self, name), name, "ContactEstimator")
-        if self.stance_ratio is not None and not (
-            _is_number(self.stance_ratio) and self.stance_ratio >= 1.0
-        ):
-            raise InputError(
-                "ContactEstimator", "stance_ratio", "None or a number >= 1", repr(self.stance_ratio)
-            )
-        if self.still_time is not None and not (
-            _is_number(self.still_time) and self.still_time >= 0
-        ):
-            raise InputError(
-                "ContactEstimator",
-                "still_time",
-                "None or a duration >= 0 [s]",
-                repr(self.still_time),
-            )
+        src = "ContactEstimator"
+        if self.stance_ratio is not None:
+            check_at_least(self.stance_ratio, 1.0, "stance_ratio", src, "None or a number >= 1")
+        if self.still_time is not None:
+            check_at_least(self.still_time, 0.0, "still_time", src, "None or a duration >= 0 [s]")
         for name in ("min_contact", "min_gap", "height_window", "landing_lead"):
-            v = getattr(self, name)
-            if not (_is_number(v) and v >= 0):
-                raise InputError("ContactEstimator", name, "a non-negative duration [s]", f"{v!r}")
+            check_at_least(getattr(self, name), 0.0, name, src, "a non-negative duration [s]")
         if self.exit_height < self.enter_height:
             raise InputError(
                 "ContactEstimator",

@@ -11,6 +11,7 @@ from typing import Any
 
 __all__ = [
     "InputError",
+    "check_at_least",
     "check_finite",
     "check_positive",
     "check_shape",
@@ -139,6 +140,32 @@ def check_positive(
     Raises:
         InputError: For text, an array of several values, NaN/inf, zero or a negative.
     """
+    val = _one_number(value, field, source, expected)
+    if val <= 0:
+        raise InputError(source, field, expected, f"{val!r}")
+    return val
+
+
+def check_at_least(
+    value: Any, minimum: float, field: str, source: str = "argument", expected: str = ""
+) -> float:
+    """One finite number >= ``minimum`` (a Python number or a one-element numeric array).
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        InputError: For text, an array of several values, NaN/inf or a smaller number.
+    """
+    expected = expected or f"a number >= {minimum:g}"
+    val = _one_number(value, field, source, expected)
+    if val < minimum:
+        raise InputError(source, field, expected, f"{val!r}")
+    return val
+
+
+def _one_number(value: Any, field: str, source: str, expected: str) -> float:
+    """``value`` as one finite float, or InputError saying what it is instead."""
     import numpy as np
 
     arr = np.asarray(value)
@@ -147,6 +174,6 @@ def check_positive(
     if arr.size != 1:
         raise InputError(source, field, f"{expected} (one number)", f"shape {arr.shape}")
     val = float(arr.reshape(()))
-    if not np.isfinite(val) or val <= 0:
+    if not np.isfinite(val):
         raise InputError(source, field, expected, f"{val!r}")
     return val

@@ -36,6 +36,7 @@ import numpy as np
 
 from physdyn.errors import (
     InputError,
+    check_at_least,
     check_finite,
     check_positive,
     check_shape,
@@ -845,11 +846,7 @@ def physics_diagnostics(
         raise InputError("physics_diagnostics", "tau", f"({T}, 75)", f"{tau.shape}")
     n = _unit_normals(normals, f.shape, "physics_diagnostics")
     mass = check_positive(mass, "mass", "physics_diagnostics", "a positive mass [kg]")
-    if np.asarray(mu).dtype.kind not in "iuf" or np.asarray(mu).size != 1:
-        raise InputError("physics_diagnostics", "mu", "a friction coefficient >= 0", repr(mu))
-    mu = float(np.asarray(mu).reshape(()))
-    if not np.isfinite(mu) or mu < 0:
-        raise InputError("physics_diagnostics", "mu", "a friction coefficient >= 0", repr(mu))
+    mu = check_at_least(mu, 0.0, "mu", "physics_diagnostics", "a friction coefficient >= 0")
     fn = (f * n).sum(axis=-1)
     ft = np.linalg.norm(f - fn[..., None] * n, axis=-1)
     bad = (ft > mu * fn + 1e-6) | (fn < -1e-6)
