@@ -977,7 +977,7 @@ def _run_refine(args: argparse.Namespace) -> int:
     # A track read at a guessed focal length (the diagonal, a convention): its depths may
     # be what is wrong, which the warnings say.
     guessed = estimate and (args.focal is None or isinstance(args.focal, str))
-    fixes = _scene_fixes(scene_spec, args.focal if guessed else None, guessed)
+    fixes = _scene_fixes(scene_spec, args.focal, guessed)
     depth = ", or depths read at a wrong focal length: --focal PX, the camera's own"
     depth = depth if guessed else ""
     _warn_if_implausible(motion, args.input, _world_fix(fmt, args.world, args.camera), depth)
@@ -1117,7 +1117,8 @@ def _scene_fixes(scene_spec: str, focal: Any = None, guessed: bool = False) -> s
     """What to try when the scene is not where the motion is, for the warnings.
 
     ``guessed``: a 4D-Humans / PHALP track read at a guessed focal length, whose depths
-    follow it (``focal``, the ``--focal`` given: None for the diagonal, or a convention).
+    follow it (``focal``, the ``--focal`` given: None for the diagonal, or a convention;
+    read only when ``guessed``).
     """
     fixes = []
     if guessed:
