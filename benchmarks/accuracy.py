@@ -1241,14 +1241,12 @@ def shifted_boxes(
 TURNS = (90, 180, 270)
 
 
-def turned_track(
-    name: str, smoothed: physdyn.Motion, hand: np.ndarray, recorded: physdyn.RefinedMotion
-) -> str:
+def turned_track(name: str, smoothed: physdyn.Motion, hand: np.ndarray, recorded: float) -> str:
     """``default`` on ``--scene auto`` with the track turned about the vertical (:data:`TURNS`).
 
     Where a motion faces in its world should not matter; before 2026-12-24 it did (the
-    front-end's sole points depended on the heading). ``recorded``: the refinement of
-    the track as recorded, for comparison. Returns the note's text.
+    front-end's sole points depended on the heading). ``recorded``: the feet's share of
+    the body weight as recorded, for comparison. Returns the note's text.
     """
     from scipy.spatial.transform import Rotation
 
@@ -1265,11 +1263,10 @@ def turned_track(
         shares.append(f"{res.physics(scene)['weight_share_mean']:.2f}")
         slides.append(f"{foot_sliding(body.point_positions(res.q)[:, 24:], contacts=hand):.1f}")
         boxes.append(str(len(holds)))
-    share = recorded.physics(recorded.scene)["weight_share_mean"]
     return (
         f"{name}, `default`, the track turned about the vertical by "
         f"{' / '.join(str(d) for d in TURNS)} deg before `--scene auto`: the feet's share "
-        f"{' / '.join(shares)} ({share:.2f} as recorded), foot sliding "
+        f"{' / '.join(shares)} ({recorded:.2f} as recorded), foot sliding "
         f"{' / '.join(slides)} mm, footholds {' / '.join(boxes)}"
     )
 
@@ -1318,7 +1315,8 @@ def real_tracks_table() -> str:
         raw = physdyn.formats.read(DATA / "estimator" / f"{name}.pkl", focal=1500)
         hand = read_contact_labels(DATA / "estimator" / f"{name}_labels.csv")
         for zero_lag in (False, True):
-            motion, scene, _, holds = auto_scene(smooth_estimate(raw, zero_lag=zero_lag))
+            smoothed = smooth_estimate(raw, zero_lag=zero_lag)
+            motion, scene, _, holds = auto_scene(smoothed)
             body = subject_body(motion)
             inputs = (
                 [("input, zero-lag smoothed", motion)]
@@ -1348,7 +1346,8 @@ def real_tracks_table() -> str:
                 pts = body.point_positions(res.q)[:, 24:]
                 label = f"{cfg}, zero-lag smoothed" if zero_lag else cfg
                 sliding = foot_sliding(pts, contacts=hand)
-                row(name, label, sliding, jitter(res.joints, res.fps), res.physics(scene))
+                physics = res.physics(scene)
+                row(name, label, sliding, jitter(res.joints, res.fps), physics)
             if holds:
                 slides, shares, depths = shifted_boxes(motion, body, holds, hand)
                 moved_notes.append(
@@ -1362,7 +1361,8 @@ def real_tracks_table() -> str:
                 )
             if zero_lag:
                 continue
-            turned_notes.append(turned_track(name, smooth_estimate(raw), hand, res))
+            share = physics["weight_share_mean"]  # default's, as recorded
+            turned_notes.append(turned_track(name, smoothed, hand, share))
             on, truth = res.contact_labels >= 0.5, hand >= 0.5  # default's labels
             hits = (on & truth).sum()
             notes.append(
